@@ -1,0 +1,320 @@
+//! Stage contracts `C = <g, h, v, x, s>` and the workflow `W = (C1..Cn)`,
+//! checked and compiled from the contract DSL (`contracts/*.cf`).
+
+use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use crate::lang::ast::{Expr, Name, StageAst};
+use crate::lang::check::Scope;
+use crate::lang::eval::Ir;
+use crate::lang::parse::parse_workflow;
+use crate::lang::schema::Schema;
+use crate::ontology::{LabelId, Ontology};
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StageStatus {
+    Pending,
+    Active,
+    Done,
+    Partial,
+    Repaired,
+    Failed,
+}
+
+impl StageStatus {
+    pub const NAMES: [&'static str; 6] = ["pending", "active", "done", "partial", "repaired", "failed"];
+
+    pub fn parse(s: &str) -> Option<StageStatus> {
+        Some(match s {
+            "pending" => StageStatus::Pending,
+            "active" => StageStatus::Active,
+            "done" => StageStatus::Done,
+            "partial" => StageStatus::Partial,
+            "repaired" => StageStatus::Repaired,
+            "failed" => StageStatus::Failed,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// Completed stages form the validated prefix.
+    pub fn is_complete(self) -> bool {
+        matches!(self, StageStatus::Done | StageStatus::Partial)
+    }
+}
+
+/// Stage actions the instantiator emits and executors understand.
+pub const ACTIONS: [&str; 11] = [
+    "exit", "enter", "go_to", "pass", "follow", "turn", "search", "approach", "stop", "wait", "cross",
+];
+
+/// A checked condition: its source text (for boards and traces) and compiled form.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Condition {
+    pub source: String,
+    #[serde(skip)]
+    pub ir: Ir,
+    /// The checked syntax tree, kept for the reference interpreter.
+    #[serde(skip)]
+    pub expr: Expr,
+    /// Fields and calls the condition reads, e.g. `confidence(sink)`.
+    pub mentions: Vec<String>,
+}
+
+impl Condition {
+    pub fn new(expr: &Expr, ir: Ir) -> Self {
+        let mut mentions = vec![];
+        expr.mentions(&mut mentions);
+        mentions.dedup();
+        Condition {
+            source: expr.render(),
+            ir,
+            expr: expr.clone(),
+            mentions,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stage {
+    pub id: String,
+    pub goal: String,
+    pub action: Option<String>,
+    pub target: Option<LabelId>,
+    /// Byte range of the instruction this stage came from.
+    pub span: Option<(usize, usize)>,
+    pub terminal: bool,
+    pub expected: Option<Condition>,
+    pub handoff: Condition,
+    pub refine: Option<Condition>,
+    /// Compatible executors (indices into the schema's executors), preferred first.
+    pub carriers: Vec<u32>,
+    pub status: StageStatus,
+    /// Set by a `refine` update: the handoff now also needs `refine`.
+    pub refined: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Workflow {
+    pub name: String,
+    pub instruction: Option<String>,
+    pub stages: Vec<Stage>,
+}
+
+impl Workflow {
+    pub fn load(path: &std::path::Path, schema: &Schema, onto: &Ontology) -> Result<Workflow, Vec<Diagnostic>> {
+        let src = SourceFile::read(path).map_err(|d| vec![d])?;
+        Workflow::from_source(&src, schema, onto)
+    }
+
+    pub fn from_source(src: &SourceFile, schema: &Schema, onto: &Ontology) -> Result<Workflow, Vec<Diagnostic>> {
+        let ast = parse_workflow(src).map_err(|d| vec![d])?;
+        let scope = Scope { schema, ontology: onto, allow_context: false };
+        let mut diags = vec![];
+        let mut stages: Vec<Stage> = vec![];
+        let mut ids: Vec<&Name> = vec![];
+        if ast.stages.is_empty() {
+            diags.push(
+                Diagnostic::error("empty-workflow", format!("workflow `{}` has no stages", ast.name.text))
+                    .at(src, ast.name.span.start, ast.name.span.len())
+                    .expected("at least one `stage NAME { ... }`"),
+            );
+        }
+        for (i, st) in ast.stages.iter().enumerate() {
+            if let Some(prev) = ids.iter().find(|n| n.text == st.id.text) {
+                let (l, c) = src.line_col(prev.span.start);
+                diags.push(
+                    Diagnostic::error("duplicate", format!("stage `{}` is declared twice", st.id.text))
+                        .at(src, st.id.span.start, st.id.span.len())
+                        .expected("a unique stage id")
+                        .help(format!("first declared at {}:{l}:{c}", src.name)),
+                );
+            }
+            ids.push(&st.id);
+            if st.terminal && i + 1 != ast.stages.len() {
+                diags.push(
+                    Diagnostic::error("terminal-not-last", format!("terminal stage `{}` is not the last stage", st.id.text))
+                        .at(src, st.span.start, "terminal".len())
+                        .expected("the terminal (stop) stage at the end of the workflow"),
+                );
+            }
+            if let Some(s) = check_stage(src, &scope, st, ast.instruction.as_deref(), &mut diags) {
+                stages.push(s);
+            }
+        }
+        if let Some(last) = ast.stages.last() {
+            if !last.terminal {
+                diags.push(
+                    Diagnostic::error("no-terminal", "the workflow has no terminal stage")
+                        .at(src, last.span.start, "stage".len())
+                        .expected("`terminal stage ...` as the last stage, carrying the stop cue"),
+                );
+            }
+        }
+        let active: Vec<&Stage> = stages.iter().filter(|s| s.status == StageStatus::Active).collect();
+        if active.len() > 1 {
+            let st = &ast.stages[stages.iter().position(|s| s.id == active[1].id).unwrap_or(0)];
+            diags.push(
+                Diagnostic::error("two-active", format!("stages `{}` and `{}` are both active", active[0].id, active[1].id))
+                    .at(src, st.span.start, st.id.span.end - st.span.start)
+                    .expected("at most one active stage"),
+            );
+        }
+        if !diags.is_empty() {
+            return Err(diags);
+        }
+        let mut wf = Workflow {
+            name: ast.name.text.clone(),
+            instruction: ast.instruction.clone(),
+            stages,
+        };
+        if !wf.stages.iter().any(|s| s.status == StageStatus::Active) {
+            if let Some(s) = wf.stages.iter_mut().find(|s| s.status == StageStatus::Pending) {
+                s.status = StageStatus::Active;
+            }
+        }
+        Ok(wf)
+    }
+
+    /// Index of the active stage, if the workflow is not finished.
+    pub fn active(&self) -> Option<usize> {
+        self.stages.iter().position(|s| s.status == StageStatus::Active)
+    }
+}
+
+fn check_stage(
+    src: &SourceFile,
+    scope: &Scope,
+    st: &StageAst,
+    instruction: Option<&str>,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<Stage> {
+    let before = diags.len();
+    for d in &st.duplicates {
+        diags.push(
+            Diagnostic::error("duplicate", format!("`{}` is given twice in stage `{}`", d.text, st.id.text))
+                .at(src, d.span.start, d.text.len())
+                .expected("each clause once"),
+        );
+    }
+    let mut cond = |e: &Option<Expr>| -> Option<Condition> {
+        let e = e.as_ref()?;
+        match scope.check_condition(src, e) {
+            Ok(ir) => Some(Condition::new(e, ir)),
+            Err(d) => {
+                diags.push(d);
+                None
+            }
+        }
+    };
+    let expected = cond(&st.expected);
+    let handoff = cond(&st.handoff);
+    let refine = cond(&st.refine);
+    if st.handoff.is_none() {
+        diags.push(
+            Diagnostic::error("missing-clause", format!("stage `{}` has no handoff condition", st.id.text))
+                .at(src, st.id.span.start, st.id.span.len())
+                .expected("`handoff <condition>;`"),
+        );
+    }
+    if st.carriers.is_empty() {
+        diags.push(
+            Diagnostic::error("missing-clause", format!("stage `{}` names no carriers", st.id.text))
+                .at(src, st.id.span.start, st.id.span.len())
+                .expected("`carriers route_nav, local_search`"),
+        );
+    }
+    let mut carriers = vec![];
+    for c in &st.carriers {
+        match scope.schema.executor(&c.text) {
+            Some(i) if carriers.contains(&(i as u32)) => diags.push(
+                Diagnostic::error("duplicate", format!("carrier `{}` is listed twice", c.text))
+                    .at(src, c.span.start, c.span.len())
+                    .expected("distinct carriers"),
+            ),
+            Some(i) => carriers.push(i as u32),
+            None => diags.push(
+                Diagnostic::error("unknown-executor", format!("unknown executor `{}`", c.text))
+                    .at(src, c.span.start, c.span.len())
+                    .expected("an executor declared in the evidence schema")
+                    .maybe_help(did_you_mean(&c.text, scope.schema.executors.iter().map(|e| e.name.as_str()))),
+            ),
+        }
+    }
+    let status = match &st.status {
+        None => StageStatus::Pending,
+        Some(n) => match StageStatus::parse(&n.text) {
+            Some(s) => s,
+            None => {
+                diags.push(
+                    Diagnostic::error("unknown-status", format!("unknown stage status `{}`", n.text))
+                        .at(src, n.span.start, n.span.len())
+                        .expected(format!("one of {}", StageStatus::NAMES.join(", ")))
+                        .maybe_help(did_you_mean(&n.text, StageStatus::NAMES)),
+                );
+                StageStatus::Pending
+            }
+        },
+    };
+    if let Some(a) = &st.action {
+        if !ACTIONS.contains(&a.text.as_str()) {
+            diags.push(
+                Diagnostic::error("unknown-action", format!("unknown action `{}`", a.text))
+                    .at(src, a.span.start, a.span.len())
+                    .expected(format!("one of {}", ACTIONS.join(", ")))
+                    .maybe_help(did_you_mean(&a.text, ACTIONS)),
+            );
+        }
+    }
+    let target = match &st.target {
+        None => None,
+        Some(t) => match scope.ontology.lookup(&t.text) {
+            Some(id) => Some(id),
+            None => {
+                diags.push(
+                    Diagnostic::error("unknown-label", format!("unknown label `{}`", t.text))
+                        .at(src, t.span.start, t.span.len())
+                        .expected("a class of the label ontology (contracts/ontology.yaml)")
+                        .maybe_help(scope.ontology.suggest(&t.text)),
+                );
+                None
+            }
+        },
+    };
+    let span = match &st.instruction_span {
+        None => None,
+        Some((a, b, sp)) => {
+            let len = instruction.map(str::len);
+            let ok = a <= b && len.is_none_or(|l| *b <= l)
+                && instruction.is_none_or(|t| t.is_char_boundary(*a) && t.is_char_boundary(*b));
+            if !ok {
+                diags.push(
+                    Diagnostic::error("span", format!("span {a}..{b} is outside the instruction"))
+                        .at(src, sp.start, sp.len())
+                        .expected(format!("byte offsets within 0..{}", len.unwrap_or(0))),
+                );
+            }
+            Some((*a, *b))
+        }
+    };
+    if diags.len() > before {
+        return None;
+    }
+    Some(Stage {
+        id: st.id.text.clone(),
+        goal: st.goal.clone().unwrap_or_else(|| st.id.text.replace('_', " ")),
+        action: st.action.as_ref().map(|a| a.text.clone()),
+        target,
+        span,
+        terminal: st.terminal,
+        expected,
+        handoff: handoff?,
+        refine,
+        carriers,
+        status,
+        refined: false,
+    })
+}

@@ -1,0 +1,356 @@
+//! One decision: packet + workflow state → factor values → fired row →
+//! resolved scoped update, with everything needed to explain it.
+
+use crate::contract::{StageStatus, Workflow};
+use crate::diag::Diagnostic;
+use crate::lang::eval::{Context, CtxVar, Evidence, Val};
+use crate::lang::schema::{Schema, Type};
+use crate::ontology::Ontology;
+use crate::rules::compile::{compile, DecisionTable, FactorKind, FactorValues};
+use crate::rules::{PromoteTarget, RepairScope, RuleSet, UpdateSpec};
+use serde::Serialize;
+use std::path::Path;
+
+/// Schema, ontology and compiled table: everything a decision needs.
+#[derive(Debug, Clone)]
+pub struct Engine {
+    pub schema: Schema,
+    pub ontology: Ontology,
+    pub table: DecisionTable,
+    /// Warnings the compiler raised (errors prevent construction).
+    pub warnings: Vec<Diagnostic>,
+    executor_slot: Option<usize>,
+}
+
+/// The scoped update with its parameters resolved against the workflow.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Update {
+    Continue,
+    /// Sharpen the active stage's requirement; `fields` are what it reads.
+    Refine { stage: usize, fields: Vec<String> },
+    /// Same stage, new carrier.
+    Transfer { stage: usize, from: Option<u32>, to: u32 },
+    /// Activate `to`; stages `from..to` are closed.
+    Promote { from: usize, to: usize },
+    /// Rewrite stages `from..` (the prefix before `from` is kept).
+    Repair { from: usize, scope: RepairScope },
+    /// The terminal stage is accepted: stop.
+    Complete { stage: usize },
+}
+
+impl Update {
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Update::Continue => "continue",
+            Update::Refine { .. } => "refine",
+            Update::Transfer { .. } => "transfer",
+            Update::Promote { .. } => "promote",
+            Update::Repair { .. } => "repair",
+            Update::Complete { .. } => "complete",
+        }
+    }
+}
+
+/// The outcome of one decision, compact enough for the per-step path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decision {
+    pub row: Option<usize>,
+    pub update: Update,
+    pub context: Context,
+    pub factors: FactorValues,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FactorReport {
+    pub name: String,
+    pub value: serde_json::Value,
+    pub source: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RowTrial {
+    pub row: String,
+    pub matched: bool,
+    /// Why it did not match: each failing condition.
+    pub failed: Vec<String>,
+}
+
+/// A decision with its explanation, for `decide`, traces and boards.
+#[derive(Debug, Clone, Serialize)]
+pub struct Explained {
+    pub active: Option<String>,
+    pub executor: Option<String>,
+    pub context: Vec<FactorReport>,
+    pub factors: Vec<FactorReport>,
+    pub rows_tried: Vec<RowTrial>,
+    pub fired: Option<String>,
+    pub update: Update,
+    pub update_text: String,
+    pub explanation: String,
+}
+
+impl Engine {
+    pub fn new(schema: Schema, ontology: Ontology, rules: &RuleSet) -> Result<Engine, Vec<Diagnostic>> {
+        let compiled = compile(rules, &schema, &ontology);
+        match compiled.table {
+            Some(table) => {
+                let executor_slot = schema
+                    .slot("executor.kind")
+                    .filter(|&i| schema.slots[i].ty == Type::Executor);
+                Ok(Engine { schema, ontology, table, warnings: compiled.diagnostics, executor_slot })
+            }
+            None => Err(compiled.diagnostics),
+        }
+    }
+
+    /// Loads the schema, ontology and rules from the usual places under `root`.
+    pub fn load_defaults(root: &Path, rules: Option<&Path>) -> Result<Engine, Vec<Diagnostic>> {
+        let schema = Schema::load(&root.join("grammar/evidence.cfs"))?;
+        let onto = Ontology::load(&root.join("contracts/ontology.yaml"))?;
+        let rules_path = rules.map(Path::to_path_buf).unwrap_or_else(|| root.join("rules/default.yaml"));
+        let rs = RuleSet::load(&rules_path)?;
+        Engine::new(schema, onto, &rs)
+    }
+
+    /// The executor the packet says carries the active stage.
+    pub fn current_executor(&self, ev: &Evidence) -> Option<u32> {
+        match self.executor_slot.and_then(|i| ev.slots.get(i)) {
+            Some(Val::Sym(s)) => Some(*s),
+            _ => None,
+        }
+    }
+
+    /// Computes the engine context variables for the active stage.
+    pub fn context(&self, wf: &Workflow, ev: &Evidence) -> Context {
+        let mut cx = Context::default();
+        let Some(k) = wf.active() else {
+            return cx;
+        };
+        let st = &wf.stages[k];
+        let handoff = st.handoff.ir.eval_bool(ev, &cx);
+        let refinement = st.refine.as_ref().is_some_and(|r| r.ir.eval_bool(ev, &cx));
+        let expected = match &st.expected {
+            Some(e) => e.ir.eval_bool(ev, &cx),
+            None => handoff,
+        };
+        let exec = self.current_executor(ev);
+        let mut down_expected = false;
+        let mut down_handoff = false;
+        for later in wf.stages[k + 1..].iter().filter(|s| s.status == StageStatus::Pending) {
+            down_expected |= later.expected.as_ref().is_some_and(|e| e.ir.eval_bool(ev, &cx));
+            down_handoff |= later.handoff.ir.eval_bool(ev, &cx);
+        }
+        cx.set_bool(CtxVar::ActiveHandoff, handoff && (!st.refined || refinement));
+        cx.set_bool(CtxVar::ActiveExpected, expected);
+        cx.set_bool(CtxVar::ActiveRefinement, refinement);
+        cx.set_bool(CtxVar::ActiveRefined, st.refined);
+        cx.set_bool(CtxVar::ActiveCanRefine, st.refine.is_some() && !st.refined);
+        cx.set_bool(CtxVar::ActiveTerminal, st.terminal);
+        cx.set_bool(CtxVar::ActiveCarrierOk, exec.is_some_and(|e| st.carriers.contains(&e)));
+        cx.set_bool(CtxVar::ActiveHasAlternative, st.carriers.iter().any(|c| Some(*c) != exec));
+        cx.set_bool(CtxVar::DownstreamExpected, down_expected);
+        cx.set_bool(CtxVar::DownstreamHandoff, down_handoff);
+        cx.set_num(CtxVar::ActiveIndex, k as f64);
+        cx.set_num(CtxVar::WorkflowRemaining, (wf.stages.len() - k - 1) as f64);
+        cx
+    }
+
+    /// The per-step decision.
+    pub fn decide(&self, wf: &Workflow, ev: &Evidence) -> Decision {
+        let mut fv = FactorValues::default();
+        let (row, update, context) = self.decide_into(wf, ev, &mut fv);
+        Decision { row, update, context, factors: fv }
+    }
+
+    /// Allocation-light form of [`Engine::decide`] reusing `fv`.
+    pub fn decide_into(&self, wf: &Workflow, ev: &Evidence, fv: &mut FactorValues) -> (Option<usize>, Update, Context) {
+        let cx = self.context(wf, ev);
+        self.table.factor_values_into(ev, &cx, fv);
+        let row = self.table.select(fv);
+        let update = match row {
+            Some(r) => self.resolve(&self.table.rows[r].update, wf, ev, &cx),
+            None => Update::Continue,
+        };
+        (row, update, cx)
+    }
+
+    /// Turns a row's update spec into a concrete update for this workflow.
+    /// An update that cannot apply (no later stage to promote to, no other
+    /// carrier) degrades to `continue` rather than corrupting the plan.
+    pub fn resolve(&self, spec: &UpdateSpec, wf: &Workflow, ev: &Evidence, cx: &Context) -> Update {
+        let Some(k) = wf.active() else {
+            return Update::Continue;
+        };
+        let st = &wf.stages[k];
+        match spec {
+            UpdateSpec::Continue => Update::Continue,
+            UpdateSpec::Refine => match &st.refine {
+                Some(r) if !st.refined => Update::Refine { stage: k, fields: r.mentions.clone() },
+                _ => Update::Continue,
+            },
+            UpdateSpec::Transfer => {
+                let from = self.current_executor(ev);
+                match st.carriers.iter().copied().find(|c| Some(*c) != from) {
+                    Some(to) => Update::Transfer { stage: k, from, to },
+                    None => Update::Continue,
+                }
+            }
+            UpdateSpec::Promote { target } => {
+                let supported: Vec<usize> = (k + 1..wf.stages.len())
+                    .filter(|&j| wf.stages[j].status == StageStatus::Pending)
+                    .filter(|&j| match &wf.stages[j].expected {
+                        Some(e) => e.ir.eval_bool(ev, cx),
+                        None => wf.stages[j].handoff.ir.eval_bool(ev, cx),
+                    })
+                    .collect();
+                let to = match target {
+                    PromoteTarget::Next => (k + 1 < wf.stages.len()).then_some(k + 1),
+                    PromoteTarget::Supported => supported.first().copied(),
+                    PromoteTarget::FurthestSupported => supported.last().copied(),
+                };
+                match to {
+                    Some(to) => Update::Promote { from: k, to },
+                    None if st.terminal && matches!(target, PromoteTarget::Next) => Update::Complete { stage: k },
+                    None => Update::Continue,
+                }
+            }
+            UpdateSpec::Repair { scope } => match scope {
+                RepairScope::Suffix => Update::Repair { from: k, scope: *scope },
+                RepairScope::Global => Update::Repair { from: 0, scope: *scope },
+            },
+            UpdateSpec::Complete => Update::Complete { stage: k },
+        }
+    }
+
+    pub fn executor_name(&self, e: u32) -> &str {
+        self.schema.executors.get(e as usize).map(|x| x.name.as_str()).unwrap_or("?")
+    }
+
+    pub fn update_text(&self, u: &Update, wf: &Workflow) -> String {
+        let sid = |i: usize| wf.stages.get(i).map(|s| s.id.as_str()).unwrap_or("?");
+        match u {
+            Update::Continue => "continue".into(),
+            Update::Refine { stage, fields } => format!("refine {} (sharpen: {})", sid(*stage), fields.join(", ")),
+            Update::Transfer { stage, from, to } => format!(
+                "transfer {} from {} to {}",
+                sid(*stage),
+                from.map(|f| self.executor_name(f).to_string()).unwrap_or_else(|| "none".into()),
+                self.executor_name(*to)
+            ),
+            Update::Promote { from, to } => format!("promote {} -> {}", sid(*from), sid(*to)),
+            Update::Repair { from, scope } => match scope {
+                RepairScope::Suffix => format!("repair suffix from {} (keep {} stage(s) of prefix)", sid(*from), from),
+                RepairScope::Global => "repair whole workflow".into(),
+            },
+            Update::Complete { stage } => format!("complete {} (stop)", sid(*stage)),
+        }
+    }
+
+    fn factor_json(&self, fv: &FactorValues, i: usize) -> serde_json::Value {
+        match self.table.factors[i].kind {
+            FactorKind::Bool => serde_json::json!(fv.bools[i]),
+            FactorKind::Num => num_json(fv.nums[i]),
+        }
+    }
+
+    /// The full explanation of a decision (recomputed from its inputs).
+    pub fn explain(&self, wf: &Workflow, ev: &Evidence, d: &Decision) -> Explained {
+        let fv = &d.factors;
+        let factors: Vec<FactorReport> = (0..self.table.factors.len())
+            .map(|i| FactorReport {
+                name: self.table.factors[i].name.clone(),
+                value: self.factor_json(fv, i),
+                source: self.table.factors[i].source.clone(),
+            })
+            .collect();
+        let context = CtxVar::ALL
+            .iter()
+            .map(|v| FactorReport {
+                name: v.path().to_string(),
+                value: match v.ty() {
+                    Type::Bool => serde_json::json!(d.context.get_bool(*v)),
+                    _ => num_json(d.context.nums[v.index()]),
+                },
+                source: v.doc().to_string(),
+            })
+            .collect();
+        let last = d.row.unwrap_or(self.table.rows.len().saturating_sub(1));
+        let rows_tried = (0..=last.min(self.table.rows.len().saturating_sub(1)))
+            .filter(|_| !self.table.rows.is_empty())
+            .map(|r| {
+                let failed = self.table.failed_conditions(r, fv);
+                RowTrial { row: self.table.rows[r].id.clone(), matched: failed.is_empty(), failed }
+            })
+            .collect();
+        let explanation = match d.row {
+            Some(r) => self.render_template(&self.table.rows[r].explain, wf, ev, d),
+            None => "no row matched; continuing".into(),
+        };
+        Explained {
+            active: wf.active().map(|k| wf.stages[k].id.clone()),
+            executor: self.current_executor(ev).map(|e| self.executor_name(e).to_string()),
+            context,
+            factors,
+            rows_tried,
+            fired: d.row.map(|r| self.table.rows[r].id.clone()),
+            update_text: self.update_text(&d.update, wf),
+            update: d.update.clone(),
+            explanation,
+        }
+    }
+
+    fn render_template(&self, t: &str, wf: &Workflow, ev: &Evidence, d: &Decision) -> String {
+        let mut out = String::new();
+        let mut rest = t;
+        let active = wf.active();
+        while let Some(open) = rest.find('{') {
+            out.push_str(&rest[..open]);
+            let after = &rest[open + 1..];
+            let Some(close) = after.find('}') else {
+                out.push_str(&rest[open..]);
+                return out;
+            };
+            let name = &after[..close];
+            let sid = |i: usize| wf.stages.get(i).map(|s| s.id.clone()).unwrap_or_else(|| "-".into());
+            let v = match name {
+                "active" => active.map(sid).unwrap_or_else(|| "-".into()),
+                "goal" => active.map(|k| wf.stages[k].goal.clone()).unwrap_or_else(|| "-".into()),
+                "executor" => self
+                    .current_executor(ev)
+                    .map(|e| self.executor_name(e).to_string())
+                    .unwrap_or_else(|| "none".into()),
+                "next" => active.map(|k| sid(k + 1)).unwrap_or_else(|| "-".into()),
+                "target" => match &d.update {
+                    Update::Promote { to, .. } => sid(*to),
+                    Update::Transfer { to, .. } => self.executor_name(*to).to_string(),
+                    Update::Repair { from, .. } => sid(*from),
+                    Update::Refine { fields, .. } => fields.join(", "),
+                    Update::Complete { stage } => sid(*stage),
+                    Update::Continue => "-".into(),
+                },
+                f => match self.table.factor(f) {
+                    Some(i) => match self.factor_json(&d.factors, i) {
+                        serde_json::Value::Number(n) => crate::lang::ast::fmt_num(n.as_f64().unwrap_or(0.0)),
+                        other => other.to_string(),
+                    },
+                    None => format!("{{{f}}}"),
+                },
+            };
+            out.push_str(&v);
+            rest = &after[close + 1..];
+        }
+        out.push_str(rest);
+        out
+    }
+}
+
+fn num_json(x: f64) -> serde_json::Value {
+    if x.is_finite() {
+        serde_json::json!(x)
+    } else if x.is_nan() {
+        serde_json::Value::Null
+    } else {
+        serde_json::json!(if x > 0.0 { "inf" } else { "-inf" })
+    }
+}

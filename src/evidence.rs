@@ -1,0 +1,279 @@
+//! Evidence packets as JSON: reading (validated against the schema, with
+//! positioned errors) and writing (names, not ids, for traces and humans).
+
+use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use crate::json::{self, JKind, JNode};
+use crate::lang::eval::{AnchorEntry, Evidence, Val};
+use crate::lang::schema::{FieldDecl, Schema, Type};
+use crate::ontology::Ontology;
+use serde_json::{json, Map, Value};
+
+pub fn read(path: &std::path::Path, schema: &Schema, onto: &Ontology) -> Result<Evidence, Vec<Diagnostic>> {
+    let src = SourceFile::read(path).map_err(|d| vec![d])?;
+    from_source(&src, schema, onto)
+}
+
+pub fn from_source(src: &SourceFile, schema: &Schema, onto: &Ontology) -> Result<Evidence, Vec<Diagnostic>> {
+    let root = json::parse(src).map_err(|d| vec![d])?;
+    from_node(src, &root, schema, onto)
+}
+
+pub fn from_node(src: &SourceFile, root: &JNode, schema: &Schema, onto: &Ontology) -> Result<Evidence, Vec<Diagnostic>> {
+    let mut r = Reader { src, schema, onto, diags: vec![], ev: Evidence::empty(schema.slots.len()) };
+    r.object(root, &schema.packet, "", true);
+    if r.diags.is_empty() {
+        Ok(r.ev)
+    } else {
+        Err(r.diags)
+    }
+}
+
+struct Reader<'a> {
+    src: &'a SourceFile,
+    schema: &'a Schema,
+    onto: &'a Ontology,
+    diags: Vec<Diagnostic>,
+    ev: Evidence,
+}
+
+impl Reader<'_> {
+    fn err(&mut self, node_span: crate::lang::ast::Span, code: &'static str, msg: String, expected: String) {
+        self.diags.push(
+            Diagnostic::error(code, msg)
+                .at(self.src, node_span.start, node_span.len().min(40))
+                .expected(expected),
+        );
+    }
+
+    fn object(&mut self, node: &JNode, fields: &[FieldDecl], prefix: &str, top: bool) {
+        let JKind::Obj(entries) = &node.kind else {
+            let what = if top { "an evidence packet" } else { "a record" };
+            self.err(node.span, "evidence", format!("expected {what}, found {}", node.kind_name()), "a JSON object".into());
+            return;
+        };
+        for (key, kspan, value) in entries {
+            if top && key == "memory" {
+                let mem = self.schema.memory.clone();
+                self.object(value, &mem, "memory.", false);
+                continue;
+            }
+            match fields.iter().find(|f| &f.name == key) {
+                Some(f) => {
+                    let path = format!("{prefix}{}", f.name);
+                    if let Type::Record(r) = &f.ty {
+                        let sub = self.schema.records[*r].fields.clone();
+                        self.object(value, &sub, &format!("{path}."), false);
+                    } else {
+                        let v = self.value(value, &f.ty, &path);
+                        if let (Some(v), Some(slot)) = (v, self.schema.slot(&path)) {
+                            self.ev.slots[slot] = v;
+                        }
+                    }
+                }
+                None => {
+                    let mut names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
+                    if top {
+                        names.push("memory");
+                    }
+                    let help = did_you_mean(key, names.iter().copied());
+                    self.diags.push(
+                        Diagnostic::error("unknown-field", format!("unknown evidence field `{prefix}{key}`"))
+                            .at(self.src, kspan.start, kspan.len())
+                            .expected(format!("one of {}", names.join(", ")))
+                            .maybe_help(help),
+                    );
+                }
+            }
+        }
+    }
+
+    fn value(&mut self, node: &JNode, ty: &Type, path: &str) -> Option<Val> {
+        let want = ty.describe(self.schema);
+        let mismatch = |r: &mut Self| {
+            r.err(node.span, "evidence-type", format!("`{path}` must be a {want}, found {}", node.kind_name()), format!("a {want}"));
+            None
+        };
+        match (ty, &node.kind) {
+            (_, JKind::Null) => Some(Val::Absent),
+            (Type::Bool, JKind::Bool(b)) => Some(Val::Bool(*b)),
+            (Type::Int, JKind::Num(n)) if n.fract() == 0.0 => Some(Val::Num(*n)),
+            (Type::Prob, JKind::Num(n)) => {
+                if (0.0..=1.0).contains(n) {
+                    Some(Val::Num(*n))
+                } else {
+                    self.err(node.span, "range", format!("`{path}` = {n} is not a probability"), "a number between 0 and 1".into());
+                    None
+                }
+            }
+            (Type::Length, JKind::Num(n)) if *n < 0.0 => {
+                self.err(node.span, "range", format!("`{path}` = {n} is a negative distance"), "metres, 0 or more".into());
+                None
+            }
+            (Type::Number | Type::Length | Type::Angle, JKind::Num(n)) => Some(Val::Num(*n)),
+            (Type::Text, JKind::Str(s)) => Some(Val::Text(s.clone())),
+            (Type::Label | Type::Executor | Type::Enum(_), JKind::Str(s)) => self.symbol(node, ty, s, path).map(Val::Sym),
+            (Type::Set(elem), JKind::Arr(items)) => {
+                let mut out = vec![];
+                for it in items {
+                    match &it.kind {
+                        JKind::Str(s) => {
+                            if let Some(id) = self.symbol(it, elem, s, path) {
+                                if !out.contains(&id) {
+                                    out.push(id);
+                                }
+                            }
+                        }
+                        _ => {
+                            self.err(it.span, "evidence-type", format!("entries of `{path}` must be names, found {}", it.kind_name()), format!("a {} name", elem.describe(self.schema)));
+                        }
+                    }
+                }
+                out.sort_unstable();
+                Some(Val::Set(out))
+            }
+            (Type::Map(rec), JKind::Obj(entries)) => {
+                let fields = self.schema.records[*rec].fields.clone();
+                let mut out: Vec<AnchorEntry> = vec![];
+                for (key, kspan, v) in entries {
+                    let Some(label) = self.onto.lookup(key) else {
+                        let help = self.onto.suggest(key);
+                        self.diags.push(
+                            Diagnostic::error("unknown-label", format!("unknown label `{key}` in `{path}`"))
+                                .at(self.src, kspan.start, kspan.len())
+                                .expected("a class of the label ontology")
+                                .maybe_help(help),
+                        );
+                        continue;
+                    };
+                    let mut vals = vec![Val::Absent; fields.len()];
+                    match &v.kind {
+                        JKind::Obj(fs) => {
+                            for (fk, fspan, fv) in fs {
+                                match fields.iter().position(|f| &f.name == fk) {
+                                    Some(i) => {
+                                        let sub = format!("{path}.{key}.{fk}");
+                                        if let Some(x) = self.value(fv, &fields[i].ty, &sub) {
+                                            vals[i] = x;
+                                        }
+                                    }
+                                    None => {
+                                        let names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
+                                        let help = did_you_mean(fk, names.iter().copied());
+                                        self.diags.push(
+                                            Diagnostic::error("unknown-field", format!("unknown anchor field `{fk}`"))
+                                                .at(self.src, fspan.start, fspan.len())
+                                                .expected(format!("one of {}", names.join(", ")))
+                                                .maybe_help(help),
+                                        );
+                                    }
+                                }
+                            }
+                        }
+                        _ => {
+                            self.err(v.span, "evidence-type", format!("anchor `{key}` must be an object, found {}", v.kind_name()), "an object such as {\"visible\": true, \"distance\": 2.0}".into());
+                            continue;
+                        }
+                    }
+                    match out.iter_mut().find(|e| e.label == label) {
+                        Some(e) => e.fields = vals,
+                        None => out.push(AnchorEntry { label, fields: vals }),
+                    }
+                }
+                out.sort_by_key(|e| e.label);
+                Some(Val::Map(out))
+            }
+            _ => mismatch(self),
+        }
+    }
+
+    fn symbol(&mut self, node: &JNode, ty: &Type, s: &str, path: &str) -> Option<u32> {
+        let found = match ty {
+            Type::Label => self.onto.lookup(s),
+            Type::Executor => self.schema.executor(s).map(|i| i as u32),
+            Type::Enum(e) => self.schema.enum_variant(*e, s).map(|i| i as u32),
+            _ => None,
+        };
+        if found.is_none() {
+            let (expected, help) = match ty {
+                Type::Label => ("a class of the label ontology".to_string(), self.onto.suggest(s)),
+                Type::Executor => (
+                    "an executor declared in the schema".to_string(),
+                    did_you_mean(s, self.schema.executors.iter().map(|e| e.name.as_str())),
+                ),
+                Type::Enum(e) => {
+                    let d = &self.schema.enums[*e];
+                    (format!("one of {}", d.variants.join(", ")), did_you_mean(s, d.variants.iter().map(String::as_str)))
+                }
+                _ => ("a name".to_string(), None),
+            };
+            self.diags.push(
+                Diagnostic::error("unknown-value", format!("`{s}` is not a valid {} for `{path}`", ty.describe(self.schema)))
+                    .at(self.src, node.span.start, node.span.len())
+                    .expected(expected)
+                    .maybe_help(help),
+            );
+        }
+        found
+    }
+}
+
+/// Evidence back to JSON with names; the inverse of [`from_source`].
+pub fn to_json(ev: &Evidence, schema: &Schema, onto: &Ontology) -> Value {
+    let mut root = Map::new();
+    for (slot, v) in schema.slots.iter().zip(&ev.slots) {
+        if matches!(v, Val::Absent) {
+            continue;
+        }
+        let jv = val_json(v, &slot.ty, schema, onto);
+        let mut parts: Vec<&str> = slot.path.split('.').collect();
+        let last = parts.pop().unwrap_or("");
+        let mut cur = &mut root;
+        for p in parts {
+            cur = cur
+                .entry(p.to_string())
+                .or_insert_with(|| Value::Object(Map::new()))
+                .as_object_mut()
+                .expect("paths nest objects");
+        }
+        cur.insert(last.to_string(), jv);
+    }
+    Value::Object(root)
+}
+
+fn sym_name(s: u32, ty: &Type, schema: &Schema, onto: &Ontology) -> String {
+    match ty {
+        Type::Label => onto.name(s).to_string(),
+        Type::Executor => schema.executors.get(s as usize).map(|e| e.name.clone()).unwrap_or_default(),
+        Type::Enum(e) => schema.enums[*e].variants.get(s as usize).cloned().unwrap_or_default(),
+        _ => s.to_string(),
+    }
+}
+
+fn val_json(v: &Val, ty: &Type, schema: &Schema, onto: &Ontology) -> Value {
+    match (v, ty) {
+        (Val::Absent, _) => Value::Null,
+        (Val::Bool(b), _) => json!(b),
+        (Val::Num(n), Type::Int) => json!(*n as i64),
+        (Val::Num(n), _) => json!(n),
+        (Val::Sym(s), t) => json!(sym_name(*s, t, schema, onto)),
+        (Val::Text(t), _) => json!(t),
+        (Val::Set(items), Type::Set(elem)) => {
+            Value::Array(items.iter().map(|s| json!(sym_name(*s, elem, schema, onto))).collect())
+        }
+        (Val::Map(entries), Type::Map(rec)) => {
+            let fields = &schema.records[*rec].fields;
+            let mut m = Map::new();
+            for e in entries {
+                let mut o = Map::new();
+                for (f, fv) in fields.iter().zip(&e.fields) {
+                    if !matches!(fv, Val::Absent) {
+                        o.insert(f.name.clone(), val_json(fv, &f.ty, schema, onto));
+                    }
+                }
+                m.insert(onto.name(e.label).to_string(), Value::Object(o));
+            }
+            Value::Object(m)
+        }
+        _ => Value::Null,
+    }
+}

@@ -1,0 +1,391 @@
+//! The evidence schema: the typed fields of an evidence packet
+//! `E = <o, a, p, r, d, u, q>` plus executor status, region and the memory
+//! cues the monitor attaches. Rules and contracts are type-checked against it,
+//! and evidence JSON is validated against it.
+//!
+//! Fields are flattened into *slots* (`executor.status` is one slot) so the
+//! compiled evaluator reads evidence by index, never by name.
+
+use super::ast::*;
+use super::parse::parse_schema;
+use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use serde::Serialize;
+
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub enum Type {
+    Bool,
+    Int,
+    Number,
+    /// A number in [0, 1].
+    Prob,
+    /// Metres.
+    Length,
+    /// Degrees.
+    Angle,
+    Text,
+    /// A class of the label ontology.
+    Label,
+    /// One of the executors declared in the schema.
+    Executor,
+    Enum(usize),
+    Set(Box<Type>),
+    /// `map<label, Record>`: record index.
+    Map(usize),
+    Record(usize),
+}
+
+impl Type {
+    pub fn is_numeric(&self) -> bool {
+        matches!(self, Type::Int | Type::Number | Type::Prob | Type::Length | Type::Angle)
+    }
+
+    /// Symbolic types compare with `==`/`!=` against bare identifiers.
+    pub fn is_symbolic(&self) -> bool {
+        matches!(self, Type::Label | Type::Executor | Type::Enum(_))
+    }
+
+    pub fn describe(&self, schema: &Schema) -> String {
+        match self {
+            Type::Bool => "bool".into(),
+            Type::Int => "int".into(),
+            Type::Number => "number".into(),
+            Type::Prob => "prob".into(),
+            Type::Length => "length".into(),
+            Type::Angle => "angle".into(),
+            Type::Text => "text".into(),
+            Type::Label => "label".into(),
+            Type::Executor => "executor".into(),
+            Type::Enum(i) => schema.enums[*i].name.clone(),
+            Type::Set(t) => format!("set<{}>", t.describe(schema)),
+            Type::Map(r) => format!("map<label, {}>", schema.records[*r].name),
+            Type::Record(r) => schema.records[*r].name.clone(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct EnumDecl {
+    pub name: String,
+    pub variants: Vec<String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FieldDecl {
+    pub name: String,
+    pub ty: Type,
+    pub tag: Option<String>,
+    pub doc: Option<String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordDecl {
+    pub name: String,
+    pub fields: Vec<FieldDecl>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ExecutorDecl {
+    pub name: String,
+    pub doc: Option<String>,
+}
+
+/// One flattened, scalar-or-collection evidence value.
+#[derive(Debug, Clone, Serialize)]
+pub struct Slot {
+    /// Dotted path, e.g. `executor.status`, `memory.prefix_valid`.
+    pub path: String,
+    pub ty: Type,
+    pub tag: Option<String>,
+    pub doc: Option<String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Schema {
+    pub name: String,
+    pub version: u32,
+    pub enums: Vec<EnumDecl>,
+    pub records: Vec<RecordDecl>,
+    pub executors: Vec<ExecutorDecl>,
+    /// Top-level packet fields as declared (records not flattened).
+    pub packet: Vec<FieldDecl>,
+    pub memory: Vec<FieldDecl>,
+    pub slots: Vec<Slot>,
+}
+
+/// The packet components of the paper, `<o, a, p, r, d, u, q>`.
+pub const PACKET_TAGS: [&str; 7] = ["o", "a", "p", "r", "d", "u", "q"];
+
+impl Schema {
+    pub fn load(path: &std::path::Path) -> Result<Schema, Vec<Diagnostic>> {
+        let src = SourceFile::read(path).map_err(|d| vec![d])?;
+        Schema::from_source(&src)
+    }
+
+    pub fn from_source(src: &SourceFile) -> Result<Schema, Vec<Diagnostic>> {
+        let ast = parse_schema(src).map_err(|d| vec![d])?;
+        resolve(src, &ast)
+    }
+
+    pub fn slot(&self, path: &str) -> Option<usize> {
+        self.slots.iter().position(|s| s.path == path)
+    }
+
+    pub fn executor(&self, name: &str) -> Option<usize> {
+        self.executors.iter().position(|e| e.name == name)
+    }
+
+    pub fn enum_variant(&self, e: usize, name: &str) -> Option<usize> {
+        self.enums[e].variants.iter().position(|v| v == name)
+    }
+
+    pub fn record_field(&self, r: usize, name: &str) -> Option<usize> {
+        self.records[r].fields.iter().position(|f| f.name == name)
+    }
+
+    pub fn slot_paths(&self) -> impl Iterator<Item = &str> {
+        self.slots.iter().map(|s| s.path.as_str())
+    }
+}
+
+fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>> {
+    let mut diags = vec![];
+    let mut schema = Schema {
+        name: ast.name.text.clone(),
+        version: ast.version,
+        enums: vec![],
+        records: vec![],
+        executors: vec![],
+        packet: vec![],
+        memory: vec![],
+        slots: vec![],
+    };
+    let mut declared: Vec<(String, Span)> = vec![];
+    let mut declare = |n: &Name, diags: &mut Vec<Diagnostic>| {
+        if let Some((_, first)) = declared.iter().find(|(t, _)| *t == n.text) {
+            let (l, c) = src.line_col(first.start);
+            diags.push(
+                Diagnostic::error("duplicate", format!("`{}` is declared twice", n.text))
+                    .at(src, n.span.start, n.span.len())
+                    .expected("a new name")
+                    .help(format!("first declared at {}:{l}:{c}", src.name)),
+            );
+        } else {
+            declared.push((n.text.clone(), n.span));
+        }
+    };
+    for (n, vs) in &ast.enums {
+        declare(n, &mut diags);
+        let mut variants: Vec<String> = vec![];
+        for v in vs {
+            if variants.contains(&v.text) {
+                diags.push(
+                    Diagnostic::error("duplicate", format!("variant `{}` appears twice", v.text))
+                        .at(src, v.span.start, v.span.len())
+                        .expected("distinct variants"),
+                );
+            }
+            variants.push(v.text.clone());
+        }
+        schema.enums.push(EnumDecl {
+            name: n.text.clone(),
+            variants,
+        });
+    }
+    for (n, _) in &ast.records {
+        declare(n, &mut diags);
+        schema.records.push(RecordDecl {
+            name: n.text.clone(),
+            fields: vec![],
+        });
+    }
+    for (n, doc) in &ast.executors {
+        if schema.executors.iter().any(|e| e.name == n.text) {
+            diags.push(
+                Diagnostic::error("duplicate", format!("executor `{}` appears twice", n.text))
+                    .at(src, n.span.start, n.span.len())
+                    .expected("distinct executor names"),
+            );
+        }
+        schema.executors.push(ExecutorDecl {
+            name: n.text.clone(),
+            doc: doc.clone(),
+        });
+    }
+    // Record bodies may name records declared later, so resolve after names.
+    for (i, (_, fields)) in ast.records.iter().enumerate() {
+        let resolved = resolve_fields(src, &schema, fields, &mut diags);
+        schema.records[i].fields = resolved;
+    }
+    schema.packet = resolve_fields(src, &schema, &ast.packet, &mut diags);
+    schema.memory = resolve_fields(src, &schema, &ast.memory, &mut diags);
+    for f in &ast.packet {
+        if let Some(tag) = &f.tag {
+            if !PACKET_TAGS.contains(&tag.text.as_str()) {
+                diags.push(
+                    Diagnostic::error("unknown-tag", format!("unknown packet tag `@{}`", tag.text))
+                        .at(src, tag.span.start, tag.span.len())
+                        .expected("one of @o @a @p @r @d @u @q")
+                        .maybe_help(did_you_mean(&tag.text, PACKET_TAGS)),
+                );
+            }
+        }
+    }
+    // A record used as a field type must not contain itself.
+    for (i, r) in schema.records.iter().enumerate() {
+        if record_reaches(&schema, i, i, 0) {
+            let (n, _) = &ast.records[i];
+            diags.push(
+                Diagnostic::error("recursive-record", format!("record `{}` contains itself", r.name))
+                    .at(src, n.span.start, n.span.len())
+                    .expected("records that nest without cycles"),
+            );
+        }
+    }
+    if !diags.is_empty() {
+        return Err(diags);
+    }
+    let mut slots = vec![];
+    for f in &schema.packet {
+        flatten(&schema, &f.name, f, &mut slots);
+    }
+    for f in &schema.memory {
+        flatten(&schema, &format!("memory.{}", f.name), f, &mut slots);
+    }
+    schema.slots = slots;
+    Ok(schema)
+}
+
+fn record_reaches(schema: &Schema, from: usize, target: usize, depth: usize) -> bool {
+    if depth > schema.records.len() {
+        return true;
+    }
+    schema.records[from].fields.iter().any(|f| match &f.ty {
+        Type::Record(r) => *r == target || record_reaches(schema, *r, target, depth + 1),
+        _ => false,
+    })
+}
+
+fn flatten(schema: &Schema, path: &str, f: &FieldDecl, out: &mut Vec<Slot>) {
+    if let Type::Record(r) = &f.ty {
+        for sub in &schema.records[*r].fields {
+            flatten(schema, &format!("{path}.{}", sub.name), sub, out);
+        }
+    } else {
+        out.push(Slot {
+            path: path.to_string(),
+            ty: f.ty.clone(),
+            tag: f.tag.clone(),
+            doc: f.doc.clone(),
+        });
+    }
+}
+
+const PRIMITIVES: [&str; 9] = [
+    "bool", "int", "number", "prob", "length", "angle", "text", "label", "executor",
+];
+
+fn resolve_fields(
+    src: &SourceFile,
+    schema: &Schema,
+    fields: &[FieldAst],
+    diags: &mut Vec<Diagnostic>,
+) -> Vec<FieldDecl> {
+    let mut out: Vec<FieldDecl> = vec![];
+    for f in fields {
+        if out.iter().any(|o| o.name == f.name.text) {
+            diags.push(
+                Diagnostic::error("duplicate", format!("field `{}` is declared twice", f.name.text))
+                    .at(src, f.name.span.start, f.name.span.len())
+                    .expected("a new field name"),
+            );
+            continue;
+        }
+        let ty = match &f.ty {
+            TypeExpr::Named(n) => named_type(src, schema, n, diags),
+            TypeExpr::Set(n) => match named_type(src, schema, n, diags) {
+                Some(t @ (Type::Label | Type::Executor | Type::Enum(_))) => {
+                    Some(Type::Set(Box::new(t)))
+                }
+                Some(_) => {
+                    diags.push(
+                        Diagnostic::error("type", "sets hold labels, executors or enum values")
+                            .at(src, n.span.start, n.span.len())
+                            .expected("`set<label>`, `set<executor>` or `set<SomeEnum>`"),
+                    );
+                    None
+                }
+                None => None,
+            },
+            TypeExpr::Map(k, v) => {
+                if k.text != "label" {
+                    diags.push(
+                        Diagnostic::error("type", "maps are keyed by label")
+                            .at(src, k.span.start, k.span.len())
+                            .expected("`label`"),
+                    );
+                }
+                match named_type(src, schema, v, diags) {
+                    Some(Type::Record(r)) => Some(Type::Map(r)),
+                    Some(_) => {
+                        diags.push(
+                            Diagnostic::error("type", "map values must be records")
+                                .at(src, v.span.start, v.span.len())
+                                .expected("the name of a record declared in this schema"),
+                        );
+                        None
+                    }
+                    None => None,
+                }
+            }
+        };
+        if let Some(ty) = ty {
+            out.push(FieldDecl {
+                name: f.name.text.clone(),
+                ty,
+                tag: f.tag.as_ref().map(|t| t.text.clone()),
+                doc: f.doc.clone(),
+            });
+        }
+    }
+    out
+}
+
+fn named_type(
+    src: &SourceFile,
+    schema: &Schema,
+    n: &Name,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<Type> {
+    let t = match n.text.as_str() {
+        "bool" => Type::Bool,
+        "int" => Type::Int,
+        "number" => Type::Number,
+        "prob" => Type::Prob,
+        "length" => Type::Length,
+        "angle" => Type::Angle,
+        "text" => Type::Text,
+        "label" => Type::Label,
+        "executor" => Type::Executor,
+        other => {
+            if let Some(i) = schema.enums.iter().position(|e| e.name == other) {
+                Type::Enum(i)
+            } else if let Some(i) = schema.records.iter().position(|r| r.name == other) {
+                Type::Record(i)
+            } else {
+                let candidates = PRIMITIVES
+                    .iter()
+                    .copied()
+                    .chain(schema.enums.iter().map(|e| e.name.as_str()))
+                    .chain(schema.records.iter().map(|r| r.name.as_str()));
+                diags.push(
+                    Diagnostic::error("unknown-type", format!("unknown type `{other}`"))
+                        .at(src, n.span.start, n.span.len())
+                        .expected("a primitive type or an enum/record declared in this schema")
+                        .maybe_help(did_you_mean(other, candidates)),
+                );
+                return None;
+            }
+        }
+    };
+    Some(t)
+}

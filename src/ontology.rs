@@ -1,0 +1,228 @@
+//! The label ontology: the classes (objects, doors, rooms, landmarks) that
+//! contracts, rules, evidence and scenes may name, with their synonyms.
+//! Authored in `contracts/ontology.yaml`.
+
+use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use crate::yamlx;
+use serde::Serialize;
+use std::collections::HashMap;
+
+pub type LabelId = u32;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LabelKind {
+    Object,
+    Door,
+    Room,
+    Landmark,
+    Structure,
+}
+
+impl LabelKind {
+    const NAMES: [&'static str; 5] = ["object", "door", "room", "landmark", "structure"];
+
+    fn parse(s: &str) -> Option<LabelKind> {
+        Some(match s {
+            "object" => LabelKind::Object,
+            "door" => LabelKind::Door,
+            "room" => LabelKind::Room,
+            "landmark" => LabelKind::Landmark,
+            "structure" => LabelKind::Structure,
+            _ => return None,
+        })
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct LabelClass {
+    pub name: String,
+    pub kind: LabelKind,
+    /// Natural-language names, lower case, words separated by single spaces.
+    pub synonyms: Vec<String>,
+    /// Classes a detector may confuse this one with.
+    pub similar: Vec<String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Ontology {
+    pub classes: Vec<LabelClass>,
+    #[serde(skip)]
+    index: HashMap<String, LabelId>,
+}
+
+/// Normalises a label as written in the DSL or in text: lower case, `_` for spaces.
+pub fn normalise(s: &str) -> String {
+    s.trim()
+        .to_lowercase()
+        .split(|c: char| c.is_whitespace() || c == '-' || c == '_')
+        .filter(|w| !w.is_empty())
+        .collect::<Vec<_>>()
+        .join("_")
+}
+
+impl Ontology {
+    pub fn load(path: &std::path::Path) -> Result<Ontology, Vec<Diagnostic>> {
+        let src = SourceFile::read(path).map_err(|d| vec![d])?;
+        Ontology::from_source(&src)
+    }
+
+    pub fn from_source(src: &SourceFile) -> Result<Ontology, Vec<Diagnostic>> {
+        let root = yamlx::parse(src).map_err(|d| vec![d])?;
+        let mut diags = vec![];
+        let map = yamlx::as_map(src, &root, "the ontology").map_err(|d| vec![d])?;
+        yamlx::check_keys(src, map, &["version", "classes"], "the ontology", &mut diags);
+        let classes_node = yamlx::required(src, map, "classes", "the ontology").map_err(|d| vec![d])?;
+        let classes = yamlx::as_map(src, classes_node, "`classes`").map_err(|d| vec![d])?;
+        let mut onto = Ontology {
+            classes: vec![],
+            index: HashMap::new(),
+        };
+        let mut spans = vec![];
+        for (k, v) in classes.iter() {
+            let name = normalise(k.as_str());
+            let body = match yamlx::as_map(src, v, &format!("class `{name}`")) {
+                Ok(b) => b,
+                Err(d) => {
+                    diags.push(d);
+                    continue;
+                }
+            };
+            yamlx::check_keys(src, body, &["kind", "synonyms", "similar"], "a class", &mut diags);
+            let kind = match body.get_scalar("kind") {
+                Some(s) => match LabelKind::parse(s.as_str()) {
+                    Some(k) => k,
+                    None => {
+                        diags.push(yamlx::at(
+                            Diagnostic::error("unknown-kind", format!("unknown label kind `{}`", s.as_str()))
+                                .expected(format!("one of {}", LabelKind::NAMES.join(", ")))
+                                .maybe_help(did_you_mean(s.as_str(), LabelKind::NAMES)),
+                            src,
+                            s.span(),
+                            s.as_str().len(),
+                        ));
+                        continue;
+                    }
+                },
+                None => {
+                    diags.push(yamlx::at(
+                        Diagnostic::error("missing-key", format!("class `{name}` has no `kind`"))
+                            .expected("`kind: object|door|room|landmark|structure`"),
+                        src,
+                        k.span(),
+                        k.as_str().len(),
+                    ));
+                    continue;
+                }
+            };
+            let list = |key: &str, diags: &mut Vec<Diagnostic>| -> Vec<String> {
+                match body.get_node(key) {
+                    None => vec![],
+                    Some(n) => match yamlx::as_seq(src, n, &format!("`{key}`")) {
+                        Ok(seq) => seq
+                            .iter()
+                            .filter_map(|x| match yamlx::as_scalar(src, x, "an entry") {
+                                Ok(s) => Some(s.as_str().trim().to_lowercase()),
+                                Err(d) => {
+                                    diags.push(d);
+                                    None
+                                }
+                            })
+                            .collect(),
+                        Err(d) => {
+                            diags.push(d);
+                            vec![]
+                        }
+                    },
+                }
+            };
+            let synonyms = list("synonyms", &mut diags);
+            let similar = list("similar", &mut diags);
+            let id = onto.classes.len() as LabelId;
+            let mut keys = vec![name.clone(), normalise(&name.replace('_', " "))];
+            keys.extend(synonyms.iter().map(|s| normalise(s)));
+            for key in keys {
+                if let Some(&other) = onto.index.get(&key) {
+                    if other != id {
+                        diags.push(yamlx::at(
+                            Diagnostic::error(
+                                "ambiguous-label",
+                                format!(
+                                    "`{key}` names both `{}` and `{name}`",
+                                    onto.classes[other as usize].name
+                                ),
+                            )
+                            .expected("each name and synonym to belong to one class"),
+                            src,
+                            k.span(),
+                            k.as_str().len(),
+                        ));
+                    }
+                    continue;
+                }
+                onto.index.insert(key, id);
+            }
+            spans.push(*k.span());
+            onto.classes.push(LabelClass {
+                name,
+                kind,
+                synonyms,
+                similar,
+            });
+        }
+        for (c, span) in onto.classes.iter().zip(&spans) {
+            for s in &c.similar {
+                if onto.lookup(s).is_none() {
+                    diags.push(yamlx::at(
+                        Diagnostic::error("unknown-label", format!("`{}` lists unknown similar class `{s}`", c.name))
+                            .expected("a class of this ontology")
+                            .maybe_help(onto.suggest(s)),
+                        src,
+                        span,
+                        c.name.len(),
+                    ));
+                }
+            }
+        }
+        if diags.is_empty() {
+            Ok(onto)
+        } else {
+            Err(diags)
+        }
+    }
+
+    /// Resolves a class name or synonym (any case, spaces or underscores).
+    pub fn lookup(&self, name: &str) -> Option<LabelId> {
+        self.index.get(&normalise(name)).copied()
+    }
+
+    pub fn name(&self, id: LabelId) -> &str {
+        self.classes
+            .get(id as usize)
+            .map(|c| c.name.as_str())
+            .unwrap_or("?")
+    }
+
+    pub fn kind(&self, id: LabelId) -> Option<LabelKind> {
+        self.classes.get(id as usize).map(|c| c.kind)
+    }
+
+    pub fn len(&self) -> usize {
+        self.classes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.classes.is_empty()
+    }
+
+    /// "did you mean" over names and synonyms.
+    pub fn suggest(&self, name: &str) -> Option<String> {
+        let n = normalise(name);
+        did_you_mean(&n, self.index.keys().map(String::as_str))
+    }
+
+    /// Every known surface form (names and synonyms), for text matching.
+    pub fn surface_forms(&self) -> impl Iterator<Item = (&str, LabelId)> {
+        self.index.iter().map(|(k, v)| (k.as_str(), *v))
+    }
+}

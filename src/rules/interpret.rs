@@ -1,0 +1,217 @@
+//! Direct interpretation of a rule set: walks the parsed rule file, resolving
+//! every name at decision time against evidence as JSON. It is the reference
+//! the compiled table is tested against (same row for the same situation) and
+//! the baseline its speed is measured against. Not used on the hot path.
+
+use super::*;
+use crate::lang::ast::ExprKind;
+use crate::lang::schema::{Schema, Type};
+use crate::ontology::Ontology;
+use serde_json::Value;
+use std::collections::HashMap;
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum IVal {
+    Bool(bool),
+    Num(f64),
+    Sym(String),
+    Missing,
+}
+
+impl IVal {
+    fn truthy(&self) -> bool {
+        matches!(self, IVal::Bool(true))
+    }
+    fn num(&self) -> f64 {
+        match self {
+            IVal::Num(n) => *n,
+            _ => f64::NAN,
+        }
+    }
+}
+
+pub struct Interpreter<'a> {
+    pub rules: &'a RuleSet,
+    pub schema: &'a Schema,
+    pub onto: &'a Ontology,
+}
+
+impl<'a> Interpreter<'a> {
+    pub fn new(rules: &'a RuleSet, schema: &'a Schema, onto: &'a Ontology) -> Self {
+        Interpreter { rules, schema, onto }
+    }
+
+    /// The first row (in file order) whose conditions hold for these named factor values.
+    pub fn select(&self, values: &HashMap<String, IVal>) -> Option<usize> {
+        self.select_with(|name| values.get(name).cloned().unwrap_or(IVal::Missing))
+    }
+
+    fn select_with(&self, mut value: impl FnMut(&str) -> IVal) -> Option<usize> {
+        'rows: for (i, r) in self.rules.rows.iter().enumerate() {
+            for c in &r.conds {
+                let v = value(&c.factor);
+                let ok = match (&c.spec, &v) {
+                    (CondSpec::Is(b), v) => v.truthy() == *b,
+                    (spec, v) => spec.holds_num(v.num()),
+                };
+                if !ok {
+                    continue 'rows;
+                }
+            }
+            return Some(i);
+        }
+        None
+    }
+
+    /// A full decision: factors evaluated lazily from their syntax trees.
+    pub fn decide(&self, evidence: &Value, ctx: &HashMap<String, IVal>) -> Option<usize> {
+        let mut memo: HashMap<String, IVal> = HashMap::new();
+        self.select_with(|name| {
+            if let Some(v) = memo.get(name) {
+                return v.clone();
+            }
+            let v = match self.rules.factors.iter().find(|f| f.name == name) {
+                Some(f) => self.eval(&f.expr, evidence, ctx),
+                None => IVal::Missing,
+            };
+            memo.insert(name.to_string(), v.clone());
+            v
+        })
+    }
+
+    pub fn eval(&self, e: &Expr, ev: &Value, ctx: &HashMap<String, IVal>) -> IVal {
+        match &e.kind {
+            ExprKind::Bool(b) => IVal::Bool(*b),
+            ExprKind::Number(n) | ExprKind::Quantity(n, _) => IVal::Num(*n),
+            ExprKind::Str(s) => IVal::Sym(s.clone()),
+            ExprKind::Path(p) => {
+                let path = p.join(".");
+                if let Some(v) = ctx.get(&path) {
+                    return v.clone();
+                }
+                match self.schema.slot(&path) {
+                    Some(_) => json_val(lookup(ev, p)),
+                    // A bare identifier: a symbol, resolved in the comparison.
+                    None => IVal::Sym(path),
+                }
+            }
+            ExprKind::Not(x) => IVal::Bool(!self.eval(x, ev, ctx).truthy()),
+            ExprKind::And(xs) => IVal::Bool(xs.iter().all(|x| self.eval(x, ev, ctx).truthy())),
+            ExprKind::Or(xs) => IVal::Bool(xs.iter().any(|x| self.eval(x, ev, ctx).truthy())),
+            ExprKind::Cmp(op, a, b) => {
+                let (x, y) = (self.eval(a, ev, ctx), self.eval(b, ev, ctx));
+                IVal::Bool(match (&x, &y) {
+                    (IVal::Num(p), IVal::Num(q)) => op.holds(*p, *q),
+                    (IVal::Missing, IVal::Num(q)) => op.holds(f64::NAN, *q),
+                    (IVal::Num(p), IVal::Missing) => op.holds(*p, f64::NAN),
+                    (IVal::Bool(p), IVal::Bool(q)) => match op {
+                        CmpOp::Eq => p == q,
+                        _ => p != q,
+                    },
+                    (IVal::Sym(p), IVal::Sym(q)) => {
+                        let same = self.canonical(p) == self.canonical(q);
+                        match op {
+                            CmpOp::Eq => same,
+                            _ => !same,
+                        }
+                    }
+                    // Missing numbers compare false; a missing bool is false.
+                    (IVal::Missing, IVal::Bool(q)) | (IVal::Bool(q), IVal::Missing) => match op {
+                        CmpOp::Eq => !*q,
+                        _ => *q,
+                    },
+                    _ => false,
+                })
+            }
+            ExprKind::Call(f, _, args) => self.call(f, args, ev, ctx),
+        }
+    }
+
+    fn canonical(&self, s: &str) -> String {
+        match self.onto.lookup(s) {
+            Some(id) => self.onto.name(id).to_string(),
+            None => s.to_string(),
+        }
+    }
+
+    fn anchor<'v>(&self, ev: &'v Value, label: &str) -> Option<&'v Value> {
+        let want = self.canonical(label);
+        ev.get("anchors")?.as_object()?.iter().find(|(k, _)| self.canonical(k) == want).map(|(_, v)| v)
+    }
+
+    fn call(&self, f: &str, args: &[Expr], ev: &Value, ctx: &HashMap<String, IVal>) -> IVal {
+        let label_of = |e: &Expr| match &e.kind {
+            ExprKind::Path(p) => p.join("."),
+            _ => String::new(),
+        };
+        let in_set = |path: &[&str], label: &str| -> bool {
+            let want = self.canonical(label);
+            let mut v = ev;
+            for p in path {
+                match v.get(p) {
+                    Some(x) => v = x,
+                    None => return false,
+                }
+            }
+            v.as_array()
+                .is_some_and(|a| a.iter().any(|x| x.as_str().is_some_and(|s| self.canonical(s) == want)))
+        };
+        match f {
+            "seen" => {
+                let a = self.anchor(ev, &label_of(&args[0]));
+                IVal::Bool(a.and_then(|a| a.get("visible")).and_then(Value::as_bool).unwrap_or(false))
+            }
+            "near" => {
+                let a = self.anchor(ev, &label_of(&args[0]));
+                let r = self.eval(&args[1], ev, ctx).num();
+                let vis = a.and_then(|a| a.get("visible")).and_then(Value::as_bool).unwrap_or(false);
+                let d = a.and_then(|a| a.get("distance")).and_then(Value::as_f64);
+                IVal::Bool(vis && d.is_some_and(|d| d <= r))
+            }
+            "confidence" | "distance" | "bearing" => {
+                let absent = match f {
+                    "confidence" => 0.0,
+                    "distance" => f64::INFINITY,
+                    _ => f64::NAN,
+                };
+                match self.anchor(ev, &label_of(&args[0])) {
+                    Some(a) => IVal::Num(a.get(f).and_then(Value::as_f64).unwrap_or(absent)),
+                    None => IVal::Num(absent),
+                }
+            }
+            "discovered" => IVal::Bool(in_set(&["discoveries"], &label_of(&args[0]))),
+            "remembered" => IVal::Bool(in_set(&["memory", "remembered"], &label_of(&args[0]))),
+            "contradicted" => IVal::Bool(in_set(&["contradicted"], &label_of(&args[0]))),
+            "has" => {
+                let set = label_of(&args[0]);
+                let parts: Vec<&str> = set.split('.').collect();
+                IVal::Bool(in_set(&parts, &label_of(&args[1])))
+            }
+            _ => IVal::Missing,
+        }
+    }
+
+    /// Is this path a label/enum field (its JSON strings are symbols)?
+    pub fn is_symbolic(&self, path: &str) -> bool {
+        self.schema.slot(path).is_some_and(|i| {
+            matches!(self.schema.slots[i].ty, Type::Label | Type::Executor | Type::Enum(_))
+        })
+    }
+}
+
+fn lookup<'v>(ev: &'v Value, path: &[String]) -> Option<&'v Value> {
+    let mut v = ev;
+    for p in path {
+        v = v.get(p)?;
+    }
+    Some(v)
+}
+
+fn json_val(v: Option<&Value>) -> IVal {
+    match v {
+        Some(Value::Bool(b)) => IVal::Bool(*b),
+        Some(Value::Number(n)) => IVal::Num(n.as_f64().unwrap_or(f64::NAN)),
+        Some(Value::String(s)) => IVal::Sym(s.clone()),
+        _ => IVal::Missing,
+    }
+}

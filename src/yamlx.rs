@@ -1,0 +1,166 @@
+//! Walking YAML with source positions. Rule files and the ontology are read
+//! as marked nodes (not through a serde derive) so that every semantic error,
+//! including one inside an expression string, can name its line and column.
+
+use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use marked_yaml::types::{MarkedMappingNode, MarkedScalarNode, MarkedSequenceNode};
+use marked_yaml::{LoadError, LoaderOptions, Node, Span as YSpan};
+
+pub fn parse(src: &SourceFile) -> Result<Node, Diagnostic> {
+    let opts = LoaderOptions::default().error_on_duplicate_keys(true);
+    marked_yaml::parse_yaml_with_options(0, &src.text, opts).map_err(|e| load_error(src, e))
+}
+
+fn load_error(src: &SourceFile, e: LoadError) -> Diagnostic {
+    let (marker, msg, expected) = match &e {
+        LoadError::TopLevelMustBeMapping(m) => (Some(*m), "the top level must be a mapping".to_string(), "`key: value` pairs"),
+        LoadError::TopLevelMustBeSequence(m) => (Some(*m), "the top level must be a sequence".to_string(), "a list"),
+        LoadError::UnexpectedAnchor(m) => (Some(*m), "YAML anchors and aliases are not supported".to_string(), "plain values"),
+        LoadError::MappingKeyMustBeScalar(m) => (Some(*m), "mapping keys must be plain strings".to_string(), "a plain key"),
+        LoadError::UnexpectedTag(m) => (Some(*m), "YAML tags are not supported".to_string(), "plain values"),
+        LoadError::DuplicateKey(inner) => (
+            inner.key.span().start().copied(),
+            format!("key `{}` appears twice in one mapping", inner.key.as_str()),
+            "each key once",
+        ),
+        LoadError::ScanError(m, se) => {
+            let text = se.to_string();
+            // yaml-rust appends " at byte N line L column C" — drop it, we show our own.
+            let msg = text.split(" at byte").next().unwrap_or(&text).to_string();
+            (Some(*m), format!("invalid YAML: {msg}"), "well-formed YAML")
+        }
+    };
+    let d = Diagnostic::error("yaml", msg).expected(expected);
+    match marker {
+        Some(m) => d.at_line_col(src, m.line().max(1), m.column().max(1), 1),
+        None => d.in_file(&src.name),
+    }
+}
+
+/// Attach the start of a YAML span to a diagnostic.
+pub fn at(d: Diagnostic, src: &SourceFile, span: &YSpan, len: usize) -> Diagnostic {
+    match span.start() {
+        Some(m) => d.at_line_col(src, m.line().max(1), m.column().max(1), len),
+        None => d.in_file(&src.name),
+    }
+}
+
+pub fn node_kind(n: &Node) -> &'static str {
+    match n {
+        Node::Scalar(_) => "a scalar",
+        Node::Mapping(_) => "a mapping",
+        Node::Sequence(_) => "a list",
+    }
+}
+
+pub fn as_map<'a>(
+    src: &SourceFile,
+    n: &'a Node,
+    what: &str,
+) -> Result<&'a MarkedMappingNode, Diagnostic> {
+    n.as_mapping().ok_or_else(|| {
+        at(
+            Diagnostic::error("shape", format!("{what} must be a mapping, found {}", node_kind(n)))
+                .expected("`key: value` pairs"),
+            src,
+            n.span(),
+            1,
+        )
+    })
+}
+
+pub fn as_seq<'a>(
+    src: &SourceFile,
+    n: &'a Node,
+    what: &str,
+) -> Result<&'a MarkedSequenceNode, Diagnostic> {
+    n.as_sequence().ok_or_else(|| {
+        at(
+            Diagnostic::error("shape", format!("{what} must be a list, found {}", node_kind(n)))
+                .expected("a list of `- item` entries"),
+            src,
+            n.span(),
+            1,
+        )
+    })
+}
+
+pub fn as_scalar<'a>(
+    src: &SourceFile,
+    n: &'a Node,
+    what: &str,
+) -> Result<&'a MarkedScalarNode, Diagnostic> {
+    n.as_scalar().ok_or_else(|| {
+        at(
+            Diagnostic::error("shape", format!("{what} must be a single value, found {}", node_kind(n)))
+                .expected("a string, number or boolean"),
+            src,
+            n.span(),
+            1,
+        )
+    })
+}
+
+/// Reports keys outside `allowed`, with a suggestion.
+pub fn check_keys(
+    src: &SourceFile,
+    map: &MarkedMappingNode,
+    allowed: &[&str],
+    what: &str,
+    diags: &mut Vec<Diagnostic>,
+) {
+    for k in map.keys() {
+        if !allowed.contains(&k.as_str()) {
+            diags.push(at(
+                Diagnostic::error("unknown-key", format!("unknown key `{}` in {what}", k.as_str()))
+                    .expected(format!("one of {}", allowed.join(", ")))
+                    .maybe_help(did_you_mean(k.as_str(), allowed.iter().copied())),
+                src,
+                k.span(),
+                k.as_str().chars().count(),
+            ));
+        }
+    }
+}
+
+pub fn required<'a>(
+    src: &SourceFile,
+    map: &'a MarkedMappingNode,
+    key: &str,
+    what: &str,
+) -> Result<&'a Node, Diagnostic> {
+    map.get_node(key).ok_or_else(|| {
+        at(
+            Diagnostic::error("missing-key", format!("{what} has no `{key}`"))
+                .expected(format!("a `{key}:` entry")),
+            src,
+            map.span(),
+            1,
+        )
+    })
+}
+
+/// Byte offset in `src` where the scalar's text begins, so an expression
+/// written inside a YAML string can be parsed with file-accurate spans.
+/// Returns `None` when the scalar is not a simple one-line value (block
+/// scalars, folded lines), in which case positions fall back to the start.
+pub fn scalar_text_offset(src: &SourceFile, s: &MarkedScalarNode) -> Option<usize> {
+    let m = s.span().start()?;
+    let off = src.offset_of(m.line(), m.column());
+    let rest = src.text.get(off..)?;
+    let (skip, quote) = match rest.chars().next()? {
+        '"' => (1, Some('"')),
+        '\'' => (1, Some('\'')),
+        '|' | '>' => return None,
+        _ => (0, None),
+    };
+    let body = &rest[skip..];
+    let line_end = body.find('\n').unwrap_or(body.len());
+    let line = &body[..line_end];
+    // Only trust the offset if the value really is on this line verbatim.
+    let matches = match quote {
+        Some(q) => line.starts_with(s.as_str()) && line[s.as_str().len()..].starts_with(q),
+        None => line.starts_with(s.as_str()),
+    };
+    matches.then_some(off + skip)
+}
