@@ -346,7 +346,9 @@ impl Engine {
 }
 
 fn num_json(x: f64) -> serde_json::Value {
-    if x.is_finite() {
+    if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e15 {
+        serde_json::json!(x as i64)
+    } else if x.is_finite() {
         serde_json::json!(x)
     } else if x.is_nan() {
         serde_json::Value::Null

@@ -273,7 +273,12 @@ pub fn did_you_mean<'a, I>(word: &str, candidates: I) -> Option<String>
 where
     I: IntoIterator<Item = &'a str>,
 {
-    let limit = (word.chars().count() / 3).max(1) + 1;
+    let n = word.chars().count();
+    if n <= 2 {
+        // Every short word is one edit from every other: no useful hint.
+        return None;
+    }
+    let limit = (n / 3).max(1) + 1;
     candidates
         .into_iter()
         .map(|c| (edit_distance(word, c), c))

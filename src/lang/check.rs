@@ -157,7 +157,7 @@ impl<'a> Scope<'a> {
                 None => {
                     let decl = &self.schema.enums[*en];
                     Err(self
-                        .err(src, e.span, "unknown-variant", format!("`{name}` is not a {}", decl.name))
+                        .err(src, e.span, "unknown-variant", format!("`{name}` is not a variant of {}", decl.name))
                         .expected(format!("one of {}", decl.variants.join(", ")))
                         .maybe_help(did_you_mean(&name, decl.variants.iter().map(String::as_str))))
                 }

@@ -155,7 +155,15 @@ impl DecisionTable {
     }
 }
 
+/// Compiles and runs every static check; the table is `None` on any error.
 pub fn compile(rules: &RuleSet, schema: &Schema, onto: &Ontology) -> Compiled {
+    compile_with(rules, schema, onto, true)
+}
+
+/// With `analyse: false` the coverage checks (unreachable, uncovered,
+/// overlap) are skipped, so a table with shadowed rows still compiles; the
+/// reference tests use this to compare semantics on arbitrary tables.
+pub fn compile_with(rules: &RuleSet, schema: &Schema, onto: &Ontology, analyse_table: bool) -> Compiled {
     let mut diags = vec![];
     let scope = Scope { schema, ontology: onto, allow_context: true };
     let mut factors = vec![];
@@ -208,8 +216,8 @@ pub fn compile(rules: &RuleSet, schema: &Schema, onto: &Ontology) -> Compiled {
                         Diagnostic::error("unknown-factor", format!("row `{}` tests unknown factor `{}`", r.id, c.factor))
                             .expected("a factor defined under `factors:`")
                             .maybe_help(did_you_mean(&c.factor, names)),
-                        Pos { column: 1, ..c.pos },
-                        1,
+                        c.key_pos,
+                        c.factor.chars().count(),
                     ));
                 }
                 continue;
@@ -221,7 +229,7 @@ pub fn compile(rules: &RuleSet, schema: &Schema, onto: &Ontology) -> Compiled {
                         Diagnostic::error("type", format!("`{}` is a bool factor; a threshold cannot apply", c.factor))
                             .expected("`true`, `false` or `-`"),
                         c.pos,
-                        1,
+                        c.len,
                     ));
                     ok = false;
                     continue;
@@ -231,7 +239,7 @@ pub fn compile(rules: &RuleSet, schema: &Schema, onto: &Ontology) -> Compiled {
                         Diagnostic::error("type", format!("`{}` is a {} factor; it needs a threshold", c.factor, f.ty))
                             .expected("a threshold such as `< 0.35` or `-`"),
                         c.pos,
-                        1,
+                        c.len,
                     ));
                     ok = false;
                     continue;
@@ -351,7 +359,9 @@ pub fn compile(rules: &RuleSet, schema: &Schema, onto: &Ontology) -> Compiled {
     if diags.iter().any(Diagnostic::is_error) {
         return Compiled { table: None, diagnostics: diags };
     }
-    analyse(rules, &table, &mut diags);
+    if analyse_table {
+        analyse(rules, &table, &mut diags);
+    }
     if table.atoms.len() <= DENSE_ATOMS {
         let n = 1usize << table.atoms.len();
         let mut dense = vec![NO_ROW; n];
@@ -408,7 +418,7 @@ fn factor_cases(table: &DecisionTable) -> Vec<Vec<(u64, String)>> {
                     if bit == 0 {
                         vec![(0, format!("{}=any", f.name))]
                     } else {
-                        vec![(0, format!("{}=false", f.name)), (bit, format!("{}=true", f.name))]
+                        vec![(0, format!("{} = false", f.name)), (bit, format!("{} = true", f.name))]
                     }
                 }
                 FactorKind::Num => {
@@ -421,27 +431,30 @@ fn factor_cases(table: &DecisionTable) -> Vec<Vec<(u64, String)>> {
                         .collect();
                     ts.sort_by(f64::total_cmp);
                     ts.dedup();
-                    let mut points = vec![];
+                    // One representative point per interval, labelled as the interval.
+                    let name = &f.name;
+                    let n = |x: f64| crate::lang::ast::fmt_num(x);
+                    let mut points: Vec<(f64, String)> = vec![];
                     match (ts.first(), ts.last()) {
                         (Some(&lo), Some(&hi)) => {
-                            points.push(lo - 1.0);
+                            points.push((lo - 1.0, format!("{name} < {}", n(lo))));
                             for w in ts.windows(2) {
-                                points.push(w[0]);
-                                points.push((w[0] + w[1]) / 2.0);
+                                points.push((w[0], format!("{name} = {}", n(w[0]))));
+                                points.push(((w[0] + w[1]) / 2.0, format!("{} < {name} < {}", n(w[0]), n(w[1]))));
                             }
-                            points.push(hi);
-                            points.push(hi + 1.0);
+                            points.push((hi, format!("{name} = {}", n(hi))));
+                            points.push((hi + 1.0, format!("{name} > {}", n(hi))));
                         }
-                        _ => points.push(0.0),
+                        _ => points.push((0.0, format!("{name}=any"))),
                     }
                     points
                         .into_iter()
-                        .map(|x| {
+                        .map(|(x, label)| {
                             let bits = mine
                                 .iter()
                                 .filter(|(_, a)| a.spec.holds_num(x))
                                 .fold(0u64, |b, (i, _)| b | (1u64 << i));
-                            (bits, format!("{}={}", f.name, crate::lang::ast::fmt_num(x)))
+                            (bits, label)
                         })
                         .collect()
                 }

@@ -77,7 +77,12 @@ impl CondSpec {
 pub struct RowCond {
     pub factor: String,
     pub spec: CondSpec,
+    /// Position of the condition's value.
     pub pos: Pos,
+    /// Its length in characters, for the caret.
+    pub len: usize,
+    /// Position of the factor name (the key).
+    pub key_pos: Pos,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -430,7 +435,16 @@ fn load_row(
                     continue;
                 }
             };
-            conds.push(RowCond { factor: fk.as_str().to_string(), spec, pos: cpos });
+            let len = yamlx::scalar_text_offset(src, s).map(|_| s.as_str().chars().count()).unwrap_or(1);
+            let quoted = src.text[src.offset_of(cpos.line, cpos.column)..].starts_with(['"', '\'']);
+            let cpos = if quoted { Pos { column: cpos.column + 1, ..cpos } } else { cpos };
+            conds.push(RowCond {
+                factor: fk.as_str().to_string(),
+                spec,
+                pos: cpos,
+                len,
+                key_pos: pos_of(fk.span(), fi),
+            });
         }
     }
     let upd = yamlx::required(src, m, "update", &format!("row `{id}`"))?;
