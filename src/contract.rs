@@ -22,7 +22,8 @@ pub enum StageStatus {
 }
 
 impl StageStatus {
-    pub const NAMES: [&'static str; 6] = ["pending", "active", "done", "partial", "repaired", "failed"];
+    pub const NAMES: [&'static str; 6] =
+        ["pending", "active", "done", "partial", "repaired", "failed"];
 
     pub fn parse(s: &str) -> Option<StageStatus> {
         Some(match s {
@@ -48,7 +49,8 @@ impl StageStatus {
 
 /// Stage actions the instantiator emits and executors understand.
 pub const ACTIONS: [&str; 11] = [
-    "exit", "enter", "go_to", "pass", "follow", "turn", "search", "approach", "stop", "wait", "cross",
+    "exit", "enter", "go_to", "pass", "follow", "turn", "search", "approach", "stop", "wait",
+    "cross",
 ];
 
 /// A checked condition: its source text (for boards and traces) and compiled form.
@@ -105,40 +107,61 @@ pub struct Workflow {
 }
 
 impl Workflow {
-    pub fn load(path: &std::path::Path, schema: &Schema, onto: &Ontology) -> Result<Workflow, Vec<Diagnostic>> {
+    pub fn load(
+        path: &std::path::Path,
+        schema: &Schema,
+        onto: &Ontology,
+    ) -> Result<Workflow, Vec<Diagnostic>> {
         let src = SourceFile::read(path).map_err(|d| vec![d])?;
         Workflow::from_source(&src, schema, onto)
     }
 
-    pub fn from_source(src: &SourceFile, schema: &Schema, onto: &Ontology) -> Result<Workflow, Vec<Diagnostic>> {
+    pub fn from_source(
+        src: &SourceFile,
+        schema: &Schema,
+        onto: &Ontology,
+    ) -> Result<Workflow, Vec<Diagnostic>> {
         let ast = parse_workflow(src).map_err(|d| vec![d])?;
-        let scope = Scope { schema, ontology: onto, allow_context: false };
+        let scope = Scope {
+            schema,
+            ontology: onto,
+            allow_context: false,
+        };
         let mut diags = vec![];
         let mut stages: Vec<Stage> = vec![];
         let mut ids: Vec<&Name> = vec![];
         if ast.stages.is_empty() {
             diags.push(
-                Diagnostic::error("empty-workflow", format!("workflow `{}` has no stages", ast.name.text))
-                    .at(src, ast.name.span.start, ast.name.span.len())
-                    .expected("at least one `stage NAME { ... }`"),
+                Diagnostic::error(
+                    "empty-workflow",
+                    format!("workflow `{}` has no stages", ast.name.text),
+                )
+                .at(src, ast.name.span.start, ast.name.span.len())
+                .expected("at least one `stage NAME { ... }`"),
             );
         }
         for (i, st) in ast.stages.iter().enumerate() {
             if let Some(prev) = ids.iter().find(|n| n.text == st.id.text) {
                 let (l, c) = src.line_col(prev.span.start);
                 diags.push(
-                    Diagnostic::error("duplicate", format!("stage `{}` is declared twice", st.id.text))
-                        .at(src, st.id.span.start, st.id.span.len())
-                        .expected("a unique stage id")
-                        .help(format!("first declared at {}:{l}:{c}", src.name)),
+                    Diagnostic::error(
+                        "duplicate",
+                        format!("stage `{}` is declared twice", st.id.text),
+                    )
+                    .at(src, st.id.span.start, st.id.span.len())
+                    .expected("a unique stage id")
+                    .help(format!("first declared at {}:{l}:{c}", src.name)),
                 );
             }
             ids.push(&st.id);
             if st.terminal && i + 1 != ast.stages.len() {
                 diags.push(
-                    Diagnostic::error("terminal-not-last", format!("terminal stage `{}` is not the last stage", st.id.text))
-                        .at(src, st.span.start, "terminal".len())
-                        .expected("the terminal (stop) stage at the end of the workflow"),
+                    Diagnostic::error(
+                        "terminal-not-last",
+                        format!("terminal stage `{}` is not the last stage", st.id.text),
+                    )
+                    .at(src, st.span.start, "terminal".len())
+                    .expected("the terminal (stop) stage at the end of the workflow"),
                 );
             }
             if let Some(s) = check_stage(src, &scope, st, ast.instruction.as_deref(), &mut diags) {
@@ -154,13 +177,25 @@ impl Workflow {
                 );
             }
         }
-        let active: Vec<&Stage> = stages.iter().filter(|s| s.status == StageStatus::Active).collect();
+        let active: Vec<&Stage> = stages
+            .iter()
+            .filter(|s| s.status == StageStatus::Active)
+            .collect();
         if active.len() > 1 {
-            let st = &ast.stages[stages.iter().position(|s| s.id == active[1].id).unwrap_or(0)];
+            let st = &ast.stages[stages
+                .iter()
+                .position(|s| s.id == active[1].id)
+                .unwrap_or(0)];
             diags.push(
-                Diagnostic::error("two-active", format!("stages `{}` and `{}` are both active", active[0].id, active[1].id))
-                    .at(src, st.span.start, st.id.span.end - st.span.start)
-                    .expected("at most one active stage"),
+                Diagnostic::error(
+                    "two-active",
+                    format!(
+                        "stages `{}` and `{}` are both active",
+                        active[0].id, active[1].id
+                    ),
+                )
+                .at(src, st.span.start, st.id.span.end - st.span.start)
+                .expected("at most one active stage"),
             );
         }
         if !diags.is_empty() {
@@ -172,7 +207,11 @@ impl Workflow {
             stages,
         };
         if !wf.stages.iter().any(|s| s.status == StageStatus::Active) {
-            if let Some(s) = wf.stages.iter_mut().find(|s| s.status == StageStatus::Pending) {
+            if let Some(s) = wf
+                .stages
+                .iter_mut()
+                .find(|s| s.status == StageStatus::Pending)
+            {
                 s.status = StageStatus::Active;
             }
         }
@@ -181,7 +220,9 @@ impl Workflow {
 
     /// Index of the active stage, if the workflow is not finished.
     pub fn active(&self) -> Option<usize> {
-        self.stages.iter().position(|s| s.status == StageStatus::Active)
+        self.stages
+            .iter()
+            .position(|s| s.status == StageStatus::Active)
     }
 }
 
@@ -195,9 +236,12 @@ fn check_stage(
     let before = diags.len();
     for d in &st.duplicates {
         diags.push(
-            Diagnostic::error("duplicate", format!("`{}` is given twice in stage `{}`", d.text, st.id.text))
-                .at(src, d.span.start, d.text.len())
-                .expected("each clause once"),
+            Diagnostic::error(
+                "duplicate",
+                format!("`{}` is given twice in stage `{}`", d.text, st.id.text),
+            )
+            .at(src, d.span.start, d.text.len())
+            .expected("each clause once"),
         );
     }
     let mut cond = |e: &Option<Expr>| -> Option<Condition> {
@@ -215,16 +259,22 @@ fn check_stage(
     let refine = cond(&st.refine);
     if st.handoff.is_none() {
         diags.push(
-            Diagnostic::error("missing-clause", format!("stage `{}` has no handoff condition", st.id.text))
-                .at(src, st.id.span.start, st.id.span.len())
-                .expected("`handoff <condition>;`"),
+            Diagnostic::error(
+                "missing-clause",
+                format!("stage `{}` has no handoff condition", st.id.text),
+            )
+            .at(src, st.id.span.start, st.id.span.len())
+            .expected("`handoff <condition>;`"),
         );
     }
     if st.carriers.is_empty() {
         diags.push(
-            Diagnostic::error("missing-clause", format!("stage `{}` names no carriers", st.id.text))
-                .at(src, st.id.span.start, st.id.span.len())
-                .expected("`carriers route_nav, local_search`"),
+            Diagnostic::error(
+                "missing-clause",
+                format!("stage `{}` names no carriers", st.id.text),
+            )
+            .at(src, st.id.span.start, st.id.span.len())
+            .expected("`carriers route_nav, local_search`"),
         );
     }
     let mut carriers = vec![];
@@ -240,7 +290,10 @@ fn check_stage(
                 Diagnostic::error("unknown-executor", format!("unknown executor `{}`", c.text))
                     .at(src, c.span.start, c.span.len())
                     .expected("an executor declared in the evidence schema")
-                    .maybe_help(did_you_mean(&c.text, scope.schema.executors.iter().map(|e| e.name.as_str()))),
+                    .maybe_help(did_you_mean(
+                        &c.text,
+                        scope.schema.executors.iter().map(|e| e.name.as_str()),
+                    )),
             ),
         }
     }
@@ -250,10 +303,13 @@ fn check_stage(
             Some(s) => s,
             None => {
                 diags.push(
-                    Diagnostic::error("unknown-status", format!("unknown stage status `{}`", n.text))
-                        .at(src, n.span.start, n.span.len())
-                        .expected(format!("one of {}", StageStatus::NAMES.join(", ")))
-                        .maybe_help(did_you_mean(&n.text, StageStatus::NAMES)),
+                    Diagnostic::error(
+                        "unknown-status",
+                        format!("unknown stage status `{}`", n.text),
+                    )
+                    .at(src, n.span.start, n.span.len())
+                    .expected(format!("one of {}", StageStatus::NAMES.join(", ")))
+                    .maybe_help(did_you_mean(&n.text, StageStatus::NAMES)),
                 );
                 StageStatus::Pending
             }
@@ -288,7 +344,8 @@ fn check_stage(
         None => None,
         Some((a, b, sp)) => {
             let len = instruction.map(str::len);
-            let ok = a <= b && len.is_none_or(|l| *b <= l)
+            let ok = a <= b
+                && len.is_none_or(|l| *b <= l)
                 && instruction.is_none_or(|t| t.is_char_boundary(*a) && t.is_char_boundary(*b));
             if !ok {
                 diags.push(
@@ -305,7 +362,10 @@ fn check_stage(
     }
     Some(Stage {
         id: st.id.text.clone(),
-        goal: st.goal.clone().unwrap_or_else(|| st.id.text.replace('_', " ")),
+        goal: st
+            .goal
+            .clone()
+            .unwrap_or_else(|| st.id.text.replace('_', " ")),
         action: st.action.as_ref().map(|a| a.text.clone()),
         target,
         span,

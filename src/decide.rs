@@ -28,15 +28,30 @@ pub struct Engine {
 pub enum Update {
     Continue,
     /// Sharpen the active stage's requirement; `fields` are what it reads.
-    Refine { stage: usize, fields: Vec<String> },
+    Refine {
+        stage: usize,
+        fields: Vec<String>,
+    },
     /// Same stage, new carrier.
-    Transfer { stage: usize, from: Option<u32>, to: u32 },
+    Transfer {
+        stage: usize,
+        from: Option<u32>,
+        to: u32,
+    },
     /// Activate `to`; stages `from..to` are closed.
-    Promote { from: usize, to: usize },
+    Promote {
+        from: usize,
+        to: usize,
+    },
     /// Rewrite stages `from..` (the prefix before `from` is kept).
-    Repair { from: usize, scope: RepairScope },
+    Repair {
+        from: usize,
+        scope: RepairScope,
+    },
     /// The terminal stage is accepted: stop.
-    Complete { stage: usize },
+    Complete {
+        stage: usize,
+    },
 }
 
 impl Update {
@@ -91,14 +106,24 @@ pub struct Explained {
 }
 
 impl Engine {
-    pub fn new(schema: Schema, ontology: Ontology, rules: &RuleSet) -> Result<Engine, Vec<Diagnostic>> {
+    pub fn new(
+        schema: Schema,
+        ontology: Ontology,
+        rules: &RuleSet,
+    ) -> Result<Engine, Vec<Diagnostic>> {
         let compiled = compile(rules, &schema, &ontology);
         match compiled.table {
             Some(table) => {
                 let executor_slot = schema
                     .slot("executor.kind")
                     .filter(|&i| schema.slots[i].ty == Type::Executor);
-                Ok(Engine { schema, ontology, table, warnings: compiled.diagnostics, executor_slot })
+                Ok(Engine {
+                    schema,
+                    ontology,
+                    table,
+                    warnings: compiled.diagnostics,
+                    executor_slot,
+                })
             }
             None => Err(compiled.diagnostics),
         }
@@ -108,7 +133,9 @@ impl Engine {
     pub fn load_defaults(root: &Path, rules: Option<&Path>) -> Result<Engine, Vec<Diagnostic>> {
         let schema = Schema::load(&root.join("grammar/evidence.cfs"))?;
         let onto = Ontology::load(&root.join("contracts/ontology.yaml"))?;
-        let rules_path = rules.map(Path::to_path_buf).unwrap_or_else(|| root.join("rules/default.yaml"));
+        let rules_path = rules
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| root.join("rules/default.yaml"));
         let rs = RuleSet::load(&rules_path)?;
         Engine::new(schema, onto, &rs)
     }
@@ -137,18 +164,33 @@ impl Engine {
         let exec = self.current_executor(ev);
         let mut down_expected = false;
         let mut down_handoff = false;
-        for later in wf.stages[k + 1..].iter().filter(|s| s.status == StageStatus::Pending) {
-            down_expected |= later.expected.as_ref().is_some_and(|e| e.ir.eval_bool(ev, &cx));
+        for later in wf.stages[k + 1..]
+            .iter()
+            .filter(|s| s.status == StageStatus::Pending)
+        {
+            down_expected |= later
+                .expected
+                .as_ref()
+                .is_some_and(|e| e.ir.eval_bool(ev, &cx));
             down_handoff |= later.handoff.ir.eval_bool(ev, &cx);
         }
-        cx.set_bool(CtxVar::ActiveHandoff, handoff && (!st.refined || refinement));
+        cx.set_bool(
+            CtxVar::ActiveHandoff,
+            handoff && (!st.refined || refinement),
+        );
         cx.set_bool(CtxVar::ActiveExpected, expected);
         cx.set_bool(CtxVar::ActiveRefinement, refinement);
         cx.set_bool(CtxVar::ActiveRefined, st.refined);
         cx.set_bool(CtxVar::ActiveCanRefine, st.refine.is_some() && !st.refined);
         cx.set_bool(CtxVar::ActiveTerminal, st.terminal);
-        cx.set_bool(CtxVar::ActiveCarrierOk, exec.is_some_and(|e| st.carriers.contains(&e)));
-        cx.set_bool(CtxVar::ActiveHasAlternative, st.carriers.iter().any(|c| Some(*c) != exec));
+        cx.set_bool(
+            CtxVar::ActiveCarrierOk,
+            exec.is_some_and(|e| st.carriers.contains(&e)),
+        );
+        cx.set_bool(
+            CtxVar::ActiveHasAlternative,
+            st.carriers.iter().any(|c| Some(*c) != exec),
+        );
         cx.set_bool(CtxVar::DownstreamExpected, down_expected);
         cx.set_bool(CtxVar::DownstreamHandoff, down_handoff);
         cx.set_num(CtxVar::ActiveIndex, k as f64);
@@ -160,11 +202,21 @@ impl Engine {
     pub fn decide(&self, wf: &Workflow, ev: &Evidence) -> Decision {
         let mut fv = FactorValues::default();
         let (row, update, context) = self.decide_into(wf, ev, &mut fv);
-        Decision { row, update, context, factors: fv }
+        Decision {
+            row,
+            update,
+            context,
+            factors: fv,
+        }
     }
 
     /// Allocation-light form of [`Engine::decide`] reusing `fv`.
-    pub fn decide_into(&self, wf: &Workflow, ev: &Evidence, fv: &mut FactorValues) -> (Option<usize>, Update, Context) {
+    pub fn decide_into(
+        &self,
+        wf: &Workflow,
+        ev: &Evidence,
+        fv: &mut FactorValues,
+    ) -> (Option<usize>, Update, Context) {
         let cx = self.context(wf, ev);
         self.table.factor_values_into(ev, &cx, fv);
         let row = self.table.select(fv);
@@ -186,7 +238,10 @@ impl Engine {
         match spec {
             UpdateSpec::Continue => Update::Continue,
             UpdateSpec::Refine => match &st.refine {
-                Some(r) if !st.refined => Update::Refine { stage: k, fields: r.mentions.clone() },
+                Some(r) if !st.refined => Update::Refine {
+                    stage: k,
+                    fields: r.mentions.clone(),
+                },
                 _ => Update::Continue,
             },
             UpdateSpec::Transfer => {
@@ -211,36 +266,55 @@ impl Engine {
                 };
                 match to {
                     Some(to) => Update::Promote { from: k, to },
-                    None if st.terminal && matches!(target, PromoteTarget::Next) => Update::Complete { stage: k },
+                    None if st.terminal && matches!(target, PromoteTarget::Next) => {
+                        Update::Complete { stage: k }
+                    }
                     None => Update::Continue,
                 }
             }
             UpdateSpec::Repair { scope } => match scope {
-                RepairScope::Suffix => Update::Repair { from: k, scope: *scope },
-                RepairScope::Global => Update::Repair { from: 0, scope: *scope },
+                RepairScope::Suffix => Update::Repair {
+                    from: k,
+                    scope: *scope,
+                },
+                RepairScope::Global => Update::Repair {
+                    from: 0,
+                    scope: *scope,
+                },
             },
             UpdateSpec::Complete => Update::Complete { stage: k },
         }
     }
 
     pub fn executor_name(&self, e: u32) -> &str {
-        self.schema.executors.get(e as usize).map(|x| x.name.as_str()).unwrap_or("?")
+        self.schema
+            .executors
+            .get(e as usize)
+            .map(|x| x.name.as_str())
+            .unwrap_or("?")
     }
 
     pub fn update_text(&self, u: &Update, wf: &Workflow) -> String {
         let sid = |i: usize| wf.stages.get(i).map(|s| s.id.as_str()).unwrap_or("?");
         match u {
             Update::Continue => "continue".into(),
-            Update::Refine { stage, fields } => format!("refine {} (sharpen: {})", sid(*stage), fields.join(", ")),
+            Update::Refine { stage, fields } => {
+                format!("refine {} (sharpen: {})", sid(*stage), fields.join(", "))
+            }
             Update::Transfer { stage, from, to } => format!(
                 "transfer {} from {} to {}",
                 sid(*stage),
-                from.map(|f| self.executor_name(f).to_string()).unwrap_or_else(|| "none".into()),
+                from.map(|f| self.executor_name(f).to_string())
+                    .unwrap_or_else(|| "none".into()),
                 self.executor_name(*to)
             ),
             Update::Promote { from, to } => format!("promote {} -> {}", sid(*from), sid(*to)),
             Update::Repair { from, scope } => match scope {
-                RepairScope::Suffix => format!("repair suffix from {} (keep {} stage(s) of prefix)", sid(*from), from),
+                RepairScope::Suffix => format!(
+                    "repair suffix from {} (keep {} stage(s) of prefix)",
+                    sid(*from),
+                    from
+                ),
                 RepairScope::Global => "repair whole workflow".into(),
             },
             Update::Complete { stage } => format!("complete {} (stop)", sid(*stage)),
@@ -280,7 +354,11 @@ impl Engine {
             .filter(|_| !self.table.rows.is_empty())
             .map(|r| {
                 let failed = self.table.failed_conditions(r, fv);
-                RowTrial { row: self.table.rows[r].id.clone(), matched: failed.is_empty(), failed }
+                RowTrial {
+                    row: self.table.rows[r].id.clone(),
+                    matched: failed.is_empty(),
+                    failed,
+                }
             })
             .collect();
         let explanation = match d.row {
@@ -289,7 +367,9 @@ impl Engine {
         };
         Explained {
             active: wf.active().map(|k| wf.stages[k].id.clone()),
-            executor: self.current_executor(ev).map(|e| self.executor_name(e).to_string()),
+            executor: self
+                .current_executor(ev)
+                .map(|e| self.executor_name(e).to_string()),
             context,
             factors,
             rows_tried,
@@ -312,10 +392,17 @@ impl Engine {
                 return out;
             };
             let name = &after[..close];
-            let sid = |i: usize| wf.stages.get(i).map(|s| s.id.clone()).unwrap_or_else(|| "-".into());
+            let sid = |i: usize| {
+                wf.stages
+                    .get(i)
+                    .map(|s| s.id.clone())
+                    .unwrap_or_else(|| "-".into())
+            };
             let v = match name {
                 "active" => active.map(sid).unwrap_or_else(|| "-".into()),
-                "goal" => active.map(|k| wf.stages[k].goal.clone()).unwrap_or_else(|| "-".into()),
+                "goal" => active
+                    .map(|k| wf.stages[k].goal.clone())
+                    .unwrap_or_else(|| "-".into()),
                 "executor" => self
                     .current_executor(ev)
                     .map(|e| self.executor_name(e).to_string())
@@ -331,7 +418,9 @@ impl Engine {
                 },
                 f => match self.table.factor(f) {
                     Some(i) => match self.factor_json(&d.factors, i) {
-                        serde_json::Value::Number(n) => crate::lang::ast::fmt_num(n.as_f64().unwrap_or(0.0)),
+                        serde_json::Value::Number(n) => {
+                            crate::lang::ast::fmt_num(n.as_f64().unwrap_or(0.0))
+                        }
                         other => other.to_string(),
                     },
                     None => format!("{{{f}}}"),

@@ -137,7 +137,14 @@ impl fmt::Display for Diagnostic {
             let gutter = loc.line.to_string().len();
             let pad = " ".repeat(gutter);
             writeln!(f, "{pad}--> {}:{}:{}", loc.file, loc.line, loc.column)?;
-            if let Some(text) = &self.source_line {
+            if let Some(full) = &self.source_line {
+                // Quote a window of very long lines around the column.
+                let (text, column) = window(full, loc.column);
+                let loc = &Location {
+                    column,
+                    ..loc.clone()
+                };
+                let text = &text;
                 writeln!(f, "{pad} |")?;
                 writeln!(f, "{} | {}", loc.line, text)?;
                 let lead: String = text
@@ -167,6 +174,25 @@ impl fmt::Display for Diagnostic {
         }
         Ok(())
     }
+}
+
+const MAX_QUOTE: usize = 120;
+
+fn window(line: &str, column: usize) -> (String, usize) {
+    let n = line.chars().count();
+    if n <= MAX_QUOTE {
+        return (line.to_string(), column);
+    }
+    let start = column
+        .saturating_sub(MAX_QUOTE / 2)
+        .min(n.saturating_sub(MAX_QUOTE));
+    let body: String = line.chars().skip(start).take(MAX_QUOTE).collect();
+    let prefix = if start > 0 { "…" } else { "" };
+    let suffix = if start + MAX_QUOTE < n { "…" } else { "" };
+    (
+        format!("{prefix}{body}{suffix}"),
+        column - start + prefix.chars().count(),
+    )
 }
 
 /// A loaded source file, kept so diagnostics can quote it.
@@ -202,7 +228,10 @@ impl SourceFile {
         let text = String::from_utf8(bytes).map_err(|e| {
             Diagnostic::error("encoding", format!("`{name}` is not valid UTF-8"))
                 .in_file(&name)
-                .expected(format!("UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()))
+                .expected(format!(
+                    "UTF-8 text (invalid byte at offset {})",
+                    e.utf8_error().valid_up_to()
+                ))
         })?;
         Ok(SourceFile::new(name, text))
     }
@@ -313,7 +342,10 @@ mod tests {
 
     #[test]
     fn suggestions_are_close_matches_only() {
-        assert_eq!(did_you_mean("snk", ["sink", "bed"]).as_deref(), Some("did you mean `sink`?"));
+        assert_eq!(
+            did_you_mean("snk", ["sink", "bed"]).as_deref(),
+            Some("did you mean `sink`?")
+        );
         assert_eq!(did_you_mean("zzzzzz", ["sink", "bed"]), None);
     }
 }

@@ -8,18 +8,37 @@ use crate::lang::schema::{FieldDecl, Schema, Type};
 use crate::ontology::Ontology;
 use serde_json::{json, Map, Value};
 
-pub fn read(path: &std::path::Path, schema: &Schema, onto: &Ontology) -> Result<Evidence, Vec<Diagnostic>> {
+pub fn read(
+    path: &std::path::Path,
+    schema: &Schema,
+    onto: &Ontology,
+) -> Result<Evidence, Vec<Diagnostic>> {
     let src = SourceFile::read(path).map_err(|d| vec![d])?;
     from_source(&src, schema, onto)
 }
 
-pub fn from_source(src: &SourceFile, schema: &Schema, onto: &Ontology) -> Result<Evidence, Vec<Diagnostic>> {
+pub fn from_source(
+    src: &SourceFile,
+    schema: &Schema,
+    onto: &Ontology,
+) -> Result<Evidence, Vec<Diagnostic>> {
     let root = json::parse(src).map_err(|d| vec![d])?;
     from_node(src, &root, schema, onto)
 }
 
-pub fn from_node(src: &SourceFile, root: &JNode, schema: &Schema, onto: &Ontology) -> Result<Evidence, Vec<Diagnostic>> {
-    let mut r = Reader { src, schema, onto, diags: vec![], ev: Evidence::empty(schema.slots.len()) };
+pub fn from_node(
+    src: &SourceFile,
+    root: &JNode,
+    schema: &Schema,
+    onto: &Ontology,
+) -> Result<Evidence, Vec<Diagnostic>> {
+    let mut r = Reader {
+        src,
+        schema,
+        onto,
+        diags: vec![],
+        ev: Evidence::empty(schema.slots.len()),
+    };
     r.object(root, &schema.packet, "", true);
     if r.diags.is_empty() {
         Ok(r.ev)
@@ -37,7 +56,13 @@ struct Reader<'a> {
 }
 
 impl Reader<'_> {
-    fn err(&mut self, node_span: crate::lang::ast::Span, code: &'static str, msg: String, expected: String) {
+    fn err(
+        &mut self,
+        node_span: crate::lang::ast::Span,
+        code: &'static str,
+        msg: String,
+        expected: String,
+    ) {
         self.diags.push(
             Diagnostic::error(code, msg)
                 .at(self.src, node_span.start, node_span.len().min(40))
@@ -47,8 +72,17 @@ impl Reader<'_> {
 
     fn object(&mut self, node: &JNode, fields: &[FieldDecl], prefix: &str, top: bool) {
         let JKind::Obj(entries) = &node.kind else {
-            let what = if top { "an evidence packet" } else { "a record" };
-            self.err(node.span, "evidence", format!("expected {what}, found {}", node.kind_name()), "a JSON object".into());
+            let what = if top {
+                "an evidence packet"
+            } else {
+                "a record"
+            };
+            self.err(
+                node.span,
+                "evidence",
+                format!("expected {what}, found {}", node.kind_name()),
+                "a JSON object".into(),
+            );
             return;
         };
         for (key, kspan, value) in entries {
@@ -77,10 +111,13 @@ impl Reader<'_> {
                     }
                     let help = did_you_mean(key, names.iter().copied());
                     self.diags.push(
-                        Diagnostic::error("unknown-field", format!("unknown evidence field `{prefix}{key}`"))
-                            .at(self.src, kspan.start, kspan.len())
-                            .expected(format!("one of {}", names.join(", ")))
-                            .maybe_help(help),
+                        Diagnostic::error(
+                            "unknown-field",
+                            format!("unknown evidence field `{prefix}{key}`"),
+                        )
+                        .at(self.src, kspan.start, kspan.len())
+                        .expected(format!("one of {}", names.join(", ")))
+                        .maybe_help(help),
                     );
                 }
             }
@@ -90,7 +127,12 @@ impl Reader<'_> {
     fn value(&mut self, node: &JNode, ty: &Type, path: &str) -> Option<Val> {
         let want = ty.describe(self.schema);
         let mismatch = |r: &mut Self| {
-            r.err(node.span, "evidence-type", format!("`{path}` must be a {want}, found {}", node.kind_name()), format!("a {want}"));
+            r.err(
+                node.span,
+                "evidence-type",
+                format!("`{path}` must be a {want}, found {}", node.kind_name()),
+                format!("a {want}"),
+            );
             None
         };
         match (ty, &node.kind) {
@@ -101,17 +143,29 @@ impl Reader<'_> {
                 if (0.0..=1.0).contains(n) {
                     Some(Val::Num(*n))
                 } else {
-                    self.err(node.span, "range", format!("`{path}` = {n} is not a probability"), "a number between 0 and 1".into());
+                    self.err(
+                        node.span,
+                        "range",
+                        format!("`{path}` = {n} is not a probability"),
+                        "a number between 0 and 1".into(),
+                    );
                     None
                 }
             }
             (Type::Length, JKind::Num(n)) if *n < 0.0 => {
-                self.err(node.span, "range", format!("`{path}` = {n} is a negative distance"), "metres, 0 or more".into());
+                self.err(
+                    node.span,
+                    "range",
+                    format!("`{path}` = {n} is a negative distance"),
+                    "metres, 0 or more".into(),
+                );
                 None
             }
             (Type::Number | Type::Length | Type::Angle, JKind::Num(n)) => Some(Val::Num(*n)),
             (Type::Text, JKind::Str(s)) => Some(Val::Text(s.clone())),
-            (Type::Label | Type::Executor | Type::Enum(_), JKind::Str(s)) => self.symbol(node, ty, s, path).map(Val::Sym),
+            (Type::Label | Type::Executor | Type::Enum(_), JKind::Str(s)) => {
+                self.symbol(node, ty, s, path).map(Val::Sym)
+            }
             (Type::Set(elem), JKind::Arr(items)) => {
                 let mut out = vec![];
                 for it in items {
@@ -124,7 +178,15 @@ impl Reader<'_> {
                             }
                         }
                         _ => {
-                            self.err(it.span, "evidence-type", format!("entries of `{path}` must be names, found {}", it.kind_name()), format!("a {} name", elem.describe(self.schema)));
+                            self.err(
+                                it.span,
+                                "evidence-type",
+                                format!(
+                                    "entries of `{path}` must be names, found {}",
+                                    it.kind_name()
+                                ),
+                                format!("a {} name", elem.describe(self.schema)),
+                            );
                         }
                     }
                 }
@@ -138,10 +200,13 @@ impl Reader<'_> {
                     let Some(label) = self.onto.lookup(key) else {
                         let help = self.onto.suggest(key);
                         self.diags.push(
-                            Diagnostic::error("unknown-label", format!("unknown label `{key}` in `{path}`"))
-                                .at(self.src, kspan.start, kspan.len())
-                                .expected("a class of the label ontology")
-                                .maybe_help(help),
+                            Diagnostic::error(
+                                "unknown-label",
+                                format!("unknown label `{key}` in `{path}`"),
+                            )
+                            .at(self.src, kspan.start, kspan.len())
+                            .expected("a class of the label ontology")
+                            .maybe_help(help),
                         );
                         continue;
                     };
@@ -157,26 +222,41 @@ impl Reader<'_> {
                                         }
                                     }
                                     None => {
-                                        let names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
+                                        let names: Vec<&str> =
+                                            fields.iter().map(|f| f.name.as_str()).collect();
                                         let help = did_you_mean(fk, names.iter().copied());
                                         self.diags.push(
-                                            Diagnostic::error("unknown-field", format!("unknown anchor field `{fk}`"))
-                                                .at(self.src, fspan.start, fspan.len())
-                                                .expected(format!("one of {}", names.join(", ")))
-                                                .maybe_help(help),
+                                            Diagnostic::error(
+                                                "unknown-field",
+                                                format!("unknown anchor field `{fk}`"),
+                                            )
+                                            .at(self.src, fspan.start, fspan.len())
+                                            .expected(format!("one of {}", names.join(", ")))
+                                            .maybe_help(help),
                                         );
                                     }
                                 }
                             }
                         }
                         _ => {
-                            self.err(v.span, "evidence-type", format!("anchor `{key}` must be an object, found {}", v.kind_name()), "an object such as {\"visible\": true, \"distance\": 2.0}".into());
+                            self.err(
+                                v.span,
+                                "evidence-type",
+                                format!(
+                                    "anchor `{key}` must be an object, found {}",
+                                    v.kind_name()
+                                ),
+                                "an object such as {\"visible\": true, \"distance\": 2.0}".into(),
+                            );
                             continue;
                         }
                     }
                     match out.iter_mut().find(|e| e.label == label) {
                         Some(e) => e.fields = vals,
-                        None => out.push(AnchorEntry { label, fields: vals }),
+                        None => out.push(AnchorEntry {
+                            label,
+                            fields: vals,
+                        }),
                     }
                 }
                 out.sort_by_key(|e| e.label);
@@ -195,22 +275,34 @@ impl Reader<'_> {
         };
         if found.is_none() {
             let (expected, help) = match ty {
-                Type::Label => ("a class of the label ontology".to_string(), self.onto.suggest(s)),
+                Type::Label => (
+                    "a class of the label ontology".to_string(),
+                    self.onto.suggest(s),
+                ),
                 Type::Executor => (
                     "an executor declared in the schema".to_string(),
                     did_you_mean(s, self.schema.executors.iter().map(|e| e.name.as_str())),
                 ),
                 Type::Enum(e) => {
                     let d = &self.schema.enums[*e];
-                    (format!("one of {}", d.variants.join(", ")), did_you_mean(s, d.variants.iter().map(String::as_str)))
+                    (
+                        format!("one of {}", d.variants.join(", ")),
+                        did_you_mean(s, d.variants.iter().map(String::as_str)),
+                    )
                 }
                 _ => ("a name".to_string(), None),
             };
             self.diags.push(
-                Diagnostic::error("unknown-value", format!("`{s}` is not a valid {} for `{path}`", ty.describe(self.schema)))
-                    .at(self.src, node.span.start, node.span.len())
-                    .expected(expected)
-                    .maybe_help(help),
+                Diagnostic::error(
+                    "unknown-value",
+                    format!(
+                        "`{s}` is not a valid {} for `{path}`",
+                        ty.describe(self.schema)
+                    ),
+                )
+                .at(self.src, node.span.start, node.span.len())
+                .expected(expected)
+                .maybe_help(help),
             );
         }
         found
@@ -243,8 +335,16 @@ pub fn to_json(ev: &Evidence, schema: &Schema, onto: &Ontology) -> Value {
 fn sym_name(s: u32, ty: &Type, schema: &Schema, onto: &Ontology) -> String {
     match ty {
         Type::Label => onto.name(s).to_string(),
-        Type::Executor => schema.executors.get(s as usize).map(|e| e.name.clone()).unwrap_or_default(),
-        Type::Enum(e) => schema.enums[*e].variants.get(s as usize).cloned().unwrap_or_default(),
+        Type::Executor => schema
+            .executors
+            .get(s as usize)
+            .map(|e| e.name.clone())
+            .unwrap_or_default(),
+        Type::Enum(e) => schema.enums[*e]
+            .variants
+            .get(s as usize)
+            .cloned()
+            .unwrap_or_default(),
         _ => s.to_string(),
     }
 }
@@ -257,9 +357,12 @@ fn val_json(v: &Val, ty: &Type, schema: &Schema, onto: &Ontology) -> Value {
         (Val::Num(n), _) => json!(n),
         (Val::Sym(s), t) => json!(sym_name(*s, t, schema, onto)),
         (Val::Text(t), _) => json!(t),
-        (Val::Set(items), Type::Set(elem)) => {
-            Value::Array(items.iter().map(|s| json!(sym_name(*s, elem, schema, onto))).collect())
-        }
+        (Val::Set(items), Type::Set(elem)) => Value::Array(
+            items
+                .iter()
+                .map(|s| json!(sym_name(*s, elem, schema, onto)))
+                .collect(),
+        ),
         (Val::Map(entries), Type::Map(rec)) => {
             let fields = &schema.records[*rec].fields;
             let mut m = Map::new();

@@ -120,7 +120,9 @@ fn build(p: pest::iterators::Pair<Rule>) -> JNode {
         Rule::null => JKind::Null,
         Rule::boolean => JKind::Bool(p.as_str() == "true"),
         Rule::number => JKind::Num(p.as_str().parse().unwrap_or(f64::NAN)),
-        Rule::string => JKind::Str(unescape(p.into_inner().next().map(|i| i.as_str()).unwrap_or(""))),
+        Rule::string => JKind::Str(unescape(
+            p.into_inner().next().map(|i| i.as_str()).unwrap_or(""),
+        )),
         Rule::array => JKind::Arr(p.into_inner().map(build).collect()),
         Rule::object => JKind::Obj(
             p.into_inner()

@@ -14,6 +14,10 @@
 //!
 //! The engine knows nothing of any simulator.
 
+// Diagnostics travel on the cold path only; boxing them would complicate
+// every constructor for no measurable gain.
+#![allow(clippy::result_large_err)]
+
 pub mod contract;
 pub mod decide;
 pub mod diag;

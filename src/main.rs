@@ -11,7 +11,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "contextflow", version, about = "Task-state alignment engine for long-horizon embodied agents")]
+#[command(
+    name = "contextflow",
+    version,
+    about = "Task-state alignment engine for long-horizon embodied agents"
+)]
 struct Cli {
     /// Project root holding grammar/, contracts/ and rules/ (default: search
     /// upwards from the working directory, then the embedded defaults).
@@ -58,7 +62,12 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Check { paths, json } => cmd_check(&project, &paths, json),
         Command::Table { rules, json } => cmd_table(&project, rules, json),
-        Command::Decide { workflow, evidence, rules, json } => cmd_decide(&project, workflow, evidence, rules, json),
+        Command::Decide {
+            workflow,
+            evidence,
+            rules,
+            json,
+        } => cmd_decide(&project, workflow, evidence, rules, json),
     };
     match result {
         Ok(code) => code,
@@ -79,11 +88,18 @@ fn out(s: &str) {
 fn cmd_check(project: &Project, paths: &[PathBuf], json: bool) -> CmdResult {
     let report = project::check(project, paths);
     if json {
-        out(&format!("{}\n", serde_json::to_string_pretty(&report).unwrap_or_default()));
+        out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&report).unwrap_or_default()
+        ));
     } else {
         for item in &report.items {
             let mark = if item.ok { "ok  " } else { "FAIL" };
-            out(&format!("{mark} {:<9} {}\n", format!("{:?}", item.kind).to_lowercase(), item.paths.join(", ")));
+            out(&format!(
+                "{mark} {:<9} {}\n",
+                format!("{:?}", item.kind).to_lowercase(),
+                item.paths.join(", ")
+            ));
         }
         if !report.diagnostics.is_empty() {
             out("\n");
@@ -91,16 +107,26 @@ fn cmd_check(project: &Project, paths: &[PathBuf], json: bool) -> CmdResult {
         }
         let errors = report.diagnostics.iter().filter(|d| d.is_error()).count();
         let warnings = report.diagnostics.len() - errors;
-        out(&format!("{} file group(s) checked: {errors} error(s), {warnings} warning(s)\n", report.items.len()));
+        out(&format!(
+            "{} file group(s) checked: {errors} error(s), {warnings} warning(s)\n",
+            report.items.len()
+        ));
     }
-    Ok(if report.clean() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if report.clean() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 fn cmd_table(project: &Project, rules: Option<PathBuf>, json: bool) -> CmdResult {
     let engine = project.engine(rules.as_deref())?;
     let t = &engine.table;
     if json {
-        out(&format!("{}\n", serde_json::to_string_pretty(t).unwrap_or_default()));
+        out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(t).unwrap_or_default()
+        ));
         return Ok(ExitCode::SUCCESS);
     }
     let mut s = String::new();
@@ -138,7 +164,14 @@ fn cmd_table(project: &Project, rules: Option<PathBuf>, json: bool) -> CmdResult
         })
         .collect();
     let colw: Vec<usize> = (0..headers.len())
-        .map(|c| cells.iter().map(|r| r[c].chars().count()).max().unwrap_or(1).max(3))
+        .map(|c| {
+            cells
+                .iter()
+                .map(|r| r[c].chars().count())
+                .max()
+                .unwrap_or(1)
+                .max(3)
+        })
         .collect();
     // Column headers are numbered; the legend maps numbers to factors.
     s.push_str(&format!("  {:>2}  {:<idw$}", "#", "row"));
@@ -150,12 +183,21 @@ fn cmd_table(project: &Project, rules: Option<PathBuf>, json: bool) -> CmdResult
         s.push_str(&format!("  {:>2}  {:<idw$}", i + 1, r.id));
         for (c, wc) in colw.iter().enumerate() {
             let pad = wc - row[c].chars().count();
-            s.push_str(&format!("  {}{}{}", " ".repeat(pad / 2), row[c], " ".repeat(pad - pad / 2)));
+            s.push_str(&format!(
+                "  {}{}{}",
+                " ".repeat(pad / 2),
+                row[c],
+                " ".repeat(pad - pad / 2)
+            ));
         }
         s.push_str(&format!("  {}\n", r.update.render()));
     }
     s.push_str("\n  legend: ");
-    let legend: Vec<String> = headers.iter().enumerate().map(|(i, h)| format!("f{}={h}", i + 1)).collect();
+    let legend: Vec<String> = headers
+        .iter()
+        .enumerate()
+        .map(|(i, h)| format!("f{}={h}", i + 1))
+        .collect();
     s.push_str(&legend.join(", "));
     s.push('\n');
     for wdiag in &engine.warnings {
@@ -165,14 +207,23 @@ fn cmd_table(project: &Project, rules: Option<PathBuf>, json: bool) -> CmdResult
     Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_decide(project: &Project, workflow: PathBuf, evidence: PathBuf, rules: Option<PathBuf>, json: bool) -> CmdResult {
+fn cmd_decide(
+    project: &Project,
+    workflow: PathBuf,
+    evidence: PathBuf,
+    rules: Option<PathBuf>,
+    json: bool,
+) -> CmdResult {
     let engine: Engine = project.engine(rules.as_deref())?;
     let wf = Workflow::load(&workflow, &engine.schema, &engine.ontology)?;
     let ev = contextflow::evidence::read(&evidence, &engine.schema, &engine.ontology)?;
     let d = engine.decide(&wf, &ev);
     let ex = engine.explain(&wf, &ev, &d);
     if json {
-        out(&format!("{}\n", serde_json::to_string_pretty(&ex).unwrap_or_default()));
+        out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&ex).unwrap_or_default()
+        ));
         return Ok(ExitCode::SUCCESS);
     }
     let mut s = String::new();
@@ -189,7 +240,12 @@ fn cmd_decide(project: &Project, workflow: PathBuf, evidence: PathBuf, rules: Op
     s.push_str("\nFACTORS\n");
     let w = ex.factors.iter().map(|f| f.name.len()).max().unwrap_or(4);
     for f in &ex.factors {
-        s.push_str(&format!("  {:<w$}  {:<7}  {}\n", f.name, f.value.to_string(), f.source));
+        s.push_str(&format!(
+            "  {:<w$}  {:<7}  {}\n",
+            f.name,
+            f.value.to_string(),
+            f.source
+        ));
     }
     s.push_str("\nROWS TRIED\n");
     for r in &ex.rows_tried {

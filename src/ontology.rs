@@ -71,8 +71,15 @@ impl Ontology {
         let root = yamlx::parse(src).map_err(|d| vec![d])?;
         let mut diags = vec![];
         let map = yamlx::as_map(src, &root, "the ontology").map_err(|d| vec![d])?;
-        yamlx::check_keys(src, map, &["version", "classes"], "the ontology", &mut diags);
-        let classes_node = yamlx::required(src, map, "classes", "the ontology").map_err(|d| vec![d])?;
+        yamlx::check_keys(
+            src,
+            map,
+            &["version", "classes"],
+            "the ontology",
+            &mut diags,
+        );
+        let classes_node =
+            yamlx::required(src, map, "classes", "the ontology").map_err(|d| vec![d])?;
         let classes = yamlx::as_map(src, classes_node, "`classes`").map_err(|d| vec![d])?;
         let mut onto = Ontology {
             classes: vec![],
@@ -88,15 +95,24 @@ impl Ontology {
                     continue;
                 }
             };
-            yamlx::check_keys(src, body, &["kind", "synonyms", "similar"], "a class", &mut diags);
+            yamlx::check_keys(
+                src,
+                body,
+                &["kind", "synonyms", "similar"],
+                "a class",
+                &mut diags,
+            );
             let kind = match body.get_scalar("kind") {
                 Some(s) => match LabelKind::parse(s.as_str()) {
                     Some(k) => k,
                     None => {
                         diags.push(yamlx::at(
-                            Diagnostic::error("unknown-kind", format!("unknown label kind `{}`", s.as_str()))
-                                .expected(format!("one of {}", LabelKind::NAMES.join(", ")))
-                                .maybe_help(did_you_mean(s.as_str(), LabelKind::NAMES)),
+                            Diagnostic::error(
+                                "unknown-kind",
+                                format!("unknown label kind `{}`", s.as_str()),
+                            )
+                            .expected(format!("one of {}", LabelKind::NAMES.join(", ")))
+                            .maybe_help(did_you_mean(s.as_str(), LabelKind::NAMES)),
                             src,
                             s.span(),
                             s.as_str().len(),
@@ -174,9 +190,12 @@ impl Ontology {
             for s in &c.similar {
                 if onto.lookup(s).is_none() {
                     diags.push(yamlx::at(
-                        Diagnostic::error("unknown-label", format!("`{}` lists unknown similar class `{s}`", c.name))
-                            .expected("a class of this ontology")
-                            .maybe_help(onto.suggest(s)),
+                        Diagnostic::error(
+                            "unknown-label",
+                            format!("`{}` lists unknown similar class `{s}`", c.name),
+                        )
+                        .expected("a class of this ontology")
+                        .maybe_help(onto.suggest(s)),
                         src,
                         span,
                         c.name.len(),

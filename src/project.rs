@@ -34,10 +34,14 @@ pub struct Project {
 impl Project {
     pub fn locate(explicit: Option<&Path>) -> Project {
         if let Some(p) = explicit {
-            return Project { root: Some(p.to_path_buf()) };
+            return Project {
+                root: Some(p.to_path_buf()),
+            };
         }
         if let Ok(p) = std::env::var("CONTEXTFLOW_ROOT") {
-            return Project { root: Some(PathBuf::from(p)) };
+            return Project {
+                root: Some(PathBuf::from(p)),
+            };
         }
         let mut dir = std::env::current_dir().ok();
         while let Some(d) = dir {
@@ -57,18 +61,28 @@ impl Project {
     }
 
     pub fn schema(&self) -> Result<Schema, Vec<Diagnostic>> {
-        Schema::from_source(&self.source(SCHEMA_PATH, EMBEDDED_SCHEMA).map_err(|d| vec![d])?)
+        Schema::from_source(
+            &self
+                .source(SCHEMA_PATH, EMBEDDED_SCHEMA)
+                .map_err(|d| vec![d])?,
+        )
     }
 
     pub fn ontology(&self) -> Result<Ontology, Vec<Diagnostic>> {
-        Ontology::from_source(&self.source(ONTOLOGY_PATH, EMBEDDED_ONTOLOGY).map_err(|d| vec![d])?)
+        Ontology::from_source(
+            &self
+                .source(ONTOLOGY_PATH, EMBEDDED_ONTOLOGY)
+                .map_err(|d| vec![d])?,
+        )
     }
 
     /// `explicit` (a file or directory) or the project's default rules.
     pub fn rules(&self, explicit: Option<&Path>) -> Result<RuleSet, Vec<Diagnostic>> {
         match explicit {
             Some(p) => RuleSet::load(p),
-            None => RuleSet::from_sources(vec![self.source(RULES_PATH, EMBEDDED_RULES).map_err(|d| vec![d])?]),
+            None => RuleSet::from_sources(vec![self
+                .source(RULES_PATH, EMBEDDED_RULES)
+                .map_err(|d| vec![d])?]),
         }
     }
 
@@ -139,27 +153,46 @@ fn walk(p: &Path, out: &mut Vec<PathBuf>) {
 /// project's grammar, contracts and rules). Rule files in one directory form
 /// one rule set, as `--rules DIR` would load them.
 pub fn check(project: &Project, paths: &[PathBuf]) -> CheckReport {
-    let mut report = CheckReport { items: vec![], diagnostics: vec![] };
+    let mut report = CheckReport {
+        items: vec![],
+        diagnostics: vec![],
+    };
     let defaults: Vec<PathBuf> = match &project.root {
-        Some(r) => ["grammar", "contracts", "rules"].iter().map(|d| r.join(d)).collect(),
+        Some(r) => ["grammar", "contracts", "rules"]
+            .iter()
+            .map(|d| r.join(d))
+            .collect(),
         None => vec![],
     };
-    let roots = if paths.is_empty() { defaults } else { paths.to_vec() };
+    let roots = if paths.is_empty() {
+        defaults
+    } else {
+        paths.to_vec()
+    };
     let mut files = vec![];
     for r in &roots {
         if !r.exists() {
-            report.diagnostics.push(Diagnostic::error("io", format!("`{}` does not exist", r.display())));
+            report.diagnostics.push(Diagnostic::error(
+                "io",
+                format!("`{}` does not exist", r.display()),
+            ));
             continue;
         }
         walk(r, &mut files);
     }
-    let kinds: Vec<(PathBuf, FileKind)> =
-        files.into_iter().filter_map(|f| classify(&f).map(|k| (f, k))).collect();
+    let kinds: Vec<(PathBuf, FileKind)> = files
+        .into_iter()
+        .filter_map(|f| classify(&f).map(|k| (f, k)))
+        .collect();
     // The schema and ontology others are checked against: the ones given, else the project's.
     let mut schema = None;
     let mut onto = None;
     for (f, k) in &kinds {
-        let item = |ok| CheckedItem { kind: *k, paths: vec![f.display().to_string()], ok };
+        let item = |ok| CheckedItem {
+            kind: *k,
+            paths: vec![f.display().to_string()],
+            ok,
+        };
         match k {
             FileKind::Schema => match Schema::load(f) {
                 Ok(s) => {
@@ -203,14 +236,22 @@ pub fn check(project: &Project, paths: &[PathBuf]) -> CheckReport {
         match k {
             FileKind::Contracts => {
                 let r = Workflow::load(f, &schema, &onto);
-                report.items.push(CheckedItem { kind: *k, paths: vec![f.display().to_string()], ok: r.is_ok() });
+                report.items.push(CheckedItem {
+                    kind: *k,
+                    paths: vec![f.display().to_string()],
+                    ok: r.is_ok(),
+                });
                 if let Err(d) = r {
                     report.diagnostics.extend(d);
                 }
             }
             FileKind::Evidence => {
                 let r = crate::evidence::read(f, &schema, &onto);
-                report.items.push(CheckedItem { kind: *k, paths: vec![f.display().to_string()], ok: r.is_ok() });
+                report.items.push(CheckedItem {
+                    kind: *k,
+                    paths: vec![f.display().to_string()],
+                    ok: r.is_ok(),
+                });
                 if let Err(d) = r {
                     report.diagnostics.extend(d);
                 }

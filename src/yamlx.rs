@@ -13,11 +13,31 @@ pub fn parse(src: &SourceFile) -> Result<Node, Diagnostic> {
 
 fn load_error(src: &SourceFile, e: LoadError) -> Diagnostic {
     let (marker, msg, expected) = match &e {
-        LoadError::TopLevelMustBeMapping(m) => (Some(*m), "the top level must be a mapping".to_string(), "`key: value` pairs"),
-        LoadError::TopLevelMustBeSequence(m) => (Some(*m), "the top level must be a sequence".to_string(), "a list"),
-        LoadError::UnexpectedAnchor(m) => (Some(*m), "YAML anchors and aliases are not supported".to_string(), "plain values"),
-        LoadError::MappingKeyMustBeScalar(m) => (Some(*m), "mapping keys must be plain strings".to_string(), "a plain key"),
-        LoadError::UnexpectedTag(m) => (Some(*m), "YAML tags are not supported".to_string(), "plain values"),
+        LoadError::TopLevelMustBeMapping(m) => (
+            Some(*m),
+            "the top level must be a mapping".to_string(),
+            "`key: value` pairs",
+        ),
+        LoadError::TopLevelMustBeSequence(m) => (
+            Some(*m),
+            "the top level must be a sequence".to_string(),
+            "a list",
+        ),
+        LoadError::UnexpectedAnchor(m) => (
+            Some(*m),
+            "YAML anchors and aliases are not supported".to_string(),
+            "plain values",
+        ),
+        LoadError::MappingKeyMustBeScalar(m) => (
+            Some(*m),
+            "mapping keys must be plain strings".to_string(),
+            "a plain key",
+        ),
+        LoadError::UnexpectedTag(m) => (
+            Some(*m),
+            "YAML tags are not supported".to_string(),
+            "plain values",
+        ),
         LoadError::DuplicateKey(inner) => (
             inner.key.span().start().copied(),
             format!("key `{}` appears twice in one mapping", inner.key.as_str()),
@@ -60,8 +80,11 @@ pub fn as_map<'a>(
 ) -> Result<&'a MarkedMappingNode, Diagnostic> {
     n.as_mapping().ok_or_else(|| {
         at(
-            Diagnostic::error("shape", format!("{what} must be a mapping, found {}", node_kind(n)))
-                .expected("`key: value` pairs"),
+            Diagnostic::error(
+                "shape",
+                format!("{what} must be a mapping, found {}", node_kind(n)),
+            )
+            .expected("`key: value` pairs"),
             src,
             n.span(),
             1,
@@ -76,8 +99,11 @@ pub fn as_seq<'a>(
 ) -> Result<&'a MarkedSequenceNode, Diagnostic> {
     n.as_sequence().ok_or_else(|| {
         at(
-            Diagnostic::error("shape", format!("{what} must be a list, found {}", node_kind(n)))
-                .expected("a list of `- item` entries"),
+            Diagnostic::error(
+                "shape",
+                format!("{what} must be a list, found {}", node_kind(n)),
+            )
+            .expected("a list of `- item` entries"),
             src,
             n.span(),
             1,
@@ -92,8 +118,11 @@ pub fn as_scalar<'a>(
 ) -> Result<&'a MarkedScalarNode, Diagnostic> {
     n.as_scalar().ok_or_else(|| {
         at(
-            Diagnostic::error("shape", format!("{what} must be a single value, found {}", node_kind(n)))
-                .expected("a string, number or boolean"),
+            Diagnostic::error(
+                "shape",
+                format!("{what} must be a single value, found {}", node_kind(n)),
+            )
+            .expected("a string, number or boolean"),
             src,
             n.span(),
             1,
@@ -112,9 +141,12 @@ pub fn check_keys(
     for k in map.keys() {
         if !allowed.contains(&k.as_str()) {
             diags.push(at(
-                Diagnostic::error("unknown-key", format!("unknown key `{}` in {what}", k.as_str()))
-                    .expected(format!("one of {}", allowed.join(", ")))
-                    .maybe_help(did_you_mean(k.as_str(), allowed.iter().copied())),
+                Diagnostic::error(
+                    "unknown-key",
+                    format!("unknown key `{}` in {what}", k.as_str()),
+                )
+                .expected(format!("one of {}", allowed.join(", ")))
+                .maybe_help(did_you_mean(k.as_str(), allowed.iter().copied())),
                 src,
                 k.span(),
                 k.as_str().chars().count(),

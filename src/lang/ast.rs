@@ -115,8 +115,16 @@ impl Expr {
                 format!("{f}({})", a.join(", "))
             }
             ExprKind::Not(e) => format!("not {}", e.render_atom()),
-            ExprKind::And(es) => es.iter().map(Expr::render_atom).collect::<Vec<_>>().join(" and "),
-            ExprKind::Or(es) => es.iter().map(Expr::render_atom).collect::<Vec<_>>().join(" or "),
+            ExprKind::And(es) => es
+                .iter()
+                .map(Expr::render_atom)
+                .collect::<Vec<_>>()
+                .join(" and "),
+            ExprKind::Or(es) => es
+                .iter()
+                .map(Expr::render_atom)
+                .collect::<Vec<_>>()
+                .join(" or "),
             ExprKind::Cmp(op, a, b) => format!("{} {} {}", a.render(), op.symbol(), b.render()),
         }
     }

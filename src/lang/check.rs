@@ -19,13 +19,34 @@ pub struct Scope<'a> {
 /// Built-in functions, for error messages and docs.
 pub const FUNCTIONS: [(&str, &str); 9] = [
     ("seen", "seen(label) -> bool: the anchor is visible now"),
-    ("near", "near(label, length) -> bool: visible and within the distance"),
-    ("confidence", "confidence(label) -> prob: tracked confidence, 0 when absent"),
-    ("distance", "distance(label) -> length: metres, infinite when absent"),
-    ("bearing", "bearing(label) -> angle: degrees, undefined (every comparison false) when absent"),
-    ("discovered", "discovered(label) -> bool: in the packet's discoveries"),
-    ("remembered", "remembered(label) -> bool: in long-term memory"),
-    ("contradicted", "contradicted(label) -> bool: its expected presence is contradicted"),
+    (
+        "near",
+        "near(label, length) -> bool: visible and within the distance",
+    ),
+    (
+        "confidence",
+        "confidence(label) -> prob: tracked confidence, 0 when absent",
+    ),
+    (
+        "distance",
+        "distance(label) -> length: metres, infinite when absent",
+    ),
+    (
+        "bearing",
+        "bearing(label) -> angle: degrees, undefined (every comparison false) when absent",
+    ),
+    (
+        "discovered",
+        "discovered(label) -> bool: in the packet's discoveries",
+    ),
+    (
+        "remembered",
+        "remembered(label) -> bool: in long-term memory",
+    ),
+    (
+        "contradicted",
+        "contradicted(label) -> bool: its expected presence is contradicted",
+    ),
     ("has", "has(set_field, label) -> bool: set membership"),
 ];
 
@@ -41,7 +62,15 @@ impl<'a> Scope<'a> {
         let (ir, ty) = self.check(src, e)?;
         if ty != Type::Bool {
             return Err(self
-                .err(src, e.span, "type", format!("this condition is a {}, not a bool", ty.describe(self.schema)))
+                .err(
+                    src,
+                    e.span,
+                    "type",
+                    format!(
+                        "this condition is a {}, not a bool",
+                        ty.describe(self.schema)
+                    ),
+                )
                 .expected("a boolean condition")
                 .help("compare it, e.g. `confidence(sink) >= 0.6`"));
         }
@@ -55,7 +84,12 @@ impl<'a> Scope<'a> {
             ExprKind::Quantity(n, Unit::Metre) => Ok((Ir::Num(*n), Type::Length)),
             ExprKind::Quantity(n, Unit::Degree) => Ok((Ir::Num(*n), Type::Angle)),
             ExprKind::Str(_) => Err(self
-                .err(src, e.span, "type", "strings cannot appear in conditions".into())
+                .err(
+                    src,
+                    e.span,
+                    "type",
+                    "strings cannot appear in conditions".into(),
+                )
                 .expected("a field, a label, a number or a call")
                 .help("write labels bare: `region == hallway`")),
             ExprKind::Path(p) => self.check_path(src, e.span, p),
@@ -89,33 +123,54 @@ impl<'a> Scope<'a> {
         }
         if let Some(i) = self.schema.slot(&path) {
             let slot = &self.schema.slots[i];
-            let ir = match &slot.ty {
-                Type::Bool => Ir::SlotBool(i as u16),
-                t if t.is_numeric() => Ir::SlotNum(i as u16),
-                t if t.is_symbolic() => Ir::SlotSym(i as u16),
-                Type::Text => {
-                    return Err(self
-                        .err(src, span, "type", format!("`{path}` is free text and cannot be tested"))
-                        .expected("a bool, number, label or enum field"))
-                }
-                t => {
-                    return Err(self
-                        .err(src, span, "type", format!("`{path}` is a {}, not a value", t.describe(self.schema)))
+            let ir =
+                match &slot.ty {
+                    Type::Bool => Ir::SlotBool(i as u16),
+                    t if t.is_numeric() => Ir::SlotNum(i as u16),
+                    t if t.is_symbolic() => Ir::SlotSym(i as u16),
+                    Type::Text => {
+                        return Err(self
+                            .err(
+                                src,
+                                span,
+                                "type",
+                                format!("`{path}` is free text and cannot be tested"),
+                            )
+                            .expected("a bool, number, label or enum field"))
+                    }
+                    t => return Err(self
+                        .err(
+                            src,
+                            span,
+                            "type",
+                            format!("`{path}` is a {}, not a value", t.describe(self.schema)),
+                        )
                         .expected("a scalar field")
                         .help(match t {
-                            Type::Map(_) => "read anchors with seen(x), near(x, d), confidence(x), distance(x)".to_string(),
+                            Type::Map(_) => {
+                                "read anchors with seen(x), near(x, d), confidence(x), distance(x)"
+                                    .to_string()
+                            }
                             _ => format!("test membership with has({path}, label)"),
-                        }))
-                }
-            };
+                        })),
+                };
             return Ok((ir, slot.ty.clone()));
         }
         // A record prefix, e.g. `executor`: say which fields exist.
         let prefix = format!("{path}.");
-        let fields: Vec<&str> = self.schema.slot_paths().filter(|s| s.starts_with(&prefix)).collect();
+        let fields: Vec<&str> = self
+            .schema
+            .slot_paths()
+            .filter(|s| s.starts_with(&prefix))
+            .collect();
         if !fields.is_empty() {
             return Err(self
-                .err(src, span, "type", format!("`{path}` is a record, not a value"))
+                .err(
+                    src,
+                    span,
+                    "type",
+                    format!("`{path}` is a record, not a value"),
+                )
                 .expected(format!("one of its fields: {}", fields.join(", "))));
         }
         let mut candidates: Vec<&str> = self.schema.slot_paths().collect();
@@ -123,14 +178,26 @@ impl<'a> Scope<'a> {
             candidates.extend(CtxVar::ALL.iter().map(|v| v.path()));
         }
         let mut d = self
-            .err(src, span, "unknown-field", format!("unknown field `{path}`"))
+            .err(
+                src,
+                span,
+                "unknown-field",
+                format!("unknown field `{path}`"),
+            )
             .expected("a field of the evidence schema")
             .maybe_help(did_you_mean(&path, candidates.iter().copied()));
         if d.help.is_none() && p.len() == 1 && self.ontology.lookup(&path).is_some() {
-            d = d.help(format!("`{path}` is a label; test it with seen({path}) or compare `region == {path}`"));
+            d = d.help(format!(
+                "`{path}` is a label; test it with seen({path}) or compare `region == {path}`"
+            ));
         }
-        if d.help.is_none() && !self.allow_context && (path.starts_with("active.") || path.starts_with("downstream.")) {
-            d = d.help("context variables such as `active.handoff` are only available in rule files");
+        if d.help.is_none()
+            && !self.allow_context
+            && (path.starts_with("active.") || path.starts_with("downstream."))
+        {
+            d = d.help(
+                "context variables such as `active.handoff` are only available in rule files",
+            );
         }
         Err(d)
     }
@@ -139,7 +206,12 @@ impl<'a> Scope<'a> {
     fn symbol(&self, src: &SourceFile, e: &Expr, want: &Type) -> Result<Ir, Diagnostic> {
         let ExprKind::Path(p) = &e.kind else {
             return Err(self
-                .err(src, e.span, "type", format!("expected a {} name here", want.describe(self.schema)))
+                .err(
+                    src,
+                    e.span,
+                    "type",
+                    format!("expected a {} name here", want.describe(self.schema)),
+                )
                 .expected(format!("a bare {} name", want.describe(self.schema))));
         };
         let name = p.join(".");
@@ -148,18 +220,34 @@ impl<'a> Scope<'a> {
             Type::Executor => match self.schema.executor(&name) {
                 Some(i) => Ok(Ir::Sym(i as u32)),
                 None => Err(self
-                    .err(src, e.span, "unknown-executor", format!("unknown executor `{name}`"))
+                    .err(
+                        src,
+                        e.span,
+                        "unknown-executor",
+                        format!("unknown executor `{name}`"),
+                    )
                     .expected("an executor declared in the schema")
-                    .maybe_help(did_you_mean(&name, self.schema.executors.iter().map(|x| x.name.as_str())))),
+                    .maybe_help(did_you_mean(
+                        &name,
+                        self.schema.executors.iter().map(|x| x.name.as_str()),
+                    ))),
             },
             Type::Enum(en) => match self.schema.enum_variant(*en, &name) {
                 Some(i) => Ok(Ir::Sym(i as u32)),
                 None => {
                     let decl = &self.schema.enums[*en];
                     Err(self
-                        .err(src, e.span, "unknown-variant", format!("`{name}` is not a variant of {}", decl.name))
+                        .err(
+                            src,
+                            e.span,
+                            "unknown-variant",
+                            format!("`{name}` is not a variant of {}", decl.name),
+                        )
                         .expected(format!("one of {}", decl.variants.join(", ")))
-                        .maybe_help(did_you_mean(&name, decl.variants.iter().map(String::as_str))))
+                        .maybe_help(did_you_mean(
+                            &name,
+                            decl.variants.iter().map(String::as_str),
+                        )))
                 }
             },
             _ => unreachable!("symbol() is only called for symbolic types"),
@@ -170,7 +258,12 @@ impl<'a> Scope<'a> {
         match self.ontology.lookup(name) {
             Some(id) => Ok(Ir::Sym(id)),
             None => Err(self
-                .err(src, span, "unknown-label", format!("unknown label `{name}`"))
+                .err(
+                    src,
+                    span,
+                    "unknown-label",
+                    format!("unknown label `{name}`"),
+                )
                 .expected("a class of the label ontology (contracts/ontology.yaml)")
                 .maybe_help(self.ontology.suggest(name))),
         }
@@ -195,7 +288,9 @@ impl<'a> Scope<'a> {
             (false, true) => {
                 let (ia, ta) = self.check(src, a)?;
                 if !ta.is_symbolic() {
-                    return Err(self.check(src, b).err().expect("unresolvable path is an error"));
+                    return Err(self
+                        .check(src, b)
+                        .expect_err("an unresolvable path is an error"));
                 }
                 let ib = self.symbol(src, b, &ta)?;
                 ((ia, ta.clone()), (ib, ta))
@@ -203,7 +298,9 @@ impl<'a> Scope<'a> {
             (true, false) => {
                 let (ib, tb) = self.check(src, b)?;
                 if !tb.is_symbolic() {
-                    return Err(self.check(src, a).err().expect("unresolvable path is an error"));
+                    return Err(self
+                        .check(src, a)
+                        .expect_err("an unresolvable path is an error"));
                 }
                 let ia = self.symbol(src, a, &tb)?;
                 ((ia, tb.clone()), (ib, tb))
@@ -215,21 +312,38 @@ impl<'a> Scope<'a> {
             if (dimensioned(&ta) || dimensioned(&tb)) && ta != tb {
                 let (dim, plain_e) = if dimensioned(&ta) { (&ta, b) } else { (&tb, a) };
                 let other = if dimensioned(&ta) { &tb } else { &ta };
-                let example = if *dim == Type::Length { "1.5m" } else { "30deg" };
+                let example = if *dim == Type::Length {
+                    "1.5m"
+                } else {
+                    "30deg"
+                };
                 return Err(self
-                    .err(src, plain_e.span, "type", format!(
-                        "cannot compare a {} with a {}",
-                        dim.describe(self.schema),
-                        other.describe(self.schema)
-                    ))
-                    .expected(format!("a {} such as `{example}`", dim.describe(self.schema))));
+                    .err(
+                        src,
+                        plain_e.span,
+                        "type",
+                        format!(
+                            "cannot compare a {} with a {}",
+                            dim.describe(self.schema),
+                            other.describe(self.schema)
+                        ),
+                    )
+                    .expected(format!(
+                        "a {} such as `{example}`",
+                        dim.describe(self.schema)
+                    )));
             }
             for (t, e) in [(&ta, b), (&tb, a)] {
                 if *t == Type::Prob {
                     if let ExprKind::Number(n) = e.kind {
                         if !(0.0..=1.0).contains(&n) {
                             return Err(self
-                                .err(src, e.span, "range", format!("{} is not a probability", fmt_num(n)))
+                                .err(
+                                    src,
+                                    e.span,
+                                    "range",
+                                    format!("{} is not a probability", fmt_num(n)),
+                                )
                                 .expected("a number between 0 and 1"));
                         }
                     }
@@ -240,14 +354,26 @@ impl<'a> Scope<'a> {
         self.finish_cmp(src, op, a.span.start, (ia, ta), (ib, tb))
     }
 
-    fn finish_cmp(&self, src: &SourceFile, op: CmpOp, at: usize, (ia, ta): (Ir, Type), (ib, tb): (Ir, Type)) -> Checked {
+    fn finish_cmp(
+        &self,
+        src: &SourceFile,
+        op: CmpOp,
+        at: usize,
+        (ia, ta): (Ir, Type),
+        (ib, tb): (Ir, Type),
+    ) -> Checked {
         if ta != tb {
             return Err(self
-                .err(src, Span::new(at, at + 1), "type", format!(
-                    "cannot compare a {} with a {}",
-                    ta.describe(self.schema),
-                    tb.describe(self.schema)
-                ))
+                .err(
+                    src,
+                    Span::new(at, at + 1),
+                    "type",
+                    format!(
+                        "cannot compare a {} with a {}",
+                        ta.describe(self.schema),
+                        tb.describe(self.schema)
+                    ),
+                )
                 .expected(format!("both sides of type {}", ta.describe(self.schema))));
         }
         let eq = match op {
@@ -255,11 +381,16 @@ impl<'a> Scope<'a> {
             CmpOp::Ne => false,
             _ => {
                 return Err(self
-                    .err(src, Span::new(at, at + 1), "type", format!(
-                        "`{}` orders numbers; a {} can only be tested with == or !=",
-                        op.symbol(),
-                        ta.describe(self.schema)
-                    ))
+                    .err(
+                        src,
+                        Span::new(at, at + 1),
+                        "type",
+                        format!(
+                            "`{}` orders numbers; a {} can only be tested with == or !=",
+                            op.symbol(),
+                            ta.describe(self.schema)
+                        ),
+                    )
                     .expected("`==` or `!=`"))
             }
         };
@@ -268,31 +399,62 @@ impl<'a> Scope<'a> {
             t if t.is_symbolic() => Ir::CmpSym(eq, Box::new(ia), Box::new(ib)),
             t => {
                 return Err(self
-                    .err(src, Span::new(at, at + 1), "type", format!("a {} cannot be compared", t.describe(self.schema)))
+                    .err(
+                        src,
+                        Span::new(at, at + 1),
+                        "type",
+                        format!("a {} cannot be compared", t.describe(self.schema)),
+                    )
                     .expected("bool, number, label or enum operands"))
             }
         };
         Ok((ir, Type::Bool))
     }
 
-    fn check_call(&self, src: &SourceFile, span: Span, f: &str, fspan: Span, args: &[Expr]) -> Checked {
+    fn check_call(
+        &self,
+        src: &SourceFile,
+        span: Span,
+        f: &str,
+        fspan: Span,
+        args: &[Expr],
+    ) -> Checked {
         let arity = match f {
-            "seen" | "confidence" | "distance" | "bearing" | "discovered" | "remembered" | "contradicted" => 1,
+            "seen" | "confidence" | "distance" | "bearing" | "discovered" | "remembered"
+            | "contradicted" => 1,
             "near" | "has" => 2,
             _ => {
                 return Err(self
-                    .err(src, fspan, "unknown-function", format!("unknown function `{f}`"))
+                    .err(
+                        src,
+                        fspan,
+                        "unknown-function",
+                        format!("unknown function `{f}`"),
+                    )
                     .expected(format!(
                         "one of {}",
-                        FUNCTIONS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                        FUNCTIONS
+                            .iter()
+                            .map(|(n, _)| *n)
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     ))
                     .maybe_help(did_you_mean(f, FUNCTIONS.iter().map(|(n, _)| *n))))
             }
         };
-        let sig = FUNCTIONS.iter().find(|(n, _)| *n == f).map(|(_, s)| *s).unwrap_or("");
+        let sig = FUNCTIONS
+            .iter()
+            .find(|(n, _)| *n == f)
+            .map(|(_, s)| *s)
+            .unwrap_or("");
         if args.len() != arity {
             return Err(self
-                .err(src, span, "arity", format!("`{f}` takes {arity} argument(s), got {}", args.len()))
+                .err(
+                    src,
+                    span,
+                    "arity",
+                    format!("`{f}` takes {arity} argument(s), got {}", args.len()),
+                )
                 .expected(sig.split(':').next().unwrap_or(sig).to_string()));
         }
         let label_arg = |e: &Expr| -> Result<u32, Diagnostic> {
@@ -302,7 +464,12 @@ impl<'a> Scope<'a> {
                     _ => unreachable!(),
                 },
                 _ => Err(self
-                    .err(src, e.span, "type", format!("the argument of `{f}` must be a label"))
+                    .err(
+                        src,
+                        e.span,
+                        "type",
+                        format!("the argument of `{f}` must be a label"),
+                    )
                     .expected("a class of the label ontology, e.g. `sink`")),
             }
         };
@@ -314,23 +481,40 @@ impl<'a> Scope<'a> {
                     match self.schema.record_field(rec, name) {
                         Some(i) if self.schema.records[rec].fields[i].ty == want => Ok(i as u16),
                         _ => Err(self
-                            .err(src, fspan, "schema", format!(
-                                "`{f}` needs the anchor record `{}` to have `{name}: {}`",
-                                self.schema.records[rec].name,
-                                want.describe(self.schema)
-                            ))
+                            .err(
+                                src,
+                                fspan,
+                                "schema",
+                                format!(
+                                    "`{f}` needs the anchor record `{}` to have `{name}: {}`",
+                                    self.schema.records[rec].name,
+                                    want.describe(self.schema)
+                                ),
+                            )
                             .expected("a schema that declares the field")),
                     }
                 };
                 Ok(match f {
-                    "seen" => (Ir::AnchorSeen { map, label, visible: field("visible", Type::Bool)? }, Type::Bool),
+                    "seen" => (
+                        Ir::AnchorSeen {
+                            map,
+                            label,
+                            visible: field("visible", Type::Bool)?,
+                        },
+                        Type::Bool,
+                    ),
                     "near" => {
                         let (ir, t) = self.check(src, &args[1])?;
                         let radius = match (ir, t) {
                             (Ir::Num(r), Type::Length) => r,
                             _ => {
                                 return Err(self
-                                    .err(src, args[1].span, "type", "the radius of `near` must be a length literal".into())
+                                    .err(
+                                        src,
+                                        args[1].span,
+                                        "type",
+                                        "the radius of `near` must be a length literal".into(),
+                                    )
                                     .expected("a length such as `1.5m`"))
                             }
                         };
@@ -346,15 +530,30 @@ impl<'a> Scope<'a> {
                         )
                     }
                     "confidence" => (
-                        Ir::AnchorNum { map, label, field: field("confidence", Type::Prob)?, absent: 0.0 },
+                        Ir::AnchorNum {
+                            map,
+                            label,
+                            field: field("confidence", Type::Prob)?,
+                            absent: 0.0,
+                        },
                         Type::Prob,
                     ),
                     "distance" => (
-                        Ir::AnchorNum { map, label, field: field("distance", Type::Length)?, absent: f64::INFINITY },
+                        Ir::AnchorNum {
+                            map,
+                            label,
+                            field: field("distance", Type::Length)?,
+                            absent: f64::INFINITY,
+                        },
                         Type::Length,
                     ),
                     _ => (
-                        Ir::AnchorNum { map, label, field: field("bearing", Type::Angle)?, absent: f64::NAN },
+                        Ir::AnchorNum {
+                            map,
+                            label,
+                            field: field("bearing", Type::Angle)?,
+                            absent: f64::NAN,
+                        },
                         Type::Angle,
                     ),
                 })
@@ -372,7 +571,12 @@ impl<'a> Scope<'a> {
             _ => {
                 let ExprKind::Path(p) = &args[0].kind else {
                     return Err(self
-                        .err(src, args[0].span, "type", "the first argument of `has` must be a set field".into())
+                        .err(
+                            src,
+                            args[0].span,
+                            "type",
+                            "the first argument of `has` must be a set field".into(),
+                        )
                         .expected("a `set<label>` field such as `discoveries`"));
                 };
                 let slot = self.label_set(src, args[0].span, "has", &p.join("."))?;
@@ -383,22 +587,46 @@ impl<'a> Scope<'a> {
     }
 
     fn anchor_map(&self, src: &SourceFile, at: Span, f: &str) -> Result<(u16, usize), Diagnostic> {
-        match self.schema.slot("anchors").map(|i| (i, &self.schema.slots[i].ty)) {
+        match self
+            .schema
+            .slot("anchors")
+            .map(|i| (i, &self.schema.slots[i].ty))
+        {
             Some((i, Type::Map(r))) => Ok((i as u16, *r)),
             _ => Err(self
-                .err(src, at, "schema", format!("`{f}` needs a packet field `anchors: map<label, Record>`"))
+                .err(
+                    src,
+                    at,
+                    "schema",
+                    format!("`{f}` needs a packet field `anchors: map<label, Record>`"),
+                )
                 .expected("a schema that declares anchors")),
         }
     }
 
-    fn label_set(&self, src: &SourceFile, at: Span, f: &str, path: &str) -> Result<u16, Diagnostic> {
-        match self.schema.slot(path).map(|i| (i, &self.schema.slots[i].ty)) {
+    fn label_set(
+        &self,
+        src: &SourceFile,
+        at: Span,
+        f: &str,
+        path: &str,
+    ) -> Result<u16, Diagnostic> {
+        match self
+            .schema
+            .slot(path)
+            .map(|i| (i, &self.schema.slots[i].ty))
+        {
             Some((i, Type::Set(t))) if **t == Type::Label => Ok(i as u16),
             Some(_) => Err(self
                 .err(src, at, "type", format!("`{path}` is not a set of labels"))
                 .expected("a `set<label>` field")),
             None => Err(self
-                .err(src, at, "schema", format!("`{f}` needs the field `{path}: set<label>`"))
+                .err(
+                    src,
+                    at,
+                    "schema",
+                    format!("`{f}` needs the field `{path}: set<label>`"),
+                )
                 .expected("a `set<label>` field of the schema")
                 .maybe_help(did_you_mean(path, self.schema.slot_paths()))),
         }

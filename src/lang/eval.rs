@@ -113,7 +113,9 @@ impl CtxVar {
             CtxVar::ActiveCanRefine => "the active stage has a refine requirement not yet applied",
             CtxVar::ActiveTerminal => "the active stage is the terminal (stop) stage",
             CtxVar::ActiveCarrierOk => "the current executor is among the active stage's carriers",
-            CtxVar::ActiveHasAlternative => "another compatible carrier exists for the active stage",
+            CtxVar::ActiveHasAlternative => {
+                "another compatible carrier exists for the active stage"
+            }
             CtxVar::DownstreamExpected => "a later stage's expected evidence already holds",
             CtxVar::DownstreamHandoff => "a later stage's handoff condition already holds",
             CtxVar::ActiveIndex => "0-based index of the active stage",
@@ -170,10 +172,28 @@ pub enum Ir {
     SlotNum(u16),
     SlotSym(u16),
     Ctx(CtxVar),
-    AnchorSeen { map: u16, label: LabelId, visible: u16 },
-    AnchorNum { map: u16, label: LabelId, field: u16, absent: f64 },
-    Near { map: u16, label: LabelId, visible: u16, distance: u16, radius: f64 },
-    SetHas { slot: u16, label: LabelId },
+    AnchorSeen {
+        map: u16,
+        label: LabelId,
+        visible: u16,
+    },
+    AnchorNum {
+        map: u16,
+        label: LabelId,
+        field: u16,
+        absent: f64,
+    },
+    Near {
+        map: u16,
+        label: LabelId,
+        visible: u16,
+        distance: u16,
+        radius: f64,
+    },
+    SetHas {
+        slot: u16,
+        label: LabelId,
+    },
     Not(Box<Ir>),
     And(Box<[Ir]>),
     Or(Box<[Ir]>),
@@ -226,7 +246,12 @@ impl Ir {
                 _ => f64::NAN,
             },
             Ir::Ctx(v) => cx.nums[v.index()],
-            Ir::AnchorNum { map, label, field, absent } => match ev.anchor(*map, *label) {
+            Ir::AnchorNum {
+                map,
+                label,
+                field,
+                absent,
+            } => match ev.anchor(*map, *label) {
                 Some(a) => match a.fields.get(*field as usize) {
                     Some(Val::Num(n)) => *n,
                     _ => *absent,

@@ -85,6 +85,10 @@ fn pest_error(src: &SourceFile, base: usize, e: pest::error::Error<Rule>) -> Dia
             };
             (format!("syntax error: unexpected {found}"), exp)
         }
+        ErrorVariant::CustomError { message } if message.contains("stack limit") => (
+            "the expression nests too deeply".to_string(),
+            "fewer nested parentheses or calls".to_string(),
+        ),
         ErrorVariant::CustomError { message } => (message.clone(), "valid syntax".to_string()),
     };
     Diagnostic::error("syntax", msg)
@@ -130,7 +134,10 @@ pub fn parse_expr(src: &SourceFile, text: &str, base: usize) -> Result<Expr, Dia
     let mut pairs =
         DslParser::parse(Rule::expression_file, text).map_err(|e| pest_error(src, base, e))?;
     let file = pairs.next().expect("expression_file matched");
-    let expr = file.into_inner().next().expect("expr inside expression_file");
+    let expr = file
+        .into_inner()
+        .next()
+        .expect("expr inside expression_file");
     Ok(build_expr(expr, base))
 }
 
@@ -155,9 +162,15 @@ fn build_expr(p: Pair<Rule>, base: usize) -> Expr {
             if parts.len() == 1 {
                 parts.pop().expect("one part")
             } else if is_or {
-                Expr { kind: ExprKind::Or(parts), span }
+                Expr {
+                    kind: ExprKind::Or(parts),
+                    span,
+                }
             } else {
-                Expr { kind: ExprKind::And(parts), span }
+                Expr {
+                    kind: ExprKind::And(parts),
+                    span,
+                }
             }
         }
         Rule::not_expr => {
@@ -165,7 +178,10 @@ fn build_expr(p: Pair<Rule>, base: usize) -> Expr {
             let first = inner.next().expect("non-empty");
             if first.as_rule() == Rule::kw_not {
                 let e = build_expr(inner.next().expect("operand of not"), base);
-                Expr { kind: ExprKind::Not(Box::new(e)), span }
+                Expr {
+                    kind: ExprKind::Not(Box::new(e)),
+                    span,
+                }
             } else {
                 build_expr(first, base)
             }
@@ -198,23 +214,43 @@ fn build_expr(p: Pair<Rule>, base: usize) -> Expr {
         Rule::literal => {
             let inner = p.into_inner().next().expect("literal body");
             match inner.as_rule() {
-                Rule::kw_true => Expr { kind: ExprKind::Bool(true), span },
-                Rule::kw_false => Expr { kind: ExprKind::Bool(false), span },
+                Rule::kw_true => Expr {
+                    kind: ExprKind::Bool(true),
+                    span,
+                },
+                Rule::kw_false => Expr {
+                    kind: ExprKind::Bool(false),
+                    span,
+                },
                 Rule::string => Expr {
                     kind: ExprKind::Str(unquote(inner.as_str())),
                     span,
                 },
                 Rule::quantity => {
                     let mut q = inner.into_inner();
-                    let n: f64 = q.next().expect("number").as_str().parse().unwrap_or(f64::NAN);
+                    let n: f64 = q
+                        .next()
+                        .expect("number")
+                        .as_str()
+                        .parse()
+                        .unwrap_or(f64::NAN);
                     match q.next().map(|u| u.as_str()) {
-                        None => Expr { kind: ExprKind::Number(n), span },
-                        Some("m") => Expr { kind: ExprKind::Quantity(n, Unit::Metre), span },
+                        None => Expr {
+                            kind: ExprKind::Number(n),
+                            span,
+                        },
+                        Some("m") => Expr {
+                            kind: ExprKind::Quantity(n, Unit::Metre),
+                            span,
+                        },
                         Some("cm") => Expr {
                             kind: ExprKind::Quantity(n / 100.0, Unit::Metre),
                             span,
                         },
-                        Some(_) => Expr { kind: ExprKind::Quantity(n, Unit::Degree), span },
+                        Some(_) => Expr {
+                            kind: ExprKind::Quantity(n, Unit::Degree),
+                            span,
+                        },
                     }
                 }
                 _ => unreachable!("literal alternatives are fixed by the grammar"),
@@ -222,7 +258,10 @@ fn build_expr(p: Pair<Rule>, base: usize) -> Expr {
         }
         Rule::path => {
             let parts = p.into_inner().map(|q| q.as_str().to_string()).collect();
-            Expr { kind: ExprKind::Path(parts), span }
+            Expr {
+                kind: ExprKind::Path(parts),
+                span,
+            }
         }
         r => unreachable!("unexpected rule {r:?} in expression"),
     }
@@ -239,7 +278,11 @@ pub fn parse_schema(src: &SourceFile) -> Result<SchemaAst, Diagnostic> {
     let version_pair = inner.next().expect("version");
     let version = version_pair.as_str().parse::<u32>().map_err(|_| {
         Diagnostic::error("syntax", "schema version is too large")
-            .at(src, version_pair.as_span().start(), version_pair.as_str().len())
+            .at(
+                src,
+                version_pair.as_span().start(),
+                version_pair.as_str().len(),
+            )
             .expected("a small integer")
     })?;
     let mut ast = SchemaAst {
@@ -380,7 +423,12 @@ fn build_stage(src: &SourceFile, p: Pair<Rule>) -> Result<StageAst, Diagnostic> 
     for clause in it {
         let rule = clause.as_rule();
         let keyword = Name {
-            text: clause.as_str().split_whitespace().next().unwrap_or("").to_string(),
+            text: clause
+                .as_str()
+                .split_whitespace()
+                .next()
+                .unwrap_or("")
+                .to_string(),
             span: Span::new(clause.as_span().start(), clause.as_span().start() + 1),
         };
         let body = clause.into_inner().next().expect("clause body");
@@ -452,6 +500,9 @@ mod tests {
         let d = parse_expr(&src, &src.text, 0).unwrap_err();
         let loc = d.location.unwrap();
         assert_eq!((loc.line, loc.column), (1, 15));
-        assert_eq!(d.expected.as_deref(), Some("`not`, a value or an expression"));
+        assert_eq!(
+            d.expected.as_deref(),
+            Some("`not`, a value or an expression")
+        );
     }
 }

@@ -36,7 +36,10 @@ pub enum Type {
 
 impl Type {
     pub fn is_numeric(&self) -> bool {
-        matches!(self, Type::Int | Type::Number | Type::Prob | Type::Length | Type::Angle)
+        matches!(
+            self,
+            Type::Int | Type::Number | Type::Prob | Type::Length | Type::Angle
+        )
     }
 
     /// Symbolic types compare with `==`/`!=` against bare identifiers.
@@ -235,9 +238,12 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
         if record_reaches(&schema, i, i, 0) {
             let (n, _) = &ast.records[i];
             diags.push(
-                Diagnostic::error("recursive-record", format!("record `{}` contains itself", r.name))
-                    .at(src, n.span.start, n.span.len())
-                    .expected("records that nest without cycles"),
+                Diagnostic::error(
+                    "recursive-record",
+                    format!("record `{}` contains itself", r.name),
+                )
+                .at(src, n.span.start, n.span.len())
+                .expected("records that nest without cycles"),
             );
         }
     }
@@ -294,9 +300,12 @@ fn resolve_fields(
     for f in fields {
         if out.iter().any(|o| o.name == f.name.text) {
             diags.push(
-                Diagnostic::error("duplicate", format!("field `{}` is declared twice", f.name.text))
-                    .at(src, f.name.span.start, f.name.span.len())
-                    .expected("a new field name"),
+                Diagnostic::error(
+                    "duplicate",
+                    format!("field `{}` is declared twice", f.name.text),
+                )
+                .at(src, f.name.span.start, f.name.span.len())
+                .expected("a new field name"),
             );
             continue;
         }

@@ -144,7 +144,11 @@ impl DecisionTable {
                 let name = &self.factors[*f].name;
                 match spec {
                     CondSpec::Is(b) => format!("{name} is {}, row needs {b}", fv.bools[*f]),
-                    s => format!("{name} = {}, row needs {}", crate::lang::ast::fmt_num(fv.nums[*f]), s.render()),
+                    s => format!(
+                        "{name} = {}, row needs {}",
+                        crate::lang::ast::fmt_num(fv.nums[*f]),
+                        s.render()
+                    ),
                 }
             })
             .collect()
@@ -163,16 +167,29 @@ pub fn compile(rules: &RuleSet, schema: &Schema, onto: &Ontology) -> Compiled {
 /// With `analyse: false` the coverage checks (unreachable, uncovered,
 /// overlap) are skipped, so a table with shadowed rows still compiles; the
 /// reference tests use this to compare semantics on arbitrary tables.
-pub fn compile_with(rules: &RuleSet, schema: &Schema, onto: &Ontology, analyse_table: bool) -> Compiled {
+pub fn compile_with(
+    rules: &RuleSet,
+    schema: &Schema,
+    onto: &Ontology,
+    analyse_table: bool,
+) -> Compiled {
     let mut diags = vec![];
-    let scope = Scope { schema, ontology: onto, allow_context: true };
+    let scope = Scope {
+        schema,
+        ontology: onto,
+        allow_context: true,
+    };
     let mut factors = vec![];
     for f in &rules.factors {
         let src = &rules.sources[f.pos.file];
         let (ir, ty) = match scope.check(src, &f.expr) {
             Ok(x) => x,
             Err(d) => {
-                diags.push(if f.expr_offset.is_some() { d } else { rules.diag_at(d, f.pos, f.name.len()) });
+                diags.push(if f.expr_offset.is_some() {
+                    d
+                } else {
+                    rules.diag_at(d, f.pos, f.name.len())
+                });
                 continue;
             }
         };
@@ -180,13 +197,18 @@ pub fn compile_with(rules: &RuleSet, schema: &Schema, onto: &Ontology, analyse_t
             Type::Bool => FactorKind::Bool,
             t if t.is_numeric() => FactorKind::Num,
             t => {
-                diags.push(rules.diag_at(
-                    Diagnostic::error("type", format!("factor `{}` is a {}", f.name, t.describe(schema)))
+                diags.push(
+                    rules.diag_at(
+                        Diagnostic::error(
+                            "type",
+                            format!("factor `{}` is a {}", f.name, t.describe(schema)),
+                        )
                         .expected("a bool or numeric factor")
                         .help("compare it in the expression, e.g. `region == hallway`"),
-                    f.pos,
-                    f.name.len(),
-                ));
+                        f.pos,
+                        f.name.len(),
+                    ),
+                );
                 continue;
             }
         };
@@ -212,35 +234,56 @@ pub fn compile_with(rules: &RuleSet, schema: &Schema, onto: &Ontology, analyse_t
                 ok = false;
                 if !factor_ok(&c.factor) {
                     let names: Vec<&str> = rules.factors.iter().map(|f| f.name.as_str()).collect();
-                    diags.push(rules.diag_at(
-                        Diagnostic::error("unknown-factor", format!("row `{}` tests unknown factor `{}`", r.id, c.factor))
+                    diags.push(
+                        rules.diag_at(
+                            Diagnostic::error(
+                                "unknown-factor",
+                                format!("row `{}` tests unknown factor `{}`", r.id, c.factor),
+                            )
                             .expected("a factor defined under `factors:`")
                             .maybe_help(did_you_mean(&c.factor, names)),
-                        c.key_pos,
-                        c.factor.chars().count(),
-                    ));
+                            c.key_pos,
+                            c.factor.chars().count(),
+                        ),
+                    );
                 }
                 continue;
             };
             let f = &factors[fi];
             match (f.kind, &c.spec) {
                 (FactorKind::Bool, CondSpec::Cmp(..)) => {
-                    diags.push(rules.diag_at(
-                        Diagnostic::error("type", format!("`{}` is a bool factor; a threshold cannot apply", c.factor))
+                    diags.push(
+                        rules.diag_at(
+                            Diagnostic::error(
+                                "type",
+                                format!(
+                                    "`{}` is a bool factor; a threshold cannot apply",
+                                    c.factor
+                                ),
+                            )
                             .expected("`true`, `false` or `-`"),
-                        c.pos,
-                        c.len,
-                    ));
+                            c.pos,
+                            c.len,
+                        ),
+                    );
                     ok = false;
                     continue;
                 }
                 (FactorKind::Num, CondSpec::Is(_)) => {
-                    diags.push(rules.diag_at(
-                        Diagnostic::error("type", format!("`{}` is a {} factor; it needs a threshold", c.factor, f.ty))
+                    diags.push(
+                        rules.diag_at(
+                            Diagnostic::error(
+                                "type",
+                                format!(
+                                    "`{}` is a {} factor; it needs a threshold",
+                                    c.factor, f.ty
+                                ),
+                            )
                             .expected("a threshold such as `< 0.35` or `-`"),
-                        c.pos,
-                        c.len,
-                    ));
+                            c.pos,
+                            c.len,
+                        ),
+                    );
                     ok = false;
                     continue;
                 }
@@ -256,22 +299,38 @@ pub fn compile_with(rules: &RuleSet, schema: &Schema, onto: &Ontology, analyse_t
                             Some(Unit::Degree) => "an angle threshold such as `< 30deg`",
                             None => "a plain number such as `< 0.35`",
                         };
-                        diags.push(rules.diag_at(
-                            Diagnostic::error("type", format!("threshold unit does not match the {} factor `{}`", f.ty, c.factor))
+                        diags.push(
+                            rules.diag_at(
+                                Diagnostic::error(
+                                    "type",
+                                    format!(
+                                        "threshold unit does not match the {} factor `{}`",
+                                        f.ty, c.factor
+                                    ),
+                                )
                                 .expected(exp),
-                            c.pos,
-                            1,
-                        ));
+                                c.pos,
+                                1,
+                            ),
+                        );
                         ok = false;
                         continue;
                     }
                     if f.ty == "prob" && !(0.0..=1.0).contains(v) {
-                        diags.push(rules.diag_at(
-                            Diagnostic::error("range", format!("{} is not a probability", crate::lang::ast::fmt_num(*v)))
+                        diags.push(
+                            rules.diag_at(
+                                Diagnostic::error(
+                                    "range",
+                                    format!(
+                                        "{} is not a probability",
+                                        crate::lang::ast::fmt_num(*v)
+                                    ),
+                                )
                                 .expected("a threshold between 0 and 1"),
-                            c.pos,
-                            1,
-                        ));
+                                c.pos,
+                                1,
+                            ),
+                        );
                         ok = false;
                         continue;
                     }
@@ -282,32 +341,48 @@ pub fn compile_with(rules: &RuleSet, schema: &Schema, onto: &Ontology, analyse_t
                 CondSpec::Is(_) => CondSpec::Is(true),
                 s => s,
             };
-            let ai = match atoms.iter().position(|a| a.factor == fi && a.spec == atom_spec) {
+            let ai = match atoms
+                .iter()
+                .position(|a| a.factor == fi && a.spec == atom_spec)
+            {
                 Some(i) => i,
                 None => {
-                    atoms.push(Atom { factor: fi, spec: atom_spec });
+                    atoms.push(Atom {
+                        factor: fi,
+                        spec: atom_spec,
+                    });
                     atoms.len() - 1
                 }
             };
             if ai >= 64 {
-                diags.push(rules.diag_at(
-                    Diagnostic::error("too-large", "the table tests more than 64 distinct conditions")
+                diags.push(
+                    rules.diag_at(
+                        Diagnostic::error(
+                            "too-large",
+                            "the table tests more than 64 distinct conditions",
+                        )
                         .expected("at most 64 distinct factor tests"),
-                    c.pos,
-                    1,
-                ));
+                        c.pos,
+                        1,
+                    ),
+                );
                 ok = false;
                 continue;
             }
             let bit = 1u64 << ai;
             let value = !matches!(c.spec, CondSpec::Is(false));
             if care & bit != 0 {
-                diags.push(rules.diag_at(
-                    Diagnostic::error("duplicate", format!("row `{}` tests `{}` twice", r.id, c.factor))
+                diags.push(
+                    rules.diag_at(
+                        Diagnostic::error(
+                            "duplicate",
+                            format!("row `{}` tests `{}` twice", r.id, c.factor),
+                        )
                         .expected("one condition per factor"),
-                    c.pos,
-                    1,
-                ));
+                        c.pos,
+                        1,
+                    ),
+                );
                 ok = false;
             }
             care |= bit;
@@ -331,20 +406,35 @@ pub fn compile_with(rules: &RuleSet, schema: &Schema, onto: &Ontology, analyse_t
     if rows.is_empty() && diags.is_empty() {
         diags.push(
             Diagnostic::error("empty-table", "the rule set has no rows")
-                .in_file(rules.sources.first().map(|s| s.name.as_str()).unwrap_or("rules"))
+                .in_file(
+                    rules
+                        .sources
+                        .first()
+                        .map(|s| s.name.as_str())
+                        .unwrap_or("rules"),
+                )
                 .expected("at least one entry under `rows:`"),
         );
     }
     if !diags.iter().any(Diagnostic::is_error) {
         for (fi, f) in factors.iter().enumerate() {
             if !atoms.iter().any(|a| a.factor == fi) {
-                let def = rules.factors.iter().find(|d| d.name == f.name).expect("compiled from a def");
-                diags.push(rules.diag_at(
-                    Diagnostic::warning("unused-factor", format!("factor `{}` is not tested by any row", f.name))
+                let def = rules
+                    .factors
+                    .iter()
+                    .find(|d| d.name == f.name)
+                    .expect("compiled from a def");
+                diags.push(
+                    rules.diag_at(
+                        Diagnostic::warning(
+                            "unused-factor",
+                            format!("factor `{}` is not tested by any row", f.name),
+                        )
                         .expected("a row that tests it, or remove the factor"),
-                    def.pos,
-                    f.name.len(),
-                ));
+                        def.pos,
+                        f.name.len(),
+                    ),
+                );
             }
         }
     }
@@ -357,7 +447,10 @@ pub fn compile_with(rules: &RuleSet, schema: &Schema, onto: &Ontology, analyse_t
         dense: None,
     };
     if diags.iter().any(Diagnostic::is_error) {
-        return Compiled { table: None, diagnostics: diags };
+        return Compiled {
+            table: None,
+            diagnostics: diags,
+        };
     }
     if analyse_table {
         analyse(rules, &table, &mut diags);
@@ -366,39 +459,64 @@ pub fn compile_with(rules: &RuleSet, schema: &Schema, onto: &Ontology, analyse_t
         let n = 1usize << table.atoms.len();
         let mut dense = vec![NO_ROW; n];
         for (bits, slot) in dense.iter_mut().enumerate() {
-            if let Some(r) = table.rows.iter().position(|r| bits as u64 & r.care == r.want) {
+            if let Some(r) = table
+                .rows
+                .iter()
+                .position(|r| bits as u64 & r.care == r.want)
+            {
                 *slot = r as u16;
             }
         }
         table.dense = Some(dense);
     }
     let table = (!diags.iter().any(Diagnostic::is_error)).then_some(table);
-    Compiled { table, diagnostics: diags }
+    Compiled {
+        table,
+        diagnostics: diags,
+    }
 }
 
-fn check_template(rules: &RuleSet, r: &RowDef, factors: &[CompiledFactor], diags: &mut Vec<Diagnostic>) {
+fn check_template(
+    rules: &RuleSet,
+    r: &RowDef,
+    factors: &[CompiledFactor],
+    diags: &mut Vec<Diagnostic>,
+) {
     let mut rest = r.explain.as_str();
     while let Some(open) = rest.find('{') {
         let after = &rest[open + 1..];
         let Some(close) = after.find('}') else {
-            diags.push(rules.diag_at(
-                Diagnostic::error("template", format!("row `{}`: unclosed `{{` in explanation", r.id))
+            diags.push(
+                rules.diag_at(
+                    Diagnostic::error(
+                        "template",
+                        format!("row `{}`: unclosed `{{` in explanation", r.id),
+                    )
                     .expected("`{name}` placeholders closed with `}`"),
-                r.pos,
-                r.id.len(),
-            ));
+                    r.pos,
+                    r.id.len(),
+                ),
+            );
             return;
         };
         let name = &after[..close];
         if !factors.iter().any(|f| f.name == name) && !TEMPLATE_VARS.contains(&name) {
             let cands = factors.iter().map(|f| f.name.as_str()).chain(TEMPLATE_VARS);
-            diags.push(rules.diag_at(
-                Diagnostic::error("template", format!("row `{}`: unknown placeholder `{{{name}}}`", r.id))
-                    .expected(format!("a factor name or one of {}", TEMPLATE_VARS.join(", ")))
+            diags.push(
+                rules.diag_at(
+                    Diagnostic::error(
+                        "template",
+                        format!("row `{}`: unknown placeholder `{{{name}}}`", r.id),
+                    )
+                    .expected(format!(
+                        "a factor name or one of {}",
+                        TEMPLATE_VARS.join(", ")
+                    ))
                     .maybe_help(did_you_mean(name, cands)),
-                r.pos,
-                r.id.len(),
-            ));
+                    r.pos,
+                    r.id.len(),
+                ),
+            );
         }
         rest = &after[close + 1..];
     }
@@ -411,14 +529,22 @@ fn factor_cases(table: &DecisionTable) -> Vec<Vec<(u64, String)>> {
         .iter()
         .enumerate()
         .map(|(fi, f)| {
-            let mine: Vec<(usize, &Atom)> = table.atoms.iter().enumerate().filter(|(_, a)| a.factor == fi).collect();
+            let mine: Vec<(usize, &Atom)> = table
+                .atoms
+                .iter()
+                .enumerate()
+                .filter(|(_, a)| a.factor == fi)
+                .collect();
             match f.kind {
                 FactorKind::Bool => {
                     let bit = mine.first().map(|(i, _)| 1u64 << i).unwrap_or(0);
                     if bit == 0 {
                         vec![(0, format!("{}=any", f.name))]
                     } else {
-                        vec![(0, format!("{} = false", f.name)), (bit, format!("{} = true", f.name))]
+                        vec![
+                            (0, format!("{} = false", f.name)),
+                            (bit, format!("{} = true", f.name)),
+                        ]
                     }
                 }
                 FactorKind::Num => {
@@ -440,7 +566,10 @@ fn factor_cases(table: &DecisionTable) -> Vec<Vec<(u64, String)>> {
                             points.push((lo - 1.0, format!("{name} < {}", n(lo))));
                             for w in ts.windows(2) {
                                 points.push((w[0], format!("{name} = {}", n(w[0]))));
-                                points.push(((w[0] + w[1]) / 2.0, format!("{} < {name} < {}", n(w[0]), n(w[1]))));
+                                points.push((
+                                    (w[0] + w[1]) / 2.0,
+                                    format!("{} < {name} < {}", n(w[0]), n(w[1])),
+                                ));
                             }
                             points.push((hi, format!("{name} = {}", n(hi))));
                             points.push((hi + 1.0, format!("{name} > {}", n(hi))));
@@ -465,12 +594,17 @@ fn factor_cases(table: &DecisionTable) -> Vec<Vec<(u64, String)>> {
 
 fn analyse(rules: &RuleSet, table: &DecisionTable, diags: &mut Vec<Diagnostic>) {
     let cases = factor_cases(table);
-    let total = cases.iter().try_fold(1u64, |acc, c| acc.checked_mul(c.len() as u64));
+    let total = cases
+        .iter()
+        .try_fold(1u64, |acc, c| acc.checked_mul(c.len() as u64));
     let Some(total) = total.filter(|t| *t <= MAX_SITUATIONS) else {
         diags.push(
-            Diagnostic::warning("analysis-skipped", "the table is too large to check exhaustively")
-                .in_file(&rules.sources[0].name)
-                .expected(format!("at most {MAX_SITUATIONS} factor situations")),
+            Diagnostic::warning(
+                "analysis-skipped",
+                "the table is too large to check exhaustively",
+            )
+            .in_file(&rules.sources[0].name)
+            .expected(format!("at most {MAX_SITUATIONS} factor situations")),
         );
         return;
     };
@@ -530,53 +664,81 @@ fn analyse(rules: &RuleSet, table: &DecisionTable, diags: &mut Vec<Diagnostic>) 
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let row_def = |id: &str| rules.rows.iter().find(|r| r.id == id).expect("row compiled from a def");
+    let row_def = |id: &str| {
+        rules
+            .rows
+            .iter()
+            .find(|r| r.id == id)
+            .expect("row compiled from a def")
+    };
     for (ri, r) in table.rows.iter().enumerate() {
         if !fires[ri] {
-            let by: Vec<String> = shadowed_by[ri].iter().map(|&o| format!("`{}`", table.rows[o].id)).collect();
+            let by: Vec<String> = shadowed_by[ri]
+                .iter()
+                .map(|&o| format!("`{}`", table.rows[o].id))
+                .collect();
             let def = row_def(&r.id);
             let msg = if by.is_empty() {
-                format!("row `{}` can never fire: its conditions contradict each other", r.id)
+                format!(
+                    "row `{}` can never fire: its conditions contradict each other",
+                    r.id
+                )
             } else {
-                format!("row `{}` can never fire: every situation it matches is taken by {}", r.id, by.join(", "))
+                format!(
+                    "row `{}` can never fire: every situation it matches is taken by {}",
+                    r.id,
+                    by.join(", ")
+                )
             };
-            diags.push(rules.diag_at(
-                Diagnostic::error("unreachable-row", msg)
-                    .expected("a row that some situation reaches first")
-                    .help("move it above the rows that cover it, or narrow them"),
-                def.pos,
-                r.id.len(),
-            ));
+            diags.push(
+                rules.diag_at(
+                    Diagnostic::error("unreachable-row", msg)
+                        .expected("a row that some situation reaches first")
+                        .help("move it above the rows that cover it, or narrow them"),
+                    def.pos,
+                    r.id.len(),
+                ),
+            );
         }
     }
     if let Some(g) = gap {
         let first = rules.rows.first().map(|r| r.pos).unwrap_or_default();
-        diags.push(rules.diag_at(
-            Diagnostic::error("uncovered", format!("{gaps} factor situation(s) match no row, e.g. {}", situation(&g)))
+        diags.push(
+            rules.diag_at(
+                Diagnostic::error(
+                    "uncovered",
+                    format!(
+                        "{gaps} factor situation(s) match no row, e.g. {}",
+                        situation(&g)
+                    ),
+                )
                 .expected("a row for every situation")
                 .help("add a final catch-all row with no `when:` (e.g. `update: continue`)"),
-            first,
-            1,
-        ));
+                first,
+                1,
+            ),
+        );
     }
     for (a, b, idx) in overlap {
         let def = row_def(&table.rows[b].id);
-        diags.push(rules.diag_at(
-            Diagnostic::error(
-                "overlap",
-                format!(
-                    "rows `{}` and `{}` both match {} but choose different updates ({} vs {})",
-                    table.rows[a].id,
-                    table.rows[b].id,
-                    situation(&idx),
-                    table.rows[a].update.render(),
-                    table.rows[b].update.render()
-                ),
-            )
-            .expected("disjoint rows under `hit_policy: unique`")
-            .help("make the conditions exclusive, or use `hit_policy: first`"),
-            def.pos,
-            table.rows[b].id.len(),
-        ));
+        diags.push(
+            rules.diag_at(
+                Diagnostic::error(
+                    "overlap",
+                    format!(
+                        "rows `{}` and `{}` both match {} but choose different updates ({} vs {})",
+                        table.rows[a].id,
+                        table.rows[b].id,
+                        situation(&idx),
+                        table.rows[a].update.render(),
+                        table.rows[b].update.render()
+                    ),
+                )
+                .expected("disjoint rows under `hit_policy: unique`")
+                .help("make the conditions exclusive, or use `hit_policy: first`"),
+                def.pos,
+                table.rows[b].id.len(),
+            ),
+        );
     }
 }

@@ -38,7 +38,11 @@ pub struct Interpreter<'a> {
 
 impl<'a> Interpreter<'a> {
     pub fn new(rules: &'a RuleSet, schema: &'a Schema, onto: &'a Ontology) -> Self {
-        Interpreter { rules, schema, onto }
+        Interpreter {
+            rules,
+            schema,
+            onto,
+        }
     }
 
     /// The first row (in file order) whose conditions hold for these named factor values.
@@ -136,7 +140,11 @@ impl<'a> Interpreter<'a> {
 
     fn anchor<'v>(&self, ev: &'v Value, label: &str) -> Option<&'v Value> {
         let want = self.canonical(label);
-        ev.get("anchors")?.as_object()?.iter().find(|(k, _)| self.canonical(k) == want).map(|(_, v)| v)
+        ev.get("anchors")?
+            .as_object()?
+            .iter()
+            .find(|(k, _)| self.canonical(k) == want)
+            .map(|(_, v)| v)
     }
 
     fn call(&self, f: &str, args: &[Expr], ev: &Value, ctx: &HashMap<String, IVal>) -> IVal {
@@ -153,18 +161,27 @@ impl<'a> Interpreter<'a> {
                     None => return false,
                 }
             }
-            v.as_array()
-                .is_some_and(|a| a.iter().any(|x| x.as_str().is_some_and(|s| self.canonical(s) == want)))
+            v.as_array().is_some_and(|a| {
+                a.iter()
+                    .any(|x| x.as_str().is_some_and(|s| self.canonical(s) == want))
+            })
         };
         match f {
             "seen" => {
                 let a = self.anchor(ev, &label_of(&args[0]));
-                IVal::Bool(a.and_then(|a| a.get("visible")).and_then(Value::as_bool).unwrap_or(false))
+                IVal::Bool(
+                    a.and_then(|a| a.get("visible"))
+                        .and_then(Value::as_bool)
+                        .unwrap_or(false),
+                )
             }
             "near" => {
                 let a = self.anchor(ev, &label_of(&args[0]));
                 let r = self.eval(&args[1], ev, ctx).num();
-                let vis = a.and_then(|a| a.get("visible")).and_then(Value::as_bool).unwrap_or(false);
+                let vis = a
+                    .and_then(|a| a.get("visible"))
+                    .and_then(Value::as_bool)
+                    .unwrap_or(false);
                 let d = a.and_then(|a| a.get("distance")).and_then(Value::as_f64);
                 IVal::Bool(vis && d.is_some_and(|d| d <= r))
             }
@@ -194,7 +211,10 @@ impl<'a> Interpreter<'a> {
     /// Is this path a label/enum field (its JSON strings are symbols)?
     pub fn is_symbolic(&self, path: &str) -> bool {
         self.schema.slot(path).is_some_and(|i| {
-            matches!(self.schema.slots[i].ty, Type::Label | Type::Executor | Type::Enum(_))
+            matches!(
+                self.schema.slots[i].ty,
+                Type::Label | Type::Executor | Type::Enum(_)
+            )
         })
     }
 }

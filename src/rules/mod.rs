@@ -130,15 +130,21 @@ impl UpdateSpec {
 
     pub fn render(&self) -> String {
         match self {
-            UpdateSpec::Promote { target } => format!("promote({})", match target {
-                PromoteTarget::Next => "next",
-                PromoteTarget::Supported => "supported",
-                PromoteTarget::FurthestSupported => "furthest_supported",
-            }),
-            UpdateSpec::Repair { scope } => format!("repair({})", match scope {
-                RepairScope::Suffix => "suffix",
-                RepairScope::Global => "global",
-            }),
+            UpdateSpec::Promote { target } => format!(
+                "promote({})",
+                match target {
+                    PromoteTarget::Next => "next",
+                    PromoteTarget::Supported => "supported",
+                    PromoteTarget::FurthestSupported => "furthest_supported",
+                }
+            ),
+            UpdateSpec::Repair { scope } => format!(
+                "repair({})",
+                match scope {
+                    RepairScope::Suffix => "suffix",
+                    RepairScope::Global => "global",
+                }
+            ),
             other => other.kind().to_string(),
         }
     }
@@ -163,7 +169,9 @@ pub struct RuleSet {
     pub rows: Vec<RowDef>,
 }
 
-pub const UPDATE_KINDS: [&str; 6] = ["continue", "refine", "transfer", "promote", "repair", "complete"];
+pub const UPDATE_KINDS: [&str; 6] = [
+    "continue", "refine", "transfer", "promote", "repair", "complete",
+];
 
 impl RuleSet {
     /// Loads a rule file, or every `*.yaml`/`*.yml` file of a directory in name order.
@@ -217,29 +225,49 @@ impl RuleSet {
 pub fn rule_files(path: &Path) -> Result<Vec<PathBuf>, Vec<Diagnostic>> {
     if path.is_dir() {
         let rd = std::fs::read_dir(path).map_err(|e| {
-            vec![Diagnostic::error("io", format!("cannot read directory `{}`: {e}", path.display()))]
+            vec![Diagnostic::error(
+                "io",
+                format!("cannot read directory `{}`: {e}", path.display()),
+            )]
         })?;
         let mut files: Vec<PathBuf> = rd
             .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.is_file() && matches!(p.extension().and_then(|e| e.to_str()), Some("yaml" | "yml")))
+            .filter(|p| {
+                p.is_file()
+                    && matches!(p.extension().and_then(|e| e.to_str()), Some("yaml" | "yml"))
+            })
             .collect();
         files.sort();
         if files.is_empty() {
-            return Err(vec![Diagnostic::error("io", format!("no rule files (*.yaml) in `{}`", path.display()))
-                .help("point --rules at a rule file or a directory holding one")]);
+            return Err(vec![Diagnostic::error(
+                "io",
+                format!("no rule files (*.yaml) in `{}`", path.display()),
+            )
+            .help("point --rules at a rule file or a directory holding one")]);
         }
         Ok(files)
     } else if path.exists() {
         Ok(vec![path.to_path_buf()])
     } else {
-        Err(vec![Diagnostic::error("io", format!("`{}` does not exist", path.display()))])
+        Err(vec![Diagnostic::error(
+            "io",
+            format!("`{}` does not exist", path.display()),
+        )])
     }
 }
 
 fn pos_of(span: &marked_yaml::Span, file: usize) -> Pos {
     match span.start() {
-        Some(m) => Pos { file, line: m.line().max(1), column: m.column().max(1) },
-        None => Pos { file, line: 1, column: 1 },
+        Some(m) => Pos {
+            file,
+            line: m.line().max(1),
+            column: m.column().max(1),
+        },
+        None => Pos {
+            file,
+            line: 1,
+            column: 1,
+        },
     }
 }
 
@@ -252,12 +280,21 @@ fn load_file(
 ) -> Result<(), Diagnostic> {
     let root = yamlx::parse(src)?;
     let map = yamlx::as_map(src, &root, "a rule file")?;
-    yamlx::check_keys(src, map, &["version", "name", "hit_policy", "factors", "rows"], "a rule file", diags);
+    yamlx::check_keys(
+        src,
+        map,
+        &["version", "name", "hit_policy", "factors", "rows"],
+        "a rule file",
+        diags,
+    );
     if let Some(v) = map.get_scalar("version") {
         if v.as_str() != "1" {
             diags.push(yamlx::at(
-                Diagnostic::error("version", format!("unsupported rule file version `{}`", v.as_str()))
-                    .expected("version: 1"),
+                Diagnostic::error(
+                    "version",
+                    format!("unsupported rule file version `{}`", v.as_str()),
+                )
+                .expected("version: 1"),
                 src,
                 v.span(),
                 v.as_str().len(),
@@ -303,9 +340,12 @@ fn load_file(
                 Ok(Some(f)) => {
                     if let Some(prev) = set.factors.iter().find(|p| p.name == f.name) {
                         diags.push(yamlx::at(
-                            Diagnostic::error("duplicate", format!("factor `{}` is defined twice", f.name))
-                                .expected("a unique factor name")
-                                .help(format!("first defined at line {}", prev.pos.line)),
+                            Diagnostic::error(
+                                "duplicate",
+                                format!("factor `{}` is defined twice", f.name),
+                            )
+                            .expected("a unique factor name")
+                            .help(format!("first defined at line {}", prev.pos.line)),
                             src,
                             k.span(),
                             f.name.len(),
@@ -326,9 +366,12 @@ fn load_file(
                 Ok(row) => {
                     if set.rows.iter().any(|p| p.id == row.id) {
                         diags.push(
-                            Diagnostic::error("duplicate", format!("row `{}` is defined twice", row.id))
-                                .at_line_col(src, row.pos.line, row.pos.column, row.id.len())
-                                .expected("a unique row id"),
+                            Diagnostic::error(
+                                "duplicate",
+                                format!("row `{}` is defined twice", row.id),
+                            )
+                            .at_line_col(src, row.pos.line, row.pos.column, row.id.len())
+                            .expected("a unique row id"),
                         );
                     }
                     set.rows.push(row);
@@ -348,7 +391,9 @@ fn load_factor(
     diags: &mut Vec<Diagnostic>,
 ) -> Result<Option<FactorDef>, Diagnostic> {
     let name = k.as_str().to_string();
-    if !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') || name.starts_with(|c: char| c.is_ascii_digit()) {
+    if !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        || name.starts_with(|c: char| c.is_ascii_digit())
+    {
         return Err(yamlx::at(
             Diagnostic::error("name", format!("`{name}` is not a valid factor name"))
                 .expected("letters, digits and `_`, not starting with a digit"),
@@ -368,8 +413,11 @@ fn load_factor(
         }
         other => {
             return Err(yamlx::at(
-                Diagnostic::error("shape", format!("factor `{name}` must be an expression or a mapping"))
-                    .expected("`name: <expression>` or `name: { expr: ..., doc: ... }`"),
+                Diagnostic::error(
+                    "shape",
+                    format!("factor `{name}` must be an expression or a mapping"),
+                )
+                .expected("`name: <expression>` or `name: { expr: ..., doc: ... }`"),
                 src,
                 other.span(),
                 1,
@@ -426,8 +474,11 @@ fn load_row(
                 Ok(None) => continue, // don't care
                 Err(expected) => {
                     diags.push(yamlx::at(
-                        Diagnostic::error("condition", format!("cannot read condition `{}`", s.as_str()))
-                            .expected(expected),
+                        Diagnostic::error(
+                            "condition",
+                            format!("cannot read condition `{}`", s.as_str()),
+                        )
+                        .expected(expected),
                         src,
                         s.span(),
                         s.as_str().len(),
@@ -435,9 +486,18 @@ fn load_row(
                     continue;
                 }
             };
-            let len = yamlx::scalar_text_offset(src, s).map(|_| s.as_str().chars().count()).unwrap_or(1);
+            let len = yamlx::scalar_text_offset(src, s)
+                .map(|_| s.as_str().chars().count())
+                .unwrap_or(1);
             let quoted = src.text[src.offset_of(cpos.line, cpos.column)..].starts_with(['"', '\'']);
-            let cpos = if quoted { Pos { column: cpos.column + 1, ..cpos } } else { cpos };
+            let cpos = if quoted {
+                Pos {
+                    column: cpos.column + 1,
+                    ..cpos
+                }
+            } else {
+                cpos
+            };
             conds.push(RowCond {
                 factor: fk.as_str().to_string(),
                 spec,
@@ -449,8 +509,17 @@ fn load_row(
     }
     let upd = yamlx::required(src, m, "update", &format!("row `{id}`"))?;
     let update = parse_update(src, upd)?;
-    let explain = m.get_scalar("explain").map(|s| s.as_str().to_string()).unwrap_or_default();
-    Ok(RowDef { id, conds, update, explain, pos })
+    let explain = m
+        .get_scalar("explain")
+        .map(|s| s.as_str().to_string())
+        .unwrap_or_default();
+    Ok(RowDef {
+        id,
+        conds,
+        update,
+        explain,
+        pos,
+    })
 }
 
 /// `true`, `false`, `-`/`any` (don't care), or a threshold such as `< 0.35`, `>= 1.5m`.
@@ -462,14 +531,18 @@ pub fn parse_cond(s: &str) -> Result<Option<CondSpec>, String> {
         "-" | "any" | "" => return Ok(None),
         _ => {}
     }
-    let expected = || "`true`, `false`, `-` (don't care) or a threshold such as `< 0.35` or `>= 1.5m`".to_string();
-    let op_len = if t.starts_with("<=") || t.starts_with(">=") || t.starts_with("==") || t.starts_with("!=") {
-        2
-    } else if t.starts_with('<') || t.starts_with('>') {
-        1
-    } else {
-        return Err(expected());
+    let expected = || {
+        "`true`, `false`, `-` (don't care) or a threshold such as `< 0.35` or `>= 1.5m`".to_string()
     };
+    let op_len =
+        if t.starts_with("<=") || t.starts_with(">=") || t.starts_with("==") || t.starts_with("!=")
+        {
+            2
+        } else if t.starts_with('<') || t.starts_with('>') {
+            1
+        } else {
+            return Err(expected());
+        };
     let op = CmpOp::parse(&t[..op_len]).ok_or_else(expected)?;
     let rest = t[op_len..].trim();
     let (num, unit) = if let Some(n) = rest.strip_suffix("deg") {
@@ -508,23 +581,45 @@ fn parse_update(src: &SourceFile, n: &marked_yaml::Node) -> Result<UpdateSpec, D
             "refine" => Ok(UpdateSpec::Refine),
             "transfer" => Ok(UpdateSpec::Transfer),
             "complete" => Ok(UpdateSpec::Complete),
-            "promote" => Ok(UpdateSpec::Promote { target: PromoteTarget::Next }),
-            "repair" => Ok(UpdateSpec::Repair { scope: RepairScope::Suffix }),
-            other => Err(bad(s.span(), other, other.len(), did_you_mean(other, UPDATE_KINDS))),
+            "promote" => Ok(UpdateSpec::Promote {
+                target: PromoteTarget::Next,
+            }),
+            "repair" => Ok(UpdateSpec::Repair {
+                scope: RepairScope::Suffix,
+            }),
+            other => Err(bad(
+                s.span(),
+                other,
+                other.len(),
+                did_you_mean(other, UPDATE_KINDS),
+            )),
         },
         marked_yaml::Node::Mapping(m) if m.len() == 1 => {
             let (k, v) = m.iter().next().expect("one entry");
             let arg = yamlx::as_scalar(src, v, "the update's parameter")?;
             match (k.as_str(), arg.as_str()) {
-                ("promote", "next") => Ok(UpdateSpec::Promote { target: PromoteTarget::Next }),
-                ("promote", "supported") => Ok(UpdateSpec::Promote { target: PromoteTarget::Supported }),
-                ("promote", "furthest_supported") => Ok(UpdateSpec::Promote { target: PromoteTarget::FurthestSupported }),
-                ("repair", "suffix") => Ok(UpdateSpec::Repair { scope: RepairScope::Suffix }),
-                ("repair", "global") => Ok(UpdateSpec::Repair { scope: RepairScope::Global }),
+                ("promote", "next") => Ok(UpdateSpec::Promote {
+                    target: PromoteTarget::Next,
+                }),
+                ("promote", "supported") => Ok(UpdateSpec::Promote {
+                    target: PromoteTarget::Supported,
+                }),
+                ("promote", "furthest_supported") => Ok(UpdateSpec::Promote {
+                    target: PromoteTarget::FurthestSupported,
+                }),
+                ("repair", "suffix") => Ok(UpdateSpec::Repair {
+                    scope: RepairScope::Suffix,
+                }),
+                ("repair", "global") => Ok(UpdateSpec::Repair {
+                    scope: RepairScope::Global,
+                }),
                 ("promote", other) => Err(yamlx::at(
                     Diagnostic::error("update", format!("unknown promote target `{other}`"))
                         .expected("next, supported or furthest_supported")
-                        .maybe_help(did_you_mean(other, ["next", "supported", "furthest_supported"])),
+                        .maybe_help(did_you_mean(
+                            other,
+                            ["next", "supported", "furthest_supported"],
+                        )),
                     src,
                     arg.span(),
                     other.len(),
@@ -537,7 +632,12 @@ fn parse_update(src: &SourceFile, n: &marked_yaml::Node) -> Result<UpdateSpec, D
                     arg.span(),
                     other.len(),
                 )),
-                (kind, _) => Err(bad(k.span(), kind, kind.len(), did_you_mean(kind, ["promote", "repair"]))),
+                (kind, _) => Err(bad(
+                    k.span(),
+                    kind,
+                    kind.len(),
+                    did_you_mean(kind, ["promote", "repair"]),
+                )),
             }
         }
         other => Err(bad(other.span(), yamlx::node_kind(other), 1, None)),

@@ -1,0 +1,39 @@
+//! Feeds arbitrary bytes to every parser and checker: expressions, the
+//! evidence schema, stage contracts, the ontology, rule files (parsed and
+//! compiled) and evidence JSON. Any panic is a bug.
+//!
+//! Run: `RUSTC_BOOTSTRAP=1 cargo fuzz run parse_all -- -max_total_time=60`
+//! (cargo-fuzz needs nightly flags; RUSTC_BOOTSTRAP enables them on stable.)
+#![no_main]
+
+use contextflow::contract::Workflow;
+use contextflow::diag::SourceFile;
+use contextflow::project::Project;
+use contextflow::rules::compile::compile;
+use contextflow::rules::RuleSet;
+use libfuzzer_sys::fuzz_target;
+use std::sync::OnceLock;
+
+fn defaults() -> &'static (contextflow::lang::schema::Schema, contextflow::ontology::Ontology) {
+    static D: OnceLock<(contextflow::lang::schema::Schema, contextflow::ontology::Ontology)> = OnceLock::new();
+    D.get_or_init(|| {
+        let p = Project { root: None };
+        (p.schema().expect("embedded schema"), p.ontology().expect("embedded ontology"))
+    })
+}
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(text) = std::str::from_utf8(data) else { return };
+    let (schema, onto) = defaults();
+    let src = SourceFile::new("fuzz", text);
+    let _ = contextflow::lang::parse::parse_expr(&src, text, 0);
+    let _ = contextflow::lang::schema::Schema::from_source(&src);
+    let _ = Workflow::from_source(&src, schema, onto);
+    let _ = contextflow::ontology::Ontology::from_source(&src);
+    let _ = contextflow::evidence::from_source(&src, schema, onto);
+    if let Ok(rs) = RuleSet::from_sources(vec![src.clone()]) {
+        for d in compile(&rs, schema, onto).diagnostics {
+            let _ = d.to_string();
+        }
+    }
+});

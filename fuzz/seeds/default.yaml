@@ -1,0 +1,102 @@
+# Default alignment rules: the paper's misalignment -> scoped-update mapping
+# (section 3.3, table 1). Factors are DSL expressions over the active contract
+# (`active.*`), later stages (`downstream.*`), the evidence packet and the
+# memory cues the monitor attaches (`memory.*`). Rows are tried top to bottom;
+# the first whose conditions all hold fires (`hit_policy: first`). A condition
+# is `true`, `false`, `-` (don't care) or a threshold such as `< 0.35`.
+version: 1
+name: default
+hit_policy: first
+
+factors:
+  handoff_met:
+    expr: active.handoff
+    doc: The active stage's handoff condition holds on live evidence.
+  terminal:
+    expr: active.terminal
+    doc: The active stage is the stop stage.
+  downstream_supported:
+    expr: downstream.expected
+    doc: A later stage's expected evidence already holds (stage-lock candidate).
+  suffix_contradicted:
+    expr: contradiction
+    doc: A live cue contradicts an assumption of the remaining plan.
+  prefix_valid:
+    expr: memory.prefix_valid
+    doc: Completed stages are still consistent with what is observed.
+  executor_fitness:
+    expr: fitness
+    doc: The monitor's estimate of how well the executor suits the stage.
+  carrier_compatible:
+    expr: active.carrier_ok
+    doc: The current executor is one of the stage's carriers.
+  alternative_carrier:
+    expr: active.has_alternative
+    doc: Another compatible carrier exists.
+  executor_stopped:
+    expr: executor.status == succeeded or executor.status == failed or executor.status == blocked
+    doc: The executor ended its own loop.
+  can_refine:
+    expr: active.can_refine
+    doc: The contract has a sharper evidence requirement not yet applied.
+  expected_seen:
+    expr: active.expected
+    doc: The stage's expected evidence is in view.
+  grounding_uncertain:
+    expr: uncertainty
+    doc: Ambiguity of the current grounding.
+
+rows:
+  - id: complete_at_endpoint
+    when: { terminal: true, handoff_met: true }
+    update: complete
+    explain: "endpoint evidence for {active} holds; stop"
+
+  - id: handoff
+    when: { terminal: false, handoff_met: true }
+    update: { promote: next }
+    explain: "handoff of {active} holds; advance to {target}"
+
+  - id: suffix_repair
+    when: { suffix_contradicted: true, prefix_valid: true }
+    update: { repair: suffix }
+    explain: "a live cue contradicts the plan from {active} on, while the completed prefix still holds; repair only the suffix"
+
+  - id: global_repair
+    when: { suffix_contradicted: true, prefix_valid: false }
+    update: { repair: global }
+    explain: "the contradiction also invalidates completed stages; replan the whole workflow"
+
+  - id: stage_lock
+    when: { handoff_met: false, downstream_supported: true }
+    update: { promote: supported }
+    explain: "evidence for a later stage ({target}) is already grounded while {active} is still active; promote the frontier"
+
+  - id: wrong_carrier
+    when: { carrier_compatible: false, alternative_carrier: true }
+    update: transfer
+    explain: "{executor} is not a carrier of {active}; transfer the stage to {target}"
+
+  - id: executor_unfit
+    when: { executor_fitness: "< 0.35", alternative_carrier: true }
+    update: transfer
+    explain: "{executor} fits {active} poorly (fitness {executor_fitness}); keep the goal, transfer to {target}"
+
+  - id: unsupported_handoff_refine
+    when: { executor_stopped: true, handoff_met: false, can_refine: true }
+    update: refine
+    explain: "{executor} ended but the handoff of {active} is not grounded; sharpen the requirement ({target})"
+
+  - id: unsupported_handoff_block
+    when: { executor_stopped: true, handoff_met: false }
+    update: continue
+    explain: "{executor} ended but the handoff of {active} is not grounded; keep the stage and do not advance"
+
+  - id: vague_contract
+    when: { expected_seen: true, grounding_uncertain: ">= 0.5", can_refine: true }
+    update: refine
+    explain: "expected evidence is in view but ambiguous (uncertainty {grounding_uncertain}); sharpen the requirement ({target})"
+
+  - id: otherwise_continue
+    update: continue
+    explain: "no misalignment detected; continue {active} with {executor}"

@@ -1,0 +1,100 @@
+//! The `contextflow` binary end to end: exit codes and pinned output.
+
+mod common;
+
+use common::*;
+use std::process::Command;
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_contextflow"))
+        .args(args)
+        .current_dir(root())
+        .env_remove("CONTEXTFLOW_ROOT")
+        .output()
+        .expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn check_passes_on_everything_shipped() {
+    let (code, stdout, _) = run(&["check"]);
+    assert_eq!(code, 0, "{stdout}");
+    assert!(stdout.contains("0 error(s), 0 warning(s)"), "{stdout}");
+    let (code, stdout, _) = run(&["check", "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("json");
+    assert!(v["diagnostics"].as_array().expect("array").is_empty());
+    assert!(v["items"].as_array().expect("array").len() >= 4);
+}
+
+#[test]
+fn check_fails_on_bad_input_and_names_the_place() {
+    let (code, stdout, _) = run(&["check", "tests/fixtures/errors/rules_unreachable.yaml"]);
+    assert_eq!(code, 1);
+    assert!(
+        stdout.contains("tests/fixtures/errors/rules_unreachable.yaml:9:9"),
+        "{stdout}"
+    );
+    let (code, _, stderr) = run(&[
+        "table",
+        "--rules",
+        "tests/fixtures/errors/rules_yaml_syntax.yaml",
+    ]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("rules_yaml_syntax.yaml:7:11"), "{stderr}");
+    let (code, _, stderr) = run(&["table", "--rules", "no/such/dir"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("does not exist"), "{stderr}");
+}
+
+#[test]
+fn table_prints_the_compiled_default_table() {
+    let (code, stdout, _) = run(&["table"]);
+    assert_eq!(code, 0);
+    insta::assert_snapshot!("table_default", stdout);
+    let (_, json, _) = run(&["table", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).expect("json");
+    assert_eq!(v["rows"].as_array().expect("rows").len(), 11);
+}
+
+#[test]
+fn decide_explains_one_decision() {
+    let args = [
+        "decide",
+        "--workflow",
+        "tests/fixtures/decide/sink_c3_active.cf",
+        "--evidence",
+        "contracts/examples/evidence/sink_search_in_view.json",
+    ];
+    let (code, stdout, stderr) = run(&args);
+    assert_eq!(code, 0, "{stderr}");
+    insta::assert_snapshot!("decide_sink_c3", stdout);
+    let mut json_args = args.to_vec();
+    json_args.push("--json");
+    let (_, json, _) = run(&json_args);
+    let v: serde_json::Value = serde_json::from_str(&json).expect("json");
+    assert_eq!(v["fired"], "stage_lock");
+    assert_eq!(v["update"]["kind"], "promote");
+    let tried = v["rows_tried"].as_array().expect("rows tried");
+    assert_eq!(tried.len(), 5);
+    assert!(tried[..4]
+        .iter()
+        .all(|r| r["matched"] == false && !r["failed"].as_array().unwrap().is_empty()));
+}
+
+#[test]
+fn embedded_defaults_work_outside_the_project() {
+    let dir = std::env::temp_dir();
+    let out = Command::new(env!("CARGO_BIN_EXE_contextflow"))
+        .args(["table"])
+        .current_dir(&dir)
+        .env_remove("CONTEXTFLOW_ROOT")
+        .output()
+        .expect("runs");
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("decision table `default`"));
+}

@@ -1,0 +1,335 @@
+//! Property tests: the compiled decision table agrees with direct
+//! interpretation of the rule file, and no parser panics on any input.
+
+mod common;
+
+use common::*;
+use contextflow::contract::{StageStatus, Workflow};
+use contextflow::diag::SourceFile;
+use contextflow::evidence;
+use contextflow::lang::eval::{AnchorEntry, CtxVar, Evidence, Val};
+use contextflow::lang::schema::Type;
+use contextflow::rules::compile::{compile_with, FactorKind, FactorValues};
+use contextflow::rules::interpret::{IVal, Interpreter};
+use contextflow::rules::RuleSet;
+use proptest::prelude::*;
+use std::collections::HashMap;
+
+fn default_rules() -> RuleSet {
+    project().rules(None).expect("default rules load")
+}
+
+/// Numeric factor values concentrate on thresholds, where bugs live.
+fn num_value() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        Just(0.35),
+        Just(0.5),
+        Just(0.0),
+        Just(1.0),
+        (-0.5f64..1.5),
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2000, .. ProptestConfig::default() })]
+
+    #[test]
+    fn compiled_default_table_matches_interpretation(
+        bools in proptest::collection::vec(any::<bool>(), 32),
+        nums in proptest::collection::vec(num_value(), 32),
+    ) {
+        let (schema, onto, rules) = (schema(), ontology(), default_rules());
+        let table = compile_with(&rules, &schema, &onto, true).table.expect("default rules compile");
+        let n = table.factors.len();
+        let fv = FactorValues { bools: bools[..n].to_vec(), nums: nums[..n].to_vec() };
+        let named: HashMap<String, IVal> = table.factors.iter().enumerate().map(|(i, f)| {
+            let v = match f.kind { FactorKind::Bool => IVal::Bool(fv.bools[i]), FactorKind::Num => IVal::Num(fv.nums[i]) };
+            (f.name.clone(), v)
+        }).collect();
+        let interp = Interpreter::new(&rules, &schema, &onto);
+        prop_assert_eq!(table.select(&fv), interp.select(&named));
+    }
+}
+
+/// A random rule file: factors over real schema fields, rows with random
+/// conditions (some shadowed, some overlapping), always a catch-all last.
+fn random_rules() -> impl Strategy<Value = String> {
+    let factor_pool = vec![
+        ("a", "active.handoff", false),
+        ("b", "downstream.expected", false),
+        ("c", "contradiction", false),
+        ("d", "seen(sink)", false),
+        ("e", "executor.status == failed", false),
+        ("f", "fitness", true),
+        ("g", "uncertainty", true),
+        ("h", "confidence(sink)", true),
+    ];
+    let cond = prop_oneof![
+        Just("true".to_string()),
+        Just("false".to_string()),
+        Just("-".to_string()),
+        (0u8..5, 0u8..11).prop_map(|(op, v)| {
+            let op = ["<", "<=", ">", ">=", "=="][op as usize];
+            format!("\"{op} {:.1}\"", v as f64 / 10.0)
+        }),
+    ];
+    let row = proptest::collection::vec(cond, 8);
+    (proptest::collection::vec(row, 1..10), any::<bool>()).prop_map(move |(rows, unique)| {
+        let mut y = String::from("version: 1\n");
+        y.push_str(if unique {
+            "hit_policy: unique\n"
+        } else {
+            "hit_policy: first\n"
+        });
+        y.push_str("factors:\n");
+        for (n, e, _) in &factor_pool {
+            y.push_str(&format!("  {n}: {e}\n"));
+        }
+        y.push_str("rows:\n");
+        let updates = [
+            "continue",
+            "refine",
+            "transfer",
+            "{ promote: next }",
+            "{ repair: suffix }",
+            "complete",
+        ];
+        for (i, r) in rows.iter().enumerate() {
+            y.push_str(&format!("  - id: r{i}\n    when: {{"));
+            let mut parts = vec![];
+            for ((n, _, numeric), c) in factor_pool.iter().zip(r) {
+                let is_thr = c.starts_with('"');
+                if c == "-" || is_thr != *numeric {
+                    continue;
+                }
+                parts.push(format!("{n}: {c}"));
+            }
+            y.push_str(&parts.join(", "));
+            y.push_str(&format!("}}\n    update: {}\n", updates[i % updates.len()]));
+        }
+        y.push_str("  - id: rest\n    update: continue\n");
+        y
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 400, .. ProptestConfig::default() })]
+
+    #[test]
+    fn compiled_random_tables_match_interpretation(
+        text in random_rules(),
+        bools in proptest::collection::vec(any::<bool>(), 8),
+        nums in proptest::collection::vec(num_value(), 8),
+    ) {
+        let (schema, onto) = (schema(), ontology());
+        let rules = RuleSet::from_sources(vec![SourceFile::new("random.yaml", text.clone())])
+            .map_err(|d| TestCaseError::fail(format!("{text}\n{}", render(&d))))?;
+        let compiled = compile_with(&rules, &schema, &onto, false);
+        let table = compiled.table.ok_or_else(|| TestCaseError::fail(format!("{text}\n{}", render(&compiled.diagnostics))))?;
+        let n = table.factors.len();
+        let fv = FactorValues { bools: bools[..n].to_vec(), nums: nums[..n].to_vec() };
+        let named: HashMap<String, IVal> = table.factors.iter().enumerate().map(|(i, f)| {
+            let v = match f.kind { FactorKind::Bool => IVal::Bool(fv.bools[i]), FactorKind::Num => IVal::Num(fv.nums[i]) };
+            (f.name.clone(), v)
+        }).collect();
+        prop_assert_eq!(table.select(&fv), Interpreter::new(&rules, &schema, &onto).select(&named));
+    }
+}
+
+/// Random evidence over the shipped schema.
+/// (anchors, discoveries, (fitness, uncertainty, progress), contradiction,
+/// prefix_valid, executor, status, region)
+type RawEvidence = (
+    Vec<(u32, bool, f64, f64, f64)>,
+    Vec<u32>,
+    (f64, f64, f64),
+    bool,
+    bool,
+    u32,
+    u32,
+    u32,
+);
+
+fn random_evidence() -> impl Strategy<Value = RawEvidence> {
+    let anchor = (
+        0u32..12,
+        any::<bool>(),
+        0.0f64..8.0,
+        -180.0f64..180.0,
+        0.0f64..1.0,
+    );
+    (
+        proptest::collection::vec(anchor, 0..6),
+        proptest::collection::vec(0u32..12, 0..4),
+        (0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0),
+        any::<bool>(),
+        any::<bool>(),
+        0u32..3,
+        0u32..5,
+        0u32..12,
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1000, .. ProptestConfig::default() })]
+
+    #[test]
+    fn whole_decisions_match_interpretation(
+        (anchors, disc, (fitness, uncertainty, progress), contradiction, prefix_valid, exec, status, region) in random_evidence(),
+        active in 0usize..4,
+    ) {
+        let engine = engine();
+        let (schema, onto) = (&engine.schema, &engine.ontology);
+        let rules = default_rules();
+        // Labels the sink workflow cares about, plus rooms.
+        let labels: Vec<u32> = ["sink", "double_doors", "door", "closet", "bathroom", "hallway", "bathtub", "counter", "bed", "mirror", "toilet", "kitchen"]
+            .iter().map(|l| onto.lookup(l).expect("label")).collect();
+        let mut ev = Evidence::empty(schema.slots.len());
+        let slot = |p: &str| schema.slot(p).expect("slot");
+        let mut entries: Vec<AnchorEntry> = vec![];
+        for (l, vis, d, b, c) in anchors {
+            let label = labels[l as usize];
+            if entries.iter().any(|e| e.label == label) { continue; }
+            entries.push(AnchorEntry { label, fields: vec![Val::Bool(vis), Val::Num(d), Val::Num(b), Val::Num(c)] });
+        }
+        entries.sort_by_key(|e| e.label);
+        ev.slots[slot("anchors")] = Val::Map(entries);
+        let mut d: Vec<u32> = disc.iter().map(|i| labels[*i as usize]).collect();
+        d.sort_unstable(); d.dedup();
+        ev.slots[slot("discoveries")] = Val::Set(d);
+        ev.slots[slot("fitness")] = Val::Num(fitness);
+        ev.slots[slot("uncertainty")] = Val::Num(uncertainty);
+        ev.slots[slot("progress")] = Val::Num(progress);
+        ev.slots[slot("contradiction")] = Val::Bool(contradiction);
+        ev.slots[slot("memory.prefix_valid")] = Val::Bool(prefix_valid);
+        ev.slots[slot("executor.kind")] = Val::Sym(exec);
+        ev.slots[slot("executor.status")] = Val::Sym(status);
+        ev.slots[slot("region")] = Val::Sym(labels[region as usize]);
+        let mut wf = Workflow::load(&root().join("contracts/examples/sink_trace.cf"), schema, onto).expect("example");
+        for (i, s) in wf.stages.iter_mut().enumerate() {
+            s.status = match i.cmp(&active) {
+                std::cmp::Ordering::Less => StageStatus::Done,
+                std::cmp::Ordering::Equal => StageStatus::Active,
+                std::cmp::Ordering::Greater => StageStatus::Pending,
+            };
+        }
+        let decision = engine.decide(&wf, &ev);
+        let cx = decision.context;
+        let ctx: HashMap<String, IVal> = CtxVar::ALL.iter().map(|v| {
+            let val = match v.ty() { Type::Bool => IVal::Bool(cx.get_bool(*v)), _ => IVal::Num(cx.nums[v.index()]) };
+            (v.path().to_string(), val)
+        }).collect();
+        let json = evidence::to_json(&ev, schema, onto);
+        let interp = Interpreter::new(&rules, schema, onto);
+        prop_assert_eq!(decision.row, interp.decide(&json, &ctx), "evidence {}", json);
+        // And the JSON form reads back to the same packet.
+        let back = evidence::from_source(&SourceFile::new("e.json", json.to_string()), schema, onto).expect("round trip");
+        prop_assert_eq!(back, ev);
+    }
+}
+
+// ---------------------------------------------------------------- no panics
+
+fn shipped(rel: &str) -> String {
+    std::fs::read_to_string(root().join(rel)).expect("shipped file")
+}
+
+/// Valid text with random edits: deeper coverage than pure noise.
+fn mutated(base: String) -> impl Strategy<Value = String> {
+    let len = base.len();
+    proptest::collection::vec((0..=len, 0usize..4, any::<char>()), 1..8).prop_map(move |edits| {
+        let mut s: Vec<char> = base.chars().collect();
+        for (pos, kind, c) in edits {
+            let p = pos.min(s.len());
+            match kind {
+                0 => s.insert(p, c),
+                1 if p < s.len() => {
+                    s.remove(p);
+                }
+                2 if p < s.len() => s[p] = c,
+                _ => s.insert(p, ['{', '}', '"', ':', '(', ';', '\n', '-'][p % 8]),
+            }
+        }
+        s.into_iter().collect()
+    })
+}
+
+fn run_all_parsers(text: &str) {
+    let (schema, onto) = (schema(), ontology());
+    let src = SourceFile::new("fuzz", text);
+    let _ = contextflow::lang::parse::parse_expr(&src, text, 0);
+    let _ = contextflow::lang::schema::Schema::from_source(&src);
+    let _ = Workflow::from_source(&src, &schema, &onto);
+    let _ = contextflow::ontology::Ontology::from_source(&src);
+    let _ = evidence::from_source(&src, &schema, &onto);
+    if let Ok(rs) = RuleSet::from_sources(vec![src.clone()]) {
+        let _ = contextflow::rules::compile::compile(&rs, &schema, &onto);
+    }
+    for d in contextflow::lang::schema::Schema::from_source(&src)
+        .err()
+        .unwrap_or_default()
+    {
+        let _ = d.to_string();
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, .. ProptestConfig::default() })]
+
+    #[test]
+    fn parsers_never_panic_on_noise(text in "\\PC{0,200}") {
+        run_all_parsers(&text);
+    }
+
+    #[test]
+    fn parsers_never_panic_on_mutated_contracts(text in mutated(shipped("contracts/examples/sink_trace.cf"))) {
+        run_all_parsers(&text);
+    }
+
+    #[test]
+    fn parsers_never_panic_on_mutated_rules(text in mutated(shipped("rules/default.yaml"))) {
+        run_all_parsers(&text);
+    }
+
+    #[test]
+    fn parsers_never_panic_on_mutated_schema(text in mutated(shipped("grammar/evidence.cfs"))) {
+        run_all_parsers(&text);
+    }
+
+    #[test]
+    fn parsers_never_panic_on_mutated_evidence(text in mutated(shipped("contracts/examples/evidence/sink_search_in_view.json"))) {
+        run_all_parsers(&text);
+    }
+}
+
+#[test]
+fn deep_nesting_is_refused_not_overflowed() {
+    let deep = "(".repeat(100_000) + "true" + &")".repeat(100_000);
+    run_all_parsers(&deep);
+    let deep_json = "[".repeat(100_000);
+    run_all_parsers(&deep_json);
+}
+
+#[test]
+fn deep_nesting_yields_diagnostics() {
+    let deep = "(".repeat(100_000) + "true" + &")".repeat(100_000);
+    let src = SourceFile::new("deep.cf", deep.clone());
+    let r = contextflow::lang::parse::parse_expr(&src, &deep, 0);
+    let d = r.expect_err("100 000 nested parentheses are refused");
+    assert_eq!(d.code, "syntax");
+    assert!(d.message.contains("nests too deeply"), "{}", d.message);
+    assert!(
+        d.to_string().lines().all(|l| l.chars().count() < 200),
+        "long lines are windowed"
+    );
+    let deep_json = "[".repeat(100_000);
+    let d = evidence::from_source(
+        &SourceFile::new("deep.json", deep_json),
+        &schema(),
+        &ontology(),
+    )
+    .unwrap_err();
+    assert_eq!(d[0].code, "json");
+}
