@@ -378,3 +378,71 @@ fn check_stage(
         refined: false,
     })
 }
+
+fn quote(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+impl Workflow {
+    /// Prints the workflow back as contract DSL; `from_source` of the result
+    /// gives the same workflow (runtime-only `refined` flags aside).
+    pub fn to_dsl(&self, schema: &Schema, onto: &Ontology) -> String {
+        let mut s = format!("workflow {} {{\n", self.name);
+        if let Some(i) = &self.instruction {
+            s.push_str(&format!("  instruction {}\n", quote(i)));
+        }
+        for st in &self.stages {
+            s.push('\n');
+            let kw = if st.terminal {
+                "terminal stage"
+            } else {
+                "stage"
+            };
+            s.push_str(&format!("  {kw} {} {{\n", st.id));
+            s.push_str(&format!("    goal {}\n", quote(&st.goal)));
+            if let Some(a) = &st.action {
+                s.push_str(&format!("    action {a}\n"));
+            }
+            if let Some(t) = st.target {
+                s.push_str(&format!("    target {}\n", onto.name(t)));
+            }
+            if let Some((a, b)) = st.span {
+                s.push_str(&format!("    span {a}..{b}\n"));
+            }
+            if let Some(e) = &st.expected {
+                s.push_str(&format!("    expected {};\n", e.source));
+            }
+            s.push_str(&format!("    handoff {};\n", st.handoff.source));
+            if let Some(r) = &st.refine {
+                s.push_str(&format!("    refine {};\n", r.source));
+            }
+            let carriers: Vec<&str> = st
+                .carriers
+                .iter()
+                .map(|c| {
+                    schema
+                        .executors
+                        .get(*c as usize)
+                        .map(|e| e.name.as_str())
+                        .unwrap_or("?")
+                })
+                .collect();
+            s.push_str(&format!("    carriers {}\n", carriers.join(", ")));
+            s.push_str(&format!("    status {}\n", st.status.name()));
+            s.push_str("  }\n");
+        }
+        s.push_str("}\n");
+        s
+    }
+}

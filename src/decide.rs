@@ -445,3 +445,37 @@ fn num_json(x: f64) -> serde_json::Value {
         serde_json::json!(if x > 0.0 { "inf" } else { "-inf" })
     }
 }
+
+impl Engine {
+    /// The update with stage ids and executor names, for traces and replay.
+    pub fn update_json(&self, u: &Update, wf: &Workflow) -> serde_json::Value {
+        use serde_json::json;
+        let sid = |i: usize| {
+            wf.stages
+                .get(i)
+                .map(|s| s.id.clone())
+                .unwrap_or_else(|| format!("#{i}"))
+        };
+        match u {
+            Update::Continue => json!({"kind": "continue"}),
+            Update::Refine { stage, fields } => {
+                json!({"kind": "refine", "stage": sid(*stage), "fields": fields})
+            }
+            Update::Transfer { stage, from, to } => json!({
+                "kind": "transfer",
+                "stage": sid(*stage),
+                "from": from.map(|f| self.executor_name(f).to_string()),
+                "to": self.executor_name(*to),
+            }),
+            Update::Promote { from, to } => {
+                json!({"kind": "promote", "from": sid(*from), "to": sid(*to)})
+            }
+            Update::Repair { from, scope } => json!({
+                "kind": "repair",
+                "from": sid(*from),
+                "scope": match scope { RepairScope::Suffix => "suffix", RepairScope::Global => "global" },
+            }),
+            Update::Complete { stage } => json!({"kind": "complete", "stage": sid(*stage)}),
+        }
+    }
+}

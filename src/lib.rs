@@ -27,4 +27,5 @@ pub mod lang;
 pub mod ontology;
 pub mod project;
 pub mod rules;
+pub mod runtime;
 pub mod yamlx;

@@ -54,6 +54,28 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run the planner over a sequence of evidence packets (hand-made or
+    /// exported), printing each decision; optionally write a decision trace.
+    Follow {
+        /// An evidence sequence: {"workflow": ..., "packets": [{"step", "packet"}]}.
+        sequence: PathBuf,
+        #[arg(long)]
+        rules: Option<PathBuf>,
+        /// Write the decision trace (JSON lines) here.
+        #[arg(long)]
+        trace: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Re-decide every packet of a trace with the current rules; exit 1 when
+    /// any decision would change (gate rule edits in CI).
+    Replay {
+        trace: PathBuf,
+        #[arg(long)]
+        rules: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -68,6 +90,13 @@ fn main() -> ExitCode {
             rules,
             json,
         } => cmd_decide(&project, workflow, evidence, rules, json),
+        Command::Follow {
+            sequence,
+            rules,
+            trace,
+            json,
+        } => cmd_follow(&project, sequence, rules, trace, json),
+        Command::Replay { trace, rules, json } => cmd_replay(&project, trace, rules, json),
     };
     match result {
         Ok(code) => code,
@@ -259,4 +288,72 @@ fn cmd_decide(
     s.push_str(&format!("WHY     {}\n", ex.explanation));
     out(&s);
     Ok(ExitCode::SUCCESS)
+}
+
+fn io_diag(what: &str, path: &std::path::Path, e: std::io::Error) -> Vec<Diagnostic> {
+    vec![Diagnostic::error(
+        "io",
+        format!("cannot {what} `{}`: {e}", path.display()),
+    )]
+}
+
+fn cmd_follow(
+    project: &Project,
+    sequence: PathBuf,
+    rules: Option<PathBuf>,
+    trace: Option<PathBuf>,
+    json: bool,
+) -> CmdResult {
+    use contextflow::runtime::{fixture, port::LoggingPort, session::Session};
+    let engine = project.engine(rules.as_deref())?;
+    let seq = fixture::read(&sequence, &engine)?;
+    let wf = Workflow::load(&seq.workflow, &engine.schema, &engine.ontology)?;
+    let mut session = Session::without_monitor(&engine, wf, LoggingPort::default());
+    if let Some(path) = &trace {
+        let header = session.header(
+            0,
+            serde_json::json!({"sequence": sequence.display().to_string()}),
+        );
+        let w = contextflow::runtime::trace::create_file(path, &header)
+            .map_err(|e| io_diag("write", path, e))?;
+        let boxed: Box<dyn Write + Send> = Box::new(w.into_inner());
+        session.set_trace(contextflow::runtime::trace::TraceWriter::resume(boxed));
+    }
+    let rows = contextflow::runtime::fixture::follow(&mut session, &seq).map_err(|e| {
+        io_diag(
+            "write trace",
+            trace.as_deref().unwrap_or(std::path::Path::new("-")),
+            e,
+        )
+    })?;
+    if json {
+        out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&rows).unwrap_or_default()
+        ));
+    } else {
+        out(&contextflow::runtime::fixture::render(&rows));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_replay(project: &Project, trace: PathBuf, rules: Option<PathBuf>, json: bool) -> CmdResult {
+    use contextflow::runtime::{replay, trace as tr};
+    let engine = project.engine(rules.as_deref())?;
+    let src = contextflow::diag::SourceFile::read(&trace).map_err(|d| vec![d])?;
+    let t = tr::read(&src).map_err(|d| vec![d])?;
+    let report = replay::replay(&engine, &t, &trace.display().to_string())?;
+    if json {
+        out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&report).unwrap_or_default()
+        ));
+    } else {
+        out(&replay::render(&report));
+    }
+    Ok(if report.changes.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

@@ -1,0 +1,20 @@
+//! The alignment runtime: what runs between a planner and its executors, for
+//! a simulator and for a real robot stack alike.
+//!
+//! * [`port`] — how the engine drives an executor it does not see inside
+//! * [`memory`] — short-term (active stage) and long-term (task) memory
+//! * [`monitor`] — turns observations and executor status into evidence packets,
+//!   on its own thread ([`monitor::AsyncMonitor`]) with latency counted in steps
+//! * [`planner`] — holds the workflow and applies scoped updates as plan diffs
+//! * [`trace`] — the versioned, line-by-line decision trace and its reader
+//! * [`session`] — one episode: monitor → decision → planner → port → trace
+//! * [`replay`] — re-decides a recorded trace with edited rules
+
+pub mod fixture;
+pub mod memory;
+pub mod monitor;
+pub mod planner;
+pub mod port;
+pub mod replay;
+pub mod session;
+pub mod trace;

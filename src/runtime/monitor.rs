@@ -1,0 +1,816 @@
+//! The asynchronous monitor: consumes observation, executor-status and plan
+//! events, tracks anchors over time, estimates executor fitness, notes
+//! discoveries for later stages and contradictions of the plan, and publishes
+//! one evidence packet per step.
+//!
+//! [`Monitor`] is the deterministic core. [`AsyncMonitor`] runs it on its own
+//! thread; [`DelayedMonitor`] runs it inline. Both deliver the packet of step
+//! `t - latency` at step `t`, so the same inputs give the same packets, byte
+//! for byte, whatever the thread timing.
+
+use super::memory::{
+    AnchorTrack, CompletedStage, FailurePoint, FeedbackNote, KeyNode, Memory, MemoryConfig,
+    MemoryCue, RepairSummary,
+};
+use super::port::{ExecStatus, ExecutorReport};
+use crate::lang::eval::{AnchorEntry, Evidence, Val};
+use crate::lang::schema::{Schema, Type};
+use crate::ontology::{LabelId, LabelKind, Ontology};
+use serde::Serialize;
+use std::collections::VecDeque;
+use std::sync::mpsc;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Detection {
+    pub label: LabelId,
+    /// Metres.
+    pub distance: f64,
+    /// Degrees, positive to the left.
+    pub bearing: f64,
+    pub confidence: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Observation {
+    pub detections: Vec<Detection>,
+    /// The perceived room type, if any.
+    pub region: Option<LabelId>,
+    pub summary: String,
+}
+
+/// What the monitor needs to know of the plan: which stage is active and
+/// which labels each stage mentions (for discoveries). Never the rules.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct PlanView {
+    pub active: Option<usize>,
+    pub target: Option<LabelId>,
+    pub stage_labels: Vec<Vec<LabelId>>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum StageEvent {
+    Activated {
+        stage: usize,
+    },
+    Completed {
+        stage: usize,
+        id: String,
+        status: String,
+        reason: String,
+    },
+    Repaired {
+        stage: usize,
+        scope: String,
+        summary: String,
+    },
+}
+
+/// Everything that happened at one step.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct StepEvents {
+    pub step: u32,
+    pub observation: Option<Observation>,
+    /// (executor, its report, steps since it was started)
+    pub executor: Option<(Option<u32>, ExecutorReport, u32)>,
+    pub plan: Option<PlanView>,
+    pub stage_events: Vec<StageEvent>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Packet {
+    pub step: u32,
+    pub evidence: Evidence,
+    /// Memory retrieved for the active stage and its labels.
+    pub cues: Vec<MemoryCue>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MonitorConfig {
+    /// Packets reach the planner this many steps after their events.
+    pub latency: u32,
+    /// Confidence moves this fraction towards a fresh detection.
+    pub confidence_gain: f64,
+    /// Per-step multiplicative decay of an unseen anchor's confidence.
+    pub confidence_decay: f64,
+    /// Anchors below this confidence are forgotten.
+    pub drop_below: f64,
+    /// A claimed success needs the target within this many metres.
+    pub success_radius: f64,
+    /// Steps of progress history used for fitness.
+    pub fitness_window: usize,
+    /// Stalled steps at which fitness falls to 1/e of the executor's confidence.
+    pub stall_scale: f64,
+    /// Failures at the active stage that make a contradiction.
+    pub contradiction_failures: u32,
+    /// Suffix repairs at one stage after which the prefix is suspect.
+    pub max_suffix_repairs: usize,
+    /// A door or room seen this close becomes a key spatial node.
+    pub key_node_radius: f64,
+    pub memory: MemoryConfig,
+}
+
+impl Default for MonitorConfig {
+    fn default() -> Self {
+        MonitorConfig {
+            latency: 1,
+            confidence_gain: 0.5,
+            confidence_decay: 0.9,
+            drop_below: 0.05,
+            success_radius: 2.0,
+            fitness_window: 20,
+            stall_scale: 30.0,
+            contradiction_failures: 2,
+            max_suffix_repairs: 2,
+            key_node_radius: 1.5,
+            memory: MemoryConfig::default(),
+        }
+    }
+}
+
+/// Slot indices of the schema fields the monitor fills; a field the schema
+/// does not declare is simply not published.
+#[derive(Debug, Clone, Default)]
+struct Slots {
+    n: usize,
+    observation: Option<usize>,
+    anchors: Option<(usize, usize)>,
+    anchor_fields: [Option<usize>; 4],
+    progress: Option<usize>,
+    stalled: Option<usize>,
+    recovery: Option<(usize, [Option<u32>; 3])>,
+    discoveries: Option<usize>,
+    uncertainty: Option<usize>,
+    contradiction: Option<usize>,
+    contradicted: Option<usize>,
+    fitness: Option<usize>,
+    exec_kind: Option<usize>,
+    exec_status: Option<(usize, [Option<u32>; 5])>,
+    exec_conf: Option<usize>,
+    exec_steps: Option<usize>,
+    region: Option<usize>,
+    remembered: Option<usize>,
+    prefix_valid: Option<usize>,
+    stage_failures: Option<usize>,
+    stage_steps: Option<usize>,
+}
+
+impl Slots {
+    fn resolve(schema: &Schema) -> Slots {
+        let s = |p: &str| schema.slot(p);
+        let variants = |p: &str, names: &[&str]| -> Option<(usize, Vec<Option<u32>>)> {
+            let i = schema.slot(p)?;
+            match &schema.slots[i].ty {
+                Type::Enum(e) => Some((
+                    i,
+                    names
+                        .iter()
+                        .map(|n| schema.enum_variant(*e, n).map(|v| v as u32))
+                        .collect(),
+                )),
+                _ => None,
+            }
+        };
+        let anchors = s("anchors").and_then(|i| match schema.slots[i].ty {
+            Type::Map(r) => Some((i, r)),
+            _ => None,
+        });
+        let mut anchor_fields = [None; 4];
+        if let Some((_, r)) = anchors {
+            for (k, name) in ["visible", "distance", "bearing", "confidence"]
+                .iter()
+                .enumerate()
+            {
+                anchor_fields[k] = schema.record_field(r, name);
+            }
+        }
+        let st = ["idle", "running", "succeeded", "failed", "blocked"];
+        let rec = ["none", "recovering", "blocked"];
+        Slots {
+            n: schema.slots.len(),
+            observation: s("observation"),
+            anchors,
+            anchor_fields,
+            progress: s("progress"),
+            stalled: s("stalled_steps"),
+            recovery: variants("recovery", &rec).map(|(i, v)| (i, [v[0], v[1], v[2]])),
+            discoveries: s("discoveries"),
+            uncertainty: s("uncertainty"),
+            contradiction: s("contradiction"),
+            contradicted: s("contradicted"),
+            fitness: s("fitness"),
+            exec_kind: s("executor.kind"),
+            exec_status: variants("executor.status", &st)
+                .map(|(i, v)| (i, [v[0], v[1], v[2], v[3], v[4]])),
+            exec_conf: s("executor.confidence"),
+            exec_steps: s("executor.steps"),
+            region: s("region"),
+            remembered: s("memory.remembered"),
+            prefix_valid: s("memory.prefix_valid"),
+            stage_failures: s("memory.stage_failures"),
+            stage_steps: s("memory.stage_steps"),
+        }
+    }
+}
+
+/// The deterministic monitor core.
+#[derive(Debug, Clone)]
+pub struct Monitor {
+    cfg: MonitorConfig,
+    slots: Slots,
+    anchor_width: usize,
+    kinds: Vec<LabelKind>,
+    names: Vec<String>,
+    pub memory: Memory,
+    plan: PlanView,
+    executor: Option<u32>,
+    report: ExecutorReport,
+    exec_steps: u32,
+    last_status: ExecStatus,
+    progress_hist: VecDeque<f64>,
+    best_progress: f64,
+    stalled: u32,
+    region: Option<LabelId>,
+    region_hist: VecDeque<Option<LabelId>>,
+    summary: String,
+    step: u32,
+}
+
+impl Monitor {
+    pub fn new(schema: &Schema, onto: &Ontology, cfg: MonitorConfig) -> Monitor {
+        let slots = Slots::resolve(schema);
+        let anchor_width = slots
+            .anchors
+            .map(|(_, r)| schema.records[r].fields.len())
+            .unwrap_or(0);
+        Monitor {
+            cfg,
+            slots,
+            anchor_width,
+            kinds: onto.classes.iter().map(|c| c.kind).collect(),
+            names: onto.classes.iter().map(|c| c.name.clone()).collect(),
+            memory: Memory::new(cfg.memory),
+            plan: PlanView::default(),
+            executor: None,
+            report: ExecutorReport::default(),
+            exec_steps: 0,
+            last_status: ExecStatus::Idle,
+            progress_hist: VecDeque::new(),
+            best_progress: 0.0,
+            stalled: 0,
+            region: None,
+            region_hist: VecDeque::new(),
+            summary: String::new(),
+            step: 0,
+        }
+    }
+
+    pub fn config(&self) -> &MonitorConfig {
+        &self.cfg
+    }
+
+    fn label_name(&self, l: LabelId) -> String {
+        self.names
+            .get(l as usize)
+            .cloned()
+            .unwrap_or_else(|| "?".into())
+    }
+
+    fn track(&self, l: LabelId) -> Option<&AnchorTrack> {
+        self.memory.short.anchors.iter().find(|a| a.label == l)
+    }
+
+    /// Consumes one step's events and returns that step's packet.
+    pub fn ingest(&mut self, ev: StepEvents) -> Packet {
+        self.step = ev.step;
+        let step = ev.step;
+        for se in ev.stage_events {
+            self.stage_event(step, se);
+        }
+        if let Some(p) = ev.plan {
+            if p.active != self.plan.active {
+                if let Some(a) = p.active {
+                    self.begin_stage(a, step);
+                }
+            }
+            self.plan = p;
+        }
+        if let Some(obs) = ev.observation {
+            self.observe(step, obs);
+        } else {
+            self.decay(step);
+        }
+        if let Some((exec, report, steps)) = ev.executor {
+            self.executor_event(step, exec, report, steps);
+        }
+        self.packet()
+    }
+
+    fn begin_stage(&mut self, stage: usize, step: u32) {
+        // Keep anchors across the stage change: the world did not change.
+        let anchors = std::mem::take(&mut self.memory.short.anchors);
+        self.memory.begin_stage(stage, step);
+        self.memory.short.anchors = anchors;
+        self.progress_hist.clear();
+        self.best_progress = 0.0;
+        self.stalled = 0;
+    }
+
+    fn stage_event(&mut self, step: u32, se: StageEvent) {
+        match se {
+            StageEvent::Activated { stage } => self.begin_stage(stage, step),
+            StageEvent::Completed {
+                stage,
+                id,
+                status,
+                reason,
+            } => self.memory.complete(CompletedStage {
+                stage,
+                id,
+                status,
+                step,
+                reason,
+            }),
+            StageEvent::Repaired {
+                stage,
+                scope,
+                summary,
+            } => {
+                self.memory.repair(RepairSummary {
+                    stage,
+                    step,
+                    scope,
+                    summary,
+                });
+                self.begin_stage(stage, step);
+            }
+        }
+    }
+
+    fn decay(&mut self, _step: u32) {
+        let (decay, drop) = (self.cfg.confidence_decay, self.cfg.drop_below);
+        for a in self.memory.short.anchors.iter_mut() {
+            a.confidence *= decay;
+        }
+        self.memory.short.anchors.retain(|a| a.confidence >= drop);
+    }
+
+    fn observe(&mut self, step: u32, obs: Observation) {
+        self.decay(step);
+        // One detection per label: the most confident.
+        let mut best: Vec<Detection> = vec![];
+        for d in &obs.detections {
+            match best.iter_mut().find(|b| b.label == d.label) {
+                Some(b) if d.confidence > b.confidence => *b = *d,
+                Some(_) => {}
+                None => best.push(*d),
+            }
+        }
+        let gain = self.cfg.confidence_gain;
+        let decay = self.cfg.confidence_decay;
+        for d in best {
+            let c = d.confidence.clamp(0.0, 1.0);
+            match self
+                .memory
+                .short
+                .anchors
+                .iter_mut()
+                .find(|a| a.label == d.label)
+            {
+                Some(a) => {
+                    // Undo this step's decay for a seen anchor, then move towards the detection.
+                    let prev = a.confidence / decay;
+                    a.confidence = (prev + gain * (c - prev)).clamp(0.0, 1.0);
+                    a.distance = d.distance;
+                    a.bearing = d.bearing;
+                    a.last_seen = step;
+                }
+                None => self.memory.short.anchors.push(AnchorTrack {
+                    label: d.label,
+                    confidence: gain * c,
+                    distance: d.distance,
+                    bearing: d.bearing,
+                    first_seen: step,
+                    last_seen: step,
+                }),
+            }
+            let tracked = self.track(d.label).map(|a| a.confidence).unwrap_or(0.0);
+            if tracked >= 0.3 {
+                self.memory.discover(d.label, step, tracked, d.distance);
+            }
+            let kind = self.kinds.get(d.label as usize).copied();
+            if matches!(kind, Some(LabelKind::Door | LabelKind::Room))
+                && d.distance <= self.cfg.key_node_radius
+            {
+                self.memory.key_node(KeyNode {
+                    label: d.label,
+                    step,
+                    stage: self.plan.active,
+                });
+            }
+        }
+        self.memory.short.anchors.sort_by_key(|a| a.label);
+        if obs.region != self.region {
+            if let (Some(a), Some(b)) = (self.region, obs.region) {
+                self.memory.note(
+                    step,
+                    format!(
+                        "region changed {} -> {}",
+                        self.label_name(a),
+                        self.label_name(b)
+                    ),
+                );
+            }
+        }
+        self.region = obs.region;
+        if self.region_hist.len() == self.cfg.fitness_window {
+            self.region_hist.pop_front();
+        }
+        self.region_hist.push_back(obs.region);
+        if !obs.summary.is_empty() {
+            self.memory.observation(step, obs.summary.clone());
+        }
+        self.summary = obs.summary;
+    }
+
+    fn executor_event(&mut self, step: u32, exec: Option<u32>, report: ExecutorReport, steps: u32) {
+        if exec != self.executor {
+            self.progress_hist.clear();
+            self.best_progress = 0.0;
+            self.stalled = 0;
+            self.last_status = ExecStatus::Idle;
+        }
+        self.executor = exec;
+        self.exec_steps = steps;
+        if self.progress_hist.len() == self.cfg.fitness_window {
+            self.progress_hist.pop_front();
+        }
+        self.progress_hist.push_back(report.progress);
+        if report.progress > self.best_progress + 0.005 {
+            self.best_progress = report.progress;
+            self.stalled = 0;
+        } else {
+            self.stalled += 1;
+        }
+        if report.recovering {
+            self.memory.recovery(step, "executor recovering".into());
+        }
+        let became = report.status != self.last_status;
+        if became {
+            self.memory.feedback(FeedbackNote {
+                step,
+                executor: exec,
+                status: report.status,
+                progress: report.progress,
+                confidence: report.confidence,
+            });
+            if let Some(stage) = self.plan.active {
+                match report.status {
+                    ExecStatus::Succeeded => {
+                        let grounded = self.plan.target.is_none_or(|t| {
+                            self.track(t).is_some_and(|a| {
+                                a.last_seen == step && a.distance <= self.cfg.success_radius
+                            })
+                        });
+                        if !grounded {
+                            let t = self
+                                .plan
+                                .target
+                                .map(|t| self.label_name(t))
+                                .unwrap_or_default();
+                            self.memory.failure(FailurePoint {
+                                stage,
+                                step,
+                                reason: format!("executor claimed success without {t} in reach"),
+                            });
+                        }
+                    }
+                    ExecStatus::Failed | ExecStatus::Blocked => self.memory.failure(FailurePoint {
+                        stage,
+                        step,
+                        reason: format!("executor {}", report.status.name()),
+                    }),
+                    _ => {}
+                }
+            }
+        }
+        self.last_status = report.status;
+        self.report = report;
+    }
+
+    /// Share of sign changes among recent progress deltas: an executor
+    /// going back and forth.
+    fn oscillation(&self) -> f64 {
+        let d: Vec<f64> = self
+            .progress_hist
+            .iter()
+            .zip(self.progress_hist.iter().skip(1))
+            .map(|(a, b)| b - a)
+            .filter(|x| x.abs() > 1e-3)
+            .collect();
+        if d.len() < 3 {
+            return 0.0;
+        }
+        let flips = d
+            .windows(2)
+            .filter(|w| w[0].signum() != w[1].signum())
+            .count();
+        flips as f64 / (d.len() - 1) as f64
+    }
+
+    fn fitness(&self) -> f64 {
+        if self.executor.is_none() {
+            return 0.0;
+        }
+        let mut f = self.report.confidence.clamp(0.0, 1.0)
+            * (-(self.stalled as f64) / self.cfg.stall_scale).exp();
+        f *= 1.0 - 0.5 * self.oscillation();
+        if self.report.status == ExecStatus::Blocked {
+            f *= 0.2;
+        }
+        if self.report.recovering {
+            f *= 0.6;
+        }
+        f.clamp(0.0, 1.0)
+    }
+
+    fn region_instability(&self) -> f64 {
+        let n = self.region_hist.len();
+        if n < 2 {
+            return 0.0;
+        }
+        let flips = self
+            .region_hist
+            .iter()
+            .zip(self.region_hist.iter().skip(1))
+            .filter(|(a, b)| a != b)
+            .count();
+        (flips as f64 / (n - 1) as f64 * 2.0).min(1.0)
+    }
+
+    fn packet(&self) -> Packet {
+        let s = &self.slots;
+        let step = self.step;
+        let mut ev = Evidence::empty(s.n);
+        let set = |ev: &mut Evidence, slot: Option<usize>, v: Val| {
+            if let Some(i) = slot {
+                ev.slots[i] = v;
+            }
+        };
+        set(&mut ev, s.observation, Val::Text(self.summary.clone()));
+        if let Some((i, _)) = s.anchors {
+            let entries = self
+                .memory
+                .short
+                .anchors
+                .iter()
+                .map(|a| {
+                    let mut fields = vec![Val::Absent; self.anchor_width];
+                    let vals = [
+                        Val::Bool(a.last_seen == step),
+                        Val::Num(a.distance),
+                        Val::Num(a.bearing),
+                        Val::Num(a.confidence),
+                    ];
+                    for (k, v) in vals.into_iter().enumerate() {
+                        if let Some(f) = s.anchor_fields[k] {
+                            fields[f] = v;
+                        }
+                    }
+                    AnchorEntry {
+                        label: a.label,
+                        fields,
+                    }
+                })
+                .collect();
+            ev.slots[i] = Val::Map(entries);
+        }
+        set(
+            &mut ev,
+            s.progress,
+            Val::Num(self.report.progress.clamp(0.0, 1.0)),
+        );
+        set(&mut ev, s.stalled, Val::Num(self.stalled as f64));
+        if let Some((i, v)) = s.recovery {
+            let which = if self.report.status == ExecStatus::Blocked {
+                v[2]
+            } else if self.report.recovering {
+                v[1]
+            } else {
+                v[0]
+            };
+            if let Some(x) = which {
+                ev.slots[i] = Val::Sym(x);
+            }
+        }
+        let active = self.plan.active;
+        let later: Vec<LabelId> = match active {
+            Some(k) => self
+                .plan
+                .stage_labels
+                .iter()
+                .skip(k + 1)
+                .flatten()
+                .copied()
+                .collect(),
+            None => vec![],
+        };
+        let mut disc: Vec<LabelId> = self
+            .memory
+            .short
+            .anchors
+            .iter()
+            .filter(|a| a.confidence >= 0.3 && later.contains(&a.label))
+            .map(|a| a.label)
+            .collect();
+        disc.sort_unstable();
+        disc.dedup();
+        set(&mut ev, s.discoveries, Val::Set(disc));
+        let target_track = self
+            .plan
+            .target
+            .and_then(|t| self.track(t))
+            .filter(|a| a.last_seen == step);
+        let ambiguity = target_track.map(|a| 1.0 - a.confidence).unwrap_or(0.0);
+        set(
+            &mut ev,
+            s.uncertainty,
+            Val::Num(ambiguity.max(self.region_instability()).clamp(0.0, 1.0)),
+        );
+        let contradiction =
+            active.is_some() && self.memory.short.failures >= self.cfg.contradiction_failures;
+        set(&mut ev, s.contradiction, Val::Bool(contradiction));
+        let contradicted = match (contradiction, self.plan.target) {
+            (true, Some(t)) => vec![t],
+            _ => vec![],
+        };
+        set(&mut ev, s.contradicted, Val::Set(contradicted));
+        set(&mut ev, s.fitness, Val::Num(self.fitness()));
+        if let Some(e) = self.executor {
+            set(&mut ev, s.exec_kind, Val::Sym(e));
+        }
+        if let Some((i, v)) = s.exec_status {
+            if let Some(x) = v[self.report.status as usize] {
+                ev.slots[i] = Val::Sym(x);
+            }
+        }
+        set(
+            &mut ev,
+            s.exec_conf,
+            Val::Num(self.report.confidence.clamp(0.0, 1.0)),
+        );
+        set(&mut ev, s.exec_steps, Val::Num(self.exec_steps as f64));
+        if let Some(r) = self.region {
+            set(&mut ev, s.region, Val::Sym(r));
+        }
+        let mut remembered: Vec<LabelId> = self
+            .memory
+            .long
+            .discovered
+            .iter()
+            .map(|d| d.label)
+            .collect();
+        remembered.sort_unstable();
+        set(&mut ev, s.remembered, Val::Set(remembered));
+        let prefix_valid =
+            active.is_none_or(|k| self.memory.repairs_at(k) < self.cfg.max_suffix_repairs);
+        set(&mut ev, s.prefix_valid, Val::Bool(prefix_valid));
+        set(
+            &mut ev,
+            s.stage_failures,
+            Val::Num(self.memory.short.failures as f64),
+        );
+        set(
+            &mut ev,
+            s.stage_steps,
+            Val::Num(step.saturating_sub(self.memory.short.since_step) as f64),
+        );
+        Packet {
+            step,
+            evidence: ev,
+            cues: self.cues(),
+        }
+    }
+
+    /// Memory retrieved for the active stage and the labels it needs.
+    fn cues(&self) -> Vec<MemoryCue> {
+        let Some(k) = self.plan.active else {
+            return vec![];
+        };
+        let names = |l: LabelId| self.label_name(l);
+        let mut out = self.memory.by_stage(k);
+        if let Some(labels) = self.plan.stage_labels.get(k) {
+            for l in labels {
+                out.extend(self.memory.by_label(*l, &names));
+            }
+        }
+        out
+    }
+}
+
+/// Inline delivery with latency: same packets as [`AsyncMonitor`].
+#[derive(Debug, Clone)]
+pub struct DelayedMonitor {
+    core: Monitor,
+    queue: VecDeque<Packet>,
+}
+
+impl DelayedMonitor {
+    pub fn new(core: Monitor) -> Self {
+        DelayedMonitor {
+            core,
+            queue: VecDeque::new(),
+        }
+    }
+
+    /// Events of step `t` in; the packet of step `t - latency` out, if any.
+    pub fn step(&mut self, events: StepEvents) -> Option<Packet> {
+        let step = events.step;
+        let latency = self.core.cfg.latency;
+        self.queue.push_back(self.core.ingest(events));
+        deliver(&mut self.queue, step, latency)
+    }
+
+    pub fn memory(&self) -> &Memory {
+        &self.core.memory
+    }
+}
+
+fn deliver(queue: &mut VecDeque<Packet>, step: u32, latency: u32) -> Option<Packet> {
+    let due = step.checked_sub(latency)?;
+    let mut out = None;
+    while queue.front().is_some_and(|p| p.step <= due) {
+        out = queue.pop_front();
+    }
+    out
+}
+
+/// The monitor on its own thread. Events are sent as they happen; the packet
+/// for step `t - latency` is awaited at step `t`, so delivery never depends
+/// on how the two threads are scheduled.
+pub struct AsyncMonitor {
+    tx: Option<mpsc::Sender<StepEvents>>,
+    rx: mpsc::Receiver<Packet>,
+    latency: u32,
+    queue: VecDeque<Packet>,
+    handle: Option<std::thread::JoinHandle<Memory>>,
+    last_step: Option<u32>,
+}
+
+impl AsyncMonitor {
+    pub fn spawn(core: Monitor) -> std::io::Result<AsyncMonitor> {
+        let latency = core.cfg.latency;
+        let (tx, events) = mpsc::channel::<StepEvents>();
+        let (out, rx) = mpsc::channel::<Packet>();
+        let handle = std::thread::Builder::new()
+            .name("contextflow-monitor".into())
+            .spawn(move || {
+                let mut core = core;
+                for ev in events {
+                    if out.send(core.ingest(ev)).is_err() {
+                        break;
+                    }
+                }
+                core.memory
+            })?;
+        Ok(AsyncMonitor {
+            tx: Some(tx),
+            rx,
+            latency,
+            queue: VecDeque::new(),
+            handle: Some(handle),
+            last_step: None,
+        })
+    }
+
+    pub fn step(&mut self, events: StepEvents) -> Option<Packet> {
+        let step = events.step;
+        self.last_step = Some(step);
+        if let Some(tx) = &self.tx {
+            // A dead monitor thread means no more packets; the planner then continues.
+            let _ = tx.send(events);
+        }
+        let due = step.checked_sub(self.latency)?;
+        while !self.queue.back().is_some_and(|p| p.step >= due) {
+            match self.rx.recv() {
+                Ok(p) => self.queue.push_back(p),
+                Err(_) => break,
+            }
+        }
+        deliver(&mut self.queue, step, self.latency)
+    }
+
+    /// Stops the thread and returns its memory.
+    pub fn finish(mut self) -> Option<Memory> {
+        self.tx.take();
+        self.handle.take().and_then(|h| h.join().ok())
+    }
+}
+
+impl Drop for AsyncMonitor {
+    fn drop(&mut self) {
+        self.tx.take();
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}

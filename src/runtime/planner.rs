@@ -1,0 +1,446 @@
+//! The planner holds the workflow and applies scoped updates. Each update
+//! yields a [`PlanDiff`]: what was kept, what was revised, what was activated
+//! or reassigned. Invariants (tested): a suffix repair never alters a completed
+//! prefix stage, a transfer never changes a goal, a promotion never moves the
+//! frontier backwards.
+
+use super::monitor::{PlanView, StageEvent};
+use super::port::StageGoal;
+use crate::contract::{Stage, StageStatus, Workflow};
+use crate::decide::{Engine, Update};
+use crate::ontology::LabelId;
+use crate::rules::RepairScope;
+use serde::Serialize;
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StageChange {
+    pub stage: String,
+    pub field: String,
+    pub before: String,
+    pub after: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct PlanDiff {
+    pub kind: String,
+    /// Stages kept exactly as they were (the validated prefix for a repair).
+    pub retained_prefix: Vec<String>,
+    /// Stages rewritten by a repair.
+    pub revised_suffix: Vec<String>,
+    pub changes: Vec<StageChange>,
+    pub activated: Option<String>,
+    /// (stage, from, to) for a transfer, or a promotion that changes carrier.
+    pub reassigned: Option<(String, String, String)>,
+}
+
+impl PlanDiff {
+    pub fn is_empty(&self) -> bool {
+        self.changes.is_empty() && self.activated.is_none() && self.reassigned.is_none()
+    }
+}
+
+/// What the port should do after an update.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum PortAction {
+    None,
+    /// Start (or restart with a new goal) this executor.
+    Assign {
+        executor: u32,
+        goal: StageGoal,
+    },
+    Stop,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Applied {
+    pub diff: PlanDiff,
+    pub port: PortAction,
+    pub stage_events: Vec<StageEvent>,
+    pub stop: bool,
+}
+
+/// Why a suffix is being repaired, for whatever rewrites it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RepairContext {
+    pub step: u32,
+    pub from: usize,
+    /// Labels the monitor reported as contradicted.
+    pub contradicted: Vec<LabelId>,
+    /// The executor that was carrying the stage.
+    pub failed_carrier: Option<u32>,
+}
+
+/// Rewrites the unsupported suffix `wf.stages[from..]`. Contract instantiation
+/// can implement this (re-instantiating the rest of the instruction with the
+/// contradiction as context); [`ReSearch`] is the built-in fallback.
+pub trait SuffixRepairer: Send + Sync {
+    fn repair(&self, wf: &Workflow, ctx: &RepairContext) -> Vec<Stage>;
+}
+
+/// Re-search the contradicted stage: same goal and conditions, a different
+/// carrier first (when there is one), refinements cleared, the rest pending.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ReSearch;
+
+impl SuffixRepairer for ReSearch {
+    fn repair(&self, wf: &Workflow, ctx: &RepairContext) -> Vec<Stage> {
+        wf.stages[ctx.from..]
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let mut s = s.clone();
+                s.refined = false;
+                s.status = if i == 0 {
+                    StageStatus::Active
+                } else {
+                    StageStatus::Pending
+                };
+                if i == 0
+                    && s.carriers.len() > 1
+                    && ctx.failed_carrier == s.carriers.first().copied()
+                {
+                    s.carriers.rotate_left(1);
+                }
+                s
+            })
+            .collect()
+    }
+}
+
+pub struct Planner {
+    pub workflow: Workflow,
+    /// The executor carrying the active stage.
+    pub assignment: Option<u32>,
+    repairer: Box<dyn SuffixRepairer>,
+}
+
+impl Planner {
+    pub fn new(workflow: Workflow) -> Planner {
+        let assignment = workflow
+            .active()
+            .and_then(|k| workflow.stages[k].carriers.first().copied());
+        Planner {
+            workflow,
+            assignment,
+            repairer: Box::new(ReSearch),
+        }
+    }
+
+    pub fn with_repairer(mut self, r: Box<dyn SuffixRepairer>) -> Planner {
+        self.repairer = r;
+        self
+    }
+
+    pub fn goal(&self, k: usize) -> StageGoal {
+        let s = &self.workflow.stages[k];
+        StageGoal {
+            stage: k,
+            goal: s.goal.clone(),
+            action: s.action.clone(),
+            target: s.target,
+        }
+    }
+
+    /// What the monitor needs of the plan.
+    pub fn view(&self) -> PlanView {
+        let wf = &self.workflow;
+        PlanView {
+            active: wf.active(),
+            target: wf.active().and_then(|k| wf.stages[k].target),
+            stage_labels: wf.stages.iter().map(|s| stage_labels(s, 0)).collect(),
+        }
+    }
+
+    /// Applies one update. `handoff_held` says whether the active stage's
+    /// handoff condition held (a promotion then closes it as done, not partial).
+    pub fn apply(
+        &mut self,
+        engine: &Engine,
+        update: &Update,
+        handoff_held: bool,
+        step: u32,
+        contradicted: &[LabelId],
+    ) -> Applied {
+        let name = |e: Option<u32>| {
+            e.map(|e| engine.executor_name(e).to_string())
+                .unwrap_or_else(|| "none".into())
+        };
+        let mut diff = PlanDiff {
+            kind: update.kind().to_string(),
+            ..PlanDiff::default()
+        };
+        let mut events = vec![];
+        let mut port = PortAction::None;
+        let mut stop = false;
+        match update {
+            Update::Continue => {}
+            Update::Refine { stage, fields } => {
+                let s = &mut self.workflow.stages[*stage];
+                if let Some(r) = &s.refine {
+                    diff.changes.push(StageChange {
+                        stage: s.id.clone(),
+                        field: "handoff".into(),
+                        before: s.handoff.source.clone(),
+                        after: format!("{} and ({})", s.handoff.source, r.source),
+                    });
+                    diff.changes.push(StageChange {
+                        stage: s.id.clone(),
+                        field: "refined_fields".into(),
+                        before: String::new(),
+                        after: fields.join(", "),
+                    });
+                    s.refined = true;
+                }
+            }
+            Update::Transfer { stage, to, .. } => {
+                let from = self.assignment;
+                self.assignment = Some(*to);
+                let id = self.workflow.stages[*stage].id.clone();
+                diff.reassigned = Some((id, name(from), name(Some(*to))));
+                port = PortAction::Assign {
+                    executor: *to,
+                    goal: self.goal(*stage),
+                };
+            }
+            Update::Promote { from, to } => {
+                let (from, to) = (*from, *to);
+                for j in from..to {
+                    let s = &mut self.workflow.stages[j];
+                    let (status, reason) = if j == from && handoff_held {
+                        (StageStatus::Done, "handoff condition held".to_string())
+                    } else {
+                        (
+                            StageStatus::Partial,
+                            format!(
+                                "skipped: stage {} already supported by live evidence",
+                                to + 1
+                            ),
+                        )
+                    };
+                    diff.changes.push(StageChange {
+                        stage: s.id.clone(),
+                        field: "status".into(),
+                        before: s.status.name().into(),
+                        after: status.name().into(),
+                    });
+                    s.status = status;
+                    events.push(StageEvent::Completed {
+                        stage: j,
+                        id: s.id.clone(),
+                        status: status.name().into(),
+                        reason,
+                    });
+                }
+                let s = &mut self.workflow.stages[to];
+                diff.changes.push(StageChange {
+                    stage: s.id.clone(),
+                    field: "status".into(),
+                    before: s.status.name().into(),
+                    after: "active".into(),
+                });
+                s.status = StageStatus::Active;
+                diff.activated = Some(s.id.clone());
+                diff.retained_prefix = self.workflow.stages[..to]
+                    .iter()
+                    .map(|s| s.id.clone())
+                    .collect();
+                let before = self.assignment;
+                let exec = self.workflow.stages[to].carriers.first().copied();
+                self.assignment = exec;
+                if before != exec {
+                    diff.reassigned = Some((
+                        self.workflow.stages[to].id.clone(),
+                        name(before),
+                        name(exec),
+                    ));
+                }
+                events.push(StageEvent::Activated { stage: to });
+                if let Some(e) = exec {
+                    port = PortAction::Assign {
+                        executor: e,
+                        goal: self.goal(to),
+                    };
+                }
+            }
+            Update::Repair { from, scope } => {
+                let from = *from;
+                let ctx = RepairContext {
+                    step,
+                    from,
+                    contradicted: contradicted.to_vec(),
+                    failed_carrier: self.assignment,
+                };
+                let new_suffix: Vec<Stage> = match scope {
+                    RepairScope::Suffix => self.repairer.repair(&self.workflow, &ctx),
+                    RepairScope::Global => self
+                        .workflow
+                        .stages
+                        .iter()
+                        .enumerate()
+                        .map(|(i, s)| {
+                            let mut s = s.clone();
+                            s.refined = false;
+                            s.status = if i == 0 {
+                                StageStatus::Active
+                            } else {
+                                StageStatus::Pending
+                            };
+                            s
+                        })
+                        .collect(),
+                };
+                let start = match scope {
+                    RepairScope::Suffix => from,
+                    RepairScope::Global => 0,
+                };
+                diff.retained_prefix = self.workflow.stages[..start]
+                    .iter()
+                    .map(|s| s.id.clone())
+                    .collect();
+                for (old, new) in self.workflow.stages[start..].iter().zip(&new_suffix) {
+                    diff.revised_suffix.push(new.id.clone());
+                    for (field, b, a) in stage_fields(old, new, engine) {
+                        diff.changes.push(StageChange {
+                            stage: new.id.clone(),
+                            field,
+                            before: b,
+                            after: a,
+                        });
+                    }
+                }
+                let summary = match scope {
+                    RepairScope::Suffix => format!(
+                        "kept {} prefix stage(s), revised {} from {}",
+                        start,
+                        new_suffix.len(),
+                        self.workflow.stages[from].id
+                    ),
+                    RepairScope::Global => format!("replanned all {} stages", new_suffix.len()),
+                };
+                self.workflow.stages.truncate(start);
+                self.workflow.stages.extend(new_suffix);
+                let active = self.workflow.active().unwrap_or(start);
+                diff.activated = Some(self.workflow.stages[active].id.clone());
+                let before = self.assignment;
+                let exec = self.workflow.stages[active].carriers.first().copied();
+                self.assignment = exec;
+                if before != exec {
+                    diff.reassigned = Some((
+                        self.workflow.stages[active].id.clone(),
+                        name(before),
+                        name(exec),
+                    ));
+                }
+                events.push(StageEvent::Repaired {
+                    stage: active,
+                    scope: match scope {
+                        RepairScope::Suffix => "suffix".into(),
+                        RepairScope::Global => "global".into(),
+                    },
+                    summary,
+                });
+                if let Some(e) = exec {
+                    port = PortAction::Assign {
+                        executor: e,
+                        goal: self.goal(active),
+                    };
+                }
+            }
+            Update::Complete { stage } => {
+                let s = &mut self.workflow.stages[*stage];
+                diff.changes.push(StageChange {
+                    stage: s.id.clone(),
+                    field: "status".into(),
+                    before: s.status.name().into(),
+                    after: "done".into(),
+                });
+                s.status = StageStatus::Done;
+                diff.retained_prefix = self.workflow.stages.iter().map(|s| s.id.clone()).collect();
+                events.push(StageEvent::Completed {
+                    stage: *stage,
+                    id: self.workflow.stages[*stage].id.clone(),
+                    status: "done".into(),
+                    reason: "endpoint evidence held".into(),
+                });
+                port = PortAction::Stop;
+                stop = true;
+            }
+        }
+        Applied {
+            diff,
+            port,
+            stage_events: events,
+            stop,
+        }
+    }
+}
+
+/// Labels a stage mentions (target and condition arguments), for discoveries.
+fn stage_labels(s: &Stage, _depth: usize) -> Vec<LabelId> {
+    let mut out: Vec<LabelId> = s.target.into_iter().collect();
+    for c in [Some(&s.handoff), s.expected.as_ref(), s.refine.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        collect_labels(&c.ir, &mut out);
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+fn collect_labels(ir: &crate::lang::eval::Ir, out: &mut Vec<LabelId>) {
+    use crate::lang::eval::Ir;
+    match ir {
+        Ir::AnchorSeen { label, .. }
+        | Ir::AnchorNum { label, .. }
+        | Ir::Near { label, .. }
+        | Ir::SetHas { label, .. } => out.push(*label),
+        Ir::Not(e) => collect_labels(e, out),
+        Ir::And(es) | Ir::Or(es) => es.iter().for_each(|e| collect_labels(e, out)),
+        Ir::CmpNum(_, a, b) | Ir::CmpSym(_, a, b) | Ir::CmpBool(_, a, b) => {
+            collect_labels(a, out);
+            collect_labels(b, out);
+        }
+        _ => {}
+    }
+}
+
+fn stage_fields(old: &Stage, new: &Stage, engine: &Engine) -> Vec<(String, String, String)> {
+    let mut out = vec![];
+    let names = |s: &Stage| {
+        s.carriers
+            .iter()
+            .map(|c| engine.executor_name(*c))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if old.status != new.status {
+        out.push((
+            "status".into(),
+            old.status.name().into(),
+            new.status.name().into(),
+        ));
+    }
+    if old.carriers != new.carriers {
+        out.push(("carriers".into(), names(old), names(new)));
+    }
+    if old.goal != new.goal {
+        out.push(("goal".into(), old.goal.clone(), new.goal.clone()));
+    }
+    if old.handoff.source != new.handoff.source {
+        out.push((
+            "handoff".into(),
+            old.handoff.source.clone(),
+            new.handoff.source.clone(),
+        ));
+    }
+    if old.refined != new.refined {
+        out.push((
+            "refined".into(),
+            old.refined.to_string(),
+            new.refined.to_string(),
+        ));
+    }
+    out
+}

@@ -1,0 +1,111 @@
+//! The executor port: the only way the engine reaches a delegated executor.
+//! It starts, stops and reassigns executors and reads what they report; how an
+//! executor works inside (its grounding, its termination logic) stays hidden.
+
+use crate::ontology::LabelId;
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ExecStatus {
+    #[default]
+    Idle,
+    Running,
+    Succeeded,
+    Failed,
+    Blocked,
+}
+
+impl ExecStatus {
+    /// Variant names as declared by `enum ExecutorStatus` in the schema.
+    pub fn name(self) -> &'static str {
+        match self {
+            ExecStatus::Idle => "idle",
+            ExecStatus::Running => "running",
+            ExecStatus::Succeeded => "succeeded",
+            ExecStatus::Failed => "failed",
+            ExecStatus::Blocked => "blocked",
+        }
+    }
+
+    /// The executor has ended its own loop.
+    pub fn is_terminal(self) -> bool {
+        matches!(
+            self,
+            ExecStatus::Succeeded | ExecStatus::Failed | ExecStatus::Blocked
+        )
+    }
+}
+
+/// What an executor reports about itself each step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct ExecutorReport {
+    pub status: ExecStatus,
+    /// Its own progress estimate on the delegated subtask, 0..1.
+    pub progress: f64,
+    /// Its own confidence, 0..1.
+    pub confidence: f64,
+    /// It is running a recovery behaviour (backing off, re-planning locally).
+    pub recovering: bool,
+}
+
+/// What a stage asks of its carrier: the action and target, never the rules.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StageGoal {
+    pub stage: usize,
+    pub goal: String,
+    pub action: Option<String>,
+    pub target: Option<LabelId>,
+}
+
+/// Implemented by whatever hosts the executors (the simulator harness, a
+/// robot bridge). Executors are identified by their index in the schema's
+/// `executors { ... }` declaration.
+pub trait ExecutorPort {
+    fn start(&mut self, executor: u32, goal: &StageGoal);
+    fn stop(&mut self);
+    /// Hand the same stage to another executor. Default: stop, then start.
+    fn reassign(&mut self, executor: u32, goal: &StageGoal) {
+        self.stop();
+        self.start(executor, goal);
+    }
+    fn report(&self) -> ExecutorReport;
+    /// The executor currently assigned, if any.
+    fn current(&self) -> Option<u32>;
+}
+
+/// A port that hosts no executors and records the calls made to it: for
+/// replaying hand-made evidence, where no executor exists.
+#[derive(Debug, Clone, Default)]
+pub struct LoggingPort {
+    pub calls: Vec<String>,
+    pub current: Option<u32>,
+    pub report: ExecutorReport,
+}
+
+impl ExecutorPort for LoggingPort {
+    fn start(&mut self, executor: u32, goal: &StageGoal) {
+        self.current = Some(executor);
+        self.calls.push(format!(
+            "start executor#{executor} on stage #{}",
+            goal.stage
+        ));
+    }
+    fn stop(&mut self) {
+        self.calls.push("stop".into());
+        self.current = None;
+    }
+    fn reassign(&mut self, executor: u32, goal: &StageGoal) {
+        self.calls.push(format!(
+            "reassign stage #{} to executor#{executor}",
+            goal.stage
+        ));
+        self.current = Some(executor);
+    }
+    fn report(&self) -> ExecutorReport {
+        self.report
+    }
+    fn current(&self) -> Option<u32> {
+        self.current
+    }
+}

@@ -1,0 +1,134 @@
+//! Replay: re-decide every recorded packet of a trace with the current
+//! (possibly edited) rules, in the workflow state it was recorded in, and
+//! report which steps now decide differently. Used to gate rule edits.
+
+use super::trace::Trace;
+use crate::contract::{StageStatus, Workflow};
+use crate::decide::Engine;
+use crate::diag::{Diagnostic, SourceFile};
+use serde::Serialize;
+use serde_json::Value;
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Change {
+    pub step: u32,
+    pub active: Option<String>,
+    pub old_row: Option<String>,
+    pub new_row: Option<String>,
+    pub old_update: Value,
+    pub new_update: Value,
+    pub old_text: String,
+    pub new_text: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReplayReport {
+    pub records: usize,
+    /// (line, bytes present) of a record cut off at the end of the file.
+    pub truncated: Option<(usize, usize)>,
+    pub changes: Vec<Change>,
+}
+
+pub fn replay(
+    engine: &Engine,
+    trace: &Trace,
+    trace_name: &str,
+) -> Result<ReplayReport, Vec<Diagnostic>> {
+    let parse_wf = |dsl: &str, what: &str| {
+        Workflow::from_source(
+            &SourceFile::new(format!("{trace_name} ({what})"), dsl),
+            &engine.schema,
+            &engine.ontology,
+        )
+    };
+    let mut wf = parse_wf(&trace.header.workflow, "header workflow")?;
+    let mut changes = vec![];
+    for (i, r) in trace.records.iter().enumerate() {
+        for st in &r.state {
+            let Some(s) = wf.stages.iter_mut().find(|s| s.id == st.id) else {
+                return Err(vec![Diagnostic::error(
+                    "trace",
+                    format!("record {} names unknown stage `{}`", i + 1, st.id),
+                )
+                .in_file(trace_name)
+                .expected("stages of the trace's workflow")]);
+            };
+            s.status = StageStatus::parse(&st.status).unwrap_or(StageStatus::Pending);
+            s.refined = st.refined;
+        }
+        let text = serde_json::to_string(&r.packet).unwrap_or_default();
+        let ev = crate::evidence::from_source(
+            &SourceFile::new(format!("{trace_name} (step {})", r.step), text),
+            &engine.schema,
+            &engine.ontology,
+        )?;
+        let d = engine.decide(&wf, &ev);
+        let new_row = d.row.map(|k| engine.table.rows[k].id.clone());
+        let new_update = engine.update_json(&d.update, &wf);
+        if new_row != r.fired || new_update != r.update {
+            changes.push(Change {
+                step: r.step,
+                active: r.active.clone(),
+                old_row: r.fired.clone(),
+                new_row,
+                old_update: r.update.clone(),
+                new_update,
+                old_text: r.update_text.clone(),
+                new_text: engine.update_text(&d.update, &wf),
+            });
+        }
+        if let Some(after) = &r.workflow_after {
+            wf = parse_wf(after, &format!("workflow after step {}", r.step))?;
+        }
+    }
+    Ok(ReplayReport {
+        records: trace.records.len(),
+        truncated: trace.truncated,
+        changes,
+    })
+}
+
+/// Side-by-side text rendering of a replay report.
+pub fn render(report: &ReplayReport) -> String {
+    let mut s = String::new();
+    if report.changes.is_empty() {
+        s.push_str(&format!(
+            "{} decision(s) replayed: none changed\n",
+            report.records
+        ));
+    } else {
+        let w = report
+            .changes
+            .iter()
+            .map(|c| c.old_row.as_deref().unwrap_or("-").len())
+            .max()
+            .unwrap_or(3)
+            .max(8);
+        s.push_str(&format!(
+            "{:>6}  {:<8}  {:<w$}  {}\n",
+            "step", "stage", "old row", "new row"
+        ));
+        for c in &report.changes {
+            s.push_str(&format!(
+                "{:>6}  {:<8}  {:<w$}  {}\n{:>6}  {:<8}  {:<w$}  {}\n",
+                c.step,
+                c.active.as_deref().unwrap_or("-"),
+                c.old_row.as_deref().unwrap_or("-"),
+                c.new_row.as_deref().unwrap_or("-"),
+                "",
+                "",
+                c.old_text,
+                c.new_text,
+            ));
+        }
+        s.push_str(&format!(
+            "{} of {} decision(s) would change\n",
+            report.changes.len(),
+            report.records
+        ));
+    }
+    if let Some((line, bytes)) = report.truncated {
+        s.push_str(&format!("note: the trace ends inside line {line} ({bytes} bytes); replayed up to the last whole record\n"));
+    }
+    s
+}

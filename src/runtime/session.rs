@@ -1,0 +1,353 @@
+//! One episode of alignment: at each step the monitor turns the step's
+//! events into a packet (delivered `latency` steps later), the engine
+//! decides, the planner applies the scoped update, the port carries it out,
+//! and the decision is appended to the trace.
+
+use super::memory::MemoryCue;
+use super::monitor::{
+    AsyncMonitor, DelayedMonitor, Monitor, MonitorConfig, Observation, Packet, StageEvent,
+    StepEvents,
+};
+use super::planner::{Applied, PlanDiff, Planner, PortAction};
+use super::port::ExecutorPort;
+use super::trace::{
+    RowTrialRecord, StageState, TraceHeader, TraceRecord, TraceWriter, TRACE_FORMAT, TRACE_VERSION,
+};
+use crate::contract::Workflow;
+use crate::decide::{Decision, Engine, Update};
+use crate::lang::eval::{CtxVar, Val};
+use serde_json::{json, Map, Value};
+use std::io::Write;
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SessionConfig {
+    pub monitor: MonitorConfig,
+    /// Run the monitor on its own thread (the default for real runs); inline
+    /// gives identical packets and suits benchmarks and many small episodes.
+    pub threaded: bool,
+}
+
+enum MonitorHandle {
+    Inline(Box<DelayedMonitor>),
+    Threaded(AsyncMonitor),
+}
+
+pub type BoxedTrace = TraceWriter<Box<dyn Write + Send>>;
+
+/// What one step did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepOutcome {
+    pub step: u32,
+    /// False while no packet has arrived yet (the first `latency` steps).
+    pub decided: bool,
+    pub fired: Option<usize>,
+    pub update: Update,
+    pub diff: Option<PlanDiff>,
+    /// The terminal stage was accepted: the agent should stop.
+    pub stop: bool,
+}
+
+pub struct Session<'e, P: ExecutorPort> {
+    engine: &'e Engine,
+    pub planner: Planner,
+    pub port: P,
+    monitor: Option<MonitorHandle>,
+    trace: Option<BoxedTrace>,
+    pending: Vec<StageEvent>,
+    plan_changed: bool,
+    exec_started: u32,
+    finished: bool,
+}
+
+impl<'e, P: ExecutorPort> Session<'e, P> {
+    pub fn new(
+        engine: &'e Engine,
+        workflow: Workflow,
+        port: P,
+        cfg: SessionConfig,
+    ) -> std::io::Result<Self> {
+        let core = Monitor::new(&engine.schema, &engine.ontology, cfg.monitor);
+        let monitor = if cfg.threaded {
+            MonitorHandle::Threaded(AsyncMonitor::spawn(core)?)
+        } else {
+            MonitorHandle::Inline(Box::new(DelayedMonitor::new(core)))
+        };
+        let mut s = Session {
+            engine,
+            planner: Planner::new(workflow),
+            port,
+            monitor: Some(monitor),
+            trace: None,
+            pending: vec![],
+            plan_changed: true,
+            exec_started: 0,
+            finished: false,
+        };
+        if let Some(k) = s.planner.workflow.active() {
+            s.pending.push(StageEvent::Activated { stage: k });
+            if let Some(e) = s.planner.assignment {
+                let goal = s.planner.goal(k);
+                s.port.start(e, &goal);
+            }
+        }
+        Ok(s)
+    }
+
+    /// A session fed packets directly (hand-made evidence, replay): no monitor.
+    pub fn without_monitor(engine: &'e Engine, workflow: Workflow, port: P) -> Self {
+        let mut s = Session {
+            engine,
+            planner: Planner::new(workflow),
+            port,
+            monitor: None,
+            trace: None,
+            pending: vec![],
+            plan_changed: false,
+            exec_started: 0,
+            finished: false,
+        };
+        if let (Some(k), Some(e)) = (s.planner.workflow.active(), s.planner.assignment) {
+            let goal = s.planner.goal(k);
+            s.port.start(e, &goal);
+        }
+        s
+    }
+
+    pub fn header(&self, latency: u32, meta: Value) -> TraceHeader {
+        let wf = &self.planner.workflow;
+        TraceHeader {
+            format: TRACE_FORMAT.into(),
+            version: TRACE_VERSION,
+            workflow: wf.to_dsl(&self.engine.schema, &self.engine.ontology),
+            instruction: wf.instruction.clone(),
+            rules: self.engine.table.name.clone(),
+            latency,
+            meta,
+        }
+    }
+
+    /// Records every decision from now on.
+    pub fn set_trace(&mut self, t: BoxedTrace) {
+        self.trace = Some(t);
+    }
+
+    pub fn take_trace(&mut self) -> Option<BoxedTrace> {
+        self.trace.take()
+    }
+
+    pub fn engine(&self) -> &'e Engine {
+        self.engine
+    }
+
+    pub fn is_finished(&self) -> bool {
+        self.finished
+    }
+
+    /// One step: feed this step's observation, decide on the delivered packet.
+    pub fn step(
+        &mut self,
+        step: u32,
+        observation: Option<Observation>,
+    ) -> std::io::Result<StepOutcome> {
+        let report = self.port.report();
+        let events = StepEvents {
+            step,
+            observation,
+            executor: Some((
+                self.port.current(),
+                report,
+                step.saturating_sub(self.exec_started),
+            )),
+            plan: self.plan_changed.then(|| self.planner.view()),
+            stage_events: std::mem::take(&mut self.pending),
+        };
+        self.plan_changed = false;
+        let packet = match &mut self.monitor {
+            Some(MonitorHandle::Inline(m)) => m.step(events),
+            Some(MonitorHandle::Threaded(m)) => m.step(events),
+            None => None,
+        };
+        match packet {
+            Some(p) => self.decide_on(step, &p),
+            None => Ok(StepOutcome {
+                step,
+                decided: false,
+                fired: None,
+                update: Update::Continue,
+                diff: None,
+                stop: false,
+            }),
+        }
+    }
+
+    /// Decides on one packet and applies the update.
+    pub fn decide_on(&mut self, step: u32, packet: &Packet) -> std::io::Result<StepOutcome> {
+        if self.finished {
+            return Ok(StepOutcome {
+                step,
+                decided: false,
+                fired: None,
+                update: Update::Continue,
+                diff: None,
+                stop: true,
+            });
+        }
+        let engine = self.engine;
+        let state_before = self.trace.as_ref().map(|_| self.state());
+        let executor_before = self.planner.assignment;
+        let decision = engine.decide(&self.planner.workflow, &packet.evidence);
+        let explained = self
+            .trace
+            .as_ref()
+            .map(|_| engine.explain(&self.planner.workflow, &packet.evidence, &decision));
+        let update_json = self
+            .trace
+            .as_ref()
+            .map(|_| engine.update_json(&decision.update, &self.planner.workflow));
+        let contradicted = match engine
+            .schema
+            .slot("contradicted")
+            .and_then(|i| packet.evidence.slots.get(i))
+        {
+            Some(Val::Set(s)) => s.clone(),
+            _ => vec![],
+        };
+        let handoff = decision.context.get_bool(CtxVar::ActiveHandoff);
+        let applied = self
+            .planner
+            .apply(engine, &decision.update, handoff, step, &contradicted);
+        self.carry_out(step, &applied);
+        if let (Some(state), Some(ex), Some(update)) = (state_before, explained, update_json) {
+            let record = self.record(
+                step,
+                packet,
+                state,
+                executor_before,
+                &decision,
+                ex,
+                update,
+                &applied,
+            );
+            if let Some(t) = self.trace.as_mut() {
+                t.record(&record)?;
+            }
+        }
+        Ok(StepOutcome {
+            step,
+            decided: true,
+            fired: decision.row,
+            update: decision.update,
+            diff: Some(applied.diff),
+            stop: applied.stop,
+        })
+    }
+
+    fn carry_out(&mut self, step: u32, applied: &Applied) {
+        match &applied.port {
+            PortAction::None => {}
+            PortAction::Assign { executor, goal } => {
+                self.port.reassign(*executor, goal);
+                self.exec_started = step;
+            }
+            PortAction::Stop => self.port.stop(),
+        }
+        if !applied.diff.is_empty() {
+            self.plan_changed = true;
+        }
+        self.pending.extend(applied.stage_events.iter().cloned());
+        if applied.stop {
+            self.finished = true;
+        }
+    }
+
+    fn state(&self) -> Vec<StageState> {
+        self.planner
+            .workflow
+            .stages
+            .iter()
+            .map(|s| StageState {
+                id: s.id.clone(),
+                status: s.status.name().into(),
+                refined: s.refined,
+            })
+            .collect()
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn record(
+        &self,
+        step: u32,
+        packet: &Packet,
+        state: Vec<StageState>,
+        executor_before: Option<u32>,
+        decision: &Decision,
+        ex: crate::decide::Explained,
+        update: Value,
+        applied: &Applied,
+    ) -> TraceRecord {
+        let engine = self.engine;
+        let to_map = |items: &[crate::decide::FactorReport]| {
+            Value::Object(
+                items
+                    .iter()
+                    .map(|f| (f.name.clone(), f.value.clone()))
+                    .collect::<Map<_, _>>(),
+            )
+        };
+        let name = |e: Option<u32>| e.map(|e| engine.executor_name(e).to_string());
+        let repaired = matches!(decision.update, Update::Repair { .. });
+        TraceRecord {
+            v: TRACE_VERSION,
+            step,
+            packet_step: packet.step,
+            active: state
+                .iter()
+                .find(|s| s.status == "active")
+                .map(|s| s.id.clone()),
+            state,
+            executor: name(executor_before),
+            packet: crate::evidence::to_json(&packet.evidence, &engine.schema, &engine.ontology),
+            memory: packet.cues.iter().map(|c| cue_json(c, engine)).collect(),
+            context: to_map(&ex.context),
+            factors: to_map(&ex.factors),
+            rows_tried: ex
+                .rows_tried
+                .into_iter()
+                .map(|r| RowTrialRecord {
+                    row: r.row,
+                    matched: r.matched,
+                    failed: r.failed,
+                })
+                .collect(),
+            fired: ex.fired,
+            update,
+            update_text: ex.update_text,
+            explanation: ex.explanation,
+            plan_diff: serde_json::to_value(&applied.diff).unwrap_or(Value::Null),
+            executor_after: name(self.planner.assignment),
+            workflow_after: repaired.then(|| {
+                self.planner
+                    .workflow
+                    .to_dsl(&engine.schema, &engine.ontology)
+            }),
+        }
+    }
+
+    /// Stops the monitor thread, if any.
+    pub fn finish(mut self) -> (Planner, P, Option<BoxedTrace>) {
+        if let Some(MonitorHandle::Threaded(m)) = self.monitor.take() {
+            let _ = m.finish();
+        }
+        (self.planner, self.port, self.trace)
+    }
+}
+
+fn cue_json(c: &MemoryCue, engine: &Engine) -> Value {
+    json!({
+        "kind": c.kind,
+        "step": c.step,
+        "stage": c.stage,
+        "label": c.label.map(|l| engine.ontology.name(l).to_string()),
+        "text": c.text,
+    })
+}
