@@ -3,7 +3,7 @@
 //! compiled into [`Ir`], a name-free form evaluated per packet.
 
 use super::ast::*;
-use super::eval::{CtxVar, Ir};
+use super::eval::{Absent, CtxVar, Ir};
 use super::schema::{Schema, Type};
 use crate::diag::{did_you_mean, Diagnostic, SourceFile};
 use crate::ontology::Ontology;
@@ -534,7 +534,7 @@ impl<'a> Scope<'a> {
                             map,
                             label,
                             field: field("confidence", Type::Prob)?,
-                            absent: 0.0,
+                            absent: Absent::Zero,
                         },
                         Type::Prob,
                     ),
@@ -543,7 +543,7 @@ impl<'a> Scope<'a> {
                             map,
                             label,
                             field: field("distance", Type::Length)?,
-                            absent: f64::INFINITY,
+                            absent: Absent::Infinity,
                         },
                         Type::Length,
                     ),
@@ -552,7 +552,7 @@ impl<'a> Scope<'a> {
                             map,
                             label,
                             field: field("bearing", Type::Angle)?,
-                            absent: f64::NAN,
+                            absent: Absent::Undefined,
                         },
                         Type::Angle,
                     ),

@@ -181,7 +181,7 @@ pub enum Ir {
         map: u16,
         label: LabelId,
         field: u16,
-        absent: f64,
+        absent: Absent,
     },
     Near {
         map: u16,
@@ -203,6 +203,27 @@ pub enum Ir {
 }
 
 const ABSENT_SYM: u32 = u32::MAX;
+
+/// What an anchor reading is when the label is not tracked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Absent {
+    /// Confidence of an untracked label.
+    Zero,
+    /// Distance to an untracked label.
+    Infinity,
+    /// Bearing of an untracked label: every comparison is false.
+    Undefined,
+}
+
+impl Absent {
+    pub fn value(self) -> f64 {
+        match self {
+            Absent::Zero => 0.0,
+            Absent::Infinity => f64::INFINITY,
+            Absent::Undefined => f64::NAN,
+        }
+    }
+}
 
 impl Ir {
     pub fn eval_bool(&self, ev: &Evidence, cx: &Context) -> bool {
@@ -254,9 +275,9 @@ impl Ir {
             } => match ev.anchor(*map, *label) {
                 Some(a) => match a.fields.get(*field as usize) {
                     Some(Val::Num(n)) => *n,
-                    _ => *absent,
+                    _ => absent.value(),
                 },
-                None => *absent,
+                None => absent.value(),
             },
             _ => f64::NAN,
         }

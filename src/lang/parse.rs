@@ -500,9 +500,6 @@ mod tests {
         let d = parse_expr(&src, &src.text, 0).unwrap_err();
         let loc = d.location.unwrap();
         assert_eq!((loc.line, loc.column), (1, 15));
-        assert_eq!(
-            d.expected.as_deref(),
-            Some("`not`, a value or an expression")
-        );
+        assert_eq!(d.expected.as_deref(), Some("an expression"));
     }
 }

@@ -220,6 +220,10 @@ pub struct Monitor {
     anchor_width: usize,
     kinds: Vec<LabelKind>,
     names: Vec<String>,
+    /// Per class, the classes a detector confuses it with.
+    similar: Vec<Vec<LabelId>>,
+    /// Ambiguity of the active target seen this step (look-alikes, several instances).
+    target_ambiguity: f64,
     pub memory: Memory,
     plan: PlanView,
     executor: Option<u32>,
@@ -248,6 +252,12 @@ impl Monitor {
             anchor_width,
             kinds: onto.classes.iter().map(|c| c.kind).collect(),
             names: onto.classes.iter().map(|c| c.name.clone()).collect(),
+            similar: onto
+                .classes
+                .iter()
+                .map(|c| c.similar.iter().filter_map(|s| onto.lookup(s)).collect())
+                .collect(),
+            target_ambiguity: 0.0,
             memory: Memory::new(cfg.memory),
             plan: PlanView::default(),
             executor: None,
@@ -356,6 +366,7 @@ impl Monitor {
 
     fn observe(&mut self, step: u32, obs: Observation) {
         self.decay(step);
+        self.target_ambiguity = self.ambiguity(&obs.detections);
         // One detection per label: the most confident.
         let mut best: Vec<Detection> = vec![];
         for d in &obs.detections {
@@ -497,6 +508,35 @@ impl Monitor {
         self.report = report;
     }
 
+    /// How ambiguous the active target is in this observation: several
+    /// instances in view, or a look-alike class alongside it.
+    fn ambiguity(&self, dets: &[Detection]) -> f64 {
+        let Some(t) = self.plan.target else {
+            return 0.0;
+        };
+        let instances = dets.iter().filter(|d| d.label == t).count();
+        if instances == 0 {
+            return 0.0;
+        }
+        let best = dets
+            .iter()
+            .filter(|d| d.label == t)
+            .map(|d| d.confidence)
+            .fold(0.0, f64::max);
+        let lookalike = self.similar.get(t as usize).is_some_and(|sim| {
+            dets.iter()
+                .any(|d| sim.contains(&d.label) && d.confidence >= 0.5 * best)
+        });
+        let mut a: f64 = 0.0;
+        if instances > 1 {
+            a = a.max(0.5);
+        }
+        if lookalike {
+            a = a.max(0.6);
+        }
+        a
+    }
+
     /// Share of sign changes among recent progress deltas: an executor
     /// going back and forth.
     fn oscillation(&self) -> f64 {
@@ -630,7 +670,17 @@ impl Monitor {
             .target
             .and_then(|t| self.track(t))
             .filter(|a| a.last_seen == step);
-        let ambiguity = target_track.map(|a| 1.0 - a.confidence).unwrap_or(0.0);
+        // A settled track (seen a few steps) that stays weak is uncertain too;
+        // a fresh one is only still building confidence.
+        let weak = target_track
+            .filter(|a| step.saturating_sub(a.first_seen) >= 5)
+            .map(|a| 1.0 - a.confidence)
+            .unwrap_or(0.0);
+        let ambiguity = if target_track.is_some() {
+            self.target_ambiguity.max(weak)
+        } else {
+            0.0
+        };
         set(
             &mut ev,
             s.uncertainty,
@@ -744,6 +794,26 @@ fn deliver(queue: &mut VecDeque<Packet>, step: u32, latency: u32) -> Option<Pack
     out
 }
 
+/// Receives, spinning briefly before blocking: the other side usually
+/// answers within microseconds, and a blocking wake-up costs more than that.
+/// `None` once the sender is gone.
+fn recv_soon<T>(rx: &mpsc::Receiver<T>) -> Option<T> {
+    for i in 0..4096u32 {
+        match rx.try_recv() {
+            Ok(v) => return Some(v),
+            Err(mpsc::TryRecvError::Disconnected) => return None,
+            Err(mpsc::TryRecvError::Empty) => {
+                if i % 64 == 63 {
+                    std::thread::yield_now();
+                } else {
+                    std::hint::spin_loop();
+                }
+            }
+        }
+    }
+    rx.recv().ok()
+}
+
 /// The monitor on its own thread. Events are sent as they happen; the packet
 /// for step `t - latency` is awaited at step `t`, so delivery never depends
 /// on how the two threads are scheduled.
@@ -765,7 +835,7 @@ impl AsyncMonitor {
             .name("contextflow-monitor".into())
             .spawn(move || {
                 let mut core = core;
-                for ev in events {
+                while let Some(ev) = recv_soon(&events) {
                     if out.send(core.ingest(ev)).is_err() {
                         break;
                     }
@@ -790,10 +860,10 @@ impl AsyncMonitor {
             let _ = tx.send(events);
         }
         let due = step.checked_sub(self.latency)?;
-        while !self.queue.back().is_some_and(|p| p.step >= due) {
-            match self.rx.recv() {
-                Ok(p) => self.queue.push_back(p),
-                Err(_) => break,
+        while self.queue.back().is_none_or(|p| p.step < due) {
+            match recv_soon(&self.rx) {
+                Some(p) => self.queue.push_back(p),
+                None => break,
             }
         }
         deliver(&mut self.queue, step, self.latency)
