@@ -22,6 +22,7 @@ pub mod contract;
 pub mod decide;
 pub mod diag;
 pub mod evidence;
+pub mod instantiate;
 pub mod json;
 pub mod lang;
 pub mod ontology;

@@ -67,6 +67,24 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Turn a route instruction into a workflow of stage contracts (printed as
+    /// contract DSL, or JSON with --json).
+    Instantiate {
+        instruction: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Measure the offline instantiator on FGR2R: stage boundaries, stage
+    /// counts, landmarks, stop cues and the share of outputs that check clean.
+    EvalInstantiate {
+        #[arg(long, default_value = "../shared/data/r2r/FGR2R_val_seen.json")]
+        data: PathBuf,
+        /// Print the worst-split instructions too.
+        #[arg(long)]
+        worst: bool,
+        #[arg(long)]
+        json: bool,
+    },
     /// Re-decide every packet of a trace with the current rules; exit 1 when
     /// any decision would change (gate rule edits in CI).
     Replay {
@@ -97,6 +115,10 @@ fn main() -> ExitCode {
             json,
         } => cmd_follow(&project, sequence, rules, trace, json),
         Command::Replay { trace, rules, json } => cmd_replay(&project, trace, rules, json),
+        Command::Instantiate { instruction, json } => cmd_instantiate(&project, &instruction, json),
+        Command::EvalInstantiate { data, worst, json } => {
+            cmd_eval_instantiate(&project, &data, worst, json)
+        }
     };
     match result {
         Ok(code) => code,
@@ -356,4 +378,120 @@ fn cmd_replay(project: &Project, trace: PathBuf, rules: Option<PathBuf>, json: b
     } else {
         ExitCode::from(1)
     })
+}
+
+fn cmd_instantiate(project: &Project, instruction: &str, json: bool) -> CmdResult {
+    let schema = project.schema()?;
+    let onto = project.ontology()?;
+    let inst = contextflow::instantiate::offline::OfflineInstantiator::new(&schema, &onto);
+    let out = inst.instantiate(instruction)?;
+    if json {
+        let v = serde_json::json!({
+            "source": "offline",
+            "dsl": out.dsl,
+            "clauses": out.clauses,
+            "workflow": out.workflow,
+        });
+        out_str(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&v).unwrap_or_default()
+        ));
+    } else {
+        out_str(&out.dsl);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn out_str(s: &str) {
+    out(s)
+}
+
+fn cmd_eval_instantiate(
+    project: &Project,
+    data: &std::path::Path,
+    worst: bool,
+    json: bool,
+) -> CmdResult {
+    use contextflow::instantiate::{eval, offline::OfflineInstantiator};
+    let schema = project.schema()?;
+    let onto = project.ontology()?;
+    let examples = eval::load(data)
+        .map_err(|d| vec![d.help("the data ships in ../shared/data/r2r/ (see its README)")])?;
+    let inst = OfflineInstantiator::new(&schema, &onto);
+    let interactive = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let report = eval::evaluate(&examples, &inst, |done, total| {
+        if interactive && (done % 50 == 0 || done == total) {
+            eprint!("\r  instantiating {done}/{total}");
+            if done == total {
+                eprintln!();
+            }
+        }
+    });
+    if json {
+        out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&report).unwrap_or_default()
+        ));
+        return Ok(ExitCode::SUCCESS);
+    }
+    let pct = |x: f64| format!("{:.1}%", 100.0 * x);
+    let mut s = String::new();
+    s.push_str(&format!(
+        "offline instantiator on {} ({} instructions)\n\n",
+        data.display(),
+        report.instructions
+    ));
+    s.push_str("| metric | value |\n|---|---:|\n");
+    s.push_str(&format!(
+        "| boundary precision (±1 word) | {} |\n",
+        pct(report.boundary_precision)
+    ));
+    s.push_str(&format!(
+        "| boundary recall (±1 word) | {} |\n",
+        pct(report.boundary_recall)
+    ));
+    s.push_str(&format!(
+        "| boundary F1 (±1 word) | {:.3} |\n",
+        report.boundary_f1
+    ));
+    s.push_str(&format!(
+        "| stage-count error (mean abs) | {:.2} |\n",
+        report.stage_count_error
+    ));
+    s.push_str(&format!(
+        "| stages per instruction (ours / FGR2R) | {:.2} / {:.2} |\n",
+        report.mean_stages, report.mean_reference_stages
+    ));
+    s.push_str(&format!(
+        "| landmark recall | {} ({} of {}) |\n",
+        pct(report.landmark_recall),
+        report.landmarks_found,
+        report.landmarks_reference
+    ));
+    s.push_str(&format!(
+        "| stop cue found | {} ({} of {}) |\n",
+        pct(report.stop_cue_recall),
+        report.stop_cue_found,
+        report.stop_cue_instructions
+    ));
+    s.push_str(&format!(
+        "| outputs that check clean | {} ({} of {}) |\n",
+        pct(report.clean_share),
+        report.clean,
+        report.instructions
+    ));
+    if worst {
+        s.push_str("\nworst splits:\n");
+        for w in &report.worst {
+            s.push_str(&format!(
+                "\n  [{}] {}\n    ours: {}\n    ref:  {}\n",
+                w.path_id,
+                w.instruction.trim(),
+                w.predicted.join(" | "),
+                w.reference.join(" | ")
+            ));
+        }
+    }
+    out(&s);
+    Ok(ExitCode::SUCCESS)
 }

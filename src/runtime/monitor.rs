@@ -148,6 +148,7 @@ struct Slots {
     exec_conf: Option<usize>,
     exec_steps: Option<usize>,
     region: Option<usize>,
+    region_changed: Option<usize>,
     remembered: Option<usize>,
     prefix_valid: Option<usize>,
     stage_failures: Option<usize>,
@@ -204,6 +205,7 @@ impl Slots {
             exec_conf: s("executor.confidence"),
             exec_steps: s("executor.steps"),
             region: s("region"),
+            region_changed: s("region_changed"),
             remembered: s("memory.remembered"),
             prefix_valid: s("memory.prefix_valid"),
             stage_failures: s("memory.stage_failures"),
@@ -234,6 +236,8 @@ pub struct Monitor {
     best_progress: f64,
     stalled: u32,
     region: Option<LabelId>,
+    /// The region estimate when the active stage began.
+    stage_region: Option<LabelId>,
     region_hist: VecDeque<Option<LabelId>>,
     summary: String,
     step: u32,
@@ -268,6 +272,7 @@ impl Monitor {
             best_progress: 0.0,
             stalled: 0,
             region: None,
+            stage_region: None,
             region_hist: VecDeque::new(),
             summary: String::new(),
             step: 0,
@@ -320,6 +325,7 @@ impl Monitor {
         let anchors = std::mem::take(&mut self.memory.short.anchors);
         self.memory.begin_stage(stage, step);
         self.memory.short.anchors = anchors;
+        self.stage_region = self.region;
         self.progress_hist.clear();
         self.best_progress = 0.0;
         self.stalled = 0;
@@ -433,6 +439,9 @@ impl Monitor {
             }
         }
         self.region = obs.region;
+        if self.stage_region.is_none() {
+            self.stage_region = obs.region;
+        }
         if self.region_hist.len() == self.cfg.fitness_window {
             self.region_hist.pop_front();
         }
@@ -712,6 +721,10 @@ impl Monitor {
         if let Some(r) = self.region {
             set(&mut ev, s.region, Val::Sym(r));
         }
+        let changed = self.region.is_some()
+            && self.stage_region.is_some()
+            && self.region != self.stage_region;
+        set(&mut ev, s.region_changed, Val::Bool(changed));
         let mut remembered: Vec<LabelId> = self
             .memory
             .long

@@ -1,0 +1,11 @@
+//! Contract instantiation: instruction → workflow of stage contracts.
+//!
+//! * [`offline`] — the embedded default: deterministic, no network
+//! * [`eval`] — measuring stage splits, landmarks and stop cues against FGR2R
+//!
+//! Every instantiator's output is contract DSL text that must parse and
+//! type-check like any authored file.
+
+pub mod eval;
+pub mod offline;
+pub mod text;

@@ -1,0 +1,759 @@
+//! The offline instantiator: a deterministic, rule-based reader of route
+//! instructions. It splits an instruction into ordered clauses, finds each
+//! clause's action, landmarks (through the ontology, with modifiers and
+//! spatial relations) and the stop cue, and emits stage contracts whose
+//! evidence, handoff and carriers follow from the action: a pass-through
+//! landmark is not an endpoint, a search stage needs the target in view
+//! before handoff, the terminal stage needs endpoint evidence.
+
+use super::text::{lemma, tokenize, Token};
+use crate::contract::Workflow;
+use crate::diag::{Diagnostic, SourceFile};
+use crate::lang::schema::Schema;
+use crate::ontology::{LabelId, LabelKind, Ontology};
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Action {
+    Exit,
+    Enter,
+    GoTo,
+    Pass,
+    Follow,
+    Turn,
+    Search,
+    Approach,
+    Stop,
+    Wait,
+    Cross,
+}
+
+impl Action {
+    pub fn dsl(self) -> &'static str {
+        match self {
+            Action::Exit => "exit",
+            Action::Enter => "enter",
+            Action::GoTo => "go_to",
+            Action::Pass => "pass",
+            Action::Follow => "follow",
+            Action::Turn => "turn",
+            Action::Search => "search",
+            Action::Approach => "approach",
+            Action::Stop => "stop",
+            Action::Wait => "wait",
+            Action::Cross => "cross",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Relation {
+    Past,
+    Through,
+    Towards,
+    Into,
+    OutOf,
+    NextTo,
+    AtEndOf,
+    At,
+    Along,
+    Around,
+    Between,
+    InFrontOf,
+    Plain,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Landmark {
+    pub label: LabelId,
+    pub name: String,
+    pub relation: Relation,
+    /// left/right, nearest/first/second, double, wooden, glass, open, colours...
+    pub modifiers: Vec<String>,
+    /// Index of its first word in the instruction's word tokens.
+    pub word: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Clause {
+    pub start: usize,
+    pub end: usize,
+    pub text: String,
+    /// First and one-past-last word index.
+    pub words: (usize, usize),
+    pub action: Action,
+    pub direction: Option<String>,
+    pub landmarks: Vec<Landmark>,
+    pub stop_cue: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct Instantiated {
+    pub workflow: Workflow,
+    pub dsl: String,
+    pub clauses: Vec<Clause>,
+}
+
+const STOP_VERBS: [&str; 9] = [
+    "stop", "wait", "halt", "stand", "stay", "pause", "finish", "end", "remain",
+];
+
+/// Motion verbs (lemmas) that start a clause.
+const VERBS: [&str; 44] = [
+    "walk", "go", "turn", "stop", "exit", "wait", "enter", "take", "continue", "leave", "make",
+    "head", "pass", "move", "keep", "follow", "stand", "step", "cross", "proceed", "veer", "start",
+    "look", "travel", "descend", "climb", "locate", "find", "face", "approach", "get", "bear",
+    "come", "stay", "pause", "halt", "ascend", "search", "navigate", "hang", "curve", "circle",
+    "wander", "finish",
+];
+
+const SUBORDINATORS: [&str; 4] = ["once", "when", "after", "before"];
+
+const MODIFIERS: [&str; 33] = [
+    "left", "right", "nearest", "closest", "first", "second", "third", "fourth", "last", "next",
+    "double", "wooden", "wood", "glass", "open", "closed", "big", "large", "small", "white",
+    "black", "red", "blue", "green", "brown", "grey", "gray", "yellow", "round", "long", "far",
+    "other", "front",
+];
+
+fn verb_lemma(w: &str) -> String {
+    match w {
+        "went" | "goes" | "going" | "gone" => "go".into(),
+        "took" | "taking" | "takes" => "take".into(),
+        "left" => "left".into(),
+        "came" | "coming" => "come".into(),
+        "stood" => "stand".into(),
+        "made" | "making" => "make".into(),
+        "leaving" | "leaves" => "leave".into(),
+        "moving" | "moves" => "move".into(),
+        "exiting" | "exits" => "exit".into(),
+        "entering" | "enters" => "enter".into(),
+        "facing" => "face".into(),
+        "continuing" | "continues" => "continue".into(),
+        "proceeding" => "proceed".into(),
+        "approaching" => "approach".into(),
+        "descending" => "descend".into(),
+        "climbing" => "climb".into(),
+        _ => lemma(w),
+    }
+}
+
+fn is_verb(w: &str) -> bool {
+    VERBS.contains(&verb_lemma(w).as_str())
+}
+
+pub struct OfflineInstantiator<'a> {
+    pub schema: &'a Schema,
+    pub onto: &'a Ontology,
+}
+
+impl<'a> OfflineInstantiator<'a> {
+    pub fn new(schema: &'a Schema, onto: &'a Ontology) -> Self {
+        OfflineInstantiator { schema, onto }
+    }
+
+    /// Splits, analyses and emits a checked workflow.
+    pub fn instantiate(&self, instruction: &str) -> Result<Instantiated, Vec<Diagnostic>> {
+        let clauses = self.clauses(instruction);
+        let dsl = self.emit(instruction, &clauses);
+        let src = SourceFile::new("<offline instantiator>", dsl.clone());
+        let workflow = Workflow::from_source(&src, self.schema, self.onto)?;
+        Ok(Instantiated {
+            workflow,
+            dsl,
+            clauses,
+        })
+    }
+
+    /// The instruction's clauses, in order.
+    pub fn clauses(&self, instruction: &str) -> Vec<Clause> {
+        let toks = tokenize(instruction);
+        let words: Vec<&Token> = toks.iter().filter(|t| !t.punct).collect();
+        if words.is_empty() {
+            return vec![];
+        }
+        // Word index of each token (punctuation gets the next word's index).
+        let mut widx = Vec::with_capacity(toks.len());
+        let mut n = 0;
+        for t in &toks {
+            widx.push(n);
+            if !t.punct {
+                n += 1;
+            }
+        }
+        let mut starts = vec![0usize];
+        let push = |starts: &mut Vec<usize>, w: usize| {
+            if w < words.len() && starts.last().is_some_and(|&l| w > l) {
+                starts.push(w);
+            }
+        };
+        for (k, t) in toks.iter().enumerate() {
+            let w = widx[k];
+            if t.punct {
+                let next = words.get(w).map(|t| t.text.as_str()).unwrap_or("");
+                let next2 = words.get(w + 1).map(|t| t.text.as_str()).unwrap_or("");
+                match t.text.as_str() {
+                    "." | "!" | "?" | ";" | ":" => push(&mut starts, w),
+                    "," => {
+                        let starts_clause = is_verb(next)
+                            || SUBORDINATORS.contains(&next)
+                            || (matches!(next, "and" | "then")
+                                && (is_verb(next2) || next2 == "then"))
+                            || next == "then";
+                        if starts_clause {
+                            push(&mut starts, w);
+                        }
+                    }
+                    _ => {}
+                }
+                continue;
+            }
+            let next = words.get(w + 1).map(|t| t.text.as_str()).unwrap_or("");
+            let next2 = words.get(w + 2).map(|t| t.text.as_str()).unwrap_or("");
+            let prev = if w > 0 {
+                words[w - 1].text.as_str()
+            } else {
+                ""
+            };
+            match t.text.as_str() {
+                "and" | "then" => {
+                    // `and` / `then` / `and then` before a motion verb opens a clause;
+                    // `and` inside a list of landmarks does not.
+                    let after = if next == "then" { next2 } else { next };
+                    let after =
+                        if matches!(after, "immediately" | "slightly" | "carefully" | "just") {
+                            if next == "then" {
+                                words.get(w + 3).map(|t| t.text.as_str()).unwrap_or("")
+                            } else {
+                                next2
+                            }
+                        } else {
+                            after
+                        };
+                    if (is_verb(after) || SUBORDINATORS.contains(&after))
+                        && !(t.text == "then" && prev == "and")
+                    {
+                        push(&mut starts, w);
+                    }
+                }
+                _ => {}
+            }
+        }
+        // Clause word ranges.
+        let mut ranges: Vec<(usize, usize)> = starts.windows(2).map(|p| (p[0], p[1])).collect();
+        ranges.push((*starts.last().unwrap_or(&0), words.len()));
+        // A clause with no verb ("Once out,", "With the bed behind you,")
+        // sets the scene for the next one and joins it; at the very end it
+        // joins its predecessor instead.
+        let mut merged: Vec<(usize, usize)> = vec![];
+        let mut carry: Option<usize> = None;
+        let n_ranges = ranges.len();
+        for (k, r) in ranges.into_iter().enumerate() {
+            let has_verb = words[r.0..r.1].iter().any(|t| is_verb(&t.text));
+            let start = carry.take().unwrap_or(r.0);
+            if !has_verb && k + 1 < n_ranges {
+                carry = Some(start);
+                continue;
+            }
+            match merged.last_mut() {
+                Some(last) if !has_verb => last.1 = r.1,
+                _ => merged.push((start, r.1)),
+            }
+        }
+        if let Some(start) = carry {
+            merged.push((start, words.len()));
+        }
+        // A bare turn ("turn left", "turn around") before `and <verb>` reads as
+        // one movement with it.
+        let mut joined: Vec<(usize, usize)> = vec![];
+        for r in merged {
+            if let Some(last) = joined.last_mut() {
+                let prev: Vec<&str> = words[last.0..last.1]
+                    .iter()
+                    .map(|t| t.text.as_str())
+                    .collect();
+                let bare_turn = prev.len() <= 3
+                    && matches!(verb_lemma(prev[0]).as_str(), "turn" | "veer" | "bear")
+                    && prev[1..].iter().all(|w| {
+                        matches!(
+                            *w,
+                            "left" | "right" | "around" | "slightly" | "sharply" | "back"
+                        )
+                    });
+                let opens_with_and = words[r.0].text == "and";
+                if bare_turn && opens_with_and {
+                    last.1 = r.1;
+                    continue;
+                }
+            }
+            joined.push(r);
+        }
+        let merged = joined;
+        merged
+            .into_iter()
+            .map(|(a, b)| self.analyse(instruction, &words, a, b))
+            .collect()
+    }
+
+    fn analyse(&self, instruction: &str, words: &[&Token], a: usize, b: usize) -> Clause {
+        let ws: Vec<&str> = words[a..b].iter().map(|t| t.text.as_str()).collect();
+        let lem: Vec<String> = ws.iter().map(|w| verb_lemma(w)).collect();
+        let mut verb_pos = lem.iter().position(|l| VERBS.contains(&l.as_str()));
+        // "turn right and find the sink": the turn is incidental; the clause
+        // is about the verb after `and`.
+        if let Some(v) = verb_pos {
+            if matches!(lem[v].as_str(), "turn" | "veer" | "bear") {
+                let later = (v + 1..lem.len())
+                    .find(|&i| ws[i - 1] == "and" && VERBS.contains(&lem[i].as_str()));
+                if let Some(l) = later {
+                    verb_pos = Some(l);
+                }
+            }
+        }
+        let has = |w: &str| ws.contains(&w);
+        let stop_cue = lem.iter().enumerate().any(|(i, l)| {
+            STOP_VERBS.contains(&l.as_str())
+                // "end" and "stand" only as verbs, not "the end of the hall".
+                && !(matches!(l.as_str(), "end" | "stand") && i > 0 && matches!(ws[i - 1], "the" | "an" | "a"))
+        }) || ws.windows(2).any(|p| p == ["your", "destination"] || p == ["are", "done"] || p == ["the", "destination"]);
+        let verb = verb_pos.map(|i| lem[i].as_str()).unwrap_or("");
+        let after_verb = verb_pos.and_then(|i| ws.get(i + 1).copied()).unwrap_or("");
+        let landmarks = self.landmarks(words, a, b, verb_pos.map(|i| i + a));
+        let direction = ws
+            .iter()
+            .position(|w| *w == "left" || *w == "right")
+            .filter(|&i| {
+                // A direction, not a landmark side ("the door on the left" still counts).
+                let _ = i;
+                true
+            })
+            .map(|i| ws[i].to_string());
+        let first_room = landmarks
+            .iter()
+            .find(|l| self.onto.kind(l.label) == Some(LabelKind::Room));
+        let action = if stop_cue
+            && !landmarks
+                .iter()
+                .any(|l| matches!(l.relation, Relation::Past))
+            && {
+                // The stop verb is the clause's main verb, or comes after a short approach.
+                let stop_at = lem.iter().position(|l| STOP_VERBS.contains(&l.as_str()));
+                stop_at.is_some_and(|s| verb_pos.is_none_or(|v| s <= v + 6)) || verb_pos.is_none()
+            } {
+            if verb == "wait" {
+                Action::Wait
+            } else {
+                Action::Stop
+            }
+        } else {
+            match verb {
+                "exit" | "leave" => Action::Exit,
+                "enter" => Action::Enter,
+                "pass" => Action::Pass,
+                "follow" => Action::Follow,
+                "cross" => Action::Cross,
+                "find" | "locate" | "search" | "look" => Action::Search,
+                "approach" => Action::Approach,
+                "turn" | "veer" | "bear" | "make" | "hang" | "curve" => {
+                    if landmarks.iter().any(|l| l.relation == Relation::Into)
+                        && first_room.is_some()
+                    {
+                        Action::Enter
+                    } else {
+                        Action::Turn
+                    }
+                }
+                "stop" | "wait" | "stand" | "stay" | "pause" | "halt" => Action::Stop,
+                _ => {
+                    if matches!(after_verb, "out" | "outside") || (has("out") && has("of")) {
+                        Action::Exit
+                    } else if landmarks.iter().any(|l| l.relation == Relation::Past) {
+                        Action::Pass
+                    } else if landmarks.iter().any(|l| l.relation == Relation::Into) {
+                        Action::Enter
+                    } else if matches!(after_verb, "up" | "down" | "along")
+                        && landmarks
+                            .first()
+                            .is_some_and(|l| l.relation == Relation::Along)
+                    {
+                        Action::Follow
+                    } else if has("through") || has("across") {
+                        Action::Cross
+                    } else if matches!(after_verb, "up") && has("to") {
+                        Action::Approach
+                    } else {
+                        Action::GoTo
+                    }
+                }
+            }
+        };
+        let start = words[a].start;
+        let end = words[b - 1].end;
+        Clause {
+            start,
+            end,
+            text: instruction[start..end].to_string(),
+            words: (a, b),
+            action,
+            direction,
+            landmarks,
+            stop_cue,
+        }
+    }
+
+    /// Ontology labels among words[a..b], longest match first, skipping the verb.
+    fn landmarks(
+        &self,
+        words: &[&Token],
+        a: usize,
+        b: usize,
+        verb: Option<usize>,
+    ) -> Vec<Landmark> {
+        let mut out = vec![];
+        let mut i = a;
+        while i < b {
+            if Some(i) == verb
+                || matches!(
+                    words[i].text.as_str(),
+                    "left" | "right" | "room" | "area" | "way" | "side"
+                )
+            {
+                i += 1;
+                continue;
+            }
+            let mut found = None;
+            for len in (1..=4usize).rev() {
+                if i + len > b {
+                    continue;
+                }
+                let span: Vec<&str> = words[i..i + len].iter().map(|t| t.text.as_str()).collect();
+                let joined = span.join("_");
+                let mut hit = self.onto.lookup(&joined);
+                if hit.is_none() {
+                    let mut sing: Vec<String> = span.iter().map(|s| s.to_string()).collect();
+                    if let Some(last) = sing.last_mut() {
+                        *last = lemma(last);
+                    }
+                    hit = self.onto.lookup(&sing.join("_"));
+                }
+                if let Some(id) = hit {
+                    // A verb-like noun ("exit", "step", "stop") right after a
+                    // clause start or "to" is the verb, not a landmark.
+                    let as_verb =
+                        len == 1 && is_verb(span[0]) && (i == a || words[i - 1].text == "to");
+                    if !as_verb {
+                        found = Some((id, len));
+                        break;
+                    }
+                }
+            }
+            match found {
+                Some((label, len)) => {
+                    let before: Vec<&str> = words[a.max(i.saturating_sub(4))..i]
+                        .iter()
+                        .map(|t| t.text.as_str())
+                        .collect();
+                    let after: Vec<&str> = words[(i + len).min(b)..(i + len + 3).min(b)]
+                        .iter()
+                        .map(|t| t.text.as_str())
+                        .collect();
+                    let mut modifiers: Vec<String> = before
+                        .iter()
+                        .rev()
+                        .take_while(|w| {
+                            !matches!(**w, "past" | "to" | "into" | "through" | "of" | "by" | "at")
+                        })
+                        .filter(|w| MODIFIERS.contains(w))
+                        .map(|w| w.to_string())
+                        .collect();
+                    modifiers.reverse();
+                    if after.len() >= 3 && after[0] == "on" && matches!(after[2], "left" | "right")
+                    {
+                        modifiers.push(after[2].to_string());
+                    }
+                    let relation = relation_before(&before);
+                    out.push(Landmark {
+                        label,
+                        name: self.onto.name(label).to_string(),
+                        relation,
+                        modifiers,
+                        word: i,
+                    });
+                    i += len;
+                }
+                None => i += 1,
+            }
+        }
+        out
+    }
+
+    fn emit(&self, instruction: &str, clauses: &[Clause]) -> String {
+        let mut s = String::from("workflow instantiated {\n");
+        s.push_str(&format!("  instruction {}\n", quote(instruction)));
+        if clauses.is_empty() {
+            // Nothing to read: a single terminal stage that waits for the executor.
+            s.push_str("  terminal stage S1 {\n    goal \"stop\"\n    action stop\n    handoff executor.status == succeeded;\n    carriers endpoint_approach, local_search\n  }\n}\n");
+            return s;
+        }
+        // A route that ends on a search or approach without saying "stop"
+        // still needs an endpoint: an implicit stop stage at its target.
+        let mut stages: Vec<Clause> = clauses.to_vec();
+        if let Some(last) = clauses.last() {
+            let ends_open = !matches!(last.action, Action::Stop | Action::Wait) && !last.stop_cue;
+            if let (true, Some(t)) = (ends_open, self.main_landmark(last, last.action)) {
+                if let Some(l) = last.landmarks.iter().find(|l| l.label == t) {
+                    let ws = super::text::words(instruction);
+                    let mut k = l.word;
+                    while k > last.words.0 && {
+                        let w = ws[k - 1].text.as_str();
+                        MODIFIERS.contains(&w) || matches!(w, "the" | "a" | "an" | "your")
+                    } {
+                        k -= 1;
+                    }
+                    let start = ws[k].start;
+                    stages.push(Clause {
+                        start,
+                        end: last.end,
+                        text: format!("stop at {}", &instruction[start..last.end]),
+                        words: (k, last.words.1),
+                        action: Action::Stop,
+                        direction: None,
+                        landmarks: vec![l.clone()],
+                        stop_cue: false,
+                    });
+                }
+            }
+        }
+        let clauses = &stages;
+        let n = clauses.len();
+        let mut prev_target: Option<LabelId> = None;
+        for (i, c) in clauses.iter().enumerate() {
+            let terminal = i + 1 == n;
+            let mut action = c.action;
+            if terminal
+                && !matches!(action, Action::Stop | Action::Wait)
+                && clauses.iter().any(|c| c.stop_cue)
+                && c.stop_cue
+            {
+                action = Action::Stop;
+            }
+            let target = self.main_landmark(c, action).or(
+                if matches!(action, Action::Stop | Action::Wait) {
+                    prev_target
+                } else {
+                    None
+                },
+            );
+            let (expected, handoff, refine, carriers) =
+                self.conditions(action, target, terminal, c);
+            s.push('\n');
+            s.push_str(&format!(
+                "  {}stage S{} {{\n",
+                if terminal { "terminal " } else { "" },
+                i + 1
+            ));
+            s.push_str(&format!("    goal {}\n", quote(&c.text)));
+            s.push_str(&format!("    action {}\n", action.dsl()));
+            if let Some(t) = target {
+                s.push_str(&format!("    target {}\n", self.onto.name(t)));
+            }
+            s.push_str(&format!("    span {}..{}\n", c.start, c.end));
+            if let Some(e) = expected {
+                s.push_str(&format!("    expected {e};\n"));
+            }
+            s.push_str(&format!("    handoff {handoff};\n"));
+            if let Some(r) = refine {
+                s.push_str(&format!("    refine {r};\n"));
+            }
+            s.push_str(&format!("    carriers {carriers}\n"));
+            if i == 0 {
+                s.push_str("    status active\n");
+            }
+            s.push_str("  }\n");
+            if target.is_some() {
+                prev_target = target;
+            }
+        }
+        s.push_str("}\n");
+        s
+    }
+
+    /// The landmark a clause is about, by its action and relations.
+    fn main_landmark(&self, c: &Clause, action: Action) -> Option<LabelId> {
+        let kind = |l: &Landmark| self.onto.kind(l.label);
+        let rel = |r: Relation| c.landmarks.iter().find(|l| l.relation == r);
+        let pick = match action {
+            Action::Exit => c
+                .landmarks
+                .iter()
+                .find(|l| kind(l) == Some(LabelKind::Room))
+                .or_else(|| {
+                    c.landmarks
+                        .iter()
+                        .find(|l| kind(l) == Some(LabelKind::Door))
+                }),
+            Action::Enter => rel(Relation::Into)
+                .filter(|l| kind(l) == Some(LabelKind::Room))
+                .or_else(|| {
+                    c.landmarks
+                        .iter()
+                        .find(|l| kind(l) == Some(LabelKind::Room))
+                })
+                .or_else(|| rel(Relation::Into))
+                .or_else(|| c.landmarks.first()),
+            Action::Pass => rel(Relation::Past).or_else(|| c.landmarks.first()),
+            Action::Stop | Action::Wait => [
+                Relation::NextTo,
+                Relation::InFrontOf,
+                Relation::At,
+                Relation::Towards,
+                Relation::Between,
+                Relation::Into,
+            ]
+            .iter()
+            .find_map(|r| rel(*r))
+            .or_else(|| c.landmarks.last()),
+            _ => rel(Relation::Towards)
+                .or_else(|| rel(Relation::AtEndOf))
+                .or_else(|| rel(Relation::At))
+                .or_else(|| rel(Relation::Into))
+                .or_else(|| rel(Relation::Along))
+                .or_else(|| c.landmarks.last()),
+        };
+        pick.map(|l| l.label)
+    }
+
+    /// (expected, handoff, refine, carriers) for one stage.
+    fn conditions(
+        &self,
+        action: Action,
+        target: Option<LabelId>,
+        terminal: bool,
+        _c: &Clause,
+    ) -> (Option<String>, String, Option<String>, &'static str) {
+        let kind = target.and_then(|t| self.onto.kind(t));
+        let name = target
+            .map(|t| self.onto.name(t).to_string())
+            .unwrap_or_default();
+        let is_room = kind == Some(LabelKind::Room);
+        let is_door = kind == Some(LabelKind::Door);
+        if terminal {
+            // The stop stage needs endpoint evidence.
+            return match (target, is_room) {
+                (Some(_), true) => (
+                    Some(format!("region == {name} or seen({name})")),
+                    format!("region == {name} and executor.status == succeeded"),
+                    None,
+                    "endpoint_approach, local_search",
+                ),
+                (Some(_), false) => (
+                    Some(format!("seen({name})")),
+                    format!("near({name}, 1.0m) and confidence({name}) >= 0.6"),
+                    Some(format!(
+                        "near({name}, 1.0m) and confidence({name}) >= 0.75 and bearing({name}) <= 30deg and bearing({name}) >= -30deg"
+                    )),
+                    "endpoint_approach, local_search",
+                ),
+                (None, _) => (None, "executor.status == succeeded".to_string(), None, "endpoint_approach, local_search"),
+            };
+        }
+        match (action, target) {
+            (Action::Exit, Some(_)) if is_room => (
+                Some(format!("seen(door) or region != {name}")),
+                format!("region != {name}"),
+                None,
+                "route_nav",
+            ),
+            (Action::Exit, _) => (Some("seen(door) or region_changed".into()), "region_changed".into(), None, "route_nav"),
+            (Action::Enter | Action::Turn | Action::GoTo | Action::Follow | Action::Cross, Some(_)) if is_room => {
+                let (exp, hand) = if action == Action::Follow {
+                    (format!("region == {name}"), format!("region == {name} and progress >= 0.8"))
+                } else {
+                    (format!("seen(door) or region == {name}"), format!("region == {name}"))
+                };
+                (Some(exp), hand, None, "route_nav")
+            }
+            (Action::Enter | Action::Cross, Some(_)) if is_door => (
+                Some(format!("seen({name})")),
+                format!("region_changed or (remembered({name}) and not near({name}, 0.5m) and not seen({name}))"),
+                None,
+                "route_nav",
+            ),
+            (Action::Pass, Some(_)) => (
+                Some(format!("seen({name})")),
+                format!("remembered({name}) and (not seen({name}) or bearing({name}) >= 75deg or bearing({name}) <= -75deg)"),
+                None,
+                "route_nav",
+            ),
+            (Action::Search, Some(_)) => (
+                Some(format!("seen({name})")),
+                format!("seen({name}) and confidence({name}) >= 0.6"),
+                Some(format!("seen({name}) and confidence({name}) >= 0.8 and distance({name}) <= 3m")),
+                "local_search, route_nav",
+            ),
+            (Action::Approach, Some(_)) => (
+                Some(format!("seen({name})")),
+                format!("near({name}, 1.0m)"),
+                None,
+                "endpoint_approach, route_nav",
+            ),
+            (_, Some(_)) => (
+                Some(format!("seen({name})")),
+                format!("near({name}, 1.5m)"),
+                Some(format!("near({name}, 1.0m) and confidence({name}) >= 0.7")),
+                "route_nav, local_search",
+            ),
+            (_, None) => (None, "executor.status == succeeded".into(), None, "route_nav"),
+        }
+    }
+}
+
+fn relation_before(before: &[&str]) -> Relation {
+    let n = before.len();
+    let last = |k: usize| if k <= n { before[n - k] } else { "" };
+    // Look back over articles and modifiers to the preposition.
+    let mut k = 1;
+    while k <= n
+        && (matches!(last(k), "the" | "a" | "an" | "your" | "this" | "that")
+            || MODIFIERS.contains(&last(k)))
+    {
+        k += 1;
+    }
+    let p = last(k);
+    let p2 = if k < n { last(k + 1) } else { "" };
+    match (p2, p) {
+        ("end", "of") => Relation::AtEndOf,
+        ("front", "of") => Relation::InFrontOf,
+        ("out", "of") | (_, "outside") => Relation::OutOf,
+        ("next", "to") => Relation::NextTo,
+        ("up", "to") => Relation::Towards,
+        (_, "past") | (_, "by") | (_, "beyond") => Relation::Past,
+        (_, "through") | (_, "across") | (_, "via") => Relation::Through,
+        (_, "to") | (_, "towards") | (_, "toward") => Relation::Towards,
+        (_, "into") | (_, "in") | (_, "inside") | (_, "onto") => Relation::Into,
+        (_, "near") | (_, "beside") | (_, "besides") => Relation::NextTo,
+        (_, "at") => Relation::At,
+        (_, "along") | (_, "down") | (_, "up") => Relation::Along,
+        (_, "around") => Relation::Around,
+        (_, "between") => Relation::Between,
+        _ => Relation::Plain,
+    }
+}
+
+fn quote(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            '\r' => out.push_str("\\r"),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}

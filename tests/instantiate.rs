@@ -1,0 +1,134 @@
+//! The offline instantiator: measured on the real FGR2R instructions (the
+//! figures may not drop below what was reached), pinned on the paper's sink
+//! instruction, and never producing a workflow that fails to check.
+
+mod common;
+
+use common::*;
+use contextflow::diag::SourceFile;
+use contextflow::instantiate::eval;
+use contextflow::instantiate::offline::OfflineInstantiator;
+use proptest::prelude::*;
+
+fn data() -> std::path::PathBuf {
+    root().join("../shared/data/r2r/FGR2R_val_seen.json")
+}
+
+#[test]
+fn fgr2r_figures_do_not_regress() {
+    let (schema, onto) = (schema(), ontology());
+    let examples = eval::load(&data()).expect("FGR2R val-seen ships in ../shared/data/r2r");
+    assert!(examples.len() >= 1020, "{} instructions", examples.len());
+    let r = eval::evaluate(
+        &examples,
+        &OfflineInstantiator::new(&schema, &onto),
+        |_, _| {},
+    );
+    // Reached when this test was written; raise them when the instantiator improves.
+    assert!(
+        r.boundary_f1 >= 0.91,
+        "boundary F1 fell to {:.3}",
+        r.boundary_f1
+    );
+    assert_eq!(r.clean, r.instructions, "every output must check clean");
+    assert!(
+        r.landmark_recall >= 0.96,
+        "landmark recall fell to {:.3}",
+        r.landmark_recall
+    );
+    assert!(
+        r.stop_cue_recall >= 0.99,
+        "stop-cue recall fell to {:.3}",
+        r.stop_cue_recall
+    );
+    assert!(
+        r.stage_count_error <= 0.40,
+        "stage-count error rose to {:.2}",
+        r.stage_count_error
+    );
+}
+
+#[test]
+fn the_sink_instruction_gives_the_papers_four_contracts() {
+    let (schema, onto) = (schema(), ontology());
+    let inst = OfflineInstantiator::new(&schema, &onto);
+    let out = inst
+        .instantiate("exit the closet, go straight to the double doors, turn right, and find the nearest sink")
+        .expect("checks");
+    let actions: Vec<&str> = out
+        .workflow
+        .stages
+        .iter()
+        .map(|s| s.action.as_deref().unwrap_or("-"))
+        .collect();
+    assert_eq!(actions, ["exit", "go_to", "search", "stop"]);
+    assert!(out.workflow.stages[3].terminal);
+    insta::assert_snapshot!("instantiate_sink", out.dsl);
+}
+
+#[test]
+fn pass_through_landmarks_are_not_endpoints() {
+    let (schema, onto) = (schema(), ontology());
+    let inst = OfflineInstantiator::new(&schema, &onto);
+    let out = inst
+        .instantiate("Walk past the dining table and stop at the fridge.")
+        .expect("checks");
+    let s = &out.workflow.stages;
+    assert_eq!(s[0].action.as_deref(), Some("pass"));
+    assert!(
+        s[0].handoff.source.contains("remembered(table)"),
+        "{}",
+        s[0].handoff.source
+    );
+    assert!(
+        !s[0].handoff.source.contains("near(table"),
+        "a pass is not an approach"
+    );
+    assert_eq!(s[1].action.as_deref(), Some("stop"));
+    assert!(
+        s[1].handoff.source.starts_with("near(fridge, 1m)"),
+        "{}",
+        s[1].handoff.source
+    );
+    // Synonyms resolve through the ontology; spans point into the text.
+    let out = inst
+        .instantiate("Go into the washroom and wait by the basin.")
+        .expect("checks");
+    assert_eq!(
+        out.workflow.stages[1].target.map(|t| onto.name(t)),
+        Some("sink")
+    );
+    let (a, b) = out.workflow.stages[1].span.expect("span");
+    assert_eq!(
+        &out.workflow.instruction.as_deref().unwrap()[a..b],
+        "and wait by the basin"
+    );
+}
+
+const WORDS: [&str; 40] = [
+    "walk", "go", "turn", "left", "right", "and", "then", "stop", "wait", "the", "past", "into",
+    "through", "door", "kitchen", "sink", "bed", ",", ".", "exit", "bedroom", "hallway", "stairs",
+    "up", "down", "once", "you", "reach", "find", "nearest", "double", "doors", "\"", "\\", "end",
+    "of", "at", "é", "toward", "table",
+];
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, .. ProptestConfig::default() })]
+
+    #[test]
+    fn any_text_instantiates_to_a_workflow_that_checks(
+        ws in proptest::collection::vec(proptest::sample::select(WORDS.to_vec()), 0..40),
+        noise in "\\PC{0,20}",
+    ) {
+        let (schema, onto) = (schema(), ontology());
+        let inst = OfflineInstantiator::new(&schema, &onto);
+        let text = format!("{} {noise}", ws.join(" "));
+        let out = inst.instantiate(&text);
+        prop_assert!(out.is_ok(), "{text:?}: {}", render(&out.err().unwrap_or_default()));
+        let out = out.unwrap();
+        // The printed DSL reads back to the same workflow.
+        let back = contextflow::contract::Workflow::from_source(&SourceFile::new("t", out.workflow.to_dsl(&schema, &onto)), &schema, &onto);
+        prop_assert!(back.is_ok());
+        prop_assert_eq!(back.unwrap().stages.len(), out.workflow.stages.len());
+    }
+}
