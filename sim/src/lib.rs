@@ -1,0 +1,22 @@
+//! contextflow-sim: a 2D semantic household simulator for evaluating
+//! task-state alignment. It knows nothing of contracts or rules.
+//!
+//! * [`world`] — rooms, walls (parry2d), doors, objects, free-space grid
+//! * [`scene`] — scene files and the class table
+//! * [`generate`] — seeded procedural houses
+//! * [`agent`] — R2R-CE actions on a colliding disk
+//! * [`perception`] — noisy field-of-view detector and room estimate
+//! * [`executors`] — route navigation, local search, endpoint approach
+//! * [`metrics`] — geodesic distances and the R2R-CE metrics
+//! * [`render`] — SVG pictures
+//! * [`rng`] — the seeded PRNG behind every random draw
+
+pub mod agent;
+pub mod executors;
+pub mod generate;
+pub mod metrics;
+pub mod perception;
+pub mod render;
+pub mod rng;
+pub mod scene;
+pub mod world;
