@@ -71,6 +71,18 @@ enum Command {
     /// contract DSL, or JSON with --json).
     Instantiate {
         instruction: String,
+        /// Base URL of an OpenAI-compatible server (default: offline instantiator).
+        #[arg(long)]
+        llm: Option<String>,
+        /// Model name to request from the server.
+        #[arg(long, default_value = "default")]
+        model: String,
+        /// Seconds to wait for one reply.
+        #[arg(long, default_value_t = 60)]
+        timeout: u64,
+        /// Do not read or write the on-disk cache.
+        #[arg(long)]
+        no_cache: bool,
         #[arg(long)]
         json: bool,
     },
@@ -82,6 +94,16 @@ enum Command {
         /// Print the worst-split instructions too.
         #[arg(long)]
         worst: bool,
+        /// Evaluate the LLM path against this server instead (on a sample).
+        #[arg(long)]
+        llm: Option<String>,
+        #[arg(long, default_value = "default")]
+        model: String,
+        /// With --llm: how many instructions (evenly spaced over the file).
+        #[arg(long, default_value_t = 30)]
+        sample: usize,
+        #[arg(long, default_value_t = 60)]
+        timeout: u64,
         #[arg(long)]
         json: bool,
     },
@@ -115,10 +137,13 @@ fn main() -> ExitCode {
             json,
         } => cmd_follow(&project, sequence, rules, trace, json),
         Command::Replay { trace, rules, json } => cmd_replay(&project, trace, rules, json),
-        Command::Instantiate { instruction, json } => cmd_instantiate(&project, &instruction, json),
-        Command::EvalInstantiate { data, worst, json } => {
-            cmd_eval_instantiate(&project, &data, worst, json)
+        Command::Instantiate { instruction, llm, model, timeout, no_cache, json } => {
+            cmd_instantiate(&project, &instruction, llm.as_deref(), &model, timeout, no_cache, json)
         }
+        Command::EvalInstantiate { data, worst, llm, model, sample, timeout, json } => match llm {
+            Some(url) => cmd_eval_llm(&project, &data, &url, &model, sample, timeout, json),
+            None => cmd_eval_instantiate(&project, &data, worst, json),
+        },
     };
     match result {
         Ok(code) => code,
@@ -380,30 +405,66 @@ fn cmd_replay(project: &Project, trace: PathBuf, rules: Option<PathBuf>, json: b
     })
 }
 
-fn cmd_instantiate(project: &Project, instruction: &str, json: bool) -> CmdResult {
+fn cmd_instantiate(project: &Project, instruction: &str, llm: Option<&str>, model: &str, timeout: u64, no_cache: bool, json: bool) -> CmdResult {
+    use contextflow::instantiate::llm::{LlmConfig, LlmInstantiator, Source};
     let schema = project.schema()?;
     let onto = project.ontology()?;
-    let inst = contextflow::instantiate::offline::OfflineInstantiator::new(&schema, &onto);
-    let out = inst.instantiate(instruction)?;
+    let offline = contextflow::instantiate::offline::OfflineInstantiator::new(&schema, &onto);
+    let (dsl, source, workflow, clauses) = match llm {
+        None => {
+            let out = offline.instantiate(instruction)?;
+            (out.dsl, serde_json::json!({"kind": "offline"}), out.workflow, Some(out.clauses))
+        }
+        Some(url) => {
+            let mut cfg = LlmConfig::new(url, model);
+            cfg.timeout = std::time::Duration::from_secs(timeout.max(1));
+            if no_cache {
+                cfg.cache_dir = None;
+            }
+            let llm = LlmInstantiator::new(cfg, &schema, &onto);
+            let out = llm.instantiate(instruction, &offline);
+            if let Source::Fallback { reason } = &out.source {
+                eprintln!("note: fell back to the offline instantiator: {reason}");
+            }
+            let src = serde_json::to_value(&out.source).unwrap_or_default();
+            (out.dsl, src, out.workflow, None)
+        }
+    };
     if json {
-        let v = serde_json::json!({
-            "source": "offline",
-            "dsl": out.dsl,
-            "clauses": out.clauses,
-            "workflow": out.workflow,
-        });
-        out_str(&format!(
-            "{}\n",
-            serde_json::to_string_pretty(&v).unwrap_or_default()
-        ));
+        let v = serde_json::json!({ "source": source, "dsl": dsl, "clauses": clauses, "workflow": workflow });
+        out(&format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()));
     } else {
-        out_str(&out.dsl);
+        out(&dsl);
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn out_str(s: &str) {
-    out(s)
+fn cmd_eval_llm(project: &Project, data: &std::path::Path, url: &str, model: &str, sample: usize, timeout: u64, json: bool) -> CmdResult {
+    use contextflow::instantiate::{eval, llm::{LlmConfig, LlmInstantiator}, offline::OfflineInstantiator};
+    let schema = project.schema()?;
+    let onto = project.ontology()?;
+    let all = eval::load(data).map_err(|d| vec![d])?;
+    let step = (all.len() / sample.max(1)).max(1);
+    let examples: Vec<eval::Example> = all.into_iter().step_by(step).take(sample.max(1)).collect();
+    let mut cfg = LlmConfig::new(url, model);
+    cfg.timeout = std::time::Duration::from_secs(timeout.max(1));
+    cfg.cache_dir = None;
+    let llm = LlmInstantiator::new(cfg, &schema, &onto);
+    let offline = OfflineInstantiator::new(&schema, &onto);
+    let r = eval::evaluate_llm(&examples, &llm, &offline, |done, total| eprint!("\r  instruction {done}/{total}"));
+    eprintln!();
+    if json {
+        out(&format!("{}\n", serde_json::to_string_pretty(&r).unwrap_or_default()));
+    } else {
+        let mut s = format!("LLM path ({url}, model {model}) on {} FGR2R instructions\n\n| outcome | count |\n|---|---:|\n", r.instructions);
+        s.push_str(&format!("| checked directly | {} |\n| checked after repair | {} |\n| fell back to offline | {} |\n", r.direct, r.repaired, r.fallback));
+        s.push_str(&format!("\nboundary F1 (±1 word): {:.3} over all outputs, {:.3} over model outputs\n", r.boundary_f1, r.boundary_f1_llm_only));
+        for reason in &r.fallback_reasons {
+            s.push_str(&format!("  fallback: {reason}\n"));
+        }
+        out(&s);
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn cmd_eval_instantiate(

@@ -7,5 +7,6 @@
 //! type-check like any authored file.
 
 pub mod eval;
+pub mod llm;
 pub mod offline;
 pub mod text;

@@ -1,0 +1,163 @@
+//! The LLM path against a real OpenAI-compatible server: llama.cpp
+//! (llama-cpp-python's server with Gemma 3 270M, installed by
+//! `scripts/setup-llm.sh`) started by this harness, behind a fault-injecting
+//! proxy (`tests/support/llm_fault_proxy.py`). Every fault ends in a clean
+//! fallback with its reason, within the configured timeouts.
+
+mod common;
+
+use common::*;
+use contextflow::instantiate::llm::{LlmConfig, LlmInstantiator, Source};
+use contextflow::instantiate::offline::OfflineInstantiator;
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Kills its processes when dropped, even if a test assertion fails.
+struct Harness {
+    server: Child,
+    proxy: Child,
+    proxy_port: u16,
+    server_port: u16,
+}
+
+impl Drop for Harness {
+    fn drop(&mut self) {
+        let _ = self.proxy.kill();
+        let _ = self.server.kill();
+        let _ = self.proxy.wait();
+        let _ = self.server.wait();
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
+}
+
+fn get(url: &str) -> Option<String> {
+    let c = reqwest::blocking::Client::builder().timeout(Duration::from_secs(2)).build().ok()?;
+    c.get(url).send().ok().filter(|r| r.status().is_success()).and_then(|r| r.text().ok())
+}
+
+fn start() -> Harness {
+    let venv = std::env::var("CONTEXTFLOW_LLM_VENV").unwrap_or_else(|_| root().join(".venv-llm").display().to_string());
+    let setup = Command::new(root().join("scripts/setup-llm.sh"))
+        .env("CONTEXTFLOW_LLM_VENV", &venv)
+        .output()
+        .expect("scripts/setup-llm.sh runs");
+    assert!(setup.status.success(), "setup-llm.sh failed:\n{}", String::from_utf8_lossy(&setup.stderr));
+    let model = String::from_utf8_lossy(&setup.stdout).trim().lines().last().unwrap_or("").to_string();
+    let server_port = free_port();
+    let log = std::fs::File::create(std::env::temp_dir().join(format!("contextflow-llm-server-{}.log", std::process::id()))).expect("log");
+    let server = Command::new(format!("{venv}/bin/python"))
+        .args(["-m", "llama_cpp.server", "--model", &model, "--host", "127.0.0.1", "--port", &server_port.to_string()])
+        .args(["--n_ctx", "8192", "--chat_format", "gemma"])
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .expect("llama.cpp server starts");
+    let mut proxy = Command::new("python3")
+        .arg(root().join("tests/support/llm_fault_proxy.py"))
+        .args(["--upstream", &format!("http://127.0.0.1:{server_port}"), "--delay", "4"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("proxy starts");
+    let mut line = String::new();
+    BufReader::new(proxy.stdout.take().expect("stdout")).read_line(&mut line).expect("proxy port");
+    let proxy_port: u16 = line.trim().trim_start_matches("PORT ").parse().expect("PORT n");
+    let h = Harness { server, proxy, proxy_port, server_port };
+    let t = Instant::now();
+    while get(&format!("http://127.0.0.1:{server_port}/v1/models")).is_none() {
+        assert!(t.elapsed() < Duration::from_secs(180), "the llama.cpp server did not come up");
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    h
+}
+
+fn cfg(url: String, timeout_s: u64) -> LlmConfig {
+    let mut c = LlmConfig::new(&url, "gemma-3-270m");
+    c.timeout = Duration::from_secs(timeout_s);
+    c.connect_timeout = Duration::from_secs(1);
+    c.retries = 1;
+    c.backoff = Duration::from_millis(100);
+    c.repair_turns = 1;
+    c.max_tokens = 160;
+    c.cache_dir = None;
+    c
+}
+
+fn reason(s: &Source) -> String {
+    match s {
+        Source::Fallback { reason } => reason.clone(),
+        other => panic!("expected a fallback, got {other:?}"),
+    }
+}
+
+#[test]
+fn faults_end_in_clean_fallbacks_and_good_replies_are_cached() {
+    let (schema, onto) = (schema(), ontology());
+    let offline = OfflineInstantiator::new(&schema, &onto);
+    let instruction = "Walk past the bed and stop at the door.";
+    let offline_dsl = offline.instantiate(instruction).expect("offline").dsl;
+
+    // Server not running: refused at once, offline takes over.
+    let dead = format!("http://127.0.0.1:{}", free_port());
+    let t = Instant::now();
+    let out = LlmInstantiator::new(cfg(dead, 5), &schema, &onto).instantiate(instruction, &offline);
+    let r = reason(&out.source);
+    assert!(r.contains("unreachable"), "{r}");
+    assert_eq!(out.dsl, offline_dsl);
+    assert!(t.elapsed() < Duration::from_secs(5));
+
+    let h = start();
+    let via = |mode: &str| format!("http://127.0.0.1:{}/{mode}", h.proxy_port);
+
+    // Slower than the timeout: bounded retries, then fallback.
+    let t = Instant::now();
+    let out = LlmInstantiator::new(cfg(via("slow"), 1), &schema, &onto).instantiate(instruction, &offline);
+    assert!(reason(&out.source).contains("timeout"), "{:?}", out.source);
+    assert!(t.elapsed() < Duration::from_secs(8), "{:?}", t.elapsed());
+
+    // HTTP 500, retried once.
+    let out = LlmInstantiator::new(cfg(via("http500"), 10), &schema, &onto).instantiate(instruction, &offline);
+    assert!(reason(&out.source).contains("HTTP 500"), "{:?}", out.source);
+    let stats: serde_json::Value = serde_json::from_str(&get(&format!("http://127.0.0.1:{}/stats", h.proxy_port)).expect("stats")).expect("json");
+    assert_eq!(stats["http500"], 2, "one try and one retry");
+
+    // Malformed JSON from the server.
+    let out = LlmInstantiator::new(cfg(via("malformed"), 60), &schema, &onto).instantiate(instruction, &offline);
+    assert!(reason(&out.source).contains("malformed"), "{:?}", out.source);
+    assert_eq!(out.dsl, offline_dsl);
+
+    // A reply naming an unknown label and executor: a repair turn quotes the
+    // checker's error, then offline takes over.
+    let out = LlmInstantiator::new(cfg(via("unknown_labels"), 60), &schema, &onto).instantiate(instruction, &offline);
+    let r = reason(&out.source);
+    assert!(r.contains("did not check after 1 repair turn"), "{r}");
+    assert!(r.contains("unknown label `unicorn`") || r.contains("unknown executor `teleporter`"), "{r}");
+    assert_eq!(out.turns.len(), 2);
+
+    // A reply that checks is used, and cached by instruction, model and prompt version.
+    let cache = std::env::temp_dir().join(format!("contextflow-llm-cache-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&cache);
+    let mut c = cfg(via("fixed"), 60);
+    c.cache_dir = Some(cache.clone());
+    let llm = LlmInstantiator::new(c, &schema, &onto);
+    let first = llm.instantiate("Walk to the sofa.", &offline);
+    assert_eq!(first.source, Source::Llm { repairs: 0 });
+    assert_eq!(first.workflow.stages[0].target.map(|t| onto.name(t)), Some("sofa"));
+    let second = llm.instantiate("Walk to the sofa.", &offline);
+    assert_eq!(second.source, Source::Cache);
+    let stats: serde_json::Value = serde_json::from_str(&get(&format!("http://127.0.0.1:{}/stats", h.proxy_port)).expect("stats")).expect("json");
+    assert_eq!(stats["fixed"], 1, "the second answer came from the cache");
+
+    // The real model, unmodified: whatever it says, the result checks.
+    let out = LlmInstantiator::new(cfg(format!("http://127.0.0.1:{}", h.server_port), 120), &schema, &onto).instantiate(instruction, &offline);
+    assert!(!out.workflow.stages.is_empty());
+    assert!(out.workflow.stages.last().is_some_and(|s| s.terminal));
+    if let Source::Fallback { reason } = &out.source {
+        assert!(!reason.is_empty());
+    }
+    let _ = std::fs::remove_dir_all(&cache);
+}
