@@ -109,11 +109,15 @@ fn main() {
     };
 
     // Per-step time: run whole 500-step episodes, divide by steps taken.
-    let mut per_step = vec![];
-    let mut steps_taken = 0;
-    for _ in 0..31 {
+    let episode = |threaded: bool, traced: bool| -> (f64, usize) {
+        let cfg = SessionConfig { threaded, ..cfg };
         let mut s =
             Session::new(&engine, wf.clone(), LoggingPort::default(), cfg).expect("session");
+        if traced {
+            let header = s.header(1, serde_json::Value::Null);
+            let sink: Box<dyn std::io::Write + Send> = Box::new(std::io::sink());
+            s.set_trace(TraceWriter::new(sink, &header).expect("header"));
+        }
         let t0 = Instant::now();
         let mut n = 0;
         for (t, (obs, rep)) in stream.iter().enumerate() {
@@ -124,58 +128,19 @@ fn main() {
                 break;
             }
         }
-        per_step.push(t0.elapsed().as_nanos() as f64 / n as f64);
-        steps_taken = n;
+        let ns = t0.elapsed().as_nanos() as f64 / n as f64;
         black_box(s.finish());
-    }
-    per_step.sort_by(f64::total_cmp);
-    let median = per_step[per_step.len() / 2];
-
-    // The same with the monitor on its own thread.
-    let mut threaded = vec![];
-    for _ in 0..11 {
-        let cfg_t = SessionConfig {
-            threaded: true,
-            ..cfg
-        };
-        let mut s =
-            Session::new(&engine, wf.clone(), LoggingPort::default(), cfg_t).expect("session");
-        let t0 = Instant::now();
-        let mut n = 0;
-        for (t, (obs, rep)) in stream.iter().enumerate() {
-            s.port.report = *rep;
-            let o = s.step(t as u32, Some(obs.clone())).expect("step");
-            n += 1;
-            if o.stop {
-                break;
-            }
-        }
-        threaded.push(t0.elapsed().as_nanos() as f64 / n as f64);
-        black_box(s.finish());
-    }
-    threaded.sort_by(f64::total_cmp);
-
-    // With a trace written to memory (explanations and JSON per step).
-    let mut traced = vec![];
-    for _ in 0..11 {
-        let mut s =
-            Session::new(&engine, wf.clone(), LoggingPort::default(), cfg).expect("session");
-        let header = s.header(1, serde_json::Value::Null);
-        let sink: Box<dyn std::io::Write + Send> = Box::new(std::io::sink());
-        s.set_trace(TraceWriter::new(sink, &header).expect("header"));
-        let t0 = Instant::now();
-        let mut n = 0;
-        for (t, (obs, rep)) in stream.iter().enumerate() {
-            s.port.report = *rep;
-            let o = s.step(t as u32, Some(obs.clone())).expect("step");
-            n += 1;
-            if o.stop {
-                break;
-            }
-        }
-        traced.push(t0.elapsed().as_nanos() as f64 / n as f64);
-    }
-    traced.sort_by(f64::total_cmp);
+        (ns, n)
+    };
+    let median_of = |runs: usize, threaded: bool, traced: bool| {
+        let mut v: Vec<f64> = (0..runs).map(|_| episode(threaded, traced).0).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let steps_taken = episode(false, false).1;
+    let median = median_of(31, false, false);
+    let threaded_median = median_of(11, true, false);
+    let traced_median = median_of(11, false, true);
 
     // Memory held by one running episode after every step of the stream.
     let before = LIVE.load(Ordering::Relaxed);
@@ -206,11 +171,11 @@ fn main() {
     println!("| monitor + factors + decision + planner (inline monitor) | {median:.0} |");
     println!(
         "| the same, monitor on its own thread | {:.0} |",
-        threaded[threaded.len() / 2]
+        threaded_median
     );
     println!(
         "| inline, with the decision trace serialised | {:.0} |",
-        traced[traced.len() / 2]
+        traced_median
     );
     println!(
         "\nmemory per running episode: {:.1} KiB held after the episode, {:.1} KiB peak",

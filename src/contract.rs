@@ -2,7 +2,7 @@
 //! checked and compiled from the contract DSL (`contracts/*.cf`).
 
 use crate::diag::{did_you_mean, Diagnostic, SourceFile};
-use crate::lang::ast::{Expr, Name, StageAst};
+use crate::lang::ast::{quote, Expr, Name, StageAst};
 use crate::lang::check::Scope;
 use crate::lang::eval::Ir;
 use crate::lang::parse::parse_workflow;
@@ -377,21 +377,6 @@ fn check_stage(
         status,
         refined: false,
     })
-}
-
-fn quote(s: &str) -> String {
-    let mut out = String::from("\"");
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\t' => out.push_str("\\t"),
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
 }
 
 impl Workflow {

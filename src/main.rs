@@ -137,10 +137,31 @@ fn main() -> ExitCode {
             json,
         } => cmd_follow(&project, sequence, rules, trace, json),
         Command::Replay { trace, rules, json } => cmd_replay(&project, trace, rules, json),
-        Command::Instantiate { instruction, llm, model, timeout, no_cache, json } => {
-            cmd_instantiate(&project, &instruction, llm.as_deref(), &model, timeout, no_cache, json)
-        }
-        Command::EvalInstantiate { data, worst, llm, model, sample, timeout, json } => match llm {
+        Command::Instantiate {
+            instruction,
+            llm,
+            model,
+            timeout,
+            no_cache,
+            json,
+        } => cmd_instantiate(
+            &project,
+            &instruction,
+            llm.as_deref(),
+            &model,
+            timeout,
+            no_cache,
+            json,
+        ),
+        Command::EvalInstantiate {
+            data,
+            worst,
+            llm,
+            model,
+            sample,
+            timeout,
+            json,
+        } => match llm {
             Some(url) => cmd_eval_llm(&project, &data, &url, &model, sample, timeout, json),
             None => cmd_eval_instantiate(&project, &data, worst, json),
         },
@@ -405,7 +426,15 @@ fn cmd_replay(project: &Project, trace: PathBuf, rules: Option<PathBuf>, json: b
     })
 }
 
-fn cmd_instantiate(project: &Project, instruction: &str, llm: Option<&str>, model: &str, timeout: u64, no_cache: bool, json: bool) -> CmdResult {
+fn cmd_instantiate(
+    project: &Project,
+    instruction: &str,
+    llm: Option<&str>,
+    model: &str,
+    timeout: u64,
+    no_cache: bool,
+    json: bool,
+) -> CmdResult {
     use contextflow::instantiate::llm::{LlmConfig, LlmInstantiator, Source};
     let schema = project.schema()?;
     let onto = project.ontology()?;
@@ -413,7 +442,12 @@ fn cmd_instantiate(project: &Project, instruction: &str, llm: Option<&str>, mode
     let (dsl, source, workflow, clauses) = match llm {
         None => {
             let out = offline.instantiate(instruction)?;
-            (out.dsl, serde_json::json!({"kind": "offline"}), out.workflow, Some(out.clauses))
+            (
+                out.dsl,
+                serde_json::json!({"kind": "offline"}),
+                out.workflow,
+                Some(out.clauses),
+            )
         }
         Some(url) => {
             let mut cfg = LlmConfig::new(url, model);
@@ -432,15 +466,30 @@ fn cmd_instantiate(project: &Project, instruction: &str, llm: Option<&str>, mode
     };
     if json {
         let v = serde_json::json!({ "source": source, "dsl": dsl, "clauses": clauses, "workflow": workflow });
-        out(&format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()));
+        out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&v).unwrap_or_default()
+        ));
     } else {
         out(&dsl);
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_eval_llm(project: &Project, data: &std::path::Path, url: &str, model: &str, sample: usize, timeout: u64, json: bool) -> CmdResult {
-    use contextflow::instantiate::{eval, llm::{LlmConfig, LlmInstantiator}, offline::OfflineInstantiator};
+fn cmd_eval_llm(
+    project: &Project,
+    data: &std::path::Path,
+    url: &str,
+    model: &str,
+    sample: usize,
+    timeout: u64,
+    json: bool,
+) -> CmdResult {
+    use contextflow::instantiate::{
+        eval,
+        llm::{LlmConfig, LlmInstantiator},
+        offline::OfflineInstantiator,
+    };
     let schema = project.schema()?;
     let onto = project.ontology()?;
     let all = eval::load(data).map_err(|d| vec![d])?;
@@ -451,14 +500,22 @@ fn cmd_eval_llm(project: &Project, data: &std::path::Path, url: &str, model: &st
     cfg.cache_dir = None;
     let llm = LlmInstantiator::new(cfg, &schema, &onto);
     let offline = OfflineInstantiator::new(&schema, &onto);
-    let r = eval::evaluate_llm(&examples, &llm, &offline, |done, total| eprint!("\r  instruction {done}/{total}"));
+    let r = eval::evaluate_llm(&examples, &llm, &offline, |done, total| {
+        eprint!("\r  instruction {done}/{total}")
+    });
     eprintln!();
     if json {
-        out(&format!("{}\n", serde_json::to_string_pretty(&r).unwrap_or_default()));
+        out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&r).unwrap_or_default()
+        ));
     } else {
         let mut s = format!("LLM path ({url}, model {model}) on {} FGR2R instructions\n\n| outcome | count |\n|---|---:|\n", r.instructions);
         s.push_str(&format!("| checked directly | {} |\n| checked after repair | {} |\n| fell back to offline | {} |\n", r.direct, r.repaired, r.fallback));
-        s.push_str(&format!("\nboundary F1 (±1 word): {:.3} over all outputs, {:.3} over model outputs\n", r.boundary_f1, r.boundary_f1_llm_only));
+        s.push_str(&format!(
+            "\nboundary F1 (±1 word): {:.3} over all outputs, {:.3} over model outputs\n",
+            r.boundary_f1, r.boundary_f1_llm_only
+        ));
         for reason in &r.fallback_reasons {
             s.push_str(&format!("  fallback: {reason}\n"));
         }

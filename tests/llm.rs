@@ -31,26 +31,59 @@ impl Drop for Harness {
 }
 
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .expect("bind")
+        .local_addr()
+        .expect("addr")
+        .port()
 }
 
 fn get(url: &str) -> Option<String> {
-    let c = reqwest::blocking::Client::builder().timeout(Duration::from_secs(2)).build().ok()?;
-    c.get(url).send().ok().filter(|r| r.status().is_success()).and_then(|r| r.text().ok())
+    let c = reqwest::blocking::Client::builder()
+        .timeout(Duration::from_secs(2))
+        .build()
+        .ok()?;
+    c.get(url)
+        .send()
+        .ok()
+        .filter(|r| r.status().is_success())
+        .and_then(|r| r.text().ok())
 }
 
 fn start() -> Harness {
-    let venv = std::env::var("CONTEXTFLOW_LLM_VENV").unwrap_or_else(|_| root().join(".venv-llm").display().to_string());
+    let venv = std::env::var("CONTEXTFLOW_LLM_VENV")
+        .unwrap_or_else(|_| root().join(".venv-llm").display().to_string());
     let setup = Command::new(root().join("scripts/setup-llm.sh"))
         .env("CONTEXTFLOW_LLM_VENV", &venv)
         .output()
         .expect("scripts/setup-llm.sh runs");
-    assert!(setup.status.success(), "setup-llm.sh failed:\n{}", String::from_utf8_lossy(&setup.stderr));
-    let model = String::from_utf8_lossy(&setup.stdout).trim().lines().last().unwrap_or("").to_string();
+    assert!(
+        setup.status.success(),
+        "setup-llm.sh failed:\n{}",
+        String::from_utf8_lossy(&setup.stderr)
+    );
+    let model = String::from_utf8_lossy(&setup.stdout)
+        .trim()
+        .lines()
+        .last()
+        .unwrap_or("")
+        .to_string();
     let server_port = free_port();
-    let log = std::fs::File::create(std::env::temp_dir().join(format!("contextflow-llm-server-{}.log", std::process::id()))).expect("log");
+    let log = std::fs::File::create(
+        std::env::temp_dir().join(format!("contextflow-llm-server-{}.log", std::process::id())),
+    )
+    .expect("log");
     let server = Command::new(format!("{venv}/bin/python"))
-        .args(["-m", "llama_cpp.server", "--model", &model, "--host", "127.0.0.1", "--port", &server_port.to_string()])
+        .args([
+            "-m",
+            "llama_cpp.server",
+            "--model",
+            &model,
+            "--host",
+            "127.0.0.1",
+            "--port",
+            &server_port.to_string(),
+        ])
         .args(["--n_ctx", "8192", "--chat_format", "gemma"])
         .stdout(Stdio::null())
         .stderr(log)
@@ -58,18 +91,37 @@ fn start() -> Harness {
         .expect("llama.cpp server starts");
     let mut proxy = Command::new("python3")
         .arg(root().join("tests/support/llm_fault_proxy.py"))
-        .args(["--upstream", &format!("http://127.0.0.1:{server_port}"), "--delay", "4"])
+        .args([
+            "--upstream",
+            &format!("http://127.0.0.1:{server_port}"),
+            "--delay",
+            "4",
+        ])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()
         .expect("proxy starts");
     let mut line = String::new();
-    BufReader::new(proxy.stdout.take().expect("stdout")).read_line(&mut line).expect("proxy port");
-    let proxy_port: u16 = line.trim().trim_start_matches("PORT ").parse().expect("PORT n");
-    let h = Harness { server, proxy, proxy_port, server_port };
+    BufReader::new(proxy.stdout.take().expect("stdout"))
+        .read_line(&mut line)
+        .expect("proxy port");
+    let proxy_port: u16 = line
+        .trim()
+        .trim_start_matches("PORT ")
+        .parse()
+        .expect("PORT n");
+    let h = Harness {
+        server,
+        proxy,
+        proxy_port,
+        server_port,
+    };
     let t = Instant::now();
     while get(&format!("http://127.0.0.1:{server_port}/v1/models")).is_none() {
-        assert!(t.elapsed() < Duration::from_secs(180), "the llama.cpp server did not come up");
+        assert!(
+            t.elapsed() < Duration::from_secs(180),
+            "the llama.cpp server did not come up"
+        );
         std::thread::sleep(Duration::from_millis(500));
     }
     h
@@ -115,27 +167,41 @@ fn faults_end_in_clean_fallbacks_and_good_replies_are_cached() {
 
     // Slower than the timeout: bounded retries, then fallback.
     let t = Instant::now();
-    let out = LlmInstantiator::new(cfg(via("slow"), 1), &schema, &onto).instantiate(instruction, &offline);
+    let out = LlmInstantiator::new(cfg(via("slow"), 1), &schema, &onto)
+        .instantiate(instruction, &offline);
     assert!(reason(&out.source).contains("timeout"), "{:?}", out.source);
     assert!(t.elapsed() < Duration::from_secs(8), "{:?}", t.elapsed());
 
     // HTTP 500, retried once.
-    let out = LlmInstantiator::new(cfg(via("http500"), 10), &schema, &onto).instantiate(instruction, &offline);
+    let out = LlmInstantiator::new(cfg(via("http500"), 10), &schema, &onto)
+        .instantiate(instruction, &offline);
     assert!(reason(&out.source).contains("HTTP 500"), "{:?}", out.source);
-    let stats: serde_json::Value = serde_json::from_str(&get(&format!("http://127.0.0.1:{}/stats", h.proxy_port)).expect("stats")).expect("json");
+    let stats: serde_json::Value = serde_json::from_str(
+        &get(&format!("http://127.0.0.1:{}/stats", h.proxy_port)).expect("stats"),
+    )
+    .expect("json");
     assert_eq!(stats["http500"], 2, "one try and one retry");
 
     // Malformed JSON from the server.
-    let out = LlmInstantiator::new(cfg(via("malformed"), 60), &schema, &onto).instantiate(instruction, &offline);
-    assert!(reason(&out.source).contains("malformed"), "{:?}", out.source);
+    let out = LlmInstantiator::new(cfg(via("malformed"), 60), &schema, &onto)
+        .instantiate(instruction, &offline);
+    assert!(
+        reason(&out.source).contains("malformed"),
+        "{:?}",
+        out.source
+    );
     assert_eq!(out.dsl, offline_dsl);
 
     // A reply naming an unknown label and executor: a repair turn quotes the
     // checker's error, then offline takes over.
-    let out = LlmInstantiator::new(cfg(via("unknown_labels"), 60), &schema, &onto).instantiate(instruction, &offline);
+    let out = LlmInstantiator::new(cfg(via("unknown_labels"), 60), &schema, &onto)
+        .instantiate(instruction, &offline);
     let r = reason(&out.source);
     assert!(r.contains("did not check after 1 repair turn"), "{r}");
-    assert!(r.contains("unknown label `unicorn`") || r.contains("unknown executor `teleporter`"), "{r}");
+    assert!(
+        r.contains("unknown label `unicorn`") || r.contains("unknown executor `teleporter`"),
+        "{r}"
+    );
     assert_eq!(out.turns.len(), 2);
 
     // A reply that checks is used, and cached by instruction, model and prompt version.
@@ -146,14 +212,25 @@ fn faults_end_in_clean_fallbacks_and_good_replies_are_cached() {
     let llm = LlmInstantiator::new(c, &schema, &onto);
     let first = llm.instantiate("Walk to the sofa.", &offline);
     assert_eq!(first.source, Source::Llm { repairs: 0 });
-    assert_eq!(first.workflow.stages[0].target.map(|t| onto.name(t)), Some("sofa"));
+    assert_eq!(
+        first.workflow.stages[0].target.map(|t| onto.name(t)),
+        Some("sofa")
+    );
     let second = llm.instantiate("Walk to the sofa.", &offline);
     assert_eq!(second.source, Source::Cache);
-    let stats: serde_json::Value = serde_json::from_str(&get(&format!("http://127.0.0.1:{}/stats", h.proxy_port)).expect("stats")).expect("json");
+    let stats: serde_json::Value = serde_json::from_str(
+        &get(&format!("http://127.0.0.1:{}/stats", h.proxy_port)).expect("stats"),
+    )
+    .expect("json");
     assert_eq!(stats["fixed"], 1, "the second answer came from the cache");
 
     // The real model, unmodified: whatever it says, the result checks.
-    let out = LlmInstantiator::new(cfg(format!("http://127.0.0.1:{}", h.server_port), 120), &schema, &onto).instantiate(instruction, &offline);
+    let out = LlmInstantiator::new(
+        cfg(format!("http://127.0.0.1:{}", h.server_port), 120),
+        &schema,
+        &onto,
+    )
+    .instantiate(instruction, &offline);
     assert!(!out.workflow.stages.is_empty());
     assert!(out.workflow.stages.last().is_some_and(|s| s.terminal));
     if let Source::Fallback { reason } = &out.source {

@@ -43,6 +43,18 @@ pub struct Report {
     pub recovering: bool,
 }
 
+impl Report {
+    /// A freshly started executor.
+    pub fn running(confidence: f32) -> Report {
+        Report {
+            status: Status::Running,
+            progress: 0.0,
+            confidence,
+            recovering: false,
+        }
+    }
+}
+
 /// What a stage asks: an action word, an optional target class, the text.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Goal {
@@ -394,12 +406,7 @@ impl Executor for RouteNav {
         };
         self.stuck.reset();
         self.start_pos = Some(pose.position());
-        self.report = Report {
-            status: Status::Running,
-            progress: 0.0,
-            confidence: 0.5,
-            recovering: false,
-        };
+        self.report = Report::running(0.5);
     }
 
     fn act(&mut self, obs: &Observation, pose: &Pose, map: &Grid) -> Option<Action> {
@@ -591,12 +598,7 @@ impl Executor for LocalSearch {
             ..LocalSearch::default()
         };
         self.stuck.reset();
-        self.report = Report {
-            status: Status::Running,
-            progress: 0.0,
-            confidence: 0.0,
-            recovering: false,
-        };
+        self.report = Report::running(0.0);
     }
 
     fn act(&mut self, obs: &Observation, pose: &Pose, map: &Grid) -> Option<Action> {
@@ -741,12 +743,7 @@ impl Executor for EndpointApproach {
             ..EndpointApproach::default()
         };
         self.stuck.reset();
-        self.report = Report {
-            status: Status::Running,
-            progress: 0.0,
-            confidence: 0.0,
-            recovering: false,
-        };
+        self.report = Report::running(0.0);
     }
 
     fn act(&mut self, obs: &Observation, pose: &Pose, map: &Grid) -> Option<Action> {

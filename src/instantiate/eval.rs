@@ -476,7 +476,10 @@ fn span_boundaries(wf: &crate::contract::Workflow, instruction: &str) -> Vec<usi
 }
 
 fn reference_boundaries(ex: &Example) -> Vec<usize> {
-    let orig: Vec<String> = words(&ex.instruction).iter().map(|t| t.text.clone()).collect();
+    let orig: Vec<String> = words(&ex.instruction)
+        .iter()
+        .map(|t| t.text.clone())
+        .collect();
     let flat: Vec<String> = ex.chunks.iter().flatten().cloned().collect();
     let map = align(&orig, &flat);
     let mut starts = vec![];
@@ -495,7 +498,10 @@ pub fn evaluate_llm(
     mut progress: impl FnMut(usize, usize),
 ) -> LlmEvalReport {
     use super::llm::Source;
-    let mut r = LlmEvalReport { instructions: examples.len(), ..LlmEvalReport::default() };
+    let mut r = LlmEvalReport {
+        instructions: examples.len(),
+        ..LlmEvalReport::default()
+    };
     let (mut tp, mut np, mut ng) = (0, 0, 0);
     let (mut tp2, mut np2, mut ng2) = (0, 0, 0);
     for (i, ex) in examples.iter().enumerate() {
@@ -537,7 +543,11 @@ pub fn evaluate_llm(
     let f1 = |tp: usize, np: usize, ng: usize| {
         let p = if np == 0 { 0.0 } else { tp as f64 / np as f64 };
         let rc = if ng == 0 { 0.0 } else { tp as f64 / ng as f64 };
-        if p + rc == 0.0 { 0.0 } else { 2.0 * p * rc / (p + rc) }
+        if p + rc == 0.0 {
+            0.0
+        } else {
+            2.0 * p * rc / (p + rc)
+        }
     };
     r.boundary_f1 = f1(tp, np, ng);
     r.boundary_f1_llm_only = f1(tp2, np2, ng2);

@@ -16,6 +16,7 @@
 use super::offline::OfflineInstantiator;
 use crate::contract::Workflow;
 use crate::diag::{render_all, SourceFile};
+use crate::lang::ast::quote;
 use crate::lang::schema::Schema;
 use crate::ontology::Ontology;
 use serde::Serialize;
@@ -77,7 +78,9 @@ pub fn default_cache_dir() -> Option<PathBuf> {
     if let Ok(p) = std::env::var("XDG_CACHE_HOME") {
         return Some(PathBuf::from(p).join("contextflow"));
     }
-    std::env::var("HOME").ok().map(|h| PathBuf::from(h).join(".cache/contextflow"))
+    std::env::var("HOME")
+        .ok()
+        .map(|h| PathBuf::from(h).join(".cache/contextflow"))
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -140,7 +143,12 @@ impl<'a> LlmInstantiator<'a> {
             .connect_timeout(cfg.connect_timeout)
             .build()
             .map_err(|e| e.to_string());
-        LlmInstantiator { cfg, schema, onto, client }
+        LlmInstantiator {
+            cfg,
+            schema,
+            onto,
+            client,
+        }
     }
 
     /// The system prompt: the DSL's shape, the vocabulary, and examples.
@@ -158,16 +166,32 @@ seen(L), near(L, 1.5m), confidence(L), distance(L), bearing(L), discovered(L), r
 fields region (a room label), region_changed, progress, fitness, uncertainty, executor.status (idle|running|succeeded|failed|blocked).\n\
 - A passed landmark is not an endpoint: hand off with remembered(L) and not seen(L). The terminal stage needs near(L, 1.0m).\n",
         );
-        s.push_str(&format!("- Actions: {}.\n", crate::contract::ACTIONS.join(", ")));
+        s.push_str(&format!(
+            "- Actions: {}.\n",
+            crate::contract::ACTIONS.join(", ")
+        ));
         s.push_str(&format!(
             "- Executors (carriers): {}.\n",
-            self.schema.executors.iter().map(|e| e.name.as_str()).collect::<Vec<_>>().join(", ")
+            self.schema
+                .executors
+                .iter()
+                .map(|e| e.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         ));
         s.push_str(&format!(
             "- Labels (use only these): {}.\n\nExamples:\n",
-            self.onto.classes.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+            self.onto
+                .classes
+                .iter()
+                .map(|c| c.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         ));
-        for ex in ["Walk past the dining table and stop at the fridge.", "Exit the bedroom, turn left and enter the bathroom. Wait by the sink."] {
+        for ex in [
+            "Walk past the dining table and stop at the fridge.",
+            "Exit the bedroom, turn left and enter the bathroom. Wait by the sink.",
+        ] {
             if let Ok(o) = offline.instantiate(ex) {
                 s.push_str(&format!("Instruction: {ex}\n```cf\n{}```\n\n", o.dsl));
             }
@@ -176,7 +200,10 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
     }
 
     fn chat(&self, messages: &[serde_json::Value]) -> Result<String, TransportError> {
-        let client = self.client.as_ref().map_err(|e| TransportError::Unreachable(e.clone()))?;
+        let client = self
+            .client
+            .as_ref()
+            .map_err(|e| TransportError::Unreachable(e.clone()))?;
         let body = serde_json::json!({
             "model": self.cfg.model,
             "messages": messages,
@@ -197,7 +224,11 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
             let resp = match req.send() {
                 Ok(r) => r,
                 Err(e) => {
-                    last = if e.is_timeout() { TransportError::Timeout } else { TransportError::Unreachable(short(&e)) };
+                    last = if e.is_timeout() {
+                        TransportError::Timeout
+                    } else {
+                        TransportError::Unreachable(short(&e))
+                    };
                     continue;
                 }
             };
@@ -205,7 +236,11 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
             let text = match resp.text() {
                 Ok(t) => t,
                 Err(e) => {
-                    last = if e.is_timeout() { TransportError::Timeout } else { TransportError::Malformed(short(&e)) };
+                    last = if e.is_timeout() {
+                        TransportError::Timeout
+                    } else {
+                        TransportError::Malformed(short(&e))
+                    };
                     continue;
                 }
             };
@@ -226,7 +261,9 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
             };
             return match v["choices"][0]["message"]["content"].as_str() {
                 Some(c) => Ok(c.to_string()),
-                None => Err(TransportError::Malformed("no choices[0].message.content string".into())),
+                None => Err(TransportError::Malformed(
+                    "no choices[0].message.content string".into(),
+                )),
             };
         }
         Err(last)
@@ -240,12 +277,28 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
         let fallback = |reason: String, turns: Vec<Turn>| {
             let off = offline.instantiate(instruction);
             match off {
-                Ok(o) => LlmOutcome { workflow: o.workflow, dsl: o.dsl, source: Source::Fallback { reason }, turns },
+                Ok(o) => LlmOutcome {
+                    workflow: o.workflow,
+                    dsl: o.dsl,
+                    source: Source::Fallback { reason },
+                    turns,
+                },
                 Err(d) => {
                     // The offline instantiator always checks; if it ever does not, say so loudly.
                     let msg = render_all(&d);
-                    let wf = Workflow { name: "empty".into(), instruction: Some(instruction.into()), stages: vec![] };
-                    LlmOutcome { workflow: wf, dsl: String::new(), source: Source::Fallback { reason: format!("{reason}; offline failed too: {msg}") }, turns }
+                    let wf = Workflow {
+                        name: "empty".into(),
+                        instruction: Some(instruction.into()),
+                        stages: vec![],
+                    };
+                    LlmOutcome {
+                        workflow: wf,
+                        dsl: String::new(),
+                        source: Source::Fallback {
+                            reason: format!("{reason}; offline failed too: {msg}"),
+                        },
+                        turns,
+                    }
                 }
             }
         };
@@ -264,16 +317,27 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
             match Workflow::from_source(&src, self.schema, self.onto) {
                 Ok(wf) if !wf.stages.is_empty() => {
                     turns.push(Turn { turn, error: None });
-                    let out = LlmOutcome { workflow: wf, dsl, source: Source::Llm { repairs: turn }, turns };
+                    let out = LlmOutcome {
+                        workflow: wf,
+                        dsl,
+                        source: Source::Llm { repairs: turn },
+                        turns,
+                    };
                     self.cache_put(instruction, &out);
                     return out;
                 }
                 Ok(_) => {
-                    turns.push(Turn { turn, error: Some("the workflow has no stages".into()) });
+                    turns.push(Turn {
+                        turn,
+                        error: Some("the workflow has no stages".into()),
+                    });
                 }
                 Err(d) => {
                     let rendered = render_all(&d[..d.len().min(3)]);
-                    turns.push(Turn { turn, error: Some(d[0].message.clone()) });
+                    turns.push(Turn {
+                        turn,
+                        error: Some(d[0].message.clone()),
+                    });
                     messages.push(serde_json::json!({"role": "assistant", "content": reply}));
                     messages.push(serde_json::json!({
                         "role": "user",
@@ -282,14 +346,26 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
                 }
             }
         }
-        let last = turns.last().and_then(|t| t.error.clone()).unwrap_or_default();
-        fallback(format!("the reply did not check after {} repair turn(s): {last}", self.cfg.repair_turns), turns)
+        let last = turns
+            .last()
+            .and_then(|t| t.error.clone())
+            .unwrap_or_default();
+        fallback(
+            format!(
+                "the reply did not check after {} repair turn(s): {last}",
+                self.cfg.repair_turns
+            ),
+            turns,
+        )
     }
 
     fn cache_path(&self, instruction: &str) -> Option<PathBuf> {
         let dir = self.cfg.cache_dir.as_ref()?;
         let key = format!("{instruction}\u{0}{}\u{0}{PROMPT_VERSION}", self.cfg.model);
-        Some(dir.join("llm").join(format!("{:016x}.json", fnv1a(key.as_bytes()))))
+        Some(
+            dir.join("llm")
+                .join(format!("{:016x}.json", fnv1a(key.as_bytes()))),
+        )
     }
 
     fn cache_get(&self, instruction: &str) -> Option<LlmOutcome> {
@@ -297,16 +373,31 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
         let text = std::fs::read_to_string(&p).ok()?;
         let v: serde_json::Value = serde_json::from_str(&text).ok()?;
         // Guard against hash collisions and stale formats.
-        if v["instruction"].as_str()? != instruction || v["model"].as_str()? != self.cfg.model || v["prompt_version"].as_str()? != PROMPT_VERSION {
+        if v["instruction"].as_str()? != instruction
+            || v["model"].as_str()? != self.cfg.model
+            || v["prompt_version"].as_str()? != PROMPT_VERSION
+        {
             return None;
         }
         let dsl = v["dsl"].as_str()?.to_string();
-        let wf = Workflow::from_source(&SourceFile::new("<llm cache>", dsl.clone()), self.schema, self.onto).ok()?;
-        Some(LlmOutcome { workflow: wf, dsl, source: Source::Cache, turns: vec![] })
+        let wf = Workflow::from_source(
+            &SourceFile::new("<llm cache>", dsl.clone()),
+            self.schema,
+            self.onto,
+        )
+        .ok()?;
+        Some(LlmOutcome {
+            workflow: wf,
+            dsl,
+            source: Source::Cache,
+            turns: vec![],
+        })
     }
 
     fn cache_put(&self, instruction: &str, out: &LlmOutcome) {
-        let Some(p) = self.cache_path(instruction) else { return };
+        let Some(p) = self.cache_path(instruction) else {
+            return;
+        };
         let v = serde_json::json!({
             "instruction": instruction,
             "model": self.cfg.model,
@@ -381,21 +472,5 @@ pub fn extract_dsl(reply: &str, instruction: &str) -> String {
             out.insert_str(brace + 1, &format!("\n  instruction {quoted}"));
         }
     }
-    out
-}
-
-fn quote(s: &str) -> String {
-    let mut out = String::from("\"");
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\t' => out.push_str("\\t"),
-            '\r' => out.push_str("\\r"),
-            c => out.push(c),
-        }
-    }
-    out.push('"');
     out
 }

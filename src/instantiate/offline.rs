@@ -9,6 +9,7 @@
 use super::text::{lemma, tokenize, Token};
 use crate::contract::Workflow;
 use crate::diag::{Diagnostic, SourceFile};
+use crate::lang::ast::quote;
 use crate::lang::schema::Schema;
 use crate::ontology::{LabelId, LabelKind, Ontology};
 use serde::Serialize;
@@ -740,20 +741,4 @@ fn relation_before(before: &[&str]) -> Relation {
         (_, "between") => Relation::Between,
         _ => Relation::Plain,
     }
-}
-
-fn quote(s: &str) -> String {
-    let mut out = String::from("\"");
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\t' => out.push_str("\\t"),
-            '\r' => out.push_str("\\r"),
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
 }

@@ -84,27 +84,32 @@ pub struct ReSearch;
 
 impl SuffixRepairer for ReSearch {
     fn repair(&self, wf: &Workflow, ctx: &RepairContext) -> Vec<Stage> {
-        wf.stages[ctx.from..]
-            .iter()
-            .enumerate()
-            .map(|(i, s)| {
-                let mut s = s.clone();
-                s.refined = false;
-                s.status = if i == 0 {
-                    StageStatus::Active
-                } else {
-                    StageStatus::Pending
-                };
-                if i == 0
-                    && s.carriers.len() > 1
-                    && ctx.failed_carrier == s.carriers.first().copied()
-                {
-                    s.carriers.rotate_left(1);
-                }
-                s
-            })
-            .collect()
+        let mut stages = restart(&wf.stages[ctx.from..]);
+        if let Some(first) = stages.first_mut() {
+            if first.carriers.len() > 1 && ctx.failed_carrier == first.carriers.first().copied() {
+                first.carriers.rotate_left(1);
+            }
+        }
+        stages
     }
+}
+
+/// The stages again from the first: it active, the rest pending, refinements cleared.
+fn restart(stages: &[Stage]) -> Vec<Stage> {
+    stages
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let mut s = s.clone();
+            s.refined = false;
+            s.status = if i == 0 {
+                StageStatus::Active
+            } else {
+                StageStatus::Pending
+            };
+            s
+        })
+        .collect()
 }
 
 pub struct Planner {
@@ -272,22 +277,7 @@ impl Planner {
                 };
                 let new_suffix: Vec<Stage> = match scope {
                     RepairScope::Suffix => self.repairer.repair(&self.workflow, &ctx),
-                    RepairScope::Global => self
-                        .workflow
-                        .stages
-                        .iter()
-                        .enumerate()
-                        .map(|(i, s)| {
-                            let mut s = s.clone();
-                            s.refined = false;
-                            s.status = if i == 0 {
-                                StageStatus::Active
-                            } else {
-                                StageStatus::Pending
-                            };
-                            s
-                        })
-                        .collect(),
+                    RepairScope::Global => restart(&self.workflow.stages),
                 };
                 let start = match scope {
                     RepairScope::Suffix => from,
