@@ -36,6 +36,9 @@ factors:
   executor_stopped:
     expr: executor.status == succeeded or executor.status == failed or executor.status == blocked
     doc: The executor ended its own loop.
+  executor_settled:
+    expr: executor.steps >= 10
+    doc: The executor has run long enough to be judged (no transfer ping-pong).
   can_refine:
     expr: active.can_refine
     doc: The contract has a sharper evidence requirement not yet applied.
@@ -78,7 +81,7 @@ rows:
     explain: "{executor} is not a carrier of {active}; transfer the stage to {target}"
 
   - id: executor_unfit
-    when: { executor_fitness: "< 0.35", alternative_carrier: true }
+    when: { executor_fitness: "< 0.35", alternative_carrier: true, executor_settled: true }
     update: transfer
     explain: "{executor} fits {active} poorly (fitness {executor_fitness}); keep the goal, transfer to {target}"
 

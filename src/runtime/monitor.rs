@@ -100,6 +100,8 @@ pub struct MonitorConfig {
     pub fitness_window: usize,
     /// Stalled steps at which fitness falls to 1/e of the executor's confidence.
     pub stall_scale: f64,
+    /// Steps after an executor starts before its fitness is judged.
+    pub fitness_warmup: u32,
     /// Failures at the active stage that make a contradiction.
     pub contradiction_failures: u32,
     /// Suffix repairs at one stage after which the prefix is suspect.
@@ -119,6 +121,7 @@ impl Default for MonitorConfig {
             success_radius: 2.0,
             fitness_window: 20,
             stall_scale: 30.0,
+            fitness_warmup: 10,
             contradiction_failures: 2,
             max_suffix_repairs: 2,
             key_node_radius: 1.5,
@@ -570,14 +573,20 @@ impl Monitor {
         if self.executor.is_none() {
             return 0.0;
         }
-        let mut f = self.report.confidence.clamp(0.0, 1.0)
-            * (-(self.stalled as f64) / self.cfg.stall_scale).exp();
+        // Self-confidence counts, but an exploring executor is not unfit for
+        // being unsure; stalling, oscillating and blockage are what show it.
+        let conf = self.report.confidence.clamp(0.0, 1.0);
+        let mut f = (0.4 + 0.6 * conf) * (-(self.stalled as f64) / self.cfg.stall_scale).exp();
         f *= 1.0 - 0.5 * self.oscillation();
         if self.report.status == ExecStatus::Blocked {
             f *= 0.2;
         }
         if self.report.recovering {
             f *= 0.6;
+        }
+        // A just-started executor has not had time to show anything.
+        if self.exec_steps < self.cfg.fitness_warmup {
+            f = f.max(0.7);
         }
         f.clamp(0.0, 1.0)
     }

@@ -57,6 +57,9 @@ pub struct Session<'e, P: ExecutorPort> {
     plan_changed: bool,
     exec_started: u32,
     finished: bool,
+    /// Step of the last update that changed the plan: packets summarising
+    /// steps up to it describe the old plan and are not decided on.
+    changed_at: Option<u32>,
 }
 
 impl<'e, P: ExecutorPort> Session<'e, P> {
@@ -82,6 +85,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             plan_changed: true,
             exec_started: 0,
             finished: false,
+            changed_at: None,
         };
         if let Some(k) = s.planner.workflow.active() {
             s.pending.push(StageEvent::Activated { stage: k });
@@ -105,6 +109,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             plan_changed: false,
             exec_started: 0,
             finished: false,
+            changed_at: None,
         };
         if let (Some(k), Some(e)) = (s.planner.workflow.active(), s.planner.assignment) {
             let goal = s.planner.goal(k);
@@ -192,6 +197,17 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
                 stop: true,
             });
         }
+        if self.changed_at.is_some_and(|c| packet.step <= c) {
+            // Delivered late (monitor latency): it predates the last update.
+            return Ok(StepOutcome {
+                step,
+                decided: false,
+                fired: None,
+                update: Update::Continue,
+                diff: None,
+                stop: false,
+            });
+        }
         let engine = self.engine;
         let state_before = self.trace.as_ref().map(|_| self.state());
         let executor_before = self.planner.assignment;
@@ -253,6 +269,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         }
         if !applied.diff.is_empty() {
             self.plan_changed = true;
+            self.changed_at = Some(step);
         }
         self.pending.extend(applied.stage_events.iter().cloned());
         if applied.stop {

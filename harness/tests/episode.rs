@@ -1,0 +1,87 @@
+//! Episodes end to end: the paper's sink instruction in its demonstration
+//! house, for the alignment layer and the executor-driven baseline.
+
+use contextflow::project::Project;
+use contextflow::runtime::trace::TraceWriter;
+use contextflow_harness::{run_episode, AgentKind, EpisodeSpec};
+use contextflow_sim::agent::Pose;
+use contextflow_sim::scene::{self, ClassTable};
+use contextflow_sim::world::P2;
+use std::path::PathBuf;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn spec(seed: u64) -> EpisodeSpec {
+    let classes = ClassTable::embedded();
+    let s = scene::load(&root().join("sim/scenes/sink_demo.yaml"), &classes).expect("scene");
+    EpisodeSpec {
+        world: s.world,
+        start: Pose::new(1.2, 1.2, 0.0),
+        goal: P2::new(16.9, 0.9),
+        instruction: "exit the closet, go straight to the double doors, turn right, and find the nearest sink".into(),
+        seed,
+        budget: 500,
+    }
+}
+
+#[test]
+fn sink_episode_is_deterministic_and_traced() {
+    let engine = Project::locate(Some(&root())).engine(None).expect("engine");
+    let classes = ClassTable::embedded();
+    for agent in [AgentKind::ContextFlow, AgentKind::ExecDriven] {
+        let a = run_episode(&engine, &classes, &spec(1), agent, None).expect("runs");
+        let b = run_episode(&engine, &classes, &spec(1), agent, None).expect("runs");
+        assert_eq!(a.path, b.path, "{agent:?}: same seed, same trajectory");
+        assert!(a.metrics.steps > 10);
+    }
+    // The alignment layer's trace replays with no change under the same rules.
+    let buf = std::sync::Arc::new(std::sync::Mutex::new(Vec::<u8>::new()));
+    struct W(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+    impl std::io::Write for W {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().expect("lock").extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let offline = contextflow::instantiate::offline::OfflineInstantiator::new(
+        &engine.schema,
+        &engine.ontology,
+    );
+    let wf = offline
+        .instantiate(&spec(2).instruction)
+        .expect("instantiates")
+        .workflow;
+    let header = contextflow::runtime::trace::TraceHeader {
+        format: contextflow::runtime::trace::TRACE_FORMAT.into(),
+        version: contextflow::runtime::trace::TRACE_VERSION,
+        workflow: wf.to_dsl(&engine.schema, &engine.ontology),
+        instruction: wf.instruction.clone(),
+        rules: engine.table.name.clone(),
+        latency: 1,
+        meta: serde_json::json!({"scene": "sink_demo", "seed": 2}),
+    };
+    let w: Box<dyn std::io::Write + Send> = Box::new(W(buf.clone()));
+    let out = run_episode(
+        &engine,
+        &classes,
+        &spec(2),
+        AgentKind::ContextFlow,
+        Some(TraceWriter::new(w, &header).expect("header")),
+    )
+    .expect("runs");
+    let text = String::from_utf8(buf.lock().expect("lock").clone()).expect("utf8");
+    let t = contextflow::runtime::trace::read(&contextflow::diag::SourceFile::new(
+        "episode.jsonl",
+        text,
+    ))
+    .expect("reads");
+    // One record per decision; packets that predate an update are not decided on.
+    assert!(!t.records.is_empty() && t.records.len() as u32 <= out.metrics.steps);
+    let r = contextflow::runtime::replay::replay(&engine, &t, "episode.jsonl").expect("replays");
+    assert!(r.changes.is_empty(), "{:?}", r.changes.first());
+}
