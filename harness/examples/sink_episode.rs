@@ -1,0 +1,96 @@
+//! Runs the paper's sink instruction in `sim/scenes/sink_demo.yaml` for the
+//! alignment layer and the executor-driven baseline; writes the alignment
+//! layer's decision trace and an SVG of both trajectories:
+//! `cargo run -p contextflow-harness --example sink_episode -- SEED OUT_DIR`.
+
+use contextflow::project::Project;
+use contextflow_harness::{run_episode, AgentKind, EpisodeSpec};
+use contextflow_sim::agent::Pose;
+use contextflow_sim::render::{svg, Track};
+use contextflow_sim::scene::{self, ClassTable};
+use contextflow_sim::world::P2;
+use std::path::PathBuf;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let seed: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let out = PathBuf::from(
+        args.get(2)
+            .cloned()
+            .unwrap_or_else(|| "target/sink-episode".into()),
+    );
+    std::fs::create_dir_all(&out)?;
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let engine = Project::locate(Some(&root))
+        .engine(None)
+        .map_err(|d| contextflow::diag::render_all(&d))?;
+    let classes = ClassTable::embedded();
+    let s = scene::load(&root.join("sim/scenes/sink_demo.yaml"), &classes)?;
+    let spec = EpisodeSpec {
+        world: s.world,
+        start: Pose::new(1.2, 1.2, 0.0),
+        goal: P2::new(16.9, 0.9),
+        instruction: "exit the closet, go straight to the double doors, turn right, and find the nearest sink".into(),
+        seed,
+        budget: 500,
+    };
+    let offline = contextflow::instantiate::offline::OfflineInstantiator::new(
+        &engine.schema,
+        &engine.ontology,
+    );
+    let wf = offline
+        .instantiate(&spec.instruction)
+        .map_err(|d| contextflow::diag::render_all(&d))?
+        .workflow;
+    let header = contextflow::runtime::trace::TraceHeader {
+        format: contextflow::runtime::trace::TRACE_FORMAT.into(),
+        version: contextflow::runtime::trace::TRACE_VERSION,
+        workflow: wf.to_dsl(&engine.schema, &engine.ontology),
+        instruction: wf.instruction.clone(),
+        rules: engine.table.name.clone(),
+        latency: 1,
+        meta: serde_json::json!({"scene": "sink_demo", "seed": seed, "agent": "contextflow"}),
+    };
+    let trace_path = out.join("contextflow.jsonl");
+    let w = contextflow::runtime::trace::create_file(&trace_path, &header)?;
+    let boxed: Box<dyn std::io::Write + Send> = Box::new(w.into_inner());
+    let cf = run_episode(
+        &engine,
+        &classes,
+        &spec,
+        AgentKind::ContextFlow,
+        Some(contextflow::runtime::trace::TraceWriter::resume(boxed)),
+    )?;
+    let ed = run_episode(&engine, &classes, &spec, AgentKind::ExecDriven, None)?;
+    for (name, o) in [("contextflow", &cf), ("exec-driven", &ed)] {
+        println!(
+            "{name:12} {:?} NE {:.2} m, {} steps, updates {:?}",
+            o.metrics.outcome, o.metrics.ne, o.metrics.steps, o.updates
+        );
+    }
+    let pic = svg(
+        &spec.world,
+        &[
+            Track {
+                points: &cf.path,
+                colour: "#2c3e50",
+                label: "contextflow",
+                stopped: cf.stopped,
+            },
+            Track {
+                points: &ed.path,
+                colour: "#e67e22",
+                label: "exec-driven",
+                stopped: ed.stopped,
+            },
+        ],
+        Some((spec.goal.x, spec.goal.y)),
+    );
+    std::fs::write(out.join("trajectories.svg"), pic)?;
+    println!(
+        "wrote {} and {}",
+        trace_path.display(),
+        out.join("trajectories.svg").display()
+    );
+    Ok(())
+}
