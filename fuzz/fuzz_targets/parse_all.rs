@@ -2,7 +2,9 @@
 //! evidence schema, stage contracts, the ontology, rule files (parsed and
 //! compiled) and evidence JSON. Any panic is a bug.
 //!
-//! Run: `RUSTC_BOOTSTRAP=1 cargo fuzz run parse_all -- -max_total_time=60`
+//! Run from `fuzz/`: `mkdir -p corpus/parse_all && RUSTC_BOOTSTRAP=1 cargo fuzz run
+//! parse_all corpus/parse_all seeds -- -max_total_time=120` (new inputs go to the
+//! first directory; `seeds/` holds the shipped files).
 //! (cargo-fuzz needs nightly flags; RUSTC_BOOTSTRAP enables them on stable.)
 #![no_main]
 
