@@ -39,6 +39,9 @@ factors:
   executor_settled:
     expr: executor.steps >= 10
     doc: The executor has run long enough to be judged (no transfer ping-pong).
+  already_transferred:
+    expr: memory.stage_transfers >= 1
+    doc: The stage has been handed to another carrier already; another unfitness transfer would ping-pong.
   can_refine:
     expr: active.can_refine
     doc: The contract has a sharper evidence requirement not yet applied.
@@ -81,7 +84,7 @@ rows:
     explain: "{executor} is not a carrier of {active}; transfer the stage to {target}"
 
   - id: executor_unfit
-    when: { executor_fitness: "< 0.35", alternative_carrier: true, executor_settled: true }
+    when: { executor_fitness: "< 0.35", alternative_carrier: true, executor_settled: true, already_transferred: false }
     update: transfer
     explain: "{executor} fits {active} poorly (fitness {executor_fitness}); keep the goal, transfer to {target}"
 

@@ -600,3 +600,44 @@ fn corrupt_trace_lines_are_reported_with_their_position() {
     let d = trace::read(&SourceFile::new("empty.jsonl", "")).unwrap_err();
     assert_eq!(d.code, "trace");
 }
+
+#[test]
+fn monitor_counts_transfers_within_a_stage_only() {
+    let engine = engine();
+    let mut m = Monitor::new(&engine.schema, &engine.ontology, MonitorConfig::default());
+    let rep = ExecutorReport {
+        status: ExecStatus::Running,
+        progress: 0.1,
+        confidence: 0.8,
+        recovering: false,
+    };
+    let transfers = |p: &contextflow::runtime::monitor::Packet| {
+        contextflow::evidence::to_json(&p.evidence, &engine.schema, &engine.ontology)["memory"]
+            ["stage_transfers"]
+            .as_i64()
+            .unwrap()
+    };
+    use contextflow::runtime::monitor::StageEvent;
+    let p = m.ingest(StepEvents {
+        step: 0,
+        executor: Some((Some(0), rep, 0)),
+        plan: Some(plan_view(&engine)),
+        stage_events: vec![StageEvent::Activated { stage: 0 }],
+        ..StepEvents::default()
+    });
+    assert_eq!(transfers(&p), 0);
+    let p = m.ingest(StepEvents {
+        step: 1,
+        executor: Some((Some(1), rep, 0)),
+        ..StepEvents::default()
+    });
+    assert_eq!(transfers(&p), 1, "same stage, new carrier");
+    // A promotion starts a new stage with its own carrier: not a transfer.
+    let p = m.ingest(StepEvents {
+        step: 2,
+        executor: Some((Some(2), rep, 0)),
+        stage_events: vec![StageEvent::Activated { stage: 1 }],
+        ..StepEvents::default()
+    });
+    assert_eq!(transfers(&p), 0);
+}

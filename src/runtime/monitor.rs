@@ -156,6 +156,7 @@ struct Slots {
     prefix_valid: Option<usize>,
     stage_failures: Option<usize>,
     stage_steps: Option<usize>,
+    stage_transfers: Option<usize>,
 }
 
 impl Slots {
@@ -213,6 +214,7 @@ impl Slots {
             prefix_valid: s("memory.prefix_valid"),
             stage_failures: s("memory.stage_failures"),
             stage_steps: s("memory.stage_steps"),
+            stage_transfers: s("memory.stage_transfers"),
         }
     }
 }
@@ -241,6 +243,10 @@ pub struct Monitor {
     region: Option<LabelId>,
     /// The region estimate when the active stage began.
     stage_region: Option<LabelId>,
+    /// Executor changes since the active stage began.
+    stage_transfers: u32,
+    /// No executor report has arrived since the stage began.
+    stage_fresh: bool,
     region_hist: VecDeque<Option<LabelId>>,
     summary: String,
     step: u32,
@@ -276,6 +282,8 @@ impl Monitor {
             stalled: 0,
             region: None,
             stage_region: None,
+            stage_transfers: 0,
+            stage_fresh: true,
             region_hist: VecDeque::new(),
             summary: String::new(),
             step: 0,
@@ -329,6 +337,8 @@ impl Monitor {
         self.memory.begin_stage(stage, step);
         self.memory.short.anchors = anchors;
         self.stage_region = self.region;
+        self.stage_transfers = 0;
+        self.stage_fresh = true;
         self.progress_hist.clear();
         self.best_progress = 0.0;
         self.stalled = 0;
@@ -457,11 +467,16 @@ impl Monitor {
 
     fn executor_event(&mut self, step: u32, exec: Option<u32>, report: ExecutorReport, steps: u32) {
         if exec != self.executor {
+            // The carrier a new stage starts with is no transfer.
+            if self.executor.is_some() && exec.is_some() && !self.stage_fresh {
+                self.stage_transfers += 1;
+            }
             self.progress_hist.clear();
             self.best_progress = 0.0;
             self.stalled = 0;
             self.last_status = ExecStatus::Idle;
         }
+        self.stage_fresh = false;
         self.executor = exec;
         self.exec_steps = steps;
         if self.progress_hist.len() == self.cfg.fitness_window {
@@ -750,6 +765,11 @@ impl Monitor {
             &mut ev,
             s.stage_failures,
             Val::Num(self.memory.short.failures as f64),
+        );
+        set(
+            &mut ev,
+            s.stage_transfers,
+            Val::Num(self.stage_transfers as f64),
         );
         set(
             &mut ev,
