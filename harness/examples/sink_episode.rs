@@ -11,6 +11,12 @@ use contextflow_sim::scene::{self, ClassTable};
 use contextflow_sim::world::P2;
 use std::path::PathBuf;
 
+/// Prints a line; a closed pipe (`| head`) is not worth a panic.
+fn say(line: String) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout(), "{line}");
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let seed: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1);
@@ -34,23 +40,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         seed,
         budget: 500,
     };
-    let offline = contextflow::instantiate::offline::OfflineInstantiator::new(
-        &engine.schema,
-        &engine.ontology,
-    );
-    let wf = offline
-        .instantiate(&spec.instruction)
-        .map_err(|d| contextflow::diag::render_all(&d))?
-        .workflow;
-    let header = contextflow::runtime::trace::TraceHeader {
-        format: contextflow::runtime::trace::TRACE_FORMAT.into(),
-        version: contextflow::runtime::trace::TRACE_VERSION,
-        workflow: wf.to_dsl(&engine.schema, &engine.ontology),
-        instruction: wf.instruction.clone(),
-        rules: engine.table.name.clone(),
-        latency: 1,
-        meta: serde_json::json!({"scene": "sink_demo", "seed": seed, "agent": "contextflow"}),
-    };
+    let header = contextflow_harness::trace_header(
+        &engine,
+        &spec.instruction,
+        serde_json::json!({"scene": "sink_demo", "seed": seed, "agent": "contextflow"}),
+    )?;
     let trace_path = out.join("contextflow.jsonl");
     let w = contextflow::runtime::trace::create_file(&trace_path, &header)?;
     let boxed: Box<dyn std::io::Write + Send> = Box::new(w.into_inner());
@@ -63,10 +57,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     let ed = run_episode(&engine, &classes, &spec, AgentKind::ExecDriven, None)?;
     for (name, o) in [("contextflow", &cf), ("exec-driven", &ed)] {
-        println!(
+        say(format!(
             "{name:12} {:?} NE {:.2} m, {} steps, updates {:?}",
             o.metrics.outcome, o.metrics.ne, o.metrics.steps, o.updates
-        );
+        ));
     }
     let pic = svg(
         &spec.world,
@@ -87,10 +81,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some((spec.goal.x, spec.goal.y)),
     );
     std::fs::write(out.join("trajectories.svg"), pic)?;
-    println!(
+    say(format!(
         "wrote {} and {}",
         trace_path.display(),
         out.join("trajectories.svg").display()
-    );
+    ));
     Ok(())
 }

@@ -204,6 +204,30 @@ pub struct EpisodeOutcome {
 
 const RETRIES: u32 = 2;
 
+/// The trace header for an episode of `instruction` (its workflow as
+/// instantiated offline, the engine's rule set, latency 1).
+pub fn trace_header(
+    engine: &Engine,
+    instruction: &str,
+    meta: serde_json::Value,
+) -> Result<contextflow::runtime::trace::TraceHeader, String> {
+    use contextflow::runtime::trace::{TraceHeader, TRACE_FORMAT, TRACE_VERSION};
+    let offline = OfflineInstantiator::new(&engine.schema, &engine.ontology);
+    let wf = offline
+        .instantiate(instruction)
+        .map_err(|d| contextflow::diag::render_all(&d))?
+        .workflow;
+    Ok(TraceHeader {
+        format: TRACE_FORMAT.into(),
+        version: TRACE_VERSION,
+        workflow: wf.to_dsl(&engine.schema, &engine.ontology),
+        instruction: wf.instruction.clone(),
+        rules: engine.table.name.clone(),
+        latency: MonitorConfig::default().latency,
+        meta,
+    })
+}
+
 /// Runs one episode. The instruction is instantiated offline; the same
 /// stages and executors serve every agent.
 pub fn run_episode(

@@ -48,23 +48,12 @@ fn sink_episode_is_deterministic_and_traced() {
             Ok(())
         }
     }
-    let offline = contextflow::instantiate::offline::OfflineInstantiator::new(
-        &engine.schema,
-        &engine.ontology,
-    );
-    let wf = offline
-        .instantiate(&spec(2).instruction)
-        .expect("instantiates")
-        .workflow;
-    let header = contextflow::runtime::trace::TraceHeader {
-        format: contextflow::runtime::trace::TRACE_FORMAT.into(),
-        version: contextflow::runtime::trace::TRACE_VERSION,
-        workflow: wf.to_dsl(&engine.schema, &engine.ontology),
-        instruction: wf.instruction.clone(),
-        rules: engine.table.name.clone(),
-        latency: 1,
-        meta: serde_json::json!({"scene": "sink_demo", "seed": 2}),
-    };
+    let header = contextflow_harness::trace_header(
+        &engine,
+        &spec(2).instruction,
+        serde_json::json!({"scene": "sink_demo", "seed": 2}),
+    )
+    .expect("header");
     let w: Box<dyn std::io::Write + Send> = Box::new(W(buf.clone()));
     let out = run_episode(
         &engine,
