@@ -4,11 +4,9 @@
 //! `cargo run -p contextflow-harness --example sink_episode -- SEED OUT_DIR`.
 
 use contextflow::project::Project;
-use contextflow_harness::{run_episode, AgentKind, EpisodeSpec};
-use contextflow_sim::agent::Pose;
+use contextflow_harness::{run_episode, AgentKind};
 use contextflow_sim::render::{svg, Track};
-use contextflow_sim::scene::{self, ClassTable};
-use contextflow_sim::world::P2;
+use contextflow_sim::scene::ClassTable;
 use std::path::PathBuf;
 
 /// Prints a line; a closed pipe (`| head`) is not worth a panic.
@@ -31,15 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .engine(None)
         .map_err(|d| contextflow::diag::render_all(&d))?;
     let classes = ClassTable::embedded();
-    let s = scene::load(&root.join("sim/scenes/sink_demo.yaml"), &classes)?;
-    let spec = EpisodeSpec {
-        world: s.world,
-        start: Pose::new(1.2, 1.2, 0.0),
-        goal: P2::new(16.9, 0.9),
-        instruction: "exit the closet, go straight to the double doors, turn right, and find the nearest sink".into(),
-        seed,
-        budget: 500,
-    };
+    let spec = contextflow_harness::sink_demo_spec(&root, &classes, seed)?;
     let header = contextflow_harness::trace_header(
         &engine,
         &spec.instruction,

@@ -68,15 +68,12 @@ impl SimPort {
 
     fn sim_goal(&self, g: &StageGoal) -> Goal {
         let target = g.target.and_then(|l| self.labels.get(l as usize).cloned());
-        Goal {
-            action: g.action.clone().unwrap_or_else(|| "go_to".into()),
-            target_is_room: target
-                .as_ref()
-                .is_some_and(|t| self.classes.rooms.contains(t)),
-            target_is_door: target.as_ref().is_some_and(|t| self.classes.is_door(t)),
+        Goal::new(
+            g.action.as_deref().unwrap_or("go_to"),
             target,
-            text: g.goal.clone(),
-        }
+            &g.goal,
+            &self.classes,
+        )
     }
 
     /// The current executor's next action; `None` once it has terminated.
@@ -203,6 +200,25 @@ pub struct EpisodeOutcome {
 }
 
 const RETRIES: u32 = 2;
+
+/// The paper's demonstration episode: the sink instruction in
+/// `sim/scenes/sink_demo.yaml`, goal at the bathroom's nearest sink.
+pub fn sink_demo_spec(
+    root: &std::path::Path,
+    classes: &ClassTable,
+    seed: u64,
+) -> Result<EpisodeSpec, String> {
+    let s = contextflow_sim::scene::load(&root.join("sim/scenes/sink_demo.yaml"), classes)
+        .map_err(|e| e.to_string())?;
+    Ok(EpisodeSpec {
+        world: s.world,
+        start: Pose::new(1.2, 1.2, 0.0),
+        goal: P2::new(16.9, 0.9),
+        instruction: "exit the closet, go straight to the double doors, turn right, and find the nearest sink".into(),
+        seed,
+        budget: 500,
+    })
+}
 
 /// The trace header for an episode of `instruction` (its workflow as
 /// instantiated offline, the engine's rule set, latency 1).

@@ -4,9 +4,7 @@
 use contextflow::project::Project;
 use contextflow::runtime::trace::TraceWriter;
 use contextflow_harness::{run_episode, AgentKind, EpisodeSpec};
-use contextflow_sim::agent::Pose;
-use contextflow_sim::scene::{self, ClassTable};
-use contextflow_sim::world::P2;
+use contextflow_sim::scene::ClassTable;
 use std::path::PathBuf;
 
 fn root() -> PathBuf {
@@ -14,16 +12,7 @@ fn root() -> PathBuf {
 }
 
 fn spec(seed: u64) -> EpisodeSpec {
-    let classes = ClassTable::embedded();
-    let s = scene::load(&root().join("sim/scenes/sink_demo.yaml"), &classes).expect("scene");
-    EpisodeSpec {
-        world: s.world,
-        start: Pose::new(1.2, 1.2, 0.0),
-        goal: P2::new(16.9, 0.9),
-        instruction: "exit the closet, go straight to the double doors, turn right, and find the nearest sink".into(),
-        seed,
-        budget: 500,
-    }
+    contextflow_harness::sink_demo_spec(&root(), &ClassTable::embedded(), seed).expect("scene")
 }
 
 #[test]

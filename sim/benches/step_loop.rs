@@ -35,13 +35,7 @@ fn episode(classes: &ClassTable, seed: u64) -> u32 {
     let mut agent = Agent::new(start_pose(&world, seed as usize));
     let mut e = make("route_nav").expect("executor");
     e.start(
-        Goal {
-            action: "go_to".into(),
-            target: Some("fridge".into()),
-            text: "go to the fridge".into(),
-            target_is_room: false,
-            target_is_door: false,
-        },
+        Goal::new("go_to", Some("fridge".into()), "go to the fridge", classes),
         &agent.pose,
     );
     let mut collided = false;

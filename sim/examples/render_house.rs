@@ -32,16 +32,13 @@ fn main() {
     let perception = Perception::new(&world, &classes, PerceptionConfig::default());
     let mut rng = Rng::fork(seed, "perception");
     let mut exec = make("route_nav").expect("executor");
-    let is_door = classes.is_door(&target);
-    let is_room = classes.rooms.contains(&target);
     exec.start(
-        Goal {
-            action: "go_to".into(),
-            target: Some(target.clone()),
-            text: format!("go to the {target}"),
-            target_is_room: is_room,
-            target_is_door: is_door,
-        },
+        Goal::new(
+            "go_to",
+            Some(target.clone()),
+            &format!("go to the {target}"),
+            &classes,
+        ),
         &agent.pose,
     );
     let mut collided = false;

@@ -68,6 +68,22 @@ pub struct Goal {
 }
 
 impl Goal {
+    /// A goal whose target kind (room, door, object) comes from the class table.
+    pub fn new(
+        action: &str,
+        target: Option<String>,
+        text: &str,
+        classes: &crate::scene::ClassTable,
+    ) -> Goal {
+        Goal {
+            action: action.to_string(),
+            target_is_room: target.as_ref().is_some_and(|t| classes.rooms.contains(t)),
+            target_is_door: target.as_ref().is_some_and(|t| classes.is_door(t)),
+            target,
+            text: text.to_string(),
+        }
+    }
+
     pub fn direction(&self) -> Option<f32> {
         let t = self.text.to_lowercase();
         if t.contains("left") {

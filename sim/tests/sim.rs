@@ -22,13 +22,12 @@ fn scene(name: &str) -> Scene {
 }
 
 fn goal(action: &str, target: &str, classes: &ClassTable) -> Goal {
-    Goal {
-        action: action.into(),
-        target: Some(target.into()),
-        text: format!("{action} {target}"),
-        target_is_room: classes.rooms.iter().any(|r| r == target),
-        target_is_door: classes.is_door(target),
-    }
+    Goal::new(
+        action,
+        Some(target.into()),
+        &format!("{action} {target}"),
+        classes,
+    )
 }
 
 /// Runs an executor until it terminates; returns the agent and final report.

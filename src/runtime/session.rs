@@ -47,6 +47,20 @@ pub struct StepOutcome {
     pub stop: bool,
 }
 
+impl StepOutcome {
+    /// A step on which nothing was decided.
+    pub fn idle(step: u32, stop: bool) -> StepOutcome {
+        StepOutcome {
+            step,
+            decided: false,
+            fired: None,
+            update: Update::Continue,
+            diff: None,
+            stop,
+        }
+    }
+}
+
 pub struct Session<'e, P: ExecutorPort> {
     engine: &'e Engine,
     pub planner: Planner,
@@ -174,39 +188,18 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         };
         match packet {
             Some(p) => self.decide_on(step, &p),
-            None => Ok(StepOutcome {
-                step,
-                decided: false,
-                fired: None,
-                update: Update::Continue,
-                diff: None,
-                stop: false,
-            }),
+            None => Ok(StepOutcome::idle(step, false)),
         }
     }
 
     /// Decides on one packet and applies the update.
     pub fn decide_on(&mut self, step: u32, packet: &Packet) -> std::io::Result<StepOutcome> {
         if self.finished {
-            return Ok(StepOutcome {
-                step,
-                decided: false,
-                fired: None,
-                update: Update::Continue,
-                diff: None,
-                stop: true,
-            });
+            return Ok(StepOutcome::idle(step, true));
         }
         if self.changed_at.is_some_and(|c| packet.step <= c) {
             // Delivered late (monitor latency): it predates the last update.
-            return Ok(StepOutcome {
-                step,
-                decided: false,
-                fired: None,
-                update: Update::Continue,
-                diff: None,
-                stop: false,
-            });
+            return Ok(StepOutcome::idle(step, false));
         }
         let engine = self.engine;
         let state_before = self.trace.as_ref().map(|_| self.state());
