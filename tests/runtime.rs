@@ -501,6 +501,367 @@ fn editing_one_rule_reports_exactly_the_steps_it_affects() {
     assert_ne!(rules, edited);
     let rules_path = dir.join("edited.yaml");
     std::fs::write(&rules_path, edited).unwrap();
+    let edited_engine = project().engine(Some(&rules_path)).expect("edited rules compile");
+    let t = trace::read(&SourceFile::read(&trace_path).unwrap()).unwrap();
+    let report = replay::replay(&edited_engine, &t, "t").expect("replays");
+    let changed: Vec<u32> = report.changes.iter().map(|c| c.step).collect();
+    assert_eq!(changed, lock_steps);
+    for c in &report.changes {
+        assert_eq!(c.old_row.as_deref(), Some("stage_lock"));
+        assert_eq!(c.new_row.as_deref(), Some("stage_lock"));
+        assert_eq!(c.new_update["kind"], "continue");
+        assert_eq!(c.old_update["kind"], "promote");
+    }
+    // (The CLI gate on the same edit — exit code and side-by-side text — is
+    // tested in cli/tests/cli.rs.)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, .. ProptestConfig::default() })]
+
+    #[test]
+    fn planner_invariants_hold_for_any_update_sequence(ops in proptest::collection::vec((0u8..6, 0usize..8), 1..30)) {
+        let engine = engine();
+        let mut planner = Planner::new(sink_workflow(&engine));
+        for (step, (choice, target)) in ops.into_iter().enumerate() {
+            let before = planner.workflow.clone();
+            let Some(active) = before.active() else { break };
+            let Some(u) = arbitrary_update(&engine, &before, choice, target) else { continue };
+            let applied = planner.apply(&engine, &u, false, step as u32, &[]);
+            let after = &planner.workflow;
+            prop_assert_eq!(after.stages.len(), before.stages.len());
+            match &u {
+                Update::Repair { from, scope: RepairScope::Suffix } => {
+                    // The completed prefix is untouched, to the letter.
+                    prop_assert_eq!(&after.stages[..*from], &before.stages[..*from]);
+                    prop_assert_eq!(after.active(), Some(*from));
+                }
+                Update::Transfer { stage, to, .. } => {
+                    for (a, b) in after.stages.iter().zip(&before.stages) {
+                        prop_assert_eq!(&a.goal, &b.goal);
+                        prop_assert_eq!(&a.handoff, &b.handoff);
+                        prop_assert_eq!(a.status, b.status);
+                    }
+                    prop_assert_eq!(planner.assignment, Some(*to));
+                    prop_assert_eq!(after.active(), Some(*stage));
+                }
+                Update::Promote { to, .. } => {
+                    let new_active = after.active().expect("a stage stays active");
+                    prop_assert!(new_active > active, "promote moved {} -> {}", active, new_active);
+                    prop_assert_eq!(new_active, *to);
+                    for s in &after.stages[..new_active] {
+                        prop_assert!(matches!(s.status, StageStatus::Done | StageStatus::Partial), "skipped stages are closed");
+                    }
+                }
+                Update::Refine { stage, .. } => {
+                    for (i, (a, b)) in after.stages.iter().zip(&before.stages).enumerate() {
+                        if i != *stage { prop_assert_eq!(a, b); }
+                    }
+                }
+                Update::Continue => {
+                    prop_assert_eq!(after, &before);
+                    prop_assert!(applied.diff.is_empty());
+                }
+                _ => {}
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------- monitor
+
+fn plan_view(engine: &Engine) -> PlanView {
+    Planner::new(sink_workflow(engine)).view()
+}
+
+fn obs(engine: &Engine, dets: &[(&str, f64, f64)], region: &str) -> Observation {
+    let l = |s: &str| engine.ontology.lookup(s).expect("label");
+    Observation {
+        detections: dets
+            .iter()
+            .map(|(n, d, c)| Detection {
+                label: l(n),
+                distance: *d,
+                bearing: 0.0,
+                confidence: *c,
+            })
+            .collect(),
+        region: Some(l(region)),
+        summary: String::new(),
+    }
+}
+
+fn anchor_conf(
+    engine: &Engine,
+    ev: &contextflow::lang::eval::Evidence,
+    label: &str,
+) -> Option<f64> {
+    let json = contextflow::evidence::to_json(ev, &engine.schema, &engine.ontology);
+    json["anchors"][label]["confidence"].as_f64()
+}
+
+#[test]
+fn monitor_builds_and_decays_anchor_confidence() {
+    let engine = engine();
+    let mut m = Monitor::new(&engine.schema, &engine.ontology, MonitorConfig::default());
+    let mut confs = vec![];
+    for step in 0..5 {
+        let p = m.ingest(StepEvents {
+            step,
+            observation: Some(obs(&engine, &[("sink", 3.0, 0.8)], "bathroom")),
+            plan: (step == 0).then(|| plan_view(&engine)),
+            ..StepEvents::default()
+        });
+        confs.push(anchor_conf(&engine, &p.evidence, "sink").expect("tracked"));
+    }
+    assert!(
+        confs.windows(2).all(|w| w[1] > w[0]),
+        "confidence builds: {confs:?}"
+    );
+    assert!(confs[4] < 0.8 && confs[4] > 0.7);
+    let mut unseen = vec![];
+    for step in 5..60 {
+        let p = m.ingest(StepEvents {
+            step,
+            observation: Some(obs(&engine, &[], "bathroom")),
+            ..StepEvents::default()
+        });
+        unseen.push(anchor_conf(&engine, &p.evidence, "sink"));
+    }
+    assert!(unseen[0].expect("still tracked") < confs[4]);
+    assert_eq!(
+        unseen.last().copied().flatten(),
+        None,
+        "forgotten once below the floor"
+    );
+    // Long-term memory still remembers it.
+    let p = m.ingest(StepEvents {
+        step: 61,
+        ..StepEvents::default()
+    });
+    let json = contextflow::evidence::to_json(&p.evidence, &engine.schema, &engine.ontology);
+    assert_eq!(json["memory"]["remembered"], serde_json::json!(["sink"]));
+}
+
+#[test]
+fn monitor_fitness_falls_when_the_executor_stalls_and_contradictions_follow_failures() {
+    let engine = engine();
+    let mut m = Monitor::new(&engine.schema, &engine.ontology, MonitorConfig::default());
+    let report = |status, progress| ExecutorReport {
+        status,
+        progress,
+        confidence: 0.9,
+        recovering: false,
+    };
+    let fitness = |p: &contextflow::runtime::monitor::Packet| {
+        contextflow::evidence::to_json(&p.evidence, &engine.schema, &engine.ontology)["fitness"]
+            .as_f64()
+            .unwrap()
+    };
+    let mut f = vec![];
+    for step in 0..10 {
+        let p = m.ingest(StepEvents {
+            step,
+            executor: Some((
+                Some(1),
+                report(ExecStatus::Running, step as f64 * 0.05),
+                step,
+            )),
+            plan: (step == 0).then(|| plan_view(&engine)),
+            ..StepEvents::default()
+        });
+        f.push(fitness(&p));
+    }
+    for step in 10..70 {
+        let p = m.ingest(StepEvents {
+            step,
+            executor: Some((Some(1), report(ExecStatus::Running, 0.45), step)),
+            ..StepEvents::default()
+        });
+        f.push(fitness(&p));
+    }
+    assert!(f[9] > 0.8, "progressing executor is fit: {}", f[9]);
+    assert!(f[69] < 0.2, "stalled executor is unfit: {}", f[69]);
+    // Two failures at the active stage make a contradiction.
+    let mut last = None;
+    for (i, st) in [ExecStatus::Failed, ExecStatus::Running, ExecStatus::Failed]
+        .into_iter()
+        .enumerate()
+    {
+        last = Some(m.ingest(StepEvents {
+            step: 70 + i as u32,
+            executor: Some((Some(1), report(st, 0.5), 1)),
+            ..StepEvents::default()
+        }));
+    }
+    let json = contextflow::evidence::to_json(
+        &last.expect("packet").evidence,
+        &engine.schema,
+        &engine.ontology,
+    );
+    assert_eq!(json["contradiction"], true);
+    assert_eq!(json["memory"]["stage_failures"], 2);
+}
+
+#[test]
+fn monitor_notes_discoveries_for_later_stages_only() {
+    let engine = engine();
+    let mut m = Monitor::new(&engine.schema, &engine.ontology, MonitorConfig::default());
+    let mut p = None;
+    for step in 0..3 {
+        p = Some(m.ingest(StepEvents {
+            step,
+            observation: Some(obs(
+                &engine,
+                &[("sink", 4.0, 0.9), ("bed", 2.0, 0.9)],
+                "closet",
+            )),
+            plan: (step == 0).then(|| plan_view(&engine)),
+            ..StepEvents::default()
+        }));
+    }
+    let json = contextflow::evidence::to_json(
+        &p.expect("packet").evidence,
+        &engine.schema,
+        &engine.ontology,
+    );
+    assert_eq!(
+        json["discoveries"],
+        serde_json::json!(["sink"]),
+        "the sink matters to C3/C4; the bed to nothing"
+    );
+}
+
+/// A scripted stream of observations and executor reports, as a harness
+/// would feed them, for determinism checks.
+fn run_scripted(engine: &Engine, threaded: bool, latency: u32) -> Vec<u8> {
+    let cfg = SessionConfig {
+        monitor: MonitorConfig {
+            latency,
+            ..MonitorConfig::default()
+        },
+        threaded,
+    };
+    let mut s =
+        Session::new(engine, sink_workflow(engine), LoggingPort::default(), cfg).expect("session");
+    let header = s.header(latency, serde_json::Value::Null);
+    let buf = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    struct Shared(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+    impl Write for Shared {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().expect("lock").extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let w: Box<dyn Write + Send> = Box::new(Shared(buf.clone()));
+    s.set_trace(TraceWriter::new(w, &header).expect("header"));
+    for step in 0..80u32 {
+        let (dets, region): (Vec<(&str, f64, f64)>, &str) = match step {
+            0..=9 => (vec![("door", 1.5, 0.7)], "closet"),
+            10..=29 => (
+                vec![("double_doors", 8.0 - step as f64 * 0.25, 0.8)],
+                "hallway",
+            ),
+            30..=49 => (vec![], "bathroom"),
+            _ => (
+                vec![("sink", (3.0 - (step - 50) as f64 * 0.1).max(0.5), 0.85)],
+                "bathroom",
+            ),
+        };
+        s.port.report = ExecutorReport {
+            status: ExecStatus::Running,
+            progress: (step % 30) as f64 / 30.0,
+            confidence: 0.8,
+            recovering: false,
+        };
+        let o = s
+            .step(step, Some(obs(engine, &dets, region)))
+            .expect("step");
+        if o.stop {
+            break;
+        }
+    }
+    let (_, _, _) = s.finish();
+    let out = buf.lock().expect("lock").clone();
+    out
+}
+
+#[test]
+fn threaded_monitor_gives_the_same_trace_as_inline_byte_for_byte() {
+    let engine = engine();
+    for latency in [0, 1, 3] {
+        let inline = run_scripted(&engine, false, latency);
+        let threaded = run_scripted(&engine, true, latency);
+        assert!(inline.len() > 1000);
+        assert_eq!(
+            String::from_utf8_lossy(&inline),
+            String::from_utf8_lossy(&threaded),
+            "latency {latency}"
+        );
+        assert_eq!(threaded, run_scripted(&engine, true, latency), "repeatable");
+    }
+    // Latency really delays: the first decision happens `latency` steps in.
+    let t = trace::read(&SourceFile::new(
+        "t",
+        String::from_utf8(run_scripted(&engine, true, 3)).unwrap(),
+    ))
+    .unwrap();
+    assert_eq!((t.records[0].step, t.records[0].packet_step), (3, 0));
+    let last = t.records.last().unwrap();
+    assert_eq!(
+        last.fired.as_deref(),
+        Some("complete_at_endpoint"),
+        "the scripted run completes"
+    );
+}
+
+// ---------------------------------------------------------------- traces and replay
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("contextflow-test-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+#[test]
+fn replay_of_unchanged_rules_reports_nothing() {
+    let engine = engine();
+    let dir = temp_dir("replay-same");
+    for name in CASES {
+        let p = dir.join(format!("{name}.jsonl"));
+        let rows = follow(&engine, name, Some(&p));
+        let t = trace::read(&SourceFile::read(&p).unwrap()).unwrap();
+        assert_eq!(t.records.len(), rows.len());
+        let r = replay::replay(&engine, &t, "t").expect("replays");
+        assert!(r.changes.is_empty(), "{name}: {:?}", r.changes);
+    }
+}
+
+#[test]
+fn editing_one_rule_reports_exactly_the_steps_it_affects() {
+    let engine = engine();
+    let dir = temp_dir("replay-edit");
+    let trace_path = dir.join("stage_lock.jsonl");
+    let rows = follow(&engine, "stage_lock", Some(&trace_path));
+    let lock_steps: Vec<u32> = rows
+        .iter()
+        .filter(|r| r.fired == "stage_lock")
+        .map(|r| r.step)
+        .collect();
+    assert_eq!(lock_steps.len(), 2);
+    // The edit: stage lock no longer promotes, it continues.
+    let rules = std::fs::read_to_string(root().join("rules/default.yaml")).unwrap();
+    let edited = rules.replacen(
+        "    update: { promote: supported }",
+        "    update: continue",
+        1,
+    );
+    assert_ne!(rules, edited);
+    let rules_path = dir.join("edited.yaml");
+    std::fs::write(&rules_path, edited).unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_contextflow"))
         .args([
             "replay",

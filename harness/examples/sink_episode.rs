@@ -4,7 +4,7 @@
 //! `cargo run -p contextflow-harness --example sink_episode -- SEED OUT_DIR`.
 
 use contextflow::project::Project;
-use contextflow_harness::{run_episode, AgentKind};
+use contextflow_harness::{run_episode, Agent};
 use contextflow_sim::render::{svg, Track};
 use contextflow_sim::scene::ClassTable;
 use std::path::PathBuf;
@@ -42,10 +42,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &engine,
         &classes,
         &spec,
-        AgentKind::ContextFlow,
+        Agent::ContextFlow,
         Some(contextflow::runtime::trace::TraceWriter::resume(boxed)),
     )?;
-    let ed = run_episode(&engine, &classes, &spec, AgentKind::ExecDriven, None)?;
+    let ed = run_episode(&engine, &classes, &spec, Agent::ExecDriven, None)?;
     for (name, o) in [("contextflow", &cf), ("exec-driven", &ed)] {
         say(format!(
             "{name:12} {:?} NE {:.2} m, {} steps, updates {:?}",

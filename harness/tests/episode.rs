@@ -3,7 +3,7 @@
 
 use contextflow::project::Project;
 use contextflow::runtime::trace::TraceWriter;
-use contextflow_harness::{run_episode, AgentKind, EpisodeSpec};
+use contextflow_harness::{run_episode, Agent, EpisodeSpec};
 use contextflow_sim::scene::ClassTable;
 use std::path::PathBuf;
 
@@ -19,7 +19,7 @@ fn spec(seed: u64) -> EpisodeSpec {
 fn sink_episode_is_deterministic_and_traced() {
     let engine = Project::locate(Some(&root())).engine(None).expect("engine");
     let classes = ClassTable::embedded();
-    for agent in [AgentKind::ContextFlow, AgentKind::ExecDriven] {
+    for agent in [Agent::ContextFlow, Agent::ExecDriven] {
         let a = run_episode(&engine, &classes, &spec(1), agent, None).expect("runs");
         let b = run_episode(&engine, &classes, &spec(1), agent, None).expect("runs");
         assert_eq!(a.path, b.path, "{agent:?}: same seed, same trajectory");
@@ -48,7 +48,7 @@ fn sink_episode_is_deterministic_and_traced() {
         &engine,
         &classes,
         &spec(2),
-        AgentKind::ContextFlow,
+        Agent::ContextFlow,
         Some(TraceWriter::new(w, &header).expect("header")),
     )
     .expect("runs");

@@ -4,6 +4,7 @@
 //! * [`world`] — rooms, walls (parry2d), doors, objects, free-space grid
 //! * [`scene`] — scene files and the class table
 //! * [`generate`] — seeded procedural houses
+//! * [`episodes`] — routes, instructions (native and stress) and split files
 //! * [`agent`] — R2R-CE actions on a colliding disk
 //! * [`perception`] — noisy field-of-view detector and room estimate
 //! * [`executors`] — route navigation, local search, endpoint approach
@@ -12,6 +13,7 @@
 //! * [`rng`] — the seeded PRNG behind every random draw
 
 pub mod agent;
+pub mod episodes;
 pub mod executors;
 pub mod generate;
 pub mod metrics;

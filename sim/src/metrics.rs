@@ -14,12 +14,12 @@
 //!   before 80% of the reference path); *budget* (never stopped).
 
 use crate::world::{World, P2};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 pub const SUCCESS_RADIUS: f32 = 3.0;
 pub const EARLY_FRACTION: f32 = 0.8;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
     Success,
@@ -28,7 +28,7 @@ pub enum Outcome {
     Budget,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeMetrics {
     pub ne: f32,
     pub success: bool,

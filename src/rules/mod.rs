@@ -4,6 +4,7 @@
 //! Loading keeps every position, so the compiler can report errors inside
 //! expression strings at their real line and column.
 
+pub mod ablation;
 pub mod compile;
 pub mod interpret;
 

@@ -74,6 +74,8 @@ pub struct Session<'e, P: ExecutorPort> {
     /// Step of the last update that changed the plan: packets summarising
     /// steps up to it describe the old plan and are not decided on.
     changed_at: Option<u32>,
+    /// The caller's note for the next record (a pose, say), for viewers.
+    annotation: Value,
 }
 
 impl<'e, P: ExecutorPort> Session<'e, P> {
@@ -100,6 +102,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             exec_started: 0,
             finished: false,
             changed_at: None,
+            annotation: Value::Null,
         };
         if let Some(k) = s.planner.workflow.active() {
             s.pending.push(StageEvent::Activated { stage: k });
@@ -124,6 +127,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             exec_started: 0,
             finished: false,
             changed_at: None,
+            annotation: Value::Null,
         };
         if let (Some(k), Some(e)) = (s.planner.workflow.active(), s.planner.assignment) {
             let goal = s.planner.goal(k);
@@ -148,6 +152,12 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
     /// Records every decision from now on.
     pub fn set_trace(&mut self, t: BoxedTrace) {
         self.trace = Some(t);
+    }
+
+    /// Attaches free-form context (the agent's pose, say) to the next trace
+    /// record. The engine never reads it; boards and reports draw from it.
+    pub fn annotate(&mut self, note: Value) {
+        self.annotation = note;
     }
 
     pub fn take_trace(&mut self) -> Option<BoxedTrace> {
@@ -340,6 +350,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
                     .workflow
                     .to_dsl(&engine.schema, &engine.ontology)
             }),
+            annotation: self.annotation.clone(),
         }
     }
 

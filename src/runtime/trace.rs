@@ -65,6 +65,9 @@ pub struct TraceRecord {
     /// The whole workflow after a repair rewrote it, as contract DSL.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub workflow_after: Option<String>,
+    /// What the caller attached for viewers (the harness: the agent's pose).
+    #[serde(default, skip_serializing_if = "Value::is_null")]
+    pub annotation: Value,
 }
 
 /// Writes a trace: the header at creation, then one flushed line per record.

@@ -1,9 +1,24 @@
 //! The `contextflow` binary end to end: exit codes and pinned output.
 
-mod common;
-
-use common::*;
+use std::path::PathBuf;
 use std::process::Command;
+
+/// The workspace root (this crate lives in `cli/`).
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("cli/ has a parent")
+        .to_path_buf()
+}
+
+/// Snapshots live with the engine's, in the workspace's `tests/snapshots/`.
+macro_rules! snapshot {
+    ($name:expr, $value:expr) => {
+        insta::with_settings!({ snapshot_path => root().join("tests/snapshots") }, {
+            snapshot!($name, $value);
+        })
+    };
+}
 
 fn run(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_contextflow"))
@@ -55,7 +70,7 @@ fn check_fails_on_bad_input_and_names_the_place() {
 fn table_prints_the_compiled_default_table() {
     let (code, stdout, _) = run(&["table"]);
     assert_eq!(code, 0);
-    insta::assert_snapshot!("table_default", stdout);
+    snapshot!("table_default", stdout);
     let (_, json, _) = run(&["table", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&json).expect("json");
     assert_eq!(v["rows"].as_array().expect("rows").len(), 11);
@@ -72,7 +87,7 @@ fn decide_explains_one_decision() {
     ];
     let (code, stdout, stderr) = run(&args);
     assert_eq!(code, 0, "{stderr}");
-    insta::assert_snapshot!("decide_sink_c3", stdout);
+    snapshot!("decide_sink_c3", stdout);
     let mut json_args = args.to_vec();
     json_args.push("--json");
     let (_, json, _) = run(&json_args);
@@ -97,4 +112,53 @@ fn embedded_defaults_work_outside_the_project() {
         .expect("runs");
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("decision table `default`"));
+}
+
+#[test]
+fn replay_gates_a_rule_edit_with_its_exit_code_and_a_side_by_side_report() {
+    let dir = std::env::temp_dir().join(format!("contextflow-cli-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace_path = dir.join("stage_lock.jsonl");
+    let (code, out, err) = run(&[
+        "follow",
+        "tests/fixtures/runtime/stage_lock.json",
+        "--trace",
+        trace_path.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let rules = std::fs::read_to_string(root().join("rules/default.yaml")).unwrap();
+    let edited = rules.replacen(
+        "    update: { promote: supported }",
+        "    update: continue",
+        1,
+    );
+    assert_ne!(rules, edited);
+    let rules_path = dir.join("edited.yaml");
+    std::fs::write(&rules_path, edited).unwrap();
+    let (code, stdout, _) = run(&[
+        "replay",
+        trace_path.to_str().unwrap(),
+        "--rules",
+        rules_path.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 1, "a changed decision fails the gate");
+    let report: serde_json::Value = serde_json::from_str(&stdout).expect("json");
+    let changes = report["changes"].as_array().unwrap();
+    assert_eq!(changes.len(), 2, "{stdout}");
+    for c in changes {
+        assert_eq!(c["old_update"]["kind"], "promote");
+        assert_eq!(c["new_update"]["kind"], "continue");
+    }
+    // Unedited rules pass the gate.
+    let (code, stdout, _) = run(&["replay", trace_path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}");
+    // And the side-by-side text form names both rows.
+    let (_, text, _) = run(&[
+        "replay",
+        trace_path.to_str().unwrap(),
+        "--rules",
+        rules_path.to_str().unwrap(),
+    ]);
+    snapshot!("replay_edited_stage_lock", text);
 }

@@ -10,6 +10,8 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod bench;
+
 #[derive(Parser)]
 #[command(
     name = "contextflow",
@@ -107,6 +109,75 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Draw a split of episodes (houses, routes, instructions) and print it as
+    /// YAML, or write it with -o. The shipped splits are `native --seed 1` and
+    /// `stress --seed 2`, 30 episodes each.
+    Split {
+        /// native or stress
+        split: String,
+        #[arg(long, default_value_t = 30)]
+        count: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Run the benchmark: every episode of the splits for every agent, in
+    /// parallel; print the paper's tables and write tables.md, bench.json,
+    /// episodes.jsonl and decision traces under --out.
+    Bench {
+        /// native, stress or all
+        #[arg(long, default_value = "all")]
+        split: String,
+        /// Comma-separated agents, or all / baselines / ablations.
+        #[arg(long, default_value = "all")]
+        agents: String,
+        /// Draw N episodes per split and seed instead of the shipped splits.
+        #[arg(long)]
+        generate: Option<usize>,
+        /// With --generate: one seed or a comma-separated list (one set per seed).
+        #[arg(long, default_value = "1")]
+        seed: String,
+        /// Worker threads (default: all cores).
+        #[arg(short = 'j', long)]
+        threads: Option<usize>,
+        /// Run only episodes I, I+N, I+2N... (0-based I/N), for cluster job arrays.
+        #[arg(long)]
+        shard: Option<String>,
+        #[arg(long, default_value = "target/bench")]
+        out: PathBuf,
+        /// Which runs write decision traces: none, contextflow or aligned.
+        #[arg(long, default_value = "contextflow")]
+        traces: String,
+        #[arg(long)]
+        rules: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(short, long)]
+        quiet: bool,
+    },
+    /// Run one episode of a shipped split for one agent.
+    Run {
+        #[arg(long, default_value = "native")]
+        split: String,
+        /// Episode id (native-0003) or index (3).
+        #[arg(long)]
+        episode: String,
+        #[arg(long, default_value = "contextflow")]
+        agent: String,
+        /// Write the decision trace here.
+        #[arg(long)]
+        trace: Option<PathBuf>,
+        #[arg(long)]
+        rules: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Join the outputs of sharded bench runs into one set of tables.
+    Merge {
+        dirs: Vec<PathBuf>,
+        #[arg(long, default_value = "target/bench-merged")]
+        out: PathBuf,
+    },
     /// Re-decide every packet of a trace with the current rules; exit 1 when
     /// any decision would change (gate rule edits in CI).
     Replay {
@@ -137,6 +208,57 @@ fn main() -> ExitCode {
             json,
         } => cmd_follow(&project, sequence, rules, trace, json),
         Command::Replay { trace, rules, json } => cmd_replay(&project, trace, rules, json),
+        Command::Split {
+            split,
+            count,
+            seed,
+            output,
+        } => bench::cmd_split(&split, count, seed, output),
+        Command::Bench {
+            split,
+            agents,
+            generate,
+            seed,
+            threads,
+            shard,
+            out,
+            traces,
+            rules,
+            quiet,
+        } => bench::cmd_bench(
+            &project,
+            bench::BenchArgs {
+                split,
+                agents,
+                generate,
+                seeds: seed,
+                threads,
+                shard,
+                out,
+                traces,
+                rules,
+                quiet,
+            },
+        ),
+        Command::Run {
+            split,
+            episode,
+            agent,
+            trace,
+            rules,
+            json,
+        } => bench::cmd_run(
+            &project,
+            bench::RunArgs {
+                split,
+                episode,
+                agent,
+                trace,
+                rules,
+                json,
+            },
+        ),
+        Command::Merge { dirs, out } => bench::cmd_merge(&dirs, &out),
         Command::Instantiate {
             instruction,
             llm,

@@ -1,0 +1,258 @@
+//! `contextflow split`, `bench`, `run` and `merge`: the benchmark commands.
+
+use crate::{out, CmdResult};
+use contextflow::diag::Diagnostic;
+use contextflow::project::Project;
+use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
+use contextflow_harness::{run_episode, trace_header, Agent, Engines, EpisodeSpec};
+use contextflow_sim::episodes::{draw, Split, SplitKind};
+use contextflow_sim::scene::ClassTable;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+pub fn fail(code: &'static str, msg: impl Into<String>) -> Vec<Diagnostic> {
+    vec![Diagnostic::error(code, msg)]
+}
+
+const SHIPPED_NATIVE: &str = include_str!("../../sim/splits/native.yaml");
+const SHIPPED_STRESS: &str = include_str!("../../sim/splits/stress.yaml");
+
+/// A shipped split: the project's file when there is one, else the copy built in.
+pub fn shipped(project: &Project, kind: SplitKind) -> Result<Split, Vec<Diagnostic>> {
+    let rel = format!("sim/splits/{}.yaml", kind.name());
+    let parsed = match project.root.as_ref().map(|r| r.join(&rel)) {
+        Some(p) if p.exists() => Split::load(&p),
+        _ => Split::parse(
+            &rel,
+            match kind {
+                SplitKind::Native => SHIPPED_NATIVE,
+                SplitKind::Stress => SHIPPED_STRESS,
+            },
+        ),
+    };
+    parsed.map_err(|e| fail("split", e.to_string()))
+}
+
+pub fn split_kinds(s: &str) -> Result<Vec<SplitKind>, Vec<Diagnostic>> {
+    match s {
+        "all" => Ok(vec![SplitKind::Native, SplitKind::Stress]),
+        s => SplitKind::parse(s)
+            .map(|k| vec![k])
+            .ok_or_else(|| fail("usage", format!("unknown split `{s}`; expected native, stress or all"))),
+    }
+}
+
+pub fn parse_seeds(s: &str) -> Result<Vec<u64>, Vec<Diagnostic>> {
+    s.split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<u64>()
+                .map_err(|_| fail("usage", format!("bad seed `{x}` in `{s}`; expected numbers like 1,2,3")))
+        })
+        .collect()
+}
+
+pub fn cmd_split(kind: &str, count: usize, seed: u64, output: Option<PathBuf>) -> CmdResult {
+    let kinds = split_kinds(kind)?;
+    if kinds.len() != 1 {
+        return Err(fail("usage", "give one split: native or stress"));
+    }
+    let split = draw(kinds[0], count, seed, &ClassTable::embedded());
+    let text = split.to_yaml();
+    match output {
+        Some(p) => {
+            std::fs::write(&p, text).map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))?;
+            eprintln!("wrote {} episodes to {}", split.episodes.len(), p.display());
+        }
+        None => out(&text),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub struct BenchArgs {
+    pub split: String,
+    pub agents: String,
+    pub generate: Option<usize>,
+    pub seeds: String,
+    pub threads: Option<usize>,
+    pub shard: Option<String>,
+    pub out: PathBuf,
+    pub traces: String,
+    pub rules: Option<PathBuf>,
+    pub quiet: bool,
+}
+
+fn threads(n: Option<usize>) -> usize {
+    n.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
+}
+
+pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
+    let kinds = split_kinds(&a.split)?;
+    let agents = Agent::parse_list(&a.agents).map_err(|e| fail("usage", e))?;
+    let shard = a
+        .shard
+        .as_deref()
+        .map(bench::parse_shard)
+        .transpose()
+        .map_err(|e| fail("usage", e))?;
+    let traces = Traces::parse(&a.traces).map_err(|e| fail("usage", e))?;
+    let classes = ClassTable::embedded();
+    let mut sets = vec![];
+    for &k in &kinds {
+        match a.generate {
+            None => {
+                let s = shipped(project, k)?;
+                sets.push(EpisodeSet {
+                    split: k.name().into(),
+                    set: "shipped".into(),
+                    episodes: s.episodes,
+                });
+            }
+            Some(n) => {
+                for seed in parse_seeds(&a.seeds)? {
+                    sets.push(EpisodeSet {
+                        split: k.name().into(),
+                        set: format!("seed-{seed}"),
+                        episodes: draw(k, n, seed, &classes).episodes,
+                    });
+                }
+            }
+        }
+    }
+    let engines = Engines::load(project, a.rules.as_deref(), &agents)?;
+    let opts = RunOptions {
+        threads: threads(a.threads),
+        shard,
+        traces,
+        out: Some(a.out.clone()),
+        progress: !a.quiet,
+    };
+    let episodes: usize = sets.iter().map(|s| s.episodes.len()).sum();
+    eprintln!(
+        "bench: {episodes} episodes x {} agents on {} threads{}",
+        agents.len(),
+        opts.threads,
+        shard.map(|(i, n)| format!(", shard {i}/{n}")).unwrap_or_default()
+    );
+    let t0 = Instant::now();
+    let results = bench::run(&sets, &agents, &engines, &classes, &opts).map_err(|e| fail("bench", e))?;
+    let secs = t0.elapsed().as_secs_f64();
+    let runs = results.len();
+    let report = bench::aggregate(results).map_err(|e| fail("bench", e))?;
+    report.write(&a.out).map_err(|e| fail("io", e))?;
+    out(&report.markdown());
+    eprintln!(
+        "{runs} runs in {secs:.1} s: {:.1} runs/s on {} threads; wrote {}/tables.md, bench.json, episodes.jsonl",
+        runs as f64 / secs.max(1e-9),
+        opts.threads,
+        a.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn cmd_merge(dirs: &[PathBuf], out_dir: &Path) -> CmdResult {
+    if dirs.is_empty() {
+        return Err(fail("usage", "give the shard output directories to merge"));
+    }
+    let report = bench::merge(dirs).map_err(|e| fail("merge", e))?;
+    report.write(out_dir).map_err(|e| fail("io", e))?;
+    out(&report.markdown());
+    eprintln!("merged {} runs from {} directories into {}", report.runs, dirs.len(), out_dir.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+pub struct RunArgs {
+    pub split: String,
+    pub episode: String,
+    pub agent: String,
+    pub trace: Option<PathBuf>,
+    pub rules: Option<PathBuf>,
+    pub json: bool,
+}
+
+/// Finds one episode by id (`native-0003`) or index (`3`) in a shipped split.
+pub fn find_episode(
+    project: &Project,
+    split: &str,
+    id: &str,
+) -> Result<contextflow_sim::episodes::Episode, Vec<Diagnostic>> {
+    let kinds = split_kinds(split)?;
+    if kinds.len() != 1 {
+        return Err(fail("usage", "give one split: native or stress"));
+    }
+    let s = shipped(project, kinds[0])?;
+    let by_index = id.parse::<usize>().ok().and_then(|i| s.episodes.get(i).cloned());
+    by_index
+        .or_else(|| s.episodes.iter().find(|e| e.id == id).cloned())
+        .ok_or_else(|| {
+            let ids: Vec<&str> = s.episodes.iter().map(|e| e.id.as_str()).collect();
+            let hint = contextflow::diag::did_you_mean(id, ids.iter().copied());
+            vec![Diagnostic::error(
+                "usage",
+                format!("no episode `{id}` in the {split} split ({} episodes, {} .. {})", ids.len(), ids.first().unwrap_or(&""), ids.last().unwrap_or(&"")),
+            )
+            .maybe_help(hint)]
+        })
+}
+
+pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
+    let agent = Agent::parse(&a.agent).map_err(|e| fail("usage", e))?;
+    let e = find_episode(project, &a.split, &a.episode)?;
+    let classes = ClassTable::embedded();
+    let engines = Engines::load(project, a.rules.as_deref(), &[agent])?;
+    let engine = engines.get(agent);
+    let spec = EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?;
+    let trace = match &a.trace {
+        Some(p) if agent.aligned() => {
+            let meta = serde_json::json!({
+                "split": a.split, "set": "shipped", "episode": e.id, "agent": agent.name(),
+                "house": { "seed": e.house.seed, "rooms": e.house.rooms, "digest": e.digest },
+                "start": e.start, "goal": e.goal,
+            });
+            let header = trace_header(engine, &e.instruction, meta).map_err(|m| fail("trace", m))?;
+            let w = contextflow::runtime::trace::create_file(p, &header)
+                .map_err(|err| fail("io", format!("cannot write `{}`: {err}", p.display())))?;
+            let boxed: Box<dyn std::io::Write + Send> = Box::new(w.into_inner());
+            Some(contextflow::runtime::trace::TraceWriter::resume(boxed))
+        }
+        Some(_) => {
+            return Err(fail(
+                "usage",
+                format!("{} has no alignment layer and writes no decision trace", agent.name()),
+            ))
+        }
+        None => None,
+    };
+    let o = run_episode(engine, &classes, &spec, agent, trace).map_err(|m| fail("episode", m))?;
+    if a.json {
+        out(&format!("{}\n", serde_json::to_string_pretty(&serde_json::json!({
+            "episode": e.id, "agent": agent.name(), "instruction": e.instruction,
+            "metrics": o.metrics, "updates": o.updates,
+        })).unwrap_or_default()));
+    } else {
+        let m = &o.metrics;
+        out(&format!(
+            "{} ({}): {}\n{}: {:?}, NE {:.2} m, SPL {:.2}, {} steps, path {:.1} m of reference {:.1} m\nupdates: {}\n",
+            e.id,
+            e.diagnostic.as_deref().unwrap_or(&a.split),
+            e.instruction,
+            agent.name(),
+            m.outcome,
+            m.ne,
+            m.spl,
+            m.steps,
+            m.path_length,
+            m.reference_length,
+            o.updates
+                .iter()
+                .map(|(t, k)| format!("{t}:{k}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        ));
+        if let Some(p) = &a.trace {
+            out(&format!("trace: {}\n", p.display()));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

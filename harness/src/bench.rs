@@ -1,0 +1,635 @@
+//! The benchmark: every (episode, agent) pair of one or more episode sets,
+//! run in parallel, aggregated into the paper's two tables.
+//!
+//! Results are collected in job order, so the output files are the same
+//! byte for byte whatever the thread count; wall-clock figures are printed,
+//! never written into them. `--shard I/N` keeps every episode whose index in
+//! the whole run is I modulo N, so the shards of a cluster job array cover the
+//! run exactly once and [`merge`] rebuilds the same tables from them.
+
+use crate::agents::{Agent, Engines};
+use crate::episode::{run_episode, trace_header, EpisodeSpec};
+use contextflow::runtime::trace::TraceWriter;
+use contextflow_sim::episodes::{Episode, DIAGNOSTIC_TYPES};
+use contextflow_sim::metrics::{summarise, EpisodeMetrics, Summary};
+use contextflow_sim::scene::ClassTable;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// One set of episodes: a shipped split, or one drawn with `--generate N --seed S`.
+#[derive(Debug, Clone)]
+pub struct EpisodeSet {
+    pub split: String,
+    /// `shipped`, or `seed-S` for a generated set.
+    pub set: String,
+    pub episodes: Vec<Episode>,
+}
+
+/// Which runs write a decision trace.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Traces {
+    None,
+    /// Only the full alignment layer's runs.
+    ContextFlow,
+    /// Every alignment-layer run (the full layer and its ablations).
+    Aligned,
+}
+
+impl Traces {
+    pub fn parse(s: &str) -> Result<Traces, String> {
+        match s {
+            "none" => Ok(Traces::None),
+            "contextflow" => Ok(Traces::ContextFlow),
+            "aligned" | "all" => Ok(Traces::Aligned),
+            _ => Err(format!(
+                "unknown trace choice `{s}`; expected none, contextflow or aligned"
+            )),
+        }
+    }
+
+    fn wants(self, a: Agent) -> bool {
+        match self {
+            Traces::None => false,
+            Traces::ContextFlow => a == Agent::ContextFlow,
+            Traces::Aligned => a.aligned(),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub threads: usize,
+    pub shard: Option<(usize, usize)>,
+    pub traces: Traces,
+    /// Where traces go (`<out>/traces/...`); no traces without it.
+    pub out: Option<PathBuf>,
+    pub progress: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeResult {
+    pub split: String,
+    pub set: String,
+    pub index: usize,
+    pub episode: String,
+    /// Stress episodes only; used for within-type SR and nothing else.
+    pub diagnostic: Option<String>,
+    pub agent: Agent,
+    pub metrics: EpisodeMetrics,
+    /// How many updates of each kind that were not `continue`.
+    pub updates: BTreeMap<String, u32>,
+    /// The decision trace, relative to the output directory.
+    pub trace: Option<String>,
+}
+
+/// Parses `I/N` (0-based I).
+pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("bad shard `{s}`; expected I/N with 0 <= I < N, e.g. 0/4");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+struct Job<'a> {
+    set: &'a EpisodeSet,
+    index: usize,
+    episode: &'a Episode,
+    agent: Agent,
+}
+
+pub fn trace_rel(split: &str, set: &str, episode: &str, agent: Agent) -> String {
+    format!("traces/{split}/{set}/{episode}/{}.jsonl", agent.name())
+}
+
+/// Runs every (episode, agent) pair of the sets (or of the shard) and returns
+/// the results in job order.
+pub fn run(
+    sets: &[EpisodeSet],
+    agents: &[Agent],
+    engines: &Engines,
+    classes: &ClassTable,
+    opts: &RunOptions,
+) -> Result<Vec<EpisodeResult>, String> {
+    let mut jobs = vec![];
+    let mut global = 0usize;
+    for set in sets {
+        for (index, episode) in set.episodes.iter().enumerate() {
+            let mine = opts.shard.is_none_or(|(i, n)| global % n == i);
+            global += 1;
+            if mine {
+                for &agent in agents {
+                    jobs.push(Job {
+                        set,
+                        index,
+                        episode,
+                        agent,
+                    });
+                }
+            }
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.max(1))
+        .build()
+        .map_err(|e| format!("cannot start {} worker threads: {e}", opts.threads))?;
+    let done = AtomicUsize::new(0);
+    let finished = AtomicBool::new(false);
+    let total = jobs.len();
+    let started = Instant::now();
+    let results = std::thread::scope(|scope| {
+        if opts.progress {
+            scope.spawn(|| progress(&done, &finished, total, started));
+        }
+        let r = pool.install(|| {
+            jobs.par_iter()
+                .map(|j| {
+                    let r = run_job(j, engines, classes, opts);
+                    done.fetch_add(1, Ordering::Relaxed);
+                    r
+                })
+                .collect::<Result<Vec<_>, String>>()
+        });
+        finished.store(true, Ordering::Relaxed);
+        r
+    })?;
+    Ok(results)
+}
+
+fn run_job(
+    j: &Job<'_>,
+    engines: &Engines,
+    classes: &ClassTable,
+    opts: &RunOptions,
+) -> Result<EpisodeResult, String> {
+    let e = j.episode;
+    let engine = engines.get(j.agent);
+    let spec = EpisodeSpec::from_episode(e, classes)?;
+    let mut trace_path = None;
+    let trace = match &opts.out {
+        Some(out) if opts.traces.wants(j.agent) => {
+            let rel = trace_rel(&j.set.split, &j.set.set, &e.id, j.agent);
+            let path = out.join(&rel);
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir)
+                    .map_err(|err| format!("cannot create {}: {err}", dir.display()))?;
+            }
+            let header = trace_header(engine, &e.instruction, episode_meta(j))?;
+            let w = contextflow::runtime::trace::create_file(&path, &header)
+                .map_err(|err| format!("cannot write {}: {err}", path.display()))?;
+            let boxed: Box<dyn Write + Send> = Box::new(w.into_inner());
+            trace_path = Some(rel);
+            Some(TraceWriter::resume(boxed))
+        }
+        _ => None,
+    };
+    let o = run_episode(engine, classes, &spec, j.agent, trace)
+        .map_err(|err| format!("episode {} ({}): {err}", e.id, j.agent.name()))?;
+    let mut updates = BTreeMap::new();
+    for (_, k) in &o.updates {
+        *updates.entry(k.clone()).or_insert(0) += 1;
+    }
+    Ok(EpisodeResult {
+        split: j.set.split.clone(),
+        set: j.set.set.clone(),
+        index: j.index,
+        episode: e.id.clone(),
+        diagnostic: e.diagnostic.clone(),
+        agent: j.agent,
+        metrics: o.metrics,
+        updates,
+        trace: trace_path,
+    })
+}
+
+/// What a board or report needs to redraw the episode's house.
+fn episode_meta(j: &Job<'_>) -> serde_json::Value {
+    let e = j.episode;
+    serde_json::json!({
+        "split": j.set.split,
+        "set": j.set.set,
+        "episode": e.id,
+        "agent": j.agent.name(),
+        "house": { "seed": e.house.seed, "rooms": e.house.rooms, "digest": e.digest },
+        "start": e.start,
+        "goal": e.goal,
+    })
+}
+
+fn progress(done: &AtomicUsize, finished: &AtomicBool, total: usize, started: Instant) {
+    let tty = std::io::stderr().is_terminal();
+    let mut last_logged = 0usize;
+    loop {
+        let finished_now = finished.load(Ordering::Relaxed);
+        let d = done.load(Ordering::Relaxed);
+        let secs = started.elapsed().as_secs_f64().max(1e-3);
+        let rate = d as f64 / secs;
+        let eta = if rate > 0.0 {
+            (total - d) as f64 / rate
+        } else {
+            f64::NAN
+        };
+        if tty {
+            let width = 30;
+            let filled = (d * width).checked_div(total).unwrap_or(width);
+            eprint!(
+                "\r[{}{}] {d}/{total} runs  {rate:.1}/s  ETA {eta:.0}s ",
+                "#".repeat(filled),
+                " ".repeat(width - filled)
+            );
+        } else if d * 10 >= (last_logged + 1) * total || finished_now {
+            // Pipes and logs get a line per tenth, not a redrawn bar.
+            last_logged = (d * 10).checked_div(total).unwrap_or(10);
+            eprintln!("{d}/{total} runs  {rate:.1}/s");
+        }
+        if finished_now {
+            if tty {
+                eprintln!();
+            }
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// One agent's figures on one set.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AgentRow {
+    pub agent: Agent,
+    pub summary: Summary,
+    /// Within-type SR, stress sets only.
+    pub within_type: BTreeMap<String, f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SetTable {
+    pub split: String,
+    pub set: String,
+    pub rows: Vec<AgentRow>,
+}
+
+/// Mean and sample standard deviation of one figure over sets.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Spread {
+    pub mean: f64,
+    pub sd: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpreadRow {
+    pub agent: Agent,
+    pub sets: usize,
+    pub episodes: usize,
+    pub figures: BTreeMap<String, Spread>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SplitSpread {
+    pub split: String,
+    pub rows: Vec<SpreadRow>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    pub format: &'static str,
+    pub agents: Vec<Agent>,
+    pub runs: usize,
+    pub tables: Vec<SetTable>,
+    /// Over the sets of each split, when there is more than one.
+    pub spread: Vec<SplitSpread>,
+    pub episodes: Vec<EpisodeResult>,
+}
+
+pub fn split_order(s: &str) -> u8 {
+    match s {
+        "native" => 0,
+        "stress" => 1,
+        _ => 2,
+    }
+}
+
+/// Sorts results into the canonical order and refuses contradicting duplicates.
+pub fn canonical(mut results: Vec<EpisodeResult>) -> Result<Vec<EpisodeResult>, String> {
+    results.sort_by(|a, b| {
+        (split_order(&a.split), &a.split, &a.set, a.index, a.agent).cmp(&(
+            split_order(&b.split),
+            &b.split,
+            &b.set,
+            b.index,
+            b.agent,
+        ))
+    });
+    let mut out: Vec<EpisodeResult> = Vec::with_capacity(results.len());
+    for r in results {
+        if let Some(last) = out.last() {
+            let same = last.split == r.split
+                && last.set == r.set
+                && last.index == r.index
+                && last.agent == r.agent;
+            if same {
+                if *last != r {
+                    return Err(format!(
+                        "two different results for {} {} {} {}: were the shards run with different inputs?",
+                        r.split, r.set, r.episode, r.agent.name()
+                    ));
+                }
+                continue;
+            }
+        }
+        out.push(r);
+    }
+    Ok(out)
+}
+
+fn figures(s: &Summary, within: &BTreeMap<String, f64>) -> BTreeMap<String, f64> {
+    let mut f = BTreeMap::from([
+        ("sr".to_string(), s.sr),
+        ("osr".to_string(), s.osr),
+        ("spl".to_string(), s.spl),
+        ("ne".to_string(), s.ne),
+        ("progress".to_string(), s.progress),
+        ("steps".to_string(), s.steps),
+        ("wrong_stop".to_string(), s.wrong_stop),
+        ("early_stop".to_string(), s.early_stop),
+    ]);
+    for (k, v) in within {
+        f.insert(format!("sr_{k}"), *v);
+    }
+    f
+}
+
+/// Tables per set, spread over sets per split.
+pub fn aggregate(results: Vec<EpisodeResult>) -> Result<Report, String> {
+    let episodes = canonical(results)?;
+    let mut agents: Vec<Agent> = episodes.iter().map(|r| r.agent).collect();
+    agents.sort();
+    agents.dedup();
+    let mut keys: Vec<(String, String)> = episodes
+        .iter()
+        .map(|r| (r.split.clone(), r.set.clone()))
+        .collect();
+    keys.dedup();
+    let mut tables = vec![];
+    for (split, set) in keys {
+        let mut rows = vec![];
+        for &agent in &agents {
+            let of: Vec<&EpisodeResult> = episodes
+                .iter()
+                .filter(|r| r.split == split && r.set == set && r.agent == agent)
+                .collect();
+            if of.is_empty() {
+                continue;
+            }
+            let ms: Vec<EpisodeMetrics> = of.iter().map(|r| r.metrics).collect();
+            let mut within = BTreeMap::new();
+            for (t, _) in DIAGNOSTIC_TYPES {
+                let typed: Vec<&&EpisodeResult> = of
+                    .iter()
+                    .filter(|r| r.diagnostic.as_deref() == Some(t))
+                    .collect();
+                if !typed.is_empty() {
+                    let sr = typed.iter().filter(|r| r.metrics.success).count() as f64
+                        / typed.len() as f64;
+                    within.insert(t.to_string(), sr);
+                }
+            }
+            rows.push(AgentRow {
+                agent,
+                summary: summarise(&ms),
+                within_type: within,
+            });
+        }
+        tables.push(SetTable { split, set, rows });
+    }
+    let mut spread = vec![];
+    let mut splits: Vec<String> = tables.iter().map(|t| t.split.clone()).collect();
+    splits.dedup();
+    for split in splits {
+        let of: Vec<&SetTable> = tables.iter().filter(|t| t.split == split).collect();
+        if of.len() < 2 {
+            continue;
+        }
+        let mut rows = vec![];
+        for &agent in &agents {
+            let per_set: Vec<(BTreeMap<String, f64>, usize)> = of
+                .iter()
+                .filter_map(|t| t.rows.iter().find(|r| r.agent == agent))
+                .map(|r| (figures(&r.summary, &r.within_type), r.summary.episodes))
+                .collect();
+            if per_set.is_empty() {
+                continue;
+            }
+            let mut figs = BTreeMap::new();
+            for name in per_set[0].0.keys() {
+                let xs: Vec<f64> = per_set.iter().filter_map(|(f, _)| f.get(name).copied()).collect();
+                let n = xs.len() as f64;
+                let mean = xs.iter().sum::<f64>() / n;
+                let sd = if xs.len() > 1 {
+                    (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+                } else {
+                    0.0
+                };
+                figs.insert(name.clone(), Spread { mean, sd });
+            }
+            rows.push(SpreadRow {
+                agent,
+                sets: per_set.len(),
+                episodes: per_set.iter().map(|(_, n)| n).sum(),
+                figures: figs,
+            });
+        }
+        spread.push(SplitSpread { split, rows });
+    }
+    Ok(Report {
+        format: "contextflow-bench/1",
+        agents,
+        runs: episodes.len(),
+        tables,
+        spread,
+        episodes,
+    })
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.2}%", 100.0 * x)
+}
+
+fn pct_spread(s: Option<&Spread>) -> String {
+    s.map(|s| format!("{:.1} ± {:.1}%", 100.0 * s.mean, 100.0 * s.sd))
+        .unwrap_or_else(|| "–".into())
+}
+
+fn num_spread(s: Option<&Spread>) -> String {
+    s.map(|s| format!("{:.2} ± {:.2}", s.mean, s.sd))
+        .unwrap_or_else(|| "–".into())
+}
+
+const TYPE_HEADERS: [(&str, &str); 4] = [
+    ("handoff", "Handoff"),
+    ("promotion", "Promotion"),
+    ("repair", "Repair"),
+    ("executor_context", "Exec.-ctx."),
+];
+
+impl Report {
+    /// The paper's two tables per set (and the spread over sets) as Markdown.
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        for t in &self.tables {
+            let n = t.rows.first().map(|r| r.summary.episodes).unwrap_or(0);
+            s.push_str(&format!("### {} split, {} ({n} episodes)\n\n", t.split, t.set));
+            if t.split == "stress" {
+                s.push_str("| Method | SR ↑ | SPL ↑ | OSR ↑ | NE ↓ | Progress ↑ | Handoff ↑ | Promotion ↑ | Repair ↑ | Exec.-ctx. ↑ |\n");
+                s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+                for r in &t.rows {
+                    let m = &r.summary;
+                    s.push_str(&format!(
+                        "| {} | {} | {} | {} | {:.2} | {} |",
+                        r.agent.name(),
+                        pct(m.sr),
+                        pct(m.spl),
+                        pct(m.osr),
+                        m.ne,
+                        pct(m.progress)
+                    ));
+                    for (k, _) in TYPE_HEADERS {
+                        s.push_str(&format!(
+                            " {} |",
+                            r.within_type.get(k).map(|x| pct(*x)).unwrap_or_else(|| "–".into())
+                        ));
+                    }
+                    s.push('\n');
+                }
+            } else {
+                s.push_str("| Method | SR ↑ | OSR ↑ | SPL ↑ | NE ↓ | Avg. steps | Wrong stop | Early stop |\n");
+                s.push_str("|---|---|---|---|---|---|---|---|\n");
+                for r in &t.rows {
+                    let m = &r.summary;
+                    s.push_str(&format!(
+                        "| {} | {} | {} | {} | {:.2} | {:.2} | {} | {} |\n",
+                        r.agent.name(),
+                        pct(m.sr),
+                        pct(m.osr),
+                        pct(m.spl),
+                        m.ne,
+                        m.steps,
+                        pct(m.wrong_stop),
+                        pct(m.early_stop)
+                    ));
+                }
+            }
+            s.push('\n');
+        }
+        for sp in &self.spread {
+            let (sets, eps) = sp
+                .rows
+                .first()
+                .map(|r| (r.sets, r.episodes))
+                .unwrap_or((0, 0));
+            s.push_str(&format!(
+                "### {} split, mean ± sd over {sets} sets ({eps} episodes per agent)\n\n",
+                sp.split
+            ));
+            let stress = sp.split == "stress";
+            if stress {
+                s.push_str("| Method | SR ↑ | SPL ↑ | OSR ↑ | NE ↓ | Progress ↑ | Handoff ↑ | Promotion ↑ | Repair ↑ | Exec.-ctx. ↑ |\n|---|---|---|---|---|---|---|---|---|---|\n");
+            } else {
+                s.push_str("| Method | SR ↑ | OSR ↑ | SPL ↑ | NE ↓ | Avg. steps | Wrong stop | Early stop |\n|---|---|---|---|---|---|---|---|\n");
+            }
+            for r in &sp.rows {
+                let f = |k: &str| r.figures.get(k);
+                if stress {
+                    s.push_str(&format!(
+                        "| {} | {} | {} | {} | {} | {} |",
+                        r.agent.name(),
+                        pct_spread(f("sr")),
+                        pct_spread(f("spl")),
+                        pct_spread(f("osr")),
+                        num_spread(f("ne")),
+                        pct_spread(f("progress"))
+                    ));
+                    for (k, _) in TYPE_HEADERS {
+                        s.push_str(&format!(" {} |", pct_spread(f(&format!("sr_{k}")))));
+                    }
+                    s.push('\n');
+                } else {
+                    s.push_str(&format!(
+                        "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                        r.agent.name(),
+                        pct_spread(f("sr")),
+                        pct_spread(f("osr")),
+                        pct_spread(f("spl")),
+                        num_spread(f("ne")),
+                        num_spread(f("steps")),
+                        pct_spread(f("wrong_stop")),
+                        pct_spread(f("early_stop"))
+                    ));
+                }
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Writes `tables.md`, `bench.json` and `episodes.jsonl` under `out`.
+    pub fn write(&self, out: &Path) -> Result<(), String> {
+        std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        let write = |name: &str, text: String| {
+            let p = out.join(name);
+            std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))
+        };
+        write("tables.md", self.markdown())?;
+        let json = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
+        write("bench.json", json + "\n")?;
+        let mut lines = String::new();
+        for r in &self.episodes {
+            lines.push_str(&serde_json::to_string(r).map_err(|e| e.to_string())?);
+            lines.push('\n');
+        }
+        write("episodes.jsonl", lines)
+    }
+}
+
+/// Reads the `episodes.jsonl` of each shard directory.
+pub fn read_results(dirs: &[PathBuf]) -> Result<Vec<EpisodeResult>, String> {
+    let mut all = vec![];
+    for d in dirs {
+        let p = d.join("episodes.jsonl");
+        let text = std::fs::read_to_string(&p).map_err(|e| {
+            format!(
+                "cannot read {}: {e} (expected a directory written by `contextflow bench --out`)",
+                p.display()
+            )
+        })?;
+        for (k, line) in text.lines().enumerate() {
+            if line.trim().is_empty() {
+                continue;
+            }
+            let r: EpisodeResult = serde_json::from_str(line).map_err(|e| {
+                format!(
+                    "{}:{}:{}: {e}; expected one episode result per line",
+                    p.display(),
+                    k + 1,
+                    e.column()
+                )
+            })?;
+            all.push(r);
+        }
+    }
+    Ok(all)
+}
+
+/// Joins shard outputs into one report (the same as an unsharded run's).
+pub fn merge(dirs: &[PathBuf]) -> Result<Report, String> {
+    aggregate(read_results(dirs)?)
+}

@@ -1,0 +1,247 @@
+//! One episode for one agent: perception, executors and body in the loop,
+//! R2R-CE metrics at the end, an optional decision trace on the way.
+
+use crate::agents::Agent;
+use crate::port::{to_engine, SimPort};
+use contextflow::contract::{StageStatus, Workflow};
+use contextflow::decide::Engine;
+use contextflow::instantiate::offline::OfflineInstantiator;
+use contextflow::runtime::monitor::MonitorConfig;
+use contextflow::runtime::port::{ExecStatus, ExecutorPort, StageGoal};
+use contextflow::runtime::session::{BoxedTrace, Session, SessionConfig};
+use contextflow_sim::agent::{Action, Agent as Body, Pose, DEFAULT_BUDGET};
+use contextflow_sim::episodes::Episode;
+use contextflow_sim::metrics::{EpisodeMetrics, Evaluator};
+use contextflow_sim::perception::{Perception, PerceptionConfig};
+use contextflow_sim::rng::Rng;
+use contextflow_sim::scene::ClassTable;
+use contextflow_sim::world::{World, P2};
+use serde::Serialize;
+
+#[derive(Debug, Clone)]
+pub struct EpisodeSpec {
+    pub world: World,
+    pub start: Pose,
+    pub goal: P2,
+    pub instruction: String,
+    pub seed: u64,
+    pub budget: u32,
+}
+
+impl EpisodeSpec {
+    /// A split's episode in its regenerated house. The perception seed comes
+    /// from the house seed, so every agent sees the same noise stream start.
+    pub fn from_episode(e: &Episode, classes: &ClassTable) -> Result<EpisodeSpec, String> {
+        Ok(EpisodeSpec {
+            world: e.world(classes)?,
+            start: Pose::new(e.start[0], e.start[1], e.start[2]),
+            goal: P2::new(e.goal[0], e.goal[1]),
+            instruction: e.instruction.clone(),
+            seed: e.house.seed,
+            budget: DEFAULT_BUDGET,
+        })
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct EpisodeOutcome {
+    pub metrics: EpisodeMetrics,
+    pub path: Vec<(f32, f32)>,
+    pub stopped: bool,
+    /// (step, update kind) of every update that was not `continue`; for the
+    /// baselines, their own stage events (`handoff`, `retry`, `replan`).
+    pub updates: Vec<(u32, String)>,
+}
+
+/// Retries of a failed stage before the executor-driven agent moves on.
+const RETRIES: u32 = 2;
+/// Whole-task replans before the full-replan agent gives up and stops.
+const REPLANS: u32 = 3;
+
+/// The paper's demonstration episode: the sink instruction in
+/// `sim/scenes/sink_demo.yaml`, goal at the bathroom's nearest sink.
+pub fn sink_demo_spec(
+    root: &std::path::Path,
+    classes: &ClassTable,
+    seed: u64,
+) -> Result<EpisodeSpec, String> {
+    let s = contextflow_sim::scene::load(&root.join("sim/scenes/sink_demo.yaml"), classes)
+        .map_err(|e| e.to_string())?;
+    Ok(EpisodeSpec {
+        world: s.world,
+        start: Pose::new(1.2, 1.2, 0.0),
+        goal: P2::new(16.9, 0.9),
+        instruction: "exit the closet, go straight to the double doors, turn right, and find the nearest sink".into(),
+        seed,
+        budget: DEFAULT_BUDGET,
+    })
+}
+
+fn instantiate(engine: &Engine, instruction: &str) -> Result<Workflow, String> {
+    OfflineInstantiator::new(&engine.schema, &engine.ontology)
+        .instantiate(instruction)
+        .map(|i| i.workflow)
+        .map_err(|d| contextflow::diag::render_all(&d))
+}
+
+/// The trace header for an episode of `instruction` (its workflow as
+/// instantiated offline, the engine's rule set, the monitor's latency).
+pub fn trace_header(
+    engine: &Engine,
+    instruction: &str,
+    meta: serde_json::Value,
+) -> Result<contextflow::runtime::trace::TraceHeader, String> {
+    use contextflow::runtime::trace::{TraceHeader, TRACE_FORMAT, TRACE_VERSION};
+    let wf = instantiate(engine, instruction)?;
+    Ok(TraceHeader {
+        format: TRACE_FORMAT.into(),
+        version: TRACE_VERSION,
+        workflow: wf.to_dsl(&engine.schema, &engine.ontology),
+        instruction: wf.instruction.clone(),
+        rules: engine.table.name.clone(),
+        latency: MonitorConfig::default().latency,
+        meta,
+    })
+}
+
+/// Runs one episode. `engine` is the agent's (ablated where it is an
+/// ablation); the baselines use only its schema and ontology.
+pub fn run_episode(
+    engine: &Engine,
+    classes: &ClassTable,
+    spec: &EpisodeSpec,
+    agent: Agent,
+    trace: Option<BoxedTrace>,
+) -> Result<EpisodeOutcome, String> {
+    let wf = instantiate(engine, &spec.instruction)?;
+    let perception = Perception::new(&spec.world, classes, PerceptionConfig::default());
+    let mut rng = Rng::fork(spec.seed, "perception");
+    let mut body = Body::new(spec.start);
+    let port = SimPort::new(engine, classes)?;
+    let updates = if agent.aligned() {
+        let cfg = SessionConfig {
+            monitor: MonitorConfig::default(),
+            threaded: false,
+        };
+        let mut s = Session::new(engine, wf, port, cfg).map_err(|e| e.to_string())?;
+        if let Some(t) = trace {
+            s.set_trace(t);
+        }
+        let mut updates = vec![];
+        for t in 0..spec.budget {
+            let obs = perception.observe(&body.pose, body.collided, &mut rng);
+            // Viewers draw the trajectory from this; the engine only carries it.
+            s.annotate(serde_json::json!({
+                "pose": [round3(body.pose.x), round3(body.pose.y), round3(body.pose.heading.to_degrees())]
+            }));
+            let o = s
+                .step(t, Some(to_engine(&obs, engine)))
+                .map_err(|e| e.to_string())?;
+            if o.update.kind() != "continue" {
+                updates.push((t, o.update.kind().to_string()));
+            }
+            if o.stop {
+                body.act(&spec.world, Action::Stop);
+                break;
+            }
+            match s.port.act(&obs, &body.pose, &spec.world) {
+                Some(a) => body.act(&spec.world, a),
+                None => {
+                    // The executor ended but the stage goes on: run it again.
+                    s.port.restart();
+                    body.act(&spec.world, Action::TurnLeft);
+                }
+            }
+        }
+        updates
+    } else {
+        run_baseline(engine, spec, agent, wf, port, &perception, &mut rng, &mut body)?
+    };
+    let ev = Evaluator::new(&spec.world, spec.start.position(), spec.goal);
+    let metrics = ev.evaluate(&body.path, body.stopped, body.steps);
+    Ok(EpisodeOutcome {
+        metrics,
+        path: body.path,
+        stopped: body.stopped,
+        updates,
+    })
+}
+
+fn round3(x: f32) -> f64 {
+    (x as f64 * 1000.0).round() / 1000.0
+}
+
+fn start_stage(port: &mut SimPort, wf: &Workflow, k: usize) {
+    let s = &wf.stages[k];
+    if let Some(&e) = s.carriers.first() {
+        port.start(
+            e,
+            &StageGoal {
+                stage: k,
+                goal: s.goal.clone(),
+                action: s.action.clone(),
+                target: s.target,
+            },
+        );
+    }
+}
+
+/// The two baselines: stages follow executor termination, one fixed
+/// executor per stage. On a failed stage the executor-driven agent retries it
+/// and then moves on; the full-replan agent throws the plan away and starts
+/// the whole task again.
+#[allow(clippy::too_many_arguments)]
+fn run_baseline(
+    engine: &Engine,
+    spec: &EpisodeSpec,
+    agent: Agent,
+    mut wf: Workflow,
+    mut port: SimPort,
+    perception: &Perception,
+    rng: &mut Rng,
+    body: &mut Body,
+) -> Result<Vec<(u32, String)>, String> {
+    let mut updates = vec![];
+    let mut k = 0usize;
+    let mut tries = 0u32;
+    let mut replans = 0u32;
+    start_stage(&mut port, &wf, 0);
+    for t in 0..spec.budget {
+        let obs = perception.observe(&body.pose, body.collided, rng);
+        if let Some(a) = port.act(&obs, &body.pose, &spec.world) {
+            body.act(&spec.world, a);
+            continue;
+        }
+        let succeeded = port.report().status == ExecStatus::Succeeded;
+        let last = k + 1 == wf.stages.len();
+        let failed = !succeeded;
+        if failed && agent == Agent::FullReplan {
+            if replans >= REPLANS {
+                updates.push((t, "give_up".into()));
+                body.act(&spec.world, Action::Stop);
+                break;
+            }
+            replans += 1;
+            updates.push((t, "replan".into()));
+            wf = instantiate(engine, &spec.instruction)?;
+            k = 0;
+            start_stage(&mut port, &wf, 0);
+        } else if succeeded || tries >= RETRIES {
+            wf.stages[k].status = StageStatus::Done;
+            if last {
+                body.act(&spec.world, Action::Stop);
+                break;
+            }
+            updates.push((t, "handoff".into()));
+            k += 1;
+            tries = 0;
+            start_stage(&mut port, &wf, k);
+        } else {
+            tries += 1;
+            updates.push((t, "retry".into()));
+            port.restart();
+        }
+        body.act(&spec.world, Action::TurnLeft);
+    }
+    Ok(updates)
+}

@@ -1,0 +1,158 @@
+//! The simulator's executors behind the engine's executor port, and
+//! perception in the engine's terms.
+
+use contextflow::decide::Engine;
+use contextflow::runtime::monitor::{Detection as EngineDetection, Observation as EngineObservation};
+use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
+use contextflow_sim::agent::{Action, Pose};
+use contextflow_sim::executors::{make, Executor, Goal, Status};
+use contextflow_sim::perception::Observation;
+use contextflow_sim::scene::ClassTable;
+use contextflow_sim::world::World;
+
+/// The simulator's executors behind the engine's port.
+pub struct SimPort {
+    names: Vec<String>,
+    execs: Vec<Box<dyn Executor>>,
+    classes: ClassTable,
+    labels: Vec<String>,
+    current: Option<u32>,
+    goal: Option<Goal>,
+    /// A start waits for the next action, which knows the agent's pose.
+    pending: bool,
+}
+
+impl SimPort {
+    /// Executors are matched to the schema's declaration by name.
+    pub fn new(engine: &Engine, classes: &ClassTable) -> Result<SimPort, String> {
+        let names: Vec<String> = engine
+            .schema
+            .executors
+            .iter()
+            .map(|e| e.name.clone())
+            .collect();
+        let execs = names
+            .iter()
+            .map(|n| make(n).ok_or_else(|| format!("the simulator has no executor `{n}` (it has route_nav, local_search, endpoint_approach)")))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(SimPort {
+            names,
+            execs,
+            classes: classes.clone(),
+            labels: engine
+                .ontology
+                .classes
+                .iter()
+                .map(|c| c.name.clone())
+                .collect(),
+            current: None,
+            goal: None,
+            pending: false,
+        })
+    }
+
+    fn sim_goal(&self, g: &StageGoal) -> Goal {
+        let target = g.target.and_then(|l| self.labels.get(l as usize).cloned());
+        Goal::new(
+            g.action.as_deref().unwrap_or("go_to"),
+            target,
+            &g.goal,
+            &self.classes,
+        )
+    }
+
+    /// The current executor's next action; `None` once it has terminated.
+    pub fn act(&mut self, obs: &Observation, pose: &Pose, world: &World) -> Option<Action> {
+        let k = self.current? as usize;
+        if self.pending {
+            self.pending = false;
+            let g = self.goal.clone()?;
+            self.execs[k].start(g, pose);
+        }
+        self.execs[k].act(obs, pose, &world.grid)
+    }
+
+    /// Runs the same goal again (the stage continues).
+    pub fn restart(&mut self) {
+        if self.current.is_some() && self.goal.is_some() {
+            self.pending = true;
+        }
+    }
+
+    pub fn executor_name(&self) -> Option<&str> {
+        self.current
+            .and_then(|c| self.names.get(c as usize))
+            .map(String::as_str)
+    }
+}
+
+impl ExecutorPort for SimPort {
+    fn start(&mut self, executor: u32, goal: &StageGoal) {
+        self.current = Some(executor);
+        self.goal = Some(self.sim_goal(goal));
+        self.pending = true;
+    }
+
+    fn stop(&mut self) {
+        self.current = None;
+        self.goal = None;
+    }
+
+    fn report(&self) -> ExecutorReport {
+        let Some(k) = self.current else {
+            return ExecutorReport::default();
+        };
+        if self.pending {
+            return ExecutorReport {
+                status: ExecStatus::Running,
+                progress: 0.0,
+                confidence: 0.5,
+                recovering: false,
+            };
+        }
+        let r = self.execs[k as usize].report();
+        ExecutorReport {
+            status: match r.status {
+                Status::Idle => ExecStatus::Idle,
+                Status::Running => ExecStatus::Running,
+                Status::Succeeded => ExecStatus::Succeeded,
+                Status::Failed => ExecStatus::Failed,
+                Status::Blocked => ExecStatus::Blocked,
+            },
+            progress: r.progress as f64,
+            confidence: r.confidence as f64,
+            recovering: r.recovering,
+        }
+    }
+
+    fn current(&self) -> Option<u32> {
+        self.current
+    }
+}
+
+/// Perception output in the engine's terms (classes the ontology lacks are dropped).
+pub fn to_engine(obs: &Observation, engine: &Engine) -> EngineObservation {
+    EngineObservation {
+        detections: obs
+            .detections
+            .iter()
+            .filter_map(|d| {
+                engine
+                    .ontology
+                    .lookup(&d.class)
+                    .map(|label| EngineDetection {
+                        label,
+                        distance: d.distance as f64,
+                        bearing: d.bearing as f64,
+                        confidence: d.confidence as f64,
+                    })
+            })
+            .collect(),
+        region: obs
+            .region
+            .as_deref()
+            .and_then(|r| engine.ontology.lookup(r)),
+        summary: String::new(),
+    }
+}
+
