@@ -15,7 +15,7 @@ fn root() -> PathBuf {
 macro_rules! snapshot {
     ($name:expr, $value:expr) => {
         insta::with_settings!({ snapshot_path => root().join("tests/snapshots") }, {
-            snapshot!($name, $value);
+            insta::assert_snapshot!($name, $value);
         })
     };
 }
