@@ -501,7 +501,9 @@ fn editing_one_rule_reports_exactly_the_steps_it_affects() {
     assert_ne!(rules, edited);
     let rules_path = dir.join("edited.yaml");
     std::fs::write(&rules_path, edited).unwrap();
-    let edited_engine = project().engine(Some(&rules_path)).expect("edited rules compile");
+    let edited_engine = project()
+        .engine(Some(&rules_path))
+        .expect("edited rules compile");
     let t = trace::read(&SourceFile::read(&trace_path).unwrap()).unwrap();
     let report = replay::replay(&edited_engine, &t, "t").expect("replays");
     let changed: Vec<u32> = report.changes.iter().map(|c| c.step).collect();

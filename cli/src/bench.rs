@@ -37,18 +37,24 @@ pub fn shipped(project: &Project, kind: SplitKind) -> Result<Split, Vec<Diagnost
 pub fn split_kinds(s: &str) -> Result<Vec<SplitKind>, Vec<Diagnostic>> {
     match s {
         "all" => Ok(vec![SplitKind::Native, SplitKind::Stress]),
-        s => SplitKind::parse(s)
-            .map(|k| vec![k])
-            .ok_or_else(|| fail("usage", format!("unknown split `{s}`; expected native, stress or all"))),
+        s => SplitKind::parse(s).map(|k| vec![k]).ok_or_else(|| {
+            fail(
+                "usage",
+                format!("unknown split `{s}`; expected native, stress or all"),
+            )
+        }),
     }
 }
 
 pub fn parse_seeds(s: &str) -> Result<Vec<u64>, Vec<Diagnostic>> {
     s.split(',')
         .map(|x| {
-            x.trim()
-                .parse::<u64>()
-                .map_err(|_| fail("usage", format!("bad seed `{x}` in `{s}`; expected numbers like 1,2,3")))
+            x.trim().parse::<u64>().map_err(|_| {
+                fail(
+                    "usage",
+                    format!("bad seed `{x}` in `{s}`; expected numbers like 1,2,3"),
+                )
+            })
         })
         .collect()
 }
@@ -62,7 +68,8 @@ pub fn cmd_split(kind: &str, count: usize, seed: u64, output: Option<PathBuf>) -
     let text = split.to_yaml();
     match output {
         Some(p) => {
-            std::fs::write(&p, text).map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))?;
+            std::fs::write(&p, text)
+                .map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))?;
             eprintln!("wrote {} episodes to {}", split.episodes.len(), p.display());
         }
         None => out(&text),
@@ -84,7 +91,11 @@ pub struct BenchArgs {
 }
 
 fn threads(n: Option<usize>) -> usize {
-    n.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
+    n.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    })
 }
 
 pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
@@ -133,10 +144,13 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
         "bench: {episodes} episodes x {} agents on {} threads{}",
         agents.len(),
         opts.threads,
-        shard.map(|(i, n)| format!(", shard {i}/{n}")).unwrap_or_default()
+        shard
+            .map(|(i, n)| format!(", shard {i}/{n}"))
+            .unwrap_or_default()
     );
     let t0 = Instant::now();
-    let results = bench::run(&sets, &agents, &engines, &classes, &opts).map_err(|e| fail("bench", e))?;
+    let results =
+        bench::run(&sets, &agents, &engines, &classes, &opts).map_err(|e| fail("bench", e))?;
     let secs = t0.elapsed().as_secs_f64();
     let runs = results.len();
     let report = bench::aggregate(results).map_err(|e| fail("bench", e))?;
@@ -158,7 +172,12 @@ pub fn cmd_merge(dirs: &[PathBuf], out_dir: &Path) -> CmdResult {
     let report = bench::merge(dirs).map_err(|e| fail("merge", e))?;
     report.write(out_dir).map_err(|e| fail("io", e))?;
     out(&report.markdown());
-    eprintln!("merged {} runs from {} directories into {}", report.runs, dirs.len(), out_dir.display());
+    eprintln!(
+        "merged {} runs from {} directories into {}",
+        report.runs,
+        dirs.len(),
+        out_dir.display()
+    );
     Ok(ExitCode::SUCCESS)
 }
 
@@ -182,7 +201,10 @@ pub fn find_episode(
         return Err(fail("usage", "give one split: native or stress"));
     }
     let s = shipped(project, kinds[0])?;
-    let by_index = id.parse::<usize>().ok().and_then(|i| s.episodes.get(i).cloned());
+    let by_index = id
+        .parse::<usize>()
+        .ok()
+        .and_then(|i| s.episodes.get(i).cloned());
     by_index
         .or_else(|| s.episodes.iter().find(|e| e.id == id).cloned())
         .ok_or_else(|| {
@@ -190,7 +212,12 @@ pub fn find_episode(
             let hint = contextflow::diag::did_you_mean(id, ids.iter().copied());
             vec![Diagnostic::error(
                 "usage",
-                format!("no episode `{id}` in the {split} split ({} episodes, {} .. {})", ids.len(), ids.first().unwrap_or(&""), ids.last().unwrap_or(&"")),
+                format!(
+                    "no episode `{id}` in the {split} split ({} episodes, {} .. {})",
+                    ids.len(),
+                    ids.first().unwrap_or(&""),
+                    ids.last().unwrap_or(&"")
+                ),
             )
             .maybe_help(hint)]
         })
@@ -210,7 +237,8 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
                 "house": { "seed": e.house.seed, "rooms": e.house.rooms, "digest": e.digest },
                 "start": e.start, "goal": e.goal,
             });
-            let header = trace_header(engine, &e.instruction, meta).map_err(|m| fail("trace", m))?;
+            let header =
+                trace_header(engine, &e.instruction, meta).map_err(|m| fail("trace", m))?;
             let w = contextflow::runtime::trace::create_file(p, &header)
                 .map_err(|err| fail("io", format!("cannot write `{}`: {err}", p.display())))?;
             let boxed: Box<dyn std::io::Write + Send> = Box::new(w.into_inner());
@@ -219,17 +247,24 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         Some(_) => {
             return Err(fail(
                 "usage",
-                format!("{} has no alignment layer and writes no decision trace", agent.name()),
+                format!(
+                    "{} has no alignment layer and writes no decision trace",
+                    agent.name()
+                ),
             ))
         }
         None => None,
     };
     let o = run_episode(engine, &classes, &spec, agent, trace).map_err(|m| fail("episode", m))?;
     if a.json {
-        out(&format!("{}\n", serde_json::to_string_pretty(&serde_json::json!({
-            "episode": e.id, "agent": agent.name(), "instruction": e.instruction,
-            "metrics": o.metrics, "updates": o.updates,
-        })).unwrap_or_default()));
+        out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "episode": e.id, "agent": agent.name(), "instruction": e.instruction,
+                "metrics": o.metrics, "updates": o.updates,
+            }))
+            .unwrap_or_default()
+        ));
     } else {
         let m = &o.metrics;
         out(&format!(

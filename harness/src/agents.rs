@@ -13,6 +13,7 @@ use std::path::Path;
 #[serde(rename_all = "kebab-case")]
 pub enum Agent {
     /// The full alignment layer.
+    #[serde(rename = "contextflow")]
     ContextFlow,
     /// Hands off on executor termination, fixed executor per stage, retries a
     /// failed stage (the role BUMBLE plays in the paper).
@@ -105,7 +106,11 @@ pub struct Engines {
 }
 
 impl Engines {
-    pub fn load(project: &Project, rules: Option<&Path>, agents: &[Agent]) -> Result<Engines, Vec<Diagnostic>> {
+    pub fn load(
+        project: &Project,
+        rules: Option<&Path>,
+        agents: &[Agent],
+    ) -> Result<Engines, Vec<Diagnostic>> {
         let mut engines = vec![];
         for &a in agents {
             let mut rs = project.rules(rules)?;

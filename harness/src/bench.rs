@@ -431,7 +431,10 @@ pub fn aggregate(results: Vec<EpisodeResult>) -> Result<Report, String> {
             }
             let mut figs = BTreeMap::new();
             for name in per_set[0].0.keys() {
-                let xs: Vec<f64> = per_set.iter().filter_map(|(f, _)| f.get(name).copied()).collect();
+                let xs: Vec<f64> = per_set
+                    .iter()
+                    .filter_map(|(f, _)| f.get(name).copied())
+                    .collect();
                 let n = xs.len() as f64;
                 let mean = xs.iter().sum::<f64>() / n;
                 let sd = if xs.len() > 1 {
@@ -487,7 +490,10 @@ impl Report {
         let mut s = String::new();
         for t in &self.tables {
             let n = t.rows.first().map(|r| r.summary.episodes).unwrap_or(0);
-            s.push_str(&format!("### {} split, {} ({n} episodes)\n\n", t.split, t.set));
+            s.push_str(&format!(
+                "### {} split, {} ({n} episodes)\n\n",
+                t.split, t.set
+            ));
             if t.split == "stress" {
                 s.push_str("| Method | SR ↑ | SPL ↑ | OSR ↑ | NE ↓ | Progress ↑ | Handoff ↑ | Promotion ↑ | Repair ↑ | Exec.-ctx. ↑ |\n");
                 s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
@@ -505,7 +511,10 @@ impl Report {
                     for (k, _) in TYPE_HEADERS {
                         s.push_str(&format!(
                             " {} |",
-                            r.within_type.get(k).map(|x| pct(*x)).unwrap_or_else(|| "–".into())
+                            r.within_type
+                                .get(k)
+                                .map(|x| pct(*x))
+                                .unwrap_or_else(|| "–".into())
                         ));
                     }
                     s.push('\n');
@@ -583,7 +592,8 @@ impl Report {
 
     /// Writes `tables.md`, `bench.json` and `episodes.jsonl` under `out`.
     pub fn write(&self, out: &Path) -> Result<(), String> {
-        std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        std::fs::create_dir_all(out)
+            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
         let write = |name: &str, text: String| {
             let p = out.join(name);
             std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))

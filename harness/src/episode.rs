@@ -155,7 +155,16 @@ pub fn run_episode(
         }
         updates
     } else {
-        run_baseline(engine, spec, agent, wf, port, &perception, &mut rng, &mut body)?
+        run_baseline(
+            engine,
+            spec,
+            agent,
+            wf,
+            port,
+            &perception,
+            &mut rng,
+            &mut body,
+        )?
     };
     let ev = Evaluator::new(&spec.world, spec.start.position(), spec.goal);
     let metrics = ev.evaluate(&body.path, body.stopped, body.steps);

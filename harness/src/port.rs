@@ -2,7 +2,9 @@
 //! perception in the engine's terms.
 
 use contextflow::decide::Engine;
-use contextflow::runtime::monitor::{Detection as EngineDetection, Observation as EngineObservation};
+use contextflow::runtime::monitor::{
+    Detection as EngineDetection, Observation as EngineObservation,
+};
 use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
 use contextflow_sim::agent::{Action, Pose};
 use contextflow_sim::executors::{make, Executor, Goal, Status};
@@ -155,4 +157,3 @@ pub fn to_engine(obs: &Observation, engine: &Engine) -> EngineObservation {
         summary: String::new(),
     }
 }
-

@@ -381,7 +381,11 @@ impl Writer<'_> {
                     format!("{v} {room}")
                 }
                 (t, false) => {
-                    let v = self.pick(&["Turn {t} into the", "Go {t} into the", "Turn {t} and enter the"]);
+                    let v = self.pick(&[
+                        "Turn {t} into the",
+                        "Go {t} into the",
+                        "Turn {t} and enter the",
+                    ]);
                     format!("{} {room}", v.replace("{t}", t.word()))
                 }
                 (Turn::Straight, true) if pos > 1 => {
@@ -428,8 +432,14 @@ impl Writer<'_> {
         let entry = if n >= 2 {
             let t = self.route.doors[n - 2].1;
             match t {
-                Turn::Straight => format!("go through the {} into the {goal_room}", self.door(n - 2)),
-                t => format!("turn {} through the {} into the {goal_room}", t.word(), self.door(n - 2)),
+                Turn::Straight => {
+                    format!("go through the {} into the {goal_room}", self.door(n - 2))
+                }
+                t => format!(
+                    "turn {} through the {} into the {goal_room}",
+                    t.word(),
+                    self.door(n - 2)
+                ),
             }
         } else {
             format!("cross the {goal_room}")
@@ -553,7 +563,8 @@ fn candidate(seed: u64, classes: &ClassTable) -> Option<Candidate> {
                     .objects
                     .iter()
                     .filter(|p| {
-                        p.class == o.class && world.room_at(P2::new(p.position[0], p.position[1])) == r
+                        p.class == o.class
+                            && world.room_at(P2::new(p.position[0], p.position[1])) == r
                     })
                     .count()
                     == 1
@@ -572,7 +583,9 @@ fn candidate(seed: u64, classes: &ClassTable) -> Option<Candidate> {
     } else {
         nalgebra::Vector2::new(1.0, 0.0)
     };
-    let goal = world.grid.center(world.grid.nearest_free(op + dir * (o.radius + 0.45))?);
+    let goal = world
+        .grid
+        .center(world.grid.nearest_free(op + dir * (o.radius + 0.45))?);
     // Start: a free spot in the start room, away from its walls.
     let mut start = None;
     for _ in 0..60 {

@@ -228,6 +228,10 @@ impl Nav {
         let Some(mut cur) = map.nearest_free(pose.position()) else {
             return Action::TurnLeft;
         };
+        // No goal (cleared, or one the map cannot reach): look around instead.
+        if self.field.len() <= cur {
+            return Action::TurnLeft;
+        }
         if self.initial.is_nan() {
             self.initial = self.field[cur];
         }

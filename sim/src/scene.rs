@@ -53,7 +53,10 @@ fn err_at(file: &str, span: &marked_yaml::Span, message: String, expected: &str)
     }
 }
 
-pub(crate) fn from_yaml<T: serde::de::DeserializeOwned>(file: &str, text: &str) -> Result<T, SceneError> {
+pub(crate) fn from_yaml<T: serde::de::DeserializeOwned>(
+    file: &str,
+    text: &str,
+) -> Result<T, SceneError> {
     marked_yaml::from_yaml(0, text).map_err(|e| {
         let msg = e.to_string();
         // marked-yaml reports "<line>:<col>: ..." for parse errors and a span for node errors.

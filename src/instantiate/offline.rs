@@ -170,7 +170,8 @@ impl<'a> OfflineInstantiator<'a> {
 
     /// The instruction's clauses, in order.
     pub fn clauses(&self, instruction: &str) -> Vec<Clause> {
-        let toks = tokenize(instruction);
+        let blanked = blank_directives(instruction);
+        let toks = tokenize(&blanked);
         let words: Vec<&Token> = toks.iter().filter(|t| !t.punct).collect();
         if words.is_empty() {
             return vec![];
@@ -530,6 +531,10 @@ impl<'a> OfflineInstantiator<'a> {
         let clauses = &stages;
         let n = clauses.len();
         let mut prev_target: Option<LabelId> = None;
+        // The room the route is in by now, once a stage entered one: a later
+        // landmark is expected there (the cabinet "in the laundry", not the
+        // one in the start room), so evidence elsewhere cannot promote to it.
+        let mut room: Option<LabelId> = None;
         for (i, c) in clauses.iter().enumerate() {
             let terminal = i + 1 == n;
             let mut action = c.action;
@@ -547,8 +552,17 @@ impl<'a> OfflineInstantiator<'a> {
                     None
                 },
             );
-            let (expected, handoff, refine, carriers) =
+            let (mut expected, handoff, refine, carriers) =
                 self.conditions(action, target, terminal, c);
+            let target_is_room = target.and_then(|t| self.onto.kind(t)) == Some(LabelKind::Room);
+            if let (Some(r), false) = (room, target_is_room) {
+                expected = expected.map(|e| format!("({e}) and region == {}", self.onto.name(r)));
+            }
+            match action {
+                Action::Exit => room = None,
+                _ if target_is_room => room = target,
+                _ => {}
+            }
             s.push('\n');
             s.push_str(&format!(
                 "  {}stage S{} {{\n",
@@ -672,7 +686,9 @@ impl<'a> OfflineInstantiator<'a> {
                 let (exp, hand) = if action == Action::Follow {
                     (format!("region == {name}"), format!("region == {name} and progress >= 0.8"))
                 } else {
-                    (format!("seen(door) or region == {name}"), format!("region == {name}"))
+                    // Any door in view is no evidence of this room: the room
+                    // itself must be seen (through its door) or entered.
+                    (format!("seen({name}) or region == {name}"), format!("region == {name}"))
                 };
                 (Some(exp), hand, None, "route_nav")
             }
@@ -700,15 +716,67 @@ impl<'a> OfflineInstantiator<'a> {
                 None,
                 "endpoint_approach, route_nav",
             ),
+            // A look-alike seen with low confidence must not count as arriving.
             (_, Some(_)) => (
                 Some(format!("seen({name})")),
-                format!("near({name}, 1.5m)"),
+                format!("near({name}, 1.5m) and confidence({name}) >= 0.6"),
                 Some(format!("near({name}, 1.0m) and confidence({name}) >= 0.7")),
                 "route_nav, local_search",
             ),
             (_, None) => (None, "executor.status == succeeded".into(), None, "route_nav"),
         }
     }
+}
+
+/// Phrases that say how to manage the route rather than where to go ("treat
+/// the doors as an intermediate point, not the endpoint", "repair only the
+/// next turn if needed"): (first words, last words) of each.
+const DIRECTIVES: [(&str, &str); 7] = [
+    ("follow the completed prefix", "missed"),
+    ("repair only the", "if needed"),
+    ("treat the", "not the endpoint"),
+    ("complete the route as ordered stages", "stages"),
+    ("use local motion appropriate", "context"),
+    ("and keep going", "going"),
+    ("keep going", "going"),
+];
+
+/// The instruction with route-management directives blanked out, byte for
+/// byte, so every span still indexes the original text. The directives carry
+/// no route of their own; the stages they speak of are in the rest.
+fn blank_directives(instruction: &str) -> String {
+    let lower = instruction.to_ascii_lowercase();
+    let mut out = instruction.as_bytes().to_vec();
+    for (first, last) in DIRECTIVES {
+        let mut from = 0;
+        while let Some(a) = lower[from..].find(first).map(|k| k + from) {
+            // The directive ends at its last words, within the sentence.
+            let sentence_end = lower[a..]
+                .find(['.', ';', ':'])
+                .map(|k| k + a)
+                .unwrap_or(lower.len());
+            let b = match lower[a..sentence_end.max(a)].rfind(last) {
+                Some(k) => a + k + last.len(),
+                None => {
+                    from = a + first.len();
+                    continue;
+                }
+            };
+            // Only a whole clause is a directive: "keep going straight" is a route.
+            let ends_clause = lower[b..]
+                .trim_start()
+                .chars()
+                .next()
+                .is_none_or(|c| matches!(c, '.' | ',' | ';' | ':' | '!'));
+            if ends_clause {
+                for byte in &mut out[a..b] {
+                    *byte = b' ';
+                }
+            }
+            from = b;
+        }
+    }
+    String::from_utf8(out).unwrap_or_else(|_| instruction.to_string())
 }
 
 fn relation_before(before: &[&str]) -> Relation {

@@ -59,7 +59,12 @@ impl Ablation {
                 _ => None,
             };
             if let Some(u) = new {
-                row.explain = format!("[{} ablation: was {}] {}", self.name(), row.update.render(), row.explain);
+                row.explain = format!(
+                    "[{} ablation: was {}] {}",
+                    self.name(),
+                    row.update.render(),
+                    row.explain
+                );
                 row.update = u;
                 changed += 1;
             }

@@ -104,6 +104,9 @@ pub struct MonitorConfig {
     pub fitness_warmup: u32,
     /// Failures at the active stage that make a contradiction.
     pub contradiction_failures: u32,
+    /// An executor that reports running without progress this long has failed
+    /// in all but name (a stuck planner never says so itself).
+    pub stall_failure_steps: u32,
     /// Suffix repairs at one stage after which the prefix is suspect.
     pub max_suffix_repairs: usize,
     /// A door or room seen this close becomes a key spatial node.
@@ -123,6 +126,7 @@ impl Default for MonitorConfig {
             stall_scale: 30.0,
             fitness_warmup: 10,
             contradiction_failures: 2,
+            stall_failure_steps: 60,
             max_suffix_repairs: 2,
             key_node_radius: 1.5,
             memory: MemoryConfig::default(),
@@ -488,6 +492,17 @@ impl Monitor {
             self.stalled = 0;
         } else {
             self.stalled += 1;
+            if self.stalled % self.cfg.stall_failure_steps == 0
+                && report.status == ExecStatus::Running
+            {
+                if let Some(stage) = self.plan.active {
+                    self.memory.failure(FailurePoint {
+                        stage,
+                        step,
+                        reason: format!("executor stalled {} steps without progress", self.stalled),
+                    });
+                }
+            }
         }
         if report.recovering {
             self.memory.recovery(step, "executor recovering".into());
