@@ -93,6 +93,11 @@ rows:
     update: refine
     explain: "{executor} ended but the handoff of {active} is not grounded; sharpen the requirement ({target})"
 
+  - id: unsupported_handoff_transfer
+    when: { executor_stopped: true, handoff_met: false, alternative_carrier: true, already_transferred: false }
+    update: transfer
+    explain: "{executor} ended short of the handoff of {active}; hand the stage to {target}, which can finish it"
+
   - id: unsupported_handoff_block
     when: { executor_stopped: true, handoff_met: false }
     update: continue

@@ -183,11 +183,15 @@ pub fn cmd_merge(dirs: &[PathBuf], out_dir: &Path) -> CmdResult {
 
 pub struct RunArgs {
     pub split: String,
-    pub episode: String,
+    pub episode: Option<String>,
+    pub demo: bool,
     pub agent: String,
     pub trace: Option<PathBuf>,
     pub rules: Option<PathBuf>,
     pub json: bool,
+    pub board: bool,
+    pub delay_ms: u64,
+    pub seed: u64,
 }
 
 /// Finds one episode by id (`native-0003`) or index (`3`) in a shipped split.
@@ -225,42 +229,102 @@ pub fn find_episode(
 
 pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
     let agent = Agent::parse(&a.agent).map_err(|e| fail("usage", e))?;
-    let e = find_episode(project, &a.split, &a.episode)?;
     let classes = ClassTable::embedded();
     let engines = Engines::load(project, a.rules.as_deref(), &[agent])?;
     let engine = engines.get(agent);
-    let spec = EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?;
-    let trace = match &a.trace {
-        Some(p) if agent.aligned() => {
-            let meta = serde_json::json!({
-                "split": a.split, "set": "shipped", "episode": e.id, "agent": agent.name(),
-                "house": { "seed": e.house.seed, "rooms": e.house.rooms, "digest": e.digest },
-                "start": e.start, "goal": e.goal,
-            });
-            let header =
-                trace_header(engine, &e.instruction, meta).map_err(|m| fail("trace", m))?;
-            let w = contextflow::runtime::trace::create_file(p, &header)
-                .map_err(|err| fail("io", format!("cannot write `{}`: {err}", p.display())))?;
-            let boxed: Box<dyn std::io::Write + Send> = Box::new(w.into_inner());
-            Some(contextflow::runtime::trace::TraceWriter::resume(boxed))
-        }
-        Some(_) => {
+    let (id, label, spec, meta) = if a.demo {
+        let root = project
+            .root
+            .clone()
+            .ok_or_else(|| fail("usage", "--demo needs the project's sim/scenes/sink_demo.yaml (run inside the project or pass --root)"))?;
+        let spec = contextflow_harness::sink_demo_spec(&root, &classes, a.seed)
+            .map_err(|m| fail("scene", m))?;
+        let meta = serde_json::json!({
+            "episode": "sink-demo", "agent": agent.name(), "scene": "sim/scenes/sink_demo.yaml", "seed": a.seed,
+            "start": [spec.start.x, spec.start.y, spec.start.heading.to_degrees()], "goal": [spec.goal.x, spec.goal.y],
+        });
+        ("sink-demo".to_string(), "demo".to_string(), spec, meta)
+    } else {
+        let Some(want) = a.episode.as_deref() else {
             return Err(fail(
                 "usage",
-                format!(
-                    "{} has no alignment layer and writes no decision trace",
-                    agent.name()
-                ),
-            ))
-        }
+                "give --episode ID (or --demo for the sink demonstration)",
+            ));
+        };
+        let e = find_episode(project, &a.split, want)?;
+        let spec = EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?;
+        let meta = serde_json::json!({
+            "split": a.split, "set": "shipped", "episode": e.id, "agent": agent.name(),
+            "house": { "seed": e.house.seed, "rooms": e.house.rooms, "digest": e.digest },
+            "start": e.start, "goal": e.goal,
+        });
+        (
+            e.id.clone(),
+            e.diagnostic.clone().unwrap_or_else(|| a.split.clone()),
+            spec,
+            meta,
+        )
+    };
+    if (a.trace.is_some() || a.board) && !agent.aligned() {
+        return Err(fail(
+            "usage",
+            format!(
+                "{} has no alignment layer: it writes no decision trace and has no board",
+                agent.name()
+            ),
+        ));
+    }
+    let header = trace_header(engine, &spec.instruction, meta).map_err(|m| fail("trace", m))?;
+    let file: Option<Box<dyn std::io::Write + Send>> = match &a.trace {
+        Some(p) => Some(Box::new(
+            contextflow::runtime::trace::create_file(p, &header)
+                .map_err(|err| fail("io", format!("cannot write `{}`: {err}", p.display())))?
+                .into_inner(),
+        )),
         None => None,
     };
-    let o = run_episode(engine, &classes, &spec, agent, trace).map_err(|m| fail("episode", m))?;
+    let (tx, rx) = std::sync::mpsc::sync_channel::<String>(1);
+    let sink: Option<Box<dyn std::io::Write + Send>> = match (file, a.board) {
+        (Some(f), true) => Some(Box::new(crate::board::Tee(
+            f,
+            crate::board::LiveSink::new(tx.clone()),
+        ))),
+        (Some(f), false) => Some(f),
+        (None, true) => Some(Box::new(crate::board::LiveSink::new(tx.clone()))),
+        (None, false) => None,
+    };
+    if a.board {
+        // The file already has its header; the live board gets it as a first line.
+        let _ = tx.send(serde_json::to_string(&header).unwrap_or_default());
+    }
+    drop(tx);
+    let delay = std::time::Duration::from_millis(a.delay_ms);
+    let outcome = std::thread::scope(|scope| {
+        let board = a
+            .board
+            .then(|| scope.spawn(|| crate::board::live(engine, rx, delay)));
+        let o = run_episode(
+            engine,
+            &classes,
+            &spec,
+            agent,
+            sink.map(contextflow::runtime::trace::TraceWriter::resume),
+        );
+        let shown = board.map(|h| {
+            h.join()
+                .unwrap_or_else(|_| Err("the live board crashed".into()))
+        });
+        (o, shown)
+    });
+    let o = outcome.0.map_err(|m| fail("episode", m))?;
+    if let Some(Err(m)) = outcome.1 {
+        return Err(fail("board", m));
+    }
     if a.json {
         out(&format!(
             "{}\n",
             serde_json::to_string_pretty(&serde_json::json!({
-                "episode": e.id, "agent": agent.name(), "instruction": e.instruction,
+                "episode": id, "agent": agent.name(), "instruction": spec.instruction,
                 "metrics": o.metrics, "updates": o.updates,
             }))
             .unwrap_or_default()
@@ -268,10 +332,8 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
     } else {
         let m = &o.metrics;
         out(&format!(
-            "{} ({}): {}\n{}: {:?}, NE {:.2} m, SPL {:.2}, {} steps, path {:.1} m of reference {:.1} m\nupdates: {}\n",
-            e.id,
-            e.diagnostic.as_deref().unwrap_or(&a.split),
-            e.instruction,
+            "{id} ({label}): {}\n{}: {:?}, NE {:.2} m, SPL {:.2}, {} steps, path {:.1} m of reference {:.1} m\nupdates: {}\n",
+            spec.instruction,
             agent.name(),
             m.outcome,
             m.ne,
@@ -287,6 +349,104 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         ));
         if let Some(p) = &a.trace {
             out(&format!("trace: {}\n", p.display()));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn load_trace(path: &Path) -> Result<contextflow::runtime::trace::Trace, Vec<Diagnostic>> {
+    let src = contextflow::diag::SourceFile::read(path).map_err(|d| vec![d])?;
+    contextflow::runtime::trace::read(&src).map_err(|d| vec![d])
+}
+
+pub fn cmd_board(project: &Project, trace: &Path, plain: bool, step: Option<u32>) -> CmdResult {
+    use std::io::IsTerminal;
+    let t = load_trace(trace)?;
+    let engine = project.engine(None)?;
+    let view = contextflow::runtime::view::board(&engine, &t, &trace.display().to_string())?;
+    let index = step.map(|s| {
+        view.steps
+            .iter()
+            .position(|v| v.step >= s)
+            .unwrap_or(view.steps.len().saturating_sub(1))
+    });
+    if plain || !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
+        out(&crate::board::plain(&view, index));
+    } else {
+        crate::board::interactive(&view, index.unwrap_or(0))
+            .map_err(|e| fail("io", format!("terminal: {e}")))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn cmd_report(
+    project: &Project,
+    trace: Option<PathBuf>,
+    bench_dir: Option<PathBuf>,
+    output: &Path,
+) -> CmdResult {
+    let write = |p: &Path, text: &str| {
+        if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(d)
+                .map_err(|e| fail("io", format!("cannot create `{}`: {e}", d.display())))?;
+        }
+        std::fs::write(p, text)
+            .map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))
+    };
+    let engine = project.engine(None)?;
+    let page_for = |trace: &Path| -> Result<String, Vec<Diagnostic>> {
+        let t = load_trace(trace)?;
+        let view = contextflow::runtime::view::board(&engine, &t, &trace.display().to_string())?;
+        let world = crate::report::world_of(&view.meta, project.root.as_deref())?;
+        let title = format!(
+            "{} · {}",
+            view.meta["episode"].as_str().unwrap_or("episode"),
+            view.meta["agent"].as_str().unwrap_or("contextflow")
+        );
+        Ok(crate::report::trace_page(&view, world.as_ref(), &title))
+    };
+    match (trace, bench_dir) {
+        (Some(t), None) => {
+            write(output, &page_for(&t)?)?;
+            eprintln!("wrote {}", output.display());
+        }
+        (None, Some(dir)) => {
+            let report = bench::merge(std::slice::from_ref(&dir)).map_err(|e| fail("report", e))?;
+            let stem = output
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("report");
+            let boards_dir = output.with_file_name(format!("{stem}-boards"));
+            let mut links = vec![];
+            for r in &report.episodes {
+                match &r.trace {
+                    Some(rel) => {
+                        let name = format!(
+                            "{}-{}-{}-{}.html",
+                            r.split,
+                            r.set,
+                            r.episode,
+                            r.agent.name()
+                        );
+                        write(&boards_dir.join(&name), &page_for(&dir.join(rel))?)?;
+                        links.push(Some(format!("{stem}-boards/{name}")));
+                    }
+                    None => links.push(None),
+                }
+            }
+            write(output, &crate::report::bench_page(&report, &links))?;
+            eprintln!(
+                "wrote {} and {} boards in {}",
+                output.display(),
+                links.iter().flatten().count(),
+                boards_dir.display()
+            );
+        }
+        _ => {
+            return Err(fail(
+                "usage",
+                "give a TRACE, or --bench DIR (one of the two)",
+            ))
         }
     }
     Ok(ExitCode::SUCCESS)

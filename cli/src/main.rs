@@ -11,6 +11,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod bench;
+mod board;
+mod report;
 
 #[derive(Parser)]
 #[command(
@@ -155,13 +157,25 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
-    /// Run one episode of a shipped split for one agent.
+    /// Run one episode of a shipped split (or the sink demonstration) for one agent.
     Run {
         #[arg(long, default_value = "native")]
         split: String,
         /// Episode id (native-0003) or index (3).
         #[arg(long)]
-        episode: String,
+        episode: Option<String>,
+        /// The paper's sink demonstration in sim/scenes/sink_demo.yaml.
+        #[arg(long)]
+        demo: bool,
+        /// Show the alignment board live as the episode runs.
+        #[arg(long)]
+        board: bool,
+        /// With --board on a terminal: milliseconds per step.
+        #[arg(long, default_value_t = 40)]
+        delay: u64,
+        /// With --demo: the perception seed (the shipped demonstration is seed 1).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
         #[arg(long, default_value = "contextflow")]
         agent: String,
         /// Write the decision trace here.
@@ -171,6 +185,26 @@ enum Command {
         rules: Option<PathBuf>,
         #[arg(long)]
         json: bool,
+    },
+    /// Step through a recorded trace on the alignment board (keys: n next,
+    /// p previous, u next update, q quit); plain text when not on a terminal.
+    Board {
+        trace: PathBuf,
+        /// Print instead of the interactive board.
+        #[arg(long)]
+        plain: bool,
+        /// Open at (or print only) this step.
+        #[arg(long)]
+        step: Option<u32>,
+    },
+    /// Write a self-contained HTML report of a trace, or of a benchmark
+    /// output directory (--bench) with a board page per traced episode.
+    Report {
+        trace: Option<PathBuf>,
+        #[arg(long)]
+        bench: Option<PathBuf>,
+        #[arg(short, long)]
+        output: PathBuf,
     },
     /// Join the outputs of sharded bench runs into one set of tables.
     Merge {
@@ -243,6 +277,10 @@ fn main() -> ExitCode {
         Command::Run {
             split,
             episode,
+            demo,
+            board,
+            delay,
+            seed,
             agent,
             trace,
             rules,
@@ -252,12 +290,22 @@ fn main() -> ExitCode {
             bench::RunArgs {
                 split,
                 episode,
+                demo,
                 agent,
                 trace,
                 rules,
                 json,
+                board,
+                delay_ms: delay,
+                seed,
             },
         ),
+        Command::Board { trace, plain, step } => bench::cmd_board(&project, &trace, plain, step),
+        Command::Report {
+            trace,
+            bench: dir,
+            output,
+        } => bench::cmd_report(&project, trace, dir, &output),
         Command::Merge { dirs, out } => bench::cmd_merge(&dirs, &out),
         Command::Instantiate {
             instruction,

@@ -4,7 +4,8 @@
 use crate::world::World;
 use std::fmt::Write;
 
-const PX: f32 = 40.0;
+/// Pixels per metre; a point (x, y) lands at ((x - min x + 1) PX, (max y - y + 1) PX).
+pub const PX: f32 = 40.0;
 
 fn room_fill(kind: &str) -> &'static str {
     match kind {

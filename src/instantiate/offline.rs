@@ -721,7 +721,8 @@ impl<'a> OfflineInstantiator<'a> {
                 Some(format!("seen({name})")),
                 format!("near({name}, 1.5m) and confidence({name}) >= 0.6"),
                 Some(format!("near({name}, 1.0m) and confidence({name}) >= 0.7")),
-                "route_nav, local_search",
+                // Route navigation stops within 1.5 m; the approach gets there.
+                "route_nav, endpoint_approach",
             ),
             (_, None) => (None, "executor.status == succeeded".into(), None, "route_nav"),
         }

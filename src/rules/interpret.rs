@@ -19,7 +19,7 @@ pub enum IVal {
 }
 
 impl IVal {
-    fn truthy(&self) -> bool {
+    pub fn truthy(&self) -> bool {
         matches!(self, IVal::Bool(true))
     }
     fn num(&self) -> f64 {

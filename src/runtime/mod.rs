@@ -18,3 +18,4 @@ pub mod port;
 pub mod replay;
 pub mod session;
 pub mod trace;
+pub mod view;

@@ -1,0 +1,161 @@
+//! The benchmark commands end to end: the same bytes whatever the thread
+//! count, shards that merge into the unsharded run, and clear usage errors.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_contextflow"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("contextflow-bench-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn results_are_identical_whatever_the_thread_count_and_shards_merge_back() {
+    let agents = "contextflow,exec-driven,full-replan,no-promote";
+    let (one, two) = (tmp("j1"), tmp("j2"));
+    let common = [
+        "bench",
+        "--generate",
+        "6",
+        "--seed",
+        "5",
+        "--agents",
+        agents,
+        "-q",
+        "--traces",
+        "contextflow",
+    ];
+    let mut a = common.to_vec();
+    a.extend(["-j", "1", "--out", one.to_str().unwrap()]);
+    let (code, tables, err) = run(&a);
+    assert_eq!(code, 0, "{err}");
+    assert!(tables.contains("| contextflow |"), "{tables}");
+    let mut b = common.to_vec();
+    b.extend(["-j", "2", "--out", two.to_str().unwrap()]);
+    assert_eq!(run(&b).0, 0);
+    for f in ["tables.md", "bench.json", "episodes.jsonl"] {
+        assert_eq!(
+            read(&one.join(f)),
+            read(&two.join(f)),
+            "{f} differs between -j 1 and -j 2"
+        );
+    }
+    let trace = "traces/native/seed-5/native-0000/contextflow.jsonl";
+    assert_eq!(read(&one.join(trace)), read(&two.join(trace)));
+    // 12 episodes x 4 agents.
+    assert_eq!(read(&one.join("episodes.jsonl")).lines().count(), 48);
+    // Three shards cover the run exactly once; merged, they give the same tables.
+    let mut dirs = vec![];
+    for i in 0..3 {
+        let d = tmp(&format!("shard{i}"));
+        let shard = format!("{i}/3");
+        let mut s = common.to_vec();
+        s.extend(["--shard", &shard, "--out", d.to_str().unwrap()]);
+        let (code, _, err) = run(&s);
+        assert_eq!(code, 0, "{err}");
+        dirs.push(d);
+    }
+    let merged = tmp("merged");
+    let mut m = vec!["merge"];
+    m.extend(dirs.iter().map(|d| d.to_str().unwrap()));
+    m.extend(["--out", merged.to_str().unwrap()]);
+    let (code, _, err) = run(&m);
+    assert_eq!(code, 0, "{err}");
+    for f in ["tables.md", "episodes.jsonl"] {
+        assert_eq!(
+            read(&one.join(f)),
+            read(&merged.join(f)),
+            "merged {f} differs from the unsharded run"
+        );
+    }
+}
+
+#[test]
+fn the_shipped_splits_have_the_papers_sizes_and_types() {
+    let classes = contextflow_sim::scene::ClassTable::embedded();
+    let native = contextflow_sim::episodes::Split::load(&root().join("sim/splits/native.yaml"))
+        .expect("native");
+    let stress = contextflow_sim::episodes::Split::load(&root().join("sim/splits/stress.yaml"))
+        .expect("stress");
+    assert_eq!(native.episodes.len(), 30);
+    assert_eq!(stress.episodes.len(), 30);
+    let count = |t: &str| {
+        stress
+            .episodes
+            .iter()
+            .filter(|e| e.diagnostic.as_deref() == Some(t))
+            .count()
+    };
+    assert_eq!(
+        [
+            count("handoff"),
+            count("promotion"),
+            count("repair"),
+            count("executor_context")
+        ],
+        [8, 9, 7, 6]
+    );
+    // The files are what the generator draws today (digests match, same text).
+    assert_eq!(
+        contextflow_sim::episodes::draw(
+            contextflow_sim::episodes::SplitKind::Native,
+            30,
+            1,
+            &classes
+        )
+        .to_yaml(),
+        read(&root().join("sim/splits/native.yaml"))
+    );
+    for e in native.episodes.iter().chain(&stress.episodes) {
+        e.world(&classes)
+            .expect("house regenerates with its digest");
+    }
+    for e in &stress.episodes {
+        assert!(
+            e.original.is_some(),
+            "{}: a stress episode keeps the native instruction it rewrites",
+            e.id
+        );
+    }
+}
+
+#[test]
+fn usage_errors_say_what_was_expected() {
+    let (code, _, err) = run(&["bench", "--split", "nativ"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("expected native, stress or all"), "{err}");
+    let (code, _, err) = run(&["bench", "--agents", "contextflo"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown agent `contextflo`"), "{err}");
+    let (code, _, err) = run(&["bench", "--shard", "3/3"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("expected I/N"), "{err}");
+    let (code, _, err) = run(&["run", "--episode", "native-9999"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no episode `native-9999`"), "{err}");
+    let (code, _, err) = run(&["merge", "/nonexistent-dir"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("episodes.jsonl"), "{err}");
+}

@@ -1,0 +1,298 @@
+//! What a board shows at each recorded step, derived from a decision trace
+//! alone: the instruction with the active stage's span, the active contract
+//! with each part of its conditions marked as holding or missing on that
+//! step's evidence, memory, evidence, executor, factors, rows tried, the
+//! update with its explanation and the plan diff. The terminal board and the
+//! HTML report both render these; neither re-derives anything.
+
+use crate::contract::{Condition, StageStatus, Workflow};
+use crate::decide::Engine;
+use crate::diag::{Diagnostic, SourceFile};
+use crate::lang::ast::{Expr, ExprKind};
+use crate::rules::interpret::Interpreter;
+use crate::rules::{HitPolicy, RuleSet};
+use crate::runtime::trace::{Trace, TraceHeader, TraceRecord};
+use serde::Serialize;
+use serde_json::Value;
+use std::collections::HashMap;
+
+/// One conjunct of a condition and whether it held.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Part {
+    pub text: String,
+    pub holds: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContractView {
+    pub id: String,
+    pub goal: String,
+    pub action: Option<String>,
+    pub terminal: bool,
+    pub refined: bool,
+    pub carriers: Vec<String>,
+    pub expected: Vec<Part>,
+    pub handoff: Vec<Part>,
+    pub refine: Vec<Part>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepView {
+    pub step: u32,
+    pub packet_step: u32,
+    /// Byte span of the active stage in the instruction.
+    pub span: Option<(usize, usize)>,
+    /// Every stage: (id, status).
+    pub stages: Vec<(String, String)>,
+    pub contract: Option<ContractView>,
+    pub memory: Vec<String>,
+    pub evidence: Vec<(String, String)>,
+    pub executor: Option<String>,
+    pub executor_status: String,
+    pub factors: Vec<(String, String)>,
+    /// (row, matched, failed conditions)
+    pub rows: Vec<(String, bool, Vec<String>)>,
+    pub fired: Option<String>,
+    pub update: String,
+    pub update_text: String,
+    pub explanation: String,
+    pub retained: Vec<String>,
+    pub revised: Vec<String>,
+    pub activated: Option<String>,
+    pub reassigned: Option<(String, String, String)>,
+    pub changes: Vec<(String, String, String, String)>,
+    /// Whatever pose the caller annotated: x, y, heading (degrees).
+    pub pose: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoardView {
+    pub instruction: String,
+    pub rules: String,
+    pub meta: Value,
+    pub steps: Vec<StepView>,
+}
+
+fn conjuncts(e: &Expr) -> Vec<&Expr> {
+    match &e.kind {
+        ExprKind::And(parts) => parts.iter().collect(),
+        _ => vec![e],
+    }
+}
+
+fn short(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        Value::Number(n) => match n.as_f64() {
+            Some(x) if x.fract() != 0.0 => format!("{x:.2}"),
+            _ => n.to_string(),
+        },
+        Value::Null => "–".into(),
+        other => other.to_string(),
+    }
+}
+
+/// Builds step views record by record (a live board feeds it as the trace is written).
+pub struct BoardBuilder<'e> {
+    engine: &'e Engine,
+    name: String,
+    workflow: Workflow,
+    no_rules: RuleSet,
+}
+
+impl<'e> BoardBuilder<'e> {
+    /// Fails only on a header whose workflow does not check against the
+    /// engine's schema and ontology.
+    pub fn new(
+        engine: &'e Engine,
+        header: &TraceHeader,
+        name: &str,
+    ) -> Result<Self, Vec<Diagnostic>> {
+        Ok(BoardBuilder {
+            engine,
+            name: name.to_string(),
+            workflow: parse_workflow(engine, &header.workflow, name, "header workflow")?,
+            no_rules: RuleSet {
+                name: String::new(),
+                sources: vec![],
+                hit_policy: HitPolicy::First,
+                factors: vec![],
+                rows: vec![],
+            },
+        })
+    }
+
+    pub fn push(&mut self, r: &TraceRecord) -> Result<StepView, Vec<Diagnostic>> {
+        let engine = self.engine;
+        let wf = &mut self.workflow;
+        let interp = Interpreter::new(&self.no_rules, &engine.schema, &engine.ontology);
+        let ctx = HashMap::new();
+        let parts = |c: &Condition, packet: &Value| -> Vec<Part> {
+            conjuncts(&c.expr)
+                .into_iter()
+                .map(|e| Part {
+                    text: e.render(),
+                    holds: interp.eval(e, packet, &ctx).truthy(),
+                })
+                .collect()
+        };
+        for st in &r.state {
+            if let Some(s) = wf.stages.iter_mut().find(|s| s.id == st.id) {
+                s.status = StageStatus::parse(&st.status).unwrap_or(StageStatus::Pending);
+                s.refined = st.refined;
+            }
+        }
+        let active = r
+            .active
+            .as_ref()
+            .and_then(|a| wf.stages.iter().find(|s| &s.id == a));
+        let contract = active.map(|s| ContractView {
+            id: s.id.clone(),
+            goal: s.goal.clone(),
+            action: s.action.clone(),
+            terminal: s.terminal,
+            refined: s.refined,
+            carriers: s
+                .carriers
+                .iter()
+                .map(|&c| engine.executor_name(c).to_string())
+                .collect(),
+            expected: s
+                .expected
+                .as_ref()
+                .map(|c| parts(c, &r.packet))
+                .unwrap_or_default(),
+            handoff: parts(&s.handoff, &r.packet),
+            refine: s
+                .refine
+                .as_ref()
+                .map(|c| parts(c, &r.packet))
+                .unwrap_or_default(),
+        });
+        let span = active.and_then(|s| s.span);
+        let obj = |v: &Value| -> Vec<(String, String)> {
+            v.as_object()
+                .map(|m| m.iter().map(|(k, v)| (k.clone(), short(v))).collect())
+                .unwrap_or_default()
+        };
+        let mut evidence = vec![];
+        if let Some(m) = r.packet.as_object() {
+            for (k, v) in m {
+                match v {
+                    Value::Object(inner) => {
+                        for (k2, v2) in inner {
+                            evidence.push((format!("{k}.{k2}"), short(v2)));
+                        }
+                    }
+                    Value::Array(items) => evidence.push((
+                        k.clone(),
+                        items.iter().map(short).collect::<Vec<_>>().join("; "),
+                    )),
+                    v => evidence.push((k.clone(), short(v))),
+                }
+            }
+        }
+        let diff = &r.plan_diff;
+        let strings = |v: &Value| -> Vec<String> {
+            v.as_array()
+                .map(|a| a.iter().map(short).collect())
+                .unwrap_or_default()
+        };
+        let reassigned = diff["reassigned"]
+            .as_array()
+            .and_then(|a| match a.as_slice() {
+                [s, f, t] => Some((short(s), short(f), short(t))),
+                _ => None,
+            });
+        let changes = diff["changes"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|c| {
+                        (
+                            short(&c["stage"]),
+                            short(&c["field"]),
+                            short(&c["before"]),
+                            short(&c["after"]),
+                        )
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        let pose = r.annotation["pose"]
+            .as_array()
+            .and_then(|a| match a.as_slice() {
+                [x, y, h] => Some([x.as_f64()?, y.as_f64()?, h.as_f64()?]),
+                _ => None,
+            });
+        let view = StepView {
+            step: r.step,
+            packet_step: r.packet_step,
+            span,
+            stages: r
+                .state
+                .iter()
+                .map(|s| (s.id.clone(), s.status.clone()))
+                .collect(),
+            contract,
+            memory: r.memory.iter().map(short).collect(),
+            evidence,
+            executor: r.executor.clone(),
+            executor_status: short(&r.packet["executor"]["status"]),
+            factors: obj(&r.factors),
+            rows: r
+                .rows_tried
+                .iter()
+                .map(|t| (t.row.clone(), t.matched, t.failed.clone()))
+                .collect(),
+            fired: r.fired.clone(),
+            update: short(&r.update["kind"]),
+            update_text: r.update_text.clone(),
+            explanation: r.explanation.clone(),
+            retained: strings(&diff["retained_prefix"]),
+            revised: strings(&diff["revised_suffix"]),
+            activated: diff["activated"].as_str().map(str::to_string),
+            reassigned,
+            changes,
+            pose,
+        };
+        if let Some(after) = &r.workflow_after {
+            *wf = parse_workflow(
+                engine,
+                after,
+                &self.name,
+                &format!("workflow after step {}", r.step),
+            )?;
+        }
+        Ok(view)
+    }
+}
+
+fn parse_workflow(
+    engine: &Engine,
+    dsl: &str,
+    name: &str,
+    what: &str,
+) -> Result<Workflow, Vec<Diagnostic>> {
+    Workflow::from_source(
+        &SourceFile::new(format!("{name} ({what})"), dsl),
+        &engine.schema,
+        &engine.ontology,
+    )
+}
+
+/// Every step's view of a whole trace.
+pub fn board(engine: &Engine, trace: &Trace, name: &str) -> Result<BoardView, Vec<Diagnostic>> {
+    let mut b = BoardBuilder::new(engine, &trace.header, name)?;
+    let steps = trace
+        .records
+        .iter()
+        .map(|r| b.push(r))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(BoardView {
+        instruction: trace.header.instruction.clone().unwrap_or_default(),
+        rules: trace.header.rules.clone(),
+        meta: trace.header.meta.clone(),
+        steps,
+    })
+}
