@@ -321,6 +321,16 @@ fn monitor_fitness_falls_when_the_executor_stalls_and_contradictions_follow_fail
     }
     assert!(f[9] > 0.8, "progressing executor is fit: {}", f[9]);
     assert!(f[69] < 0.2, "stalled executor is unfit: {}", f[69]);
+    // Sixty steps running without progress count as one failure (a stuck
+    // executor never reports failing); it alone is no contradiction.
+    let stalled = m.ingest(StepEvents {
+        step: 70,
+        executor: Some((Some(1), report(ExecStatus::Running, 0.45), 70)),
+        ..StepEvents::default()
+    });
+    let json = contextflow::evidence::to_json(&stalled.evidence, &engine.schema, &engine.ontology);
+    assert_eq!(json["memory"]["stage_failures"], 1);
+    assert_eq!(json["contradiction"], false);
     // Two failures at the active stage make a contradiction.
     let mut last = None;
     for (i, st) in [ExecStatus::Failed, ExecStatus::Running, ExecStatus::Failed]
@@ -328,7 +338,7 @@ fn monitor_fitness_falls_when_the_executor_stalls_and_contradictions_follow_fail
         .enumerate()
     {
         last = Some(m.ingest(StepEvents {
-            step: 70 + i as u32,
+            step: 71 + i as u32,
             executor: Some((Some(1), report(st, 0.5), 1)),
             ..StepEvents::default()
         }));
@@ -339,7 +349,7 @@ fn monitor_fitness_falls_when_the_executor_stalls_and_contradictions_follow_fail
         &engine.ontology,
     );
     assert_eq!(json["contradiction"], true);
-    assert_eq!(json["memory"]["stage_failures"], 2);
+    assert_eq!(json["memory"]["stage_failures"], 3);
 }
 
 #[test]

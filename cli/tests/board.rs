@@ -269,6 +269,10 @@ fn html_report_in_headless_chromium_follows_the_slider() {
         &format!("/session/{sid}/url"),
         json!({"url": format!("file://{}", html.display())}),
     );
+    // Reported, not asserted: timings belong to benchmarks on a shared machine.
+    let load = d.post(&format!("/session/{sid}/execute/sync"), json!({"script":
+        "const t = performance.getEntriesByType('navigation')[0]; return t ? t.loadEventEnd : -1;", "args": []}));
+    eprintln!("page load in Chromium: {load} ms ({size} bytes)");
     let steps = view["steps"].as_array().unwrap();
     let panels = |d: &Driver| -> Value {
         d.post(&format!("/session/{sid}/execute/sync"), json!({"script": "return {
