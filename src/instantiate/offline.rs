@@ -619,6 +619,15 @@ impl<'a> OfflineInstantiator<'a> {
                 .or_else(|| rel(Relation::Into))
                 .or_else(|| c.landmarks.first()),
             Action::Pass => rel(Relation::Past).or_else(|| c.landmarks.first()),
+            // "follow the hallway past the banister", "cross the dining room
+            // past the table": the space is the stage; the landmark is passed.
+            Action::Follow | Action::Cross => c
+                .landmarks
+                .iter()
+                .find(|l| kind(l) == Some(LabelKind::Room))
+                .or_else(|| rel(Relation::Past))
+                .or_else(|| rel(Relation::Along))
+                .or_else(|| c.landmarks.last()),
             Action::Stop | Action::Wait => [
                 Relation::NextTo,
                 Relation::InFrontOf,
@@ -683,13 +692,12 @@ impl<'a> OfflineInstantiator<'a> {
             ),
             (Action::Exit, _) => (Some("seen(door) or region_changed".into()), "region_changed".into(), None, "route_nav"),
             (Action::Enter | Action::Turn | Action::GoTo | Action::Follow | Action::Cross, Some(_)) if is_room => {
-                let (exp, hand) = if action == Action::Follow {
-                    (format!("region == {name}"), format!("region == {name} and progress >= 0.8"))
-                } else {
-                    // Any door in view is no evidence of this room: the room
-                    // itself must be seen (through its door) or entered.
-                    (format!("seen({name}) or region == {name}"), format!("region == {name}"))
-                };
+                // Any door in view is no evidence of this room: the room itself
+                // must be seen (through its door) or entered. Following a
+                // hallway is entering it too: the executor cannot report how
+                // much of a space is "followed", and the next stage's evidence
+                // takes over from there.
+                let (exp, hand) = (format!("seen({name}) or region == {name}"), format!("region == {name}"));
                 (Some(exp), hand, None, "route_nav")
             }
             (Action::Enter | Action::Cross, Some(_)) if is_door => (

@@ -84,6 +84,10 @@ pub fn lemma(w: &str) -> String {
         return l.to_string();
     }
     for suf in ["ing", "ed", "es", "s"] {
+        // "pass", "cross", "across": a double s is the word, not a plural.
+        if suf == "s" && w.ends_with("ss") {
+            continue;
+        }
         if let Some(stem) = w.strip_suffix(suf) {
             if stem.len() >= 3 {
                 return stem.to_string();
