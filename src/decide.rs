@@ -273,10 +273,31 @@ impl Engine {
                 }
             }
             UpdateSpec::Repair { scope } => match scope {
-                RepairScope::Suffix => Update::Repair {
-                    from: k,
-                    scope: *scope,
-                },
+                // The unsupported suffix starts at the active stage, or one
+                // earlier when the active stage expects to be in the room the
+                // stage before it entered and the agent is not there (the
+                // search failing in the hallway after "enter the kitchen": the
+                // kitchen is part of what failed). A passed landmark behind the
+                // agent is no such contradiction.
+                RepairScope::Suffix => {
+                    let in_room =
+                        |c: &crate::contract::Condition| c.mentions.iter().any(|m| m == "region");
+                    let before = k.checked_sub(1).map(|j| &wf.stages[j]);
+                    let room_lost = st
+                        .expected
+                        .as_ref()
+                        .is_some_and(|e| in_room(e) && !e.ir.eval_bool(ev, cx));
+                    let back = room_lost
+                        && before.is_some_and(|p| {
+                            p.status.is_complete()
+                                && in_room(&p.handoff)
+                                && !p.handoff.ir.eval_bool(ev, cx)
+                        });
+                    Update::Repair {
+                        from: if back { k - 1 } else { k },
+                        scope: *scope,
+                    }
+                }
                 RepairScope::Global => Update::Repair {
                     from: 0,
                     scope: *scope,
