@@ -606,3 +606,78 @@ fn monitor_counts_transfers_within_a_stage_only() {
     });
     assert_eq!(transfers(&p), 0);
 }
+
+/// A stop stage that expects the kitchen, failing in the hallway: the stage
+/// that entered the kitchen is part of the unsupported suffix; failing inside
+/// the kitchen, only the stop stage is.
+#[test]
+fn suffix_repair_reaches_back_to_the_room_the_failing_stage_expects() {
+    let engine = engine();
+    let wf = Workflow::from_source(
+        &SourceFile::new(
+            "room.cf",
+            r#"workflow room {
+  stage S1 {
+    goal "exit the bedroom"
+    action exit
+    target bedroom
+    handoff region != bedroom;
+    carriers route_nav
+    status done
+  }
+  stage S2 {
+    goal "go into the kitchen"
+    action enter
+    target kitchen
+    expected seen(kitchen) or region == kitchen;
+    handoff region == kitchen;
+    carriers route_nav
+    status done
+  }
+  terminal stage S3 {
+    goal "stop at the sink"
+    action stop
+    target sink
+    expected (seen(sink)) and region == kitchen;
+    handoff near(sink, 1.0m) and confidence(sink) >= 0.6;
+    carriers endpoint_approach, local_search
+    status active
+  }
+}
+"#,
+        ),
+        &engine.schema,
+        &engine.ontology,
+    )
+    .expect("workflow checks");
+    let packet = |region: &str| {
+        let text = format!(
+            r#"{{"observation": "", "anchors": {{}}, "progress": 0.1, "stalled_steps": 70, "recovery": "none",
+ "discoveries": [], "uncertainty": 0.0, "contradiction": true, "contradicted": ["sink"], "fitness": 0.1,
+ "executor": {{"kind": "local_search", "status": "failed", "confidence": 0.2, "steps": 80}},
+ "region": "{region}", "memory": {{"remembered": [], "prefix_valid": true, "stage_failures": 2, "stage_steps": 80}}}}"#
+        );
+        contextflow::evidence::from_source(
+            &SourceFile::new("p.json", text),
+            &engine.schema,
+            &engine.ontology,
+        )
+        .expect("packet checks")
+    };
+    let in_hall = engine.decide(&wf, &packet("hallway"));
+    assert_eq!(
+        in_hall.update,
+        Update::Repair {
+            from: 1,
+            scope: RepairScope::Suffix
+        }
+    );
+    let in_kitchen = engine.decide(&wf, &packet("kitchen"));
+    assert_eq!(
+        in_kitchen.update,
+        Update::Repair {
+            from: 2,
+            scope: RepairScope::Suffix
+        }
+    );
+}
