@@ -164,9 +164,10 @@ impl Engine {
         let exec = self.current_executor(ev);
         let mut down_expected = false;
         let mut down_handoff = false;
-        for later in wf.stages[k + 1..]
-            .iter()
-            .filter(|s| s.status == StageStatus::Pending)
+        for (_, later) in
+            wf.stages.iter().enumerate().skip(k + 1).filter(|(j, s)| {
+                s.status == StageStatus::Pending && !behind_an_exit(wf, *j, ev, &cx)
+            })
         {
             down_expected |= later
                 .expected
@@ -254,6 +255,7 @@ impl Engine {
             UpdateSpec::Promote { target } => {
                 let supported: Vec<usize> = (k + 1..wf.stages.len())
                     .filter(|&j| wf.stages[j].status == StageStatus::Pending)
+                    .filter(|&j| !behind_an_exit(wf, j, ev, cx))
                     .filter(|&j| match &wf.stages[j].expected {
                         Some(e) => e.ir.eval_bool(ev, cx),
                         None => wf.stages[j].handoff.ir.eval_bool(ev, cx),
@@ -499,4 +501,21 @@ impl Engine {
             Update::Complete { stage } => json!({"kind": "complete", "stage": sid(*stage)}),
         }
     }
+}
+
+/// Whether stage `j` lies beyond an exit that has not happened — one still
+/// ahead, or skipped by a promotion, whose handoff fails on this evidence (the
+/// agent is still in the room) — out of a room of the same kind that the route
+/// later enters again: "exit the bedroom … into the bedroom and stop at the
+/// mirror". Being in a bedroom then says nothing for stage `j` (it is the one
+/// to leave), so its evidence must not promote the frontier past the exit.
+pub fn behind_an_exit(wf: &Workflow, j: usize, ev: &Evidence, cx: &Context) -> bool {
+    (0..j).any(|i| {
+        let exit = &wf.stages[i];
+        exit.action.as_deref() == Some("exit")
+            && exit.status != StageStatus::Done
+            && exit.target.is_some()
+            && wf.stages[i + 1..=j].iter().any(|s| s.target == exit.target)
+            && !exit.handoff.ir.eval_bool(ev, cx)
+    })
 }

@@ -681,3 +681,97 @@ fn suffix_repair_reaches_back_to_the_room_the_failing_stage_expects() {
         }
     );
 }
+
+/// "Exit the bedroom … into the bedroom and stop at the bed": the bed of the
+/// room still to be left must not promote the frontier past the exit; once
+/// out, the other bedroom's bed may.
+#[test]
+fn evidence_in_the_room_to_leave_does_not_promote_past_the_exit() {
+    let engine = engine();
+    let wf = Workflow::from_source(
+        &SourceFile::new(
+            "twin.cf",
+            r#"workflow twin {
+  stage S1 {
+    goal "exit the bedroom"
+    action exit
+    target bedroom
+    handoff region != bedroom;
+    carriers route_nav
+    status active
+  }
+  stage S2 {
+    goal "go into the bedroom"
+    action enter
+    target bedroom
+    expected seen(bedroom) or region == bedroom;
+    handoff region == bedroom;
+    carriers route_nav
+  }
+  terminal stage S3 {
+    goal "stop at the bed"
+    action stop
+    target bed
+    expected (seen(bed)) and region == bedroom;
+    handoff near(bed, 1.0m) and confidence(bed) >= 0.6;
+    carriers endpoint_approach, local_search
+  }
+}
+"#,
+        ),
+        &engine.schema,
+        &engine.ontology,
+    )
+    .expect("workflow checks");
+    let packet = r#"{"observation": "", "anchors": {"bed": {"visible": true, "distance": 2.0, "bearing": 10, "confidence": 0.9}},
+ "progress": 0.2, "stalled_steps": 0, "recovery": "none", "discoveries": [], "uncertainty": 0.0,
+ "contradiction": false, "contradicted": [], "fitness": 0.8,
+ "executor": {"kind": "route_nav", "status": "running", "confidence": 0.6, "steps": 12},
+ "region": "bedroom", "memory": {"remembered": ["bed"], "prefix_valid": true, "stage_failures": 0, "stage_steps": 12}}"#;
+    let ev = contextflow::evidence::from_source(
+        &SourceFile::new("p.json", packet),
+        &engine.schema,
+        &engine.ontology,
+    )
+    .expect("packet checks");
+    let d = engine.decide(&wf, &ev);
+    assert_eq!(
+        d.update,
+        Update::Continue,
+        "{:?}",
+        engine.table.rows[d.row.unwrap()].id
+    );
+    // Leaving a closet for a bedroom, the bedroom seen through the door does
+    // promote: the guard is about twins only.
+    let closet = Workflow::from_source(
+        &SourceFile::new(
+            "closet.cf",
+            &std::fs::read_to_string(root().join("tests/fixtures/runtime/twin_closet.cf")).unwrap(),
+        ),
+        &engine.schema,
+        &engine.ontology,
+    )
+    .expect("workflow checks");
+    let seen_room = packet
+        .replace(r#""bed": {"#, r#""bedroom": {"#)
+        .replace(r#""region": "bedroom""#, r#""region": "closet""#);
+    let ev = contextflow::evidence::from_source(
+        &SourceFile::new("p.json", seen_room.clone()),
+        &engine.schema,
+        &engine.ontology,
+    )
+    .expect("packet checks");
+    assert_eq!(
+        engine.decide(&closet, &ev).update,
+        Update::Promote { from: 0, to: 1 }
+    );
+    // The same sight from inside the bedroom to be left promotes nothing.
+    let inside = seen_room.replace(r#""region": "closet""#, r#""region": "bedroom""#);
+    let ev = contextflow::evidence::from_source(
+        &SourceFile::new("p.json", inside),
+        &engine.schema,
+        &engine.ontology,
+    )
+    .expect("packet checks");
+    assert_eq!(engine.decide(&wf, &ev).update, Update::Continue);
+}

@@ -102,12 +102,12 @@ const STOP_VERBS: [&str; 9] = [
 ];
 
 /// Motion verbs (lemmas) that start a clause.
-const VERBS: [&str; 44] = [
+const VERBS: [&str; 45] = [
     "walk", "go", "turn", "stop", "exit", "wait", "enter", "take", "continue", "leave", "make",
     "head", "pass", "move", "keep", "follow", "stand", "step", "cross", "proceed", "veer", "start",
     "look", "travel", "descend", "climb", "locate", "find", "face", "approach", "get", "bear",
     "come", "stay", "pause", "halt", "ascend", "search", "navigate", "hang", "curve", "circle",
-    "wander", "finish",
+    "wander", "finish", "slow",
 ];
 
 const SUBORDINATORS: [&str; 4] = ["once", "when", "after", "before"];
@@ -357,12 +357,20 @@ impl<'a> OfflineInstantiator<'a> {
                 "follow" => Action::Follow,
                 "cross" => Action::Cross,
                 "find" | "locate" | "search" | "look" => Action::Search,
-                "approach" => Action::Approach,
+                // "slow for the final approach to the towel"
+                "approach" | "slow" => Action::Approach,
                 "turn" | "veer" | "bear" | "make" | "hang" | "curve" => {
                     if landmarks.iter().any(|l| l.relation == Relation::Into)
                         && first_room.is_some()
                     {
                         Action::Enter
+                    } else if has("through")
+                        && landmarks
+                            .iter()
+                            .any(|l| self.onto.kind(l.label) == Some(LabelKind::Door))
+                    {
+                        // "turn through the doorway": the door is passed, not reached.
+                        Action::Cross
                     } else {
                         Action::Turn
                     }
@@ -506,7 +514,8 @@ impl<'a> OfflineInstantiator<'a> {
             let ends_open = !matches!(last.action, Action::Stop | Action::Wait) && !last.stop_cue;
             if let (true, Some(t)) = (ends_open, self.main_landmark(last, last.action)) {
                 if let Some(l) = last.landmarks.iter().find(|l| l.label == t) {
-                    let ws = super::text::words(instruction);
+                    // Word indices count the words left after blanking directives.
+                    let ws = super::text::words(&blank_directives(instruction));
                     let mut k = l.word;
                     while k > last.words.0 && {
                         let w = ws[k - 1].text.as_str();
@@ -556,7 +565,8 @@ impl<'a> OfflineInstantiator<'a> {
                 self.conditions(action, target, terminal, c);
             let target_is_room = target.and_then(|t| self.onto.kind(t)) == Some(LabelKind::Room);
             if let (Some(r), false) = (room, target_is_room) {
-                expected = expected.map(|e| format!("({e}) and region == {}", self.onto.name(r)));
+                let r = self.onto.name(r);
+                expected = expected.map(|e| format!("({e}) and region == {r}"));
             }
             match action {
                 Action::Exit => room = None,
