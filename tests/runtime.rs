@@ -746,7 +746,7 @@ fn evidence_in_the_room_to_leave_does_not_promote_past_the_exit() {
     let closet = Workflow::from_source(
         &SourceFile::new(
             "closet.cf",
-            &std::fs::read_to_string(root().join("tests/fixtures/runtime/twin_closet.cf")).unwrap(),
+            std::fs::read_to_string(root().join("tests/fixtures/runtime/twin_closet.cf")).unwrap(),
         ),
         &engine.schema,
         &engine.ontology,
