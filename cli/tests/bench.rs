@@ -66,6 +66,30 @@ fn results_are_identical_whatever_the_thread_count_and_shards_merge_back() {
     assert_eq!(read(&one.join(trace)), read(&two.join(trace)));
     // 12 episodes x 4 agents.
     assert_eq!(read(&one.join("episodes.jsonl")).lines().count(), 48);
+    // The bench report links every traced episode to a board page that exists.
+    let page = one.join("report/index.html");
+    let (code, _, err) = run(&[
+        "report",
+        "--bench",
+        one.to_str().unwrap(),
+        "-o",
+        page.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let html = read(&page);
+    assert!(html.contains("<td>full-replan</td>") && html.contains("within-type SR: handoff"));
+    let links: Vec<&str> = html
+        .split("href=\"")
+        .skip(1)
+        .map(|l| &l[..l.find('"').unwrap()])
+        .collect();
+    assert_eq!(links.len(), 12, "one board per contextflow episode");
+    for l in links {
+        assert!(
+            read(&one.join("report").join(l)).contains("ContextFlow board"),
+            "{l}"
+        );
+    }
     // Three shards cover the run exactly once; merged, they give the same tables.
     let mut dirs = vec![];
     for i in 0..3 {
