@@ -253,11 +253,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         };
         let e = find_episode(project, &a.split, want)?;
         let spec = EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?;
-        let meta = serde_json::json!({
-            "split": a.split, "set": "shipped", "episode": e.id, "agent": agent.name(),
-            "house": { "seed": e.house.seed, "rooms": e.house.rooms, "digest": e.digest },
-            "start": e.start, "goal": e.goal,
-        });
+        let meta = bench::episode_meta(&a.split, "shipped", &e, agent);
         (
             e.id.clone(),
             e.diagnostic.clone().unwrap_or_else(|| a.split.clone()),
@@ -276,11 +272,11 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
     }
     let header = trace_header(engine, &spec.instruction, meta).map_err(|m| fail("trace", m))?;
     let file: Option<Box<dyn std::io::Write + Send>> = match &a.trace {
-        Some(p) => Some(Box::new(
+        Some(p) => Some(
             contextflow::runtime::trace::create_file(p, &header)
                 .map_err(|err| fail("io", format!("cannot write `{}`: {err}", p.display())))?
                 .into_inner(),
-        )),
+        ),
         None => None,
     };
     let (tx, rx) = std::sync::mpsc::sync_channel::<String>(1);

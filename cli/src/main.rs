@@ -554,8 +554,7 @@ fn cmd_follow(
         );
         let w = contextflow::runtime::trace::create_file(path, &header)
             .map_err(|e| io_diag("write", path, e))?;
-        let boxed: Box<dyn Write + Send> = Box::new(w.into_inner());
-        session.set_trace(contextflow::runtime::trace::TraceWriter::resume(boxed));
+        session.set_trace(w);
     }
     let rows = contextflow::runtime::fixture::follow(&mut session, &seq).map_err(|e| {
         io_diag(

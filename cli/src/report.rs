@@ -236,69 +236,15 @@ fn bars(title: &str, items: &[(String, f64)]) -> String {
 }
 
 fn table_html(t: &SetTable) -> String {
-    let stress = t.split == "stress";
     let mut s = String::from("<table><tr><th>Method</th>");
-    let heads: &[&str] = if stress {
-        &[
-            "SR",
-            "SPL",
-            "OSR",
-            "NE",
-            "Progress",
-            "Handoff",
-            "Promotion",
-            "Repair",
-            "Exec.-ctx.",
-        ]
-    } else {
-        &[
-            "SR",
-            "OSR",
-            "SPL",
-            "NE",
-            "Avg. steps",
-            "Wrong stop",
-            "Early stop",
-        ]
-    };
-    for h in heads {
-        s.push_str(&format!("<th>{h}</th>"));
+    for h in contextflow_harness::bench::columns(&t.split) {
+        s.push_str(&format!("<th>{}</th>", esc(h)));
     }
     s.push_str("</tr>");
-    let pct = |x: f64| format!("{:.2}%", x * 100.0);
     for r in &t.rows {
-        let m = &r.summary;
-        let cells: Vec<String> = if stress {
-            let mut c = vec![
-                pct(m.sr),
-                pct(m.spl),
-                pct(m.osr),
-                format!("{:.2}", m.ne),
-                pct(m.progress),
-            ];
-            for k in ["handoff", "promotion", "repair", "executor_context"] {
-                c.push(
-                    r.within_type
-                        .get(k)
-                        .map(|x| pct(*x))
-                        .unwrap_or_else(|| "–".into()),
-                );
-            }
-            c
-        } else {
-            vec![
-                pct(m.sr),
-                pct(m.osr),
-                pct(m.spl),
-                format!("{:.2}", m.ne),
-                format!("{:.2}", m.steps),
-                pct(m.wrong_stop),
-                pct(m.early_stop),
-            ]
-        };
         s.push_str(&format!("<tr><td>{}</td>", r.agent.name()));
-        for c in cells {
-            s.push_str(&format!("<td>{c}</td>"));
+        for c in t.cells(r) {
+            s.push_str(&format!("<td>{}</td>", esc(&c)));
         }
         s.push_str("</tr>");
     }

@@ -23,26 +23,31 @@ fn tmp(tag: &str) -> PathBuf {
     d
 }
 
-/// The demonstration episode's trace and its board as the engine sees it.
-fn demo_trace(dir: &Path) -> (PathBuf, Value) {
-    let trace = dir.join("demo.jsonl");
+/// Runs the binary in the project and insists it succeeds.
+fn contextflow(args: &[&str]) {
     let out = Command::new(bin())
-        .args([
-            "run",
-            "--demo",
-            "--seed",
-            "13",
-            "--trace",
-            trace.to_str().unwrap(),
-        ])
+        .args(args)
         .current_dir(root())
         .output()
         .unwrap();
     assert!(
         out.status.success(),
-        "{}",
+        "{args:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+/// The demonstration episode's trace and its board as the engine sees it.
+fn demo_trace(dir: &Path) -> (PathBuf, Value) {
+    let trace = dir.join("demo.jsonl");
+    contextflow(&[
+        "run",
+        "--demo",
+        "--seed",
+        "13",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
     let engine = contextflow::project::Project::locate(Some(&root()))
         .engine(None)
         .unwrap();
@@ -221,21 +226,12 @@ fn html_report_in_headless_chromium_follows_the_slider() {
     let dir = tmp("chromium");
     let (trace, view) = demo_trace(&dir);
     let html = dir.join("demo.html");
-    let out = Command::new(bin())
-        .args([
-            "report",
-            trace.to_str().unwrap(),
-            "-o",
-            html.to_str().unwrap(),
-        ])
-        .current_dir(root())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    contextflow(&[
+        "report",
+        trace.to_str().unwrap(),
+        "-o",
+        html.to_str().unwrap(),
+    ]);
     let size = std::fs::metadata(&html).unwrap().len();
     assert!(size < 4_000_000, "report is {size} bytes");
     let page = std::fs::read_to_string(&html).unwrap();

@@ -3,7 +3,7 @@
 //! they differ only in how the task state is kept.
 
 use contextflow::decide::Engine;
-use contextflow::diag::{render_all, Diagnostic};
+use contextflow::diag::Diagnostic;
 use contextflow::project::Project;
 use contextflow::rules::ablation::Ablation;
 use serde::{Deserialize, Serialize};
@@ -130,9 +130,5 @@ impl Engines {
             .find(|(b, _)| *b == a)
             .expect("engine loaded for every agent asked for")
             .1
-    }
-
-    pub fn describe_error(d: &[Diagnostic]) -> String {
-        render_all(d)
     }
 }

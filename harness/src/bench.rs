@@ -9,14 +9,13 @@
 
 use crate::agents::{Agent, Engines};
 use crate::episode::{run_episode, trace_header, EpisodeSpec};
-use contextflow::runtime::trace::TraceWriter;
 use contextflow_sim::episodes::{Episode, DIAGNOSTIC_TYPES};
 use contextflow_sim::metrics::{summarise, EpisodeMetrics, Summary};
 use contextflow_sim::scene::ClassTable;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -180,16 +179,12 @@ fn run_job(
         Some(out) if opts.traces.wants(j.agent) => {
             let rel = trace_rel(&j.set.split, &j.set.set, &e.id, j.agent);
             let path = out.join(&rel);
-            if let Some(dir) = path.parent() {
-                std::fs::create_dir_all(dir)
-                    .map_err(|err| format!("cannot create {}: {err}", dir.display()))?;
-            }
-            let header = trace_header(engine, &e.instruction, episode_meta(j))?;
+            let meta = episode_meta(&j.set.split, &j.set.set, e, j.agent);
+            let header = trace_header(engine, &e.instruction, meta)?;
             let w = contextflow::runtime::trace::create_file(&path, &header)
                 .map_err(|err| format!("cannot write {}: {err}", path.display()))?;
-            let boxed: Box<dyn Write + Send> = Box::new(w.into_inner());
             trace_path = Some(rel);
-            Some(TraceWriter::resume(boxed))
+            Some(w)
         }
         _ => None,
     };
@@ -212,14 +207,14 @@ fn run_job(
     })
 }
 
-/// What a board or report needs to redraw the episode's house.
-fn episode_meta(j: &Job<'_>) -> serde_json::Value {
-    let e = j.episode;
+/// A trace header's meta for a split episode: what a board or report needs
+/// to redraw the episode's house.
+pub fn episode_meta(split: &str, set: &str, e: &Episode, agent: Agent) -> serde_json::Value {
     serde_json::json!({
-        "split": j.set.split,
-        "set": j.set.set,
+        "split": split,
+        "set": set,
         "episode": e.id,
-        "agent": j.agent.name(),
+        "agent": agent.name(),
         "house": { "seed": e.house.seed, "rooms": e.house.rooms, "digest": e.digest },
         "start": e.start,
         "goal": e.goal,
@@ -477,12 +472,115 @@ fn num_spread(s: Option<&Spread>) -> String {
         .unwrap_or_else(|| "–".into())
 }
 
-const TYPE_HEADERS: [(&str, &str); 4] = [
-    ("handoff", "Handoff"),
-    ("promotion", "Promotion"),
-    ("repair", "Repair"),
-    ("executor_context", "Exec.-ctx."),
-];
+/// The paper's columns: the native table (navigation and termination
+/// diagnostics) and the stress table (aggregate and within-type SR).
+pub fn columns(split: &str) -> &'static [&'static str] {
+    if split == "stress" {
+        &[
+            "SR ↑",
+            "SPL ↑",
+            "OSR ↑",
+            "NE ↓",
+            "Progress ↑",
+            "Handoff ↑",
+            "Promotion ↑",
+            "Repair ↑",
+            "Exec.-ctx. ↑",
+        ]
+    } else {
+        &[
+            "SR ↑",
+            "OSR ↑",
+            "SPL ↑",
+            "NE ↓",
+            "Avg. steps",
+            "Wrong stop",
+            "Early stop",
+        ]
+    }
+}
+
+/// Diagnostic types in the stress table's column order.
+const TYPE_COLUMNS: [&str; 4] = ["handoff", "promotion", "repair", "executor_context"];
+
+impl SetTable {
+    /// One agent's cells under [`columns`].
+    pub fn cells(&self, r: &AgentRow) -> Vec<String> {
+        let m = &r.summary;
+        if self.split == "stress" {
+            let mut c = vec![
+                pct(m.sr),
+                pct(m.spl),
+                pct(m.osr),
+                format!("{:.2}", m.ne),
+                pct(m.progress),
+            ];
+            c.extend(TYPE_COLUMNS.iter().map(|k| {
+                r.within_type
+                    .get(*k)
+                    .map(|x| pct(*x))
+                    .unwrap_or_else(|| "–".into())
+            }));
+            c
+        } else {
+            vec![
+                pct(m.sr),
+                pct(m.osr),
+                pct(m.spl),
+                format!("{:.2}", m.ne),
+                format!("{:.2}", m.steps),
+                pct(m.wrong_stop),
+                pct(m.early_stop),
+            ]
+        }
+    }
+}
+
+impl SpreadRow {
+    /// Mean ± sd cells under [`columns`] of `split`.
+    pub fn cells(&self, split: &str) -> Vec<String> {
+        let f = |k: &str| self.figures.get(k);
+        if split == "stress" {
+            let mut c = vec![
+                pct_spread(f("sr")),
+                pct_spread(f("spl")),
+                pct_spread(f("osr")),
+                num_spread(f("ne")),
+                pct_spread(f("progress")),
+            ];
+            c.extend(
+                TYPE_COLUMNS
+                    .iter()
+                    .map(|k| pct_spread(f(&format!("sr_{k}")))),
+            );
+            c
+        } else {
+            vec![
+                pct_spread(f("sr")),
+                pct_spread(f("osr")),
+                pct_spread(f("spl")),
+                num_spread(f("ne")),
+                num_spread(f("steps")),
+                pct_spread(f("wrong_stop")),
+                pct_spread(f("early_stop")),
+            ]
+        }
+    }
+}
+
+fn markdown_table(split: &str, rows: impl Iterator<Item = (Agent, Vec<String>)>) -> String {
+    let cols = columns(split);
+    let mut s = format!(
+        "| Method | {} |\n|---|{}\n",
+        cols.join(" | "),
+        "---|".repeat(cols.len())
+    );
+    for (agent, cells) in rows {
+        s.push_str(&format!("| {} | {} |\n", agent.name(), cells.join(" | ")));
+    }
+    s.push('\n');
+    s
+}
 
 impl Report {
     /// The paper's two tables per set (and the spread over sets) as Markdown.
@@ -494,50 +592,10 @@ impl Report {
                 "### {} split, {} ({n} episodes)\n\n",
                 t.split, t.set
             ));
-            if t.split == "stress" {
-                s.push_str("| Method | SR ↑ | SPL ↑ | OSR ↑ | NE ↓ | Progress ↑ | Handoff ↑ | Promotion ↑ | Repair ↑ | Exec.-ctx. ↑ |\n");
-                s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
-                for r in &t.rows {
-                    let m = &r.summary;
-                    s.push_str(&format!(
-                        "| {} | {} | {} | {} | {:.2} | {} |",
-                        r.agent.name(),
-                        pct(m.sr),
-                        pct(m.spl),
-                        pct(m.osr),
-                        m.ne,
-                        pct(m.progress)
-                    ));
-                    for (k, _) in TYPE_HEADERS {
-                        s.push_str(&format!(
-                            " {} |",
-                            r.within_type
-                                .get(k)
-                                .map(|x| pct(*x))
-                                .unwrap_or_else(|| "–".into())
-                        ));
-                    }
-                    s.push('\n');
-                }
-            } else {
-                s.push_str("| Method | SR ↑ | OSR ↑ | SPL ↑ | NE ↓ | Avg. steps | Wrong stop | Early stop |\n");
-                s.push_str("|---|---|---|---|---|---|---|---|\n");
-                for r in &t.rows {
-                    let m = &r.summary;
-                    s.push_str(&format!(
-                        "| {} | {} | {} | {} | {:.2} | {:.2} | {} | {} |\n",
-                        r.agent.name(),
-                        pct(m.sr),
-                        pct(m.osr),
-                        pct(m.spl),
-                        m.ne,
-                        m.steps,
-                        pct(m.wrong_stop),
-                        pct(m.early_stop)
-                    ));
-                }
-            }
-            s.push('\n');
+            s.push_str(&markdown_table(
+                &t.split,
+                t.rows.iter().map(|r| (r.agent, t.cells(r))),
+            ));
         }
         for sp in &self.spread {
             let (sets, eps) = sp
@@ -549,43 +607,10 @@ impl Report {
                 "### {} split, mean ± sd over {sets} sets ({eps} episodes per agent)\n\n",
                 sp.split
             ));
-            let stress = sp.split == "stress";
-            if stress {
-                s.push_str("| Method | SR ↑ | SPL ↑ | OSR ↑ | NE ↓ | Progress ↑ | Handoff ↑ | Promotion ↑ | Repair ↑ | Exec.-ctx. ↑ |\n|---|---|---|---|---|---|---|---|---|---|\n");
-            } else {
-                s.push_str("| Method | SR ↑ | OSR ↑ | SPL ↑ | NE ↓ | Avg. steps | Wrong stop | Early stop |\n|---|---|---|---|---|---|---|---|\n");
-            }
-            for r in &sp.rows {
-                let f = |k: &str| r.figures.get(k);
-                if stress {
-                    s.push_str(&format!(
-                        "| {} | {} | {} | {} | {} | {} |",
-                        r.agent.name(),
-                        pct_spread(f("sr")),
-                        pct_spread(f("spl")),
-                        pct_spread(f("osr")),
-                        num_spread(f("ne")),
-                        pct_spread(f("progress"))
-                    ));
-                    for (k, _) in TYPE_HEADERS {
-                        s.push_str(&format!(" {} |", pct_spread(f(&format!("sr_{k}")))));
-                    }
-                    s.push('\n');
-                } else {
-                    s.push_str(&format!(
-                        "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
-                        r.agent.name(),
-                        pct_spread(f("sr")),
-                        pct_spread(f("osr")),
-                        pct_spread(f("spl")),
-                        num_spread(f("ne")),
-                        num_spread(f("steps")),
-                        pct_spread(f("wrong_stop")),
-                        pct_spread(f("early_stop"))
-                    ));
-                }
-            }
-            s.push('\n');
+            s.push_str(&markdown_table(
+                &sp.split,
+                sp.rows.iter().map(|r| (r.agent, r.cells(&sp.split))),
+            ));
         }
         s
     }

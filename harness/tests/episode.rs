@@ -63,3 +63,26 @@ fn sink_episode_is_deterministic_and_traced() {
     let r = contextflow::runtime::replay::replay(&engine, &t, "episode.jsonl").expect("replays");
     assert!(r.changes.is_empty(), "{:?}", r.changes.first());
 }
+
+/// An end position that cannot reach the goal has an infinite NE; JSON writes
+/// it as `null`, and `merge` must read such a result back.
+#[test]
+fn results_with_an_unreachable_end_survive_the_json_round_trip() {
+    let m = contextflow_sim::metrics::EpisodeMetrics {
+        ne: f32::INFINITY,
+        success: false,
+        oracle_success: false,
+        spl: 0.0,
+        progress: 0.0,
+        steps: 29,
+        path_length: 1.0,
+        reference_length: f32::INFINITY,
+        outcome: contextflow_sim::metrics::Outcome::EarlyStop,
+    };
+    let text = serde_json::to_string(&m).expect("serialises");
+    assert!(text.contains(r#""ne":null"#), "{text}");
+    let back: contextflow_sim::metrics::EpisodeMetrics =
+        serde_json::from_str(&text).expect("reads back");
+    assert!(back.ne.is_infinite() && back.reference_length.is_infinite());
+    assert_eq!(back.steps, 29);
+}

@@ -30,6 +30,9 @@ pub enum Outcome {
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeMetrics {
+    /// Infinite when the final position's nearest free cell cannot reach the
+    /// goal; JSON writes that as `null`, and reads `null` back as infinite.
+    #[serde(deserialize_with = "infinite_if_null")]
     pub ne: f32,
     pub success: bool,
     pub oracle_success: bool,
@@ -37,6 +40,7 @@ pub struct EpisodeMetrics {
     pub progress: f32,
     pub steps: u32,
     pub path_length: f32,
+    #[serde(deserialize_with = "infinite_if_null")]
     pub reference_length: f32,
     pub outcome: Outcome,
 }
@@ -196,4 +200,8 @@ pub fn summarise(ms: &[EpisodeMetrics]) -> Summary {
         early_stop: mean(&|m| (m.outcome == Outcome::EarlyStop) as u8 as f64),
         budget: mean(&|m| (m.outcome == Outcome::Budget) as u8 as f64),
     }
+}
+
+fn infinite_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
+    Ok(Option::<f32>::deserialize(d)?.unwrap_or(f32::INFINITY))
 }

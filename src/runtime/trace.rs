@@ -193,14 +193,15 @@ fn json_error(src: &SourceFile, line_off: usize, e: &serde_json::Error, what: &s
         .expected(format!("{what} as one JSON object per line"))
 }
 
-/// Appends to a file, creating it: used for traces written during a run.
+/// Creates a trace file (and its directory) with its header written: the
+/// writer a session records into.
 pub fn create_file(
     path: &std::path::Path,
     header: &TraceHeader,
-) -> std::io::Result<TraceWriter<std::io::BufWriter<std::fs::File>>> {
+) -> std::io::Result<TraceWriter<Box<dyn Write + Send>>> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
     let f = std::fs::File::create(path)?;
-    TraceWriter::new(std::io::BufWriter::new(f), header)
+    TraceWriter::new(Box::new(std::io::BufWriter::new(f)), header)
 }
