@@ -356,6 +356,8 @@ fn figures(s: &Summary, within: &BTreeMap<String, f64>) -> BTreeMap<String, f64>
         ("steps".to_string(), s.steps),
         ("wrong_stop".to_string(), s.wrong_stop),
         ("early_stop".to_string(), s.early_stop),
+        ("budget".to_string(), s.budget),
+        ("end_sr".to_string(), s.end_sr),
     ]);
     for (k, v) in within {
         f.insert(format!("sr_{k}"), *v);
@@ -496,6 +498,8 @@ pub fn columns(split: &str) -> &'static [&'static str] {
             "Avg. steps",
             "Wrong stop",
             "Early stop",
+            "Budget",
+            "End SR (no STOP)",
         ]
     }
 }
@@ -531,6 +535,8 @@ impl SetTable {
                 format!("{:.2}", m.steps),
                 pct(m.wrong_stop),
                 pct(m.early_stop),
+                pct(m.budget),
+                pct(m.end_sr),
             ]
         }
     }
@@ -563,6 +569,8 @@ impl SpreadRow {
                 num_spread(f("steps")),
                 pct_spread(f("wrong_stop")),
                 pct_spread(f("early_stop")),
+                pct_spread(f("budget")),
+                pct_spread(f("end_sr")),
             ]
         }
     }

@@ -11,7 +11,7 @@ use contextflow::runtime::port::{ExecStatus, ExecutorPort, StageGoal};
 use contextflow::runtime::session::{BoxedTrace, Session, SessionConfig};
 use contextflow_sim::agent::{Action, Agent as Body, Pose, DEFAULT_BUDGET};
 use contextflow_sim::episodes::Episode;
-use contextflow_sim::metrics::{EpisodeMetrics, Evaluator};
+use contextflow_sim::metrics::{EpisodeMetrics, Evaluator, Termination};
 use contextflow_sim::perception::{Perception, PerceptionConfig};
 use contextflow_sim::rng::Rng;
 use contextflow_sim::scene::ClassTable;
@@ -47,7 +47,9 @@ impl EpisodeSpec {
 pub struct EpisodeOutcome {
     pub metrics: EpisodeMetrics,
     pub path: Vec<(f32, f32)>,
-    pub stopped: bool,
+    /// How the agent ended: STOP with the terminal stage met, STOP without
+    /// it, or the budget.
+    pub termination: Termination,
     /// (step, update kind) of every update that was not `continue`; for the
     /// baselines, their own stage events (`handoff`, `retry`, `replan`).
     pub updates: Vec<(u32, String)>,
@@ -118,6 +120,7 @@ pub fn run_episode(
     let mut rng = Rng::fork(spec.seed, "perception");
     let mut body = Body::new(spec.start);
     let port = SimPort::new(engine, classes)?;
+    let mut termination = Termination::Budget;
     let updates = if agent.aligned() {
         let cfg = SessionConfig {
             monitor: MonitorConfig::default(),
@@ -141,6 +144,8 @@ pub fn run_episode(
                 updates.push((t, o.update.kind().to_string()));
             }
             if o.stop {
+                // The session stops only when the terminal stage is accepted.
+                termination = Termination::Arrived;
                 body.act(&spec.world, Action::Stop);
                 break;
             }
@@ -164,14 +169,16 @@ pub fn run_episode(
             &perception,
             &mut rng,
             &mut body,
+            &mut termination,
         )?
     };
+    debug_assert_eq!(termination.stopped(), body.stopped);
     let ev = Evaluator::new(&spec.world, spec.start.position(), spec.goal);
-    let metrics = ev.evaluate(&body.path, body.stopped, body.steps);
+    let metrics = ev.evaluate(&body.path, termination, body.steps);
     Ok(EpisodeOutcome {
         metrics,
         path: body.path,
-        stopped: body.stopped,
+        termination,
         updates,
     })
 }
@@ -209,6 +216,7 @@ fn run_baseline(
     perception: &Perception,
     rng: &mut Rng,
     body: &mut Body,
+    termination: &mut Termination,
 ) -> Result<Vec<(u32, String)>, String> {
     let mut updates = vec![];
     let mut k = 0usize;
@@ -227,6 +235,7 @@ fn run_baseline(
         if failed && agent == Agent::FullReplan {
             if replans >= REPLANS {
                 updates.push((t, "give_up".into()));
+                *termination = Termination::GaveUp;
                 body.act(&spec.world, Action::Stop);
                 break;
             }
@@ -238,6 +247,13 @@ fn run_baseline(
         } else if succeeded || tries >= RETRIES {
             wf.stages[k].status = StageStatus::Done;
             if last {
+                // Moving on from a failed terminal stage is a stop without
+                // having arrived.
+                *termination = if succeeded {
+                    Termination::Arrived
+                } else {
+                    Termination::GaveUp
+                };
                 body.act(&spec.world, Action::Stop);
                 break;
             }

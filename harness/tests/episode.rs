@@ -71,6 +71,7 @@ fn results_with_an_unreachable_end_survive_the_json_round_trip() {
     let m = contextflow_sim::metrics::EpisodeMetrics {
         ne: f32::INFINITY,
         success: false,
+        end_success: false,
         oracle_success: false,
         spl: 0.0,
         progress: 0.0,

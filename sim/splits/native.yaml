@@ -1,7 +1,7 @@
 # The native split: 30 episodes drawn by `contextflow split native --count 30 --seed 1`.
 # Houses are regenerated from their seed; `digest` catches a changed generator.
 split: native
-generator: 1
+generator: 2
 seed: 1
 episodes:
   - id: native-0000

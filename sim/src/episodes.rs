@@ -29,7 +29,7 @@ pub const DIAGNOSTIC_TYPES: [(&str, usize); 4] = [
 
 /// Bumped whenever the generator or the instruction writer changes what a
 /// seed produces; split files record it and refuse to load under another.
-pub const GENERATOR_VERSION: u32 = 1;
+pub const GENERATOR_VERSION: u32 = 2;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct HouseRef {
@@ -599,7 +599,11 @@ fn candidate(seed: u64, classes: &ClassTable) -> Option<Candidate> {
             break;
         }
     }
+    // Validate with the start as the split stores it (1 cm), so a stored
+    // episode's reference is the one validated here.
     let start = start?;
+    let start = P2::new(round2(start.x), round2(start.y));
+    let goal = P2::new(round2(goal.x), round2(goal.y));
     let ev = Evaluator::new(&world, start, goal);
     if !ev.reference_length.is_finite() || ev.reference_length < 4.0 {
         return None;
@@ -611,8 +615,8 @@ fn candidate(seed: u64, classes: &ClassTable) -> Option<Candidate> {
     let heading = (rng.below(24) * 15) as f32;
     Some(Candidate {
         house: HouseRef { seed, rooms },
-        start: [round2(start.x), round2(start.y), heading],
-        goal: P2::new(round2(goal.x), round2(goal.y)),
+        start: [start.x, start.y, heading],
+        goal,
         goal_object,
         route,
         world,

@@ -103,8 +103,14 @@ impl Grid {
 
     /// The free cell nearest to `p` (searching outwards), if any.
     pub fn nearest_free(&self, p: P2) -> Option<usize> {
+        self.nearest_where(p, |i| self.free[i])
+    }
+
+    /// The cell nearest to `p` that satisfies `ok` (searching outwards in
+    /// square rings up to 40 cells), if any.
+    pub fn nearest_where(&self, p: P2, ok: impl Fn(usize) -> bool) -> Option<usize> {
         let c = self.index(p)?;
-        if self.free[c] {
+        if ok(c) {
             return Some(c);
         }
         let (cx, cy) = ((c % self.w) as i64, (c / self.w) as i64);
@@ -120,7 +126,7 @@ impl Grid {
                         continue;
                     }
                     let i = y as usize * self.w + x as usize;
-                    if self.free[i] {
+                    if ok(i) {
                         let d = (self.center(i) - p).norm();
                         if best.is_none_or(|(bd, _)| d < bd) {
                             best = Some((d, i));

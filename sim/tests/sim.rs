@@ -4,7 +4,7 @@
 
 use contextflow_sim::agent::{Action, Agent, Pose};
 use contextflow_sim::executors::{make, Goal, Status};
-use contextflow_sim::metrics::{summarise, Evaluator, Outcome};
+use contextflow_sim::metrics::{summarise, Evaluator, Outcome, Termination};
 use contextflow_sim::perception::{Perception, PerceptionConfig};
 use contextflow_sim::rng::Rng;
 use contextflow_sim::scene::{self, ClassTable, Scene};
@@ -402,8 +402,8 @@ fn metrics_on_worked_examples() {
     );
     // Straight to 1 m short of the goal and stop: success, NE 1, SPL ≈ 1.
     let path: Vec<(f32, f32)> = (0..=36).map(|k| (1.0 + k as f32 * 0.25, 0.8)).collect();
-    let m = ev.evaluate(&path, true, 36);
-    assert!(m.success && m.oracle_success);
+    let m = ev.evaluate(&path, Termination::Arrived, 36);
+    assert!(m.success && m.end_success && m.oracle_success);
     assert!((m.ne - 1.0).abs() < 0.15, "{}", m.ne);
     assert!(m.spl > 0.95 && m.spl <= 1.0, "{}", m.spl);
     assert!((m.progress - 0.9).abs() < 0.02, "{}", m.progress);
@@ -412,29 +412,39 @@ fn metrics_on_worked_examples() {
     let mut detour: Vec<(f32, f32)> = (0..=36).map(|k| (1.0 + k as f32 * 0.25, 0.8)).collect();
     detour.extend((0..=36).rev().map(|k| (1.0 + k as f32 * 0.25, 0.8)));
     detour.extend((0..=36).map(|k| (1.0 + k as f32 * 0.25, 0.8)));
-    let m = ev.evaluate(&detour, true, 108);
+    let m = ev.evaluate(&detour, Termination::Arrived, 108);
     assert!((m.spl - 1.0 / 3.0).abs() < 0.05, "{}", m.spl);
-    // Stopping at 3 m from the start: an early stop, 20% progress.
-    let m = ev.evaluate(&[(1.0, 0.8), (3.0, 0.8)], true, 8);
+    // Giving up 3 m from the start: an early stop, 20% progress.
+    let m = ev.evaluate(&[(1.0, 0.8), (3.0, 0.8)], Termination::GaveUp, 8);
     assert_eq!(m.outcome, Outcome::EarlyStop);
     assert!(!m.success && !m.oracle_success);
     assert!((m.progress - 0.2).abs() < 0.02);
-    // Going the whole way past a goal halfway along: oracle success, a wrong stop.
+    // Believing it has arrived past a goal halfway along: oracle success, a
+    // wrong stop. The same place without that belief is an early stop: the
+    // outcome follows what the agent declared, not how far it went.
     let ev_mid = Evaluator::new(&w, P2::new(1.0, 0.8), P2::new(7.0, 0.8));
     let over: Vec<(f32, f32)> = (0..=42).map(|k| (1.0 + k as f32 * 0.25, 0.8)).collect();
-    let m = ev_mid.evaluate(&over, true, 42);
+    let m = ev_mid.evaluate(&over, Termination::Arrived, 42);
     assert!(!m.success && m.oracle_success);
     assert_eq!(m.outcome, Outcome::WrongStop, "{m:?}");
-    // Never stopping: budget.
+    let m = ev_mid.evaluate(&over, Termination::GaveUp, 42);
+    assert_eq!(m.outcome, Outcome::EarlyStop, "{m:?}");
+    // Never stopping: budget, and never a success, even within 3 m of the goal.
     assert_eq!(
-        ev.evaluate(&[(1.0, 0.8)], false, 500).outcome,
+        ev.evaluate(&[(1.0, 0.8)], Termination::Budget, 500).outcome,
         Outcome::Budget
     );
+    let m = ev.evaluate(&path, Termination::Budget, 500);
+    assert!(!m.success && m.end_success && m.spl == 0.0, "{m:?}");
+    assert_eq!(m.outcome, Outcome::Budget);
     let sum = summarise(&[
-        ev.evaluate(&path, true, 36),
-        ev.evaluate(&[(1.0, 0.8), (3.0, 0.8)], true, 8),
+        ev.evaluate(&path, Termination::Arrived, 36),
+        ev.evaluate(&[(1.0, 0.8), (3.0, 0.8)], Termination::GaveUp, 8),
+        ev.evaluate(&path, Termination::Budget, 500),
     ]);
-    assert!((sum.sr - 0.5).abs() < 1e-9 && (sum.early_stop - 0.5).abs() < 1e-9);
+    let third = 1.0 / 3.0;
+    assert!((sum.sr - third).abs() < 1e-9 && (sum.end_sr - 2.0 * third).abs() < 1e-9);
+    assert!((sum.early_stop - third).abs() < 1e-9 && (sum.budget - third).abs() < 1e-9);
 }
 
 // ---------------------------------------------------------------- scenes and generator
