@@ -187,25 +187,60 @@ fn round3(x: f32) -> f64 {
     (x as f64 * 1000.0).round() / 1000.0
 }
 
-fn start_stage(port: &mut SimPort, wf: &Workflow, k: usize) {
+fn start_stage(port: &mut SimPort, wf: &Workflow, k: usize, carrier: u32) {
     let s = &wf.stages[k];
-    if let Some(&e) = s.carriers.first() {
-        port.start(
-            e,
-            &StageGoal {
-                stage: k,
-                goal: s.goal.clone(),
-                action: s.action.clone(),
-                target: s.target,
-            },
-        );
-    }
+    port.start(
+        carrier,
+        &StageGoal {
+            stage: k,
+            goal: s.goal.clone(),
+            action: s.action.clone(),
+            target: s.target,
+        },
+    );
 }
 
-/// The two baselines: stages follow executor termination, one fixed
-/// executor per stage. On a failed stage the executor-driven agent retries it
-/// and then moves on; the full-replan agent throws the plan away and starts
-/// the whole task again.
+/// The executors a baseline tries on stage `k`, in order: the stage's
+/// carriers (those in `failed` last), then the first one again `RETRIES`
+/// times. On a terminal stage with a target the endpoint carriers come first,
+/// then a local search, then the endpoint carriers again: a baseline never
+/// gives up on the endpoint without having searched for it, and a search that
+/// ends is followed by an approach (finding is not arriving).
+fn attempts(engine: &Engine, wf: &Workflow, k: usize, failed: &[u32]) -> Vec<u32> {
+    let s = &wf.stages[k];
+    let mut order: Vec<u32> = s
+        .carriers
+        .iter()
+        .copied()
+        .filter(|c| !failed.contains(c))
+        .collect();
+    order.extend(s.carriers.iter().copied().filter(|c| failed.contains(c)));
+    if let (true, Some(search)) = (s.terminal && s.target.is_some(), search_executor(engine)) {
+        let endpoint: Vec<u32> = order.iter().copied().filter(|c| *c != search).collect();
+        if !endpoint.is_empty() {
+            let mut out = endpoint.clone();
+            out.push(search);
+            out.extend(endpoint);
+            return out;
+        }
+    }
+    let first = order.first().copied();
+    order.extend(first.into_iter().cycle().take(RETRIES as usize));
+    order
+}
+
+fn search_executor(engine: &Engine) -> Option<u32> {
+    engine.schema.executor("local_search").map(|i| i as u32)
+}
+
+/// The two baselines: stages follow executor termination (no evidence is
+/// checked against the contract). On a failed executor the executor-driven
+/// agent tries the stage's next executor ([`attempts`]) and, once all have
+/// failed, moves on (on the terminal stage: stops without having arrived). The
+/// full-replan agent replans on any failure: the task is instantiated again
+/// from the instruction and resumed from where it is (the stages it completed
+/// stay done) with the executors that failed there tried last; after
+/// `REPLANS` replans it gives up and stops.
 #[allow(clippy::too_many_arguments)]
 fn run_baseline(
     engine: &Engine,
@@ -220,9 +255,12 @@ fn run_baseline(
 ) -> Result<Vec<(u32, String)>, String> {
     let mut updates = vec![];
     let mut k = 0usize;
-    let mut tries = 0u32;
     let mut replans = 0u32;
-    start_stage(&mut port, &wf, 0);
+    // Executors that failed on the current stage, and the order left to try.
+    let mut failed: Vec<u32> = vec![];
+    let mut queue = attempts(engine, &wf, 0, &failed);
+    let mut carrier = queue.remove(0);
+    start_stage(&mut port, &wf, 0, carrier);
     for t in 0..spec.budget {
         let obs = perception.observe(&body.pose, body.collided, rng);
         if let Some(a) = port.act(&obs, &body.pose, &spec.world) {
@@ -231,8 +269,26 @@ fn run_baseline(
         }
         let succeeded = port.report().status == ExecStatus::Succeeded;
         let last = k + 1 == wf.stages.len();
-        let failed = !succeeded;
-        if failed && agent == Agent::FullReplan {
+        // A search pass on the terminal stage ends by its own criterion; the
+        // stage still needs its endpoint carrier after it.
+        let searched = succeeded
+            && wf.stages[k].terminal
+            && Some(carrier) == search_executor(engine)
+            && !queue.is_empty();
+        if succeeded && !searched {
+            wf.stages[k].status = StageStatus::Done;
+            if last {
+                *termination = Termination::Arrived;
+                body.act(&spec.world, Action::Stop);
+                break;
+            }
+            updates.push((t, "handoff".into()));
+            k += 1;
+            failed.clear();
+            queue = attempts(engine, &wf, k, &failed);
+            carrier = queue.remove(0);
+            start_stage(&mut port, &wf, k, carrier);
+        } else if agent == Agent::FullReplan && !searched {
             if replans >= REPLANS {
                 updates.push((t, "give_up".into()));
                 *termination = Termination::GaveUp;
@@ -241,30 +297,46 @@ fn run_baseline(
             }
             replans += 1;
             updates.push((t, "replan".into()));
-            wf = instantiate(engine, &spec.instruction)?;
-            k = 0;
-            start_stage(&mut port, &wf, 0);
-        } else if succeeded || tries >= RETRIES {
-            wf.stages[k].status = StageStatus::Done;
-            if last {
-                // Moving on from a failed terminal stage is a stop without
-                // having arrived.
-                *termination = if succeeded {
-                    Termination::Arrived
-                } else {
-                    Termination::GaveUp
-                };
-                body.act(&spec.world, Action::Stop);
-                break;
+            if !failed.contains(&carrier) {
+                failed.push(carrier);
             }
+            let done: Vec<StageStatus> = wf.stages.iter().map(|s| s.status).collect();
+            wf = instantiate(engine, &spec.instruction)?;
+            for (s, st) in wf.stages.iter_mut().zip(done) {
+                s.status = st;
+            }
+            queue = attempts(engine, &wf, k, &failed);
+            carrier = queue.remove(0);
+            start_stage(&mut port, &wf, k, carrier);
+        } else if let Some(next) = (!queue.is_empty()).then(|| queue.remove(0)) {
+            if !searched && !failed.contains(&carrier) {
+                failed.push(carrier);
+            }
+            updates.push((
+                t,
+                if next == carrier {
+                    "retry"
+                } else {
+                    "next_carrier"
+                }
+                .into(),
+            ));
+            carrier = next;
+            start_stage(&mut port, &wf, k, carrier);
+        } else if last {
+            updates.push((t, "give_up".into()));
+            *termination = Termination::GaveUp;
+            body.act(&spec.world, Action::Stop);
+            break;
+        } else {
+            // Every executor failed here: move on regardless.
+            wf.stages[k].status = StageStatus::Done;
             updates.push((t, "handoff".into()));
             k += 1;
-            tries = 0;
-            start_stage(&mut port, &wf, k);
-        } else {
-            tries += 1;
-            updates.push((t, "retry".into()));
-            port.restart();
+            failed.clear();
+            queue = attempts(engine, &wf, k, &failed);
+            carrier = queue.remove(0);
+            start_stage(&mut port, &wf, k, carrier);
         }
         body.act(&spec.world, Action::TurnLeft);
     }
