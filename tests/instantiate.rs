@@ -105,6 +105,55 @@ fn pass_through_landmarks_are_not_endpoints() {
     );
 }
 
+/// Route-management directives are recognised by their structure: a
+/// paraphrase that no generator template wrote leaves the same stages as the
+/// plain route.
+#[test]
+fn paraphrased_directives_leave_the_plain_route() {
+    let (schema, onto) = (schema(), ontology());
+    let inst = OfflineInstantiator::new(&schema, &onto);
+    let stages = |text: &str| -> Vec<(String, Option<String>)> {
+        inst.instantiate(text)
+            .unwrap_or_else(|d| panic!("{text}: {d:?}"))
+            .workflow
+            .stages
+            .iter()
+            .map(|s| {
+                (
+                    s.action.clone().unwrap_or_default(),
+                    s.target.map(|t| onto.name(t).to_string()),
+                )
+            })
+            .collect()
+    };
+    let plain =
+        stages("Exit the kitchen. Go through the door into the bathroom and stop at the mirror.");
+    for text in [
+        "Exit the kitchen and carry on. Think of the painting as a checkpoint rather than your destination. Go through the door into the bathroom and stop at the mirror.",
+        "Exit the kitchen. Consider the painting only a waypoint, not the goal. Go through the door into the bathroom and stop at the mirror.",
+        "Should you miss a doorway, redo just that part: exit the kitchen. Go through the door into the bathroom and stop at the mirror.",
+        "Keep what you have done if a turn goes wrong: exit the kitchen. Go through the door into the bathroom and stop at the mirror.",
+        "Adapt your speed to each part of the route: exit the kitchen. Go through the door into the bathroom and stop at the mirror.",
+        "Exit the kitchen. Don't stop at the painting. Go through the door into the bathroom and stop at the mirror.",
+    ] {
+        assert_eq!(stages(text), plain, "{text}");
+    }
+    // Slowing down towards a target is an approach, whatever the verb.
+    for text in [
+        "Ease up to the towel.",
+        "Creep towards the towel.",
+        "Slow down as you near the towel.",
+    ] {
+        assert!(
+            stages(text)
+                .iter()
+                .any(|(a, t)| a == "approach" && t.as_deref() == Some("towel")),
+            "{text}: {:?}",
+            stages(text)
+        );
+    }
+}
+
 const WORDS: [&str; 40] = [
     "walk", "go", "turn", "left", "right", "and", "then", "stop", "wait", "the", "past", "into",
     "through", "door", "kitchen", "sink", "bed", ",", ".", "exit", "bedroom", "hallway", "stairs",

@@ -6,6 +6,7 @@
 //! Every instantiator's output is contract DSL text that must parse and
 //! type-check like any authored file.
 
+mod directive;
 pub mod eval;
 pub mod llm;
 pub mod offline;

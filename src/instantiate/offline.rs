@@ -102,12 +102,12 @@ const STOP_VERBS: [&str; 9] = [
 ];
 
 /// Motion verbs (lemmas) that start a clause.
-const VERBS: [&str; 45] = [
+const VERBS: [&str; 48] = [
     "walk", "go", "turn", "stop", "exit", "wait", "enter", "take", "continue", "leave", "make",
     "head", "pass", "move", "keep", "follow", "stand", "step", "cross", "proceed", "veer", "start",
     "look", "travel", "descend", "climb", "locate", "find", "face", "approach", "get", "bear",
     "come", "stay", "pause", "halt", "ascend", "search", "navigate", "hang", "curve", "circle",
-    "wander", "finish", "slow",
+    "wander", "finish", "slow", "ease", "creep", "inch",
 ];
 
 const SUBORDINATORS: [&str; 4] = ["once", "when", "after", "before"];
@@ -170,7 +170,7 @@ impl<'a> OfflineInstantiator<'a> {
 
     /// The instruction's clauses, in order.
     pub fn clauses(&self, instruction: &str) -> Vec<Clause> {
-        let blanked = blank_directives(instruction);
+        let blanked = super::directive::blank(instruction);
         let toks = tokenize(&blanked);
         let words: Vec<&Token> = toks.iter().filter(|t| !t.punct).collect();
         if words.is_empty() {
@@ -357,8 +357,9 @@ impl<'a> OfflineInstantiator<'a> {
                 "follow" => Action::Follow,
                 "cross" => Action::Cross,
                 "find" | "locate" | "search" | "look" => Action::Search,
-                // "slow for the final approach to the towel"
-                "approach" | "slow" => Action::Approach,
+                // Slowing down towards a target is the final approach:
+                // "slow as you near the towel", "ease up to the sink".
+                "approach" | "slow" | "ease" | "creep" | "inch" => Action::Approach,
                 "turn" | "veer" | "bear" | "make" | "hang" | "curve" => {
                     if landmarks.iter().any(|l| l.relation == Relation::Into)
                         && first_room.is_some()
@@ -515,7 +516,7 @@ impl<'a> OfflineInstantiator<'a> {
             if let (true, Some(t)) = (ends_open, self.main_landmark(last, last.action)) {
                 if let Some(l) = last.landmarks.iter().find(|l| l.label == t) {
                     // Word indices count the words left after blanking directives.
-                    let ws = super::text::words(&blank_directives(instruction));
+                    let ws = super::text::words(&super::directive::blank(instruction));
                     let mut k = l.word;
                     while k > last.words.0 && {
                         let w = ws[k - 1].text.as_str();
@@ -750,54 +751,6 @@ impl<'a> OfflineInstantiator<'a> {
 /// Phrases that say how to manage the route rather than where to go ("treat
 /// the doors as an intermediate point, not the endpoint", "repair only the
 /// next turn if needed"): (first words, last words) of each.
-const DIRECTIVES: [(&str, &str); 7] = [
-    ("follow the completed prefix", "missed"),
-    ("repair only the", "if needed"),
-    ("treat the", "not the endpoint"),
-    ("complete the route as ordered stages", "stages"),
-    ("use local motion appropriate", "context"),
-    ("and keep going", "going"),
-    ("keep going", "going"),
-];
-
-/// The instruction with route-management directives blanked out, byte for
-/// byte, so every span still indexes the original text. The directives carry
-/// no route of their own; the stages they speak of are in the rest.
-fn blank_directives(instruction: &str) -> String {
-    let lower = instruction.to_ascii_lowercase();
-    let mut out = instruction.as_bytes().to_vec();
-    for (first, last) in DIRECTIVES {
-        let mut from = 0;
-        while let Some(a) = lower[from..].find(first).map(|k| k + from) {
-            // The directive ends at its last words, within the sentence.
-            let sentence_end = lower[a..]
-                .find(['.', ';', ':'])
-                .map(|k| k + a)
-                .unwrap_or(lower.len());
-            let b = match lower[a..sentence_end.max(a)].rfind(last) {
-                Some(k) => a + k + last.len(),
-                None => {
-                    from = a + first.len();
-                    continue;
-                }
-            };
-            // Only a whole clause is a directive: "keep going straight" is a route.
-            let ends_clause = lower[b..]
-                .trim_start()
-                .chars()
-                .next()
-                .is_none_or(|c| matches!(c, '.' | ',' | ';' | ':' | '!'));
-            if ends_clause {
-                for byte in &mut out[a..b] {
-                    *byte = b' ';
-                }
-            }
-            from = b;
-        }
-    }
-    String::from_utf8(out).unwrap_or_else(|_| instruction.to_string())
-}
-
 fn relation_before(before: &[&str]) -> Relation {
     let n = before.len();
     let last = |k: usize| if k <= n { before[n - k] } else { "" };
