@@ -167,12 +167,23 @@ fn main() {
         },
         2_000,
     );
-    // Parsing the packet from JSON text, for scale (not part of a decision).
+    // Reading the packet from JSON text: what a robot or service feeding
+    // packets pays before the decision. Valid packets take the fast path;
+    // the positioned reader runs only to locate an error.
     let text = std::fs::read_to_string(&ev_path).expect("packet");
     let parse = median_ns(
         || {
+            black_box(
+                evidence::from_str("e.json", black_box(&text), &engine.schema, &engine.ontology)
+                    .ok(),
+            );
+        },
+        2_000,
+    );
+    let positioned = median_ns(
+        || {
             let src = SourceFile::new("e.json", text.as_str());
-            black_box(evidence::from_source(&src, &engine.schema, &engine.ontology).ok());
+            black_box(evidence::positioned(&src, &engine.schema, &engine.ontology).ok());
         },
         500,
     );
@@ -191,9 +202,15 @@ fn main() {
     println!("|   of which table lookup alone | {lookup:.1} |");
     println!("| interpreted: context + factors + rows | {interpreted:.0} |");
     println!("|   of which factors + rows | {interp_rows:.0} |");
-    println!("| (parse packet JSON, for scale) | {parse:.0} |");
+    println!("| read packet JSON (fast path, valid packet) | {parse:.0} |");
+    println!("| read packet JSON (positioned reader, used on errors) | {positioned:.0} |");
     println!(
         "\ncompiled is {:.1}x faster than direct interpretation",
         interpreted / compiled
+    );
+    println!(
+        "reading a valid packet costs {:.1}x a compiled decision (positioned reader: {:.1}x)",
+        parse / compiled,
+        positioned / compiled
     );
 }

@@ -12,8 +12,10 @@
 //!    = help: did you mean `sink`?
 //! ```
 
-use serde::Serialize;
+use serde::{Serialize, Serializer};
+use std::collections::BTreeMap;
 use std::fmt;
+use std::sync::Arc;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -44,8 +46,64 @@ pub struct Diagnostic {
     pub expected: Option<String>,
     /// A suggestion, e.g. "did you mean `sink`?".
     pub help: Option<String>,
-    /// The offending source line, filled in when the source is known.
-    pub source_line: Option<String>,
+    /// The offending source line, filled in when the source is known. It
+    /// shares the file's text (one copy per file, however many diagnostics
+    /// point into it) and is quoted as a window around the column.
+    pub source_line: Option<SourceLine>,
+}
+
+/// One line of a shared source text, with the byte offset a diagnostic
+/// points at. Serialised (in `--json`) as the quoted window of the line.
+#[derive(Debug, Clone)]
+pub struct SourceLine {
+    text: Arc<str>,
+    line: std::ops::Range<usize>,
+    offset: usize,
+}
+
+impl PartialEq for SourceLine {
+    fn eq(&self, other: &Self) -> bool {
+        self.quote() == other.quote()
+    }
+}
+
+impl SourceLine {
+    /// The line as quoted: at most [`MAX_QUOTE`] characters around the
+    /// offset, with `…` where it was cut, and the 1-based character column of
+    /// the offset within the quote. Costs O(MAX_QUOTE), whatever the line's
+    /// length.
+    pub fn quote(&self) -> (String, usize) {
+        let line = &self.text[self.line.clone()];
+        let at = self.offset.clamp(self.line.start, self.line.end) - self.line.start;
+        let at = floor_char_boundary(line, at);
+        // Up to half the window before the offset, the rest after it.
+        let before: Vec<(usize, char)> = line[..at].char_indices().rev().take(MAX_QUOTE / 2).collect();
+        let from = before.last().map(|(i, _)| *i).unwrap_or(at);
+        let budget = MAX_QUOTE - before.len();
+        let to = line[at..]
+            .char_indices()
+            .nth(budget)
+            .map(|(i, _)| at + i)
+            .unwrap_or(line.len());
+        let prefix = if from > 0 { "…" } else { "" };
+        let suffix = if to < line.len() { "…" } else { "" };
+        let column = before.len() + 1 + usize::from(from > 0);
+        (format!("{prefix}{}{suffix}", &line[from..to]), column)
+    }
+}
+
+impl Serialize for SourceLine {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.quote().0)
+    }
+}
+
+fn floor_char_boundary(s: &str, mut i: usize) -> usize {
+    i = i.min(s.len());
+    while !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
 }
 
 impl Diagnostic {
@@ -76,20 +134,19 @@ impl Diagnostic {
             column,
             len: len.max(1),
         });
-        self.source_line = Some(src.line_text(line).to_string());
+        self.source_line = Some(src.source_line(line, offset));
         self
     }
 
     /// Location given directly as 1-based line and column (YAML markers).
-    pub fn at_line_col(mut self, src: &SourceFile, line: usize, column: usize, len: usize) -> Self {
-        self.location = Some(Location {
-            file: src.name.clone(),
-            line,
-            column,
-            len: len.max(1),
-        });
-        self.source_line = Some(src.line_text(line).to_string());
-        self
+    pub fn at_line_col(self, src: &SourceFile, line: usize, column: usize, len: usize) -> Self {
+        let offset = src.offset_of(line, column);
+        let mut d = self.at(src, offset, len);
+        if let Some(loc) = &mut d.location {
+            // The marker's own line and column, even past the end of a line.
+            (loc.line, loc.column) = (line, column);
+        }
+        d
     }
 
     pub fn in_file(mut self, file: &str) -> Self {
@@ -137,9 +194,9 @@ impl fmt::Display for Diagnostic {
             let gutter = loc.line.to_string().len();
             let pad = " ".repeat(gutter);
             writeln!(f, "{pad}--> {}:{}:{}", loc.file, loc.line, loc.column)?;
-            if let Some(full) = &self.source_line {
-                // Quote a window of very long lines around the column.
-                let (text, column) = window(full, loc.column);
+            if let Some(quoted) = &self.source_line {
+                // A window of very long lines around the column.
+                let (text, column) = quoted.quote();
                 let loc = &Location {
                     column,
                     ..loc.clone()
@@ -176,55 +233,71 @@ impl fmt::Display for Diagnostic {
     }
 }
 
-const MAX_QUOTE: usize = 120;
+/// The most characters of a source line a diagnostic quotes.
+pub const MAX_QUOTE: usize = 120;
 
-fn window(line: &str, column: usize) -> (String, usize) {
-    let n = line.chars().count();
-    if n <= MAX_QUOTE {
-        return (line.to_string(), column);
-    }
-    let start = column
-        .saturating_sub(MAX_QUOTE / 2)
-        .min(n.saturating_sub(MAX_QUOTE));
-    let body: String = line.chars().skip(start).take(MAX_QUOTE).collect();
-    let prefix = if start > 0 { "…" } else { "" };
-    let suffix = if start + MAX_QUOTE < n { "…" } else { "" };
-    (
-        format!("{prefix}{body}{suffix}"),
-        column - start + prefix.chars().count(),
-    )
-}
+/// Bytes between checkpoints of the character index of a long line.
+const CHAR_BLOCK: usize = 4096;
 
-/// A loaded source file, kept so diagnostics can quote it.
+/// A loaded source file, kept so diagnostics can quote it. The text is
+/// shared: cloning the file or quoting it in a diagnostic copies no text.
 #[derive(Debug, Clone)]
 pub struct SourceFile {
     pub name: String,
-    pub text: String,
-    line_starts: Vec<usize>,
+    pub text: Arc<str>,
+    line_starts: Arc<[usize]>,
+    /// Characters before each [`CHAR_BLOCK`]-byte block (empty for ASCII
+    /// text, where characters are bytes), so a column costs O(block), not
+    /// O(line).
+    char_checkpoints: Arc<[usize]>,
 }
 
 impl SourceFile {
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> Self {
-        let text = text.into();
+        let text: String = text.into();
         let mut line_starts = vec![0];
         for (i, b) in text.bytes().enumerate() {
             if b == b'\n' {
                 line_starts.push(i + 1);
             }
         }
+        let char_checkpoints: Vec<usize> = if text.is_ascii() {
+            vec![]
+        } else {
+            let mut out = Vec::with_capacity(text.len() / CHAR_BLOCK + 1);
+            let mut chars = 0;
+            for block in text.as_bytes().chunks(CHAR_BLOCK) {
+                out.push(chars);
+                // Continuation bytes are not characters.
+                chars += block.iter().filter(|b| (**b as i8) >= -0x40).count();
+            }
+            out
+        };
         SourceFile {
             name: name.into(),
-            text,
-            line_starts,
+            text: text.into(),
+            line_starts: line_starts.into(),
+            char_checkpoints: char_checkpoints.into(),
         }
     }
 
     /// Reads a file; an unreadable file becomes a diagnostic, never a panic.
     pub fn read(path: &std::path::Path) -> Result<Self, Diagnostic> {
+        Self::read_limited(path, crate::limits::MAX_SOURCE_BYTES)
+    }
+
+    /// Reads a file of at most `max_bytes`; a larger one is refused before
+    /// anything is allocated for it.
+    pub fn read_limited(path: &std::path::Path, max_bytes: u64) -> Result<Self, Diagnostic> {
         let name = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| {
+        let io = |e: std::io::Error| {
             Diagnostic::error("io", format!("cannot read `{name}`: {e}")).in_file(&name)
-        })?;
+        };
+        let size = std::fs::metadata(path).map_err(io)?.len();
+        if size > max_bytes {
+            return Err(crate::limits::too_large(&name, size, max_bytes));
+        }
+        let bytes = std::fs::read(path).map_err(io)?;
         let text = String::from_utf8(bytes).map_err(|e| {
             Diagnostic::error("encoding", format!("`{name}` is not valid UTF-8"))
                 .in_file(&name)
@@ -244,12 +317,38 @@ impl SourceFile {
             Err(i) => i - 1,
         };
         let start = self.line_starts[line_idx];
-        let mut end = offset;
-        while !self.text.is_char_boundary(end) {
-            end -= 1;
-        }
-        let column = self.text[start..end].chars().count() + 1;
+        let end = floor_char_boundary(&self.text, offset);
+        let column = self.chars_before(end) - self.chars_before(start) + 1;
         (line_idx + 1, column)
+    }
+
+    /// Characters before byte `offset` (a character boundary).
+    fn chars_before(&self, offset: usize) -> usize {
+        if self.char_checkpoints.is_empty() {
+            return offset;
+        }
+        let block = offset / CHAR_BLOCK;
+        let from = block * CHAR_BLOCK;
+        self.char_checkpoints[block]
+            + self.text.as_bytes()[from..offset]
+                .iter()
+                .filter(|b| (**b as i8) >= -0x40)
+                .count()
+    }
+
+    /// The 1-based `line`, shared, pointing at byte `offset`.
+    pub fn source_line(&self, line: usize, offset: usize) -> SourceLine {
+        let start = self
+            .line_starts
+            .get(line.saturating_sub(1))
+            .copied()
+            .unwrap_or(self.text.len());
+        let text = self.line_text(line);
+        SourceLine {
+            text: self.text.clone(),
+            line: start..start + text.len(),
+            offset,
+        }
     }
 
     /// Byte offset of a 1-based line and character column (clamped).
@@ -257,6 +356,14 @@ impl SourceFile {
         let Some(&start) = self.line_starts.get(line.saturating_sub(1)) else {
             return self.text.len();
         };
+        let line_end = self
+            .line_starts
+            .get(line)
+            .copied()
+            .unwrap_or(self.text.len());
+        if self.char_checkpoints.is_empty() {
+            return (start + column.saturating_sub(1)).min(line_end.max(start));
+        }
         let rest = &self.text[start..];
         let mut off = start;
         for (n, (i, _)) in rest.char_indices().enumerate() {
@@ -316,14 +423,102 @@ where
         .map(|(_, c)| format!("did you mean `{c}`?"))
 }
 
-/// Renders a list of diagnostics for a terminal.
+/// Diagnostics of one kind in one file that a terminal shows in full; the
+/// rest are counted in a closing line (all of them are in `--json`).
+pub const SHOWN_PER_KIND: usize = 20;
+
+/// Renders diagnostics for a terminal: at most [`SHOWN_PER_KIND`] of each
+/// kind per file, then "… and N more `kind` errors in FILE".
 pub fn render_all(diags: &[Diagnostic]) -> String {
+    render_capped(diags, SHOWN_PER_KIND)
+}
+
+/// [`render_all`] with another cap (`usize::MAX`: every diagnostic).
+pub fn render_capped(diags: &[Diagnostic], per_kind: usize) -> String {
     let mut out = String::new();
+    let mut shown: BTreeMap<(Option<&str>, &str, Severity), usize> = BTreeMap::new();
     for d in diags {
-        out.push_str(&d.to_string());
-        out.push('\n');
+        let file = d.location.as_ref().map(|l| l.file.as_str());
+        let n = shown.entry((file, d.code, d.severity)).or_default();
+        *n += 1;
+        if *n <= per_kind {
+            out.push_str(&d.to_string());
+            out.push('\n');
+        }
+    }
+    for ((file, code, sev), n) in shown {
+        if n > per_kind {
+            let what = match sev {
+                Severity::Error => "error",
+                Severity::Warning => "warning",
+            };
+            let s = if n - per_kind == 1 { "" } else { "s" };
+            let place = file.map(|f| format!(" in {f}")).unwrap_or_default();
+            out.push_str(&format!(
+                "… and {} more `{code}` {what}{s}{place} (all of them with --json)\n",
+                n - per_kind
+            ));
+        }
     }
     out
+}
+
+/// Collects diagnostics up to a bound per kind and counts the rest, so a
+/// reader fed a huge bad input keeps memory bounded. What it drops is only
+/// counted: [`Sink::finish`] appends one closing diagnostic per kind.
+#[derive(Debug, Default)]
+pub struct Sink {
+    pub diags: Vec<Diagnostic>,
+    kept: BTreeMap<&'static str, usize>,
+    dropped: BTreeMap<&'static str, usize>,
+    file: Option<String>,
+}
+
+impl Sink {
+    /// Whether one more diagnostic of `code` would be kept. Check it before
+    /// building an expensive one (a "did you mean" search).
+    pub fn wants(&self, code: &'static str) -> bool {
+        self.kept.get(code).copied().unwrap_or(0) < crate::limits::MAX_DIAGNOSTICS_PER_KIND
+    }
+
+    pub fn push(&mut self, d: Diagnostic) {
+        if self.wants(d.code) {
+            *self.kept.entry(d.code).or_default() += 1;
+            if self.file.is_none() {
+                self.file = d.location.as_ref().map(|l| l.file.clone());
+            }
+            self.diags.push(d);
+        } else {
+            self.count_dropped(d.code);
+        }
+    }
+
+    /// Counts a diagnostic that was not built because [`Sink::wants`] said no.
+    pub fn count_dropped(&mut self, code: &'static str) {
+        *self.dropped.entry(code).or_default() += 1;
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.diags.is_empty()
+    }
+
+    /// The kept diagnostics, and one per kind that was cut, saying how many.
+    pub fn finish(mut self) -> Vec<Diagnostic> {
+        for (code, n) in std::mem::take(&mut self.dropped) {
+            let mut d = Diagnostic::error(
+                "too-many-errors",
+                format!(
+                    "{n} more `{code}` errors were not recorded (at most {} per kind)",
+                    crate::limits::MAX_DIAGNOSTICS_PER_KIND
+                ),
+            );
+            if let Some(f) = &self.file {
+                d = d.in_file(f);
+            }
+            self.diags.push(d);
+        }
+        self.diags
+    }
 }
 
 #[cfg(test)]
@@ -338,6 +533,23 @@ mod tests {
         assert_eq!(src.line_col(6), (2, 3));
         assert_eq!(src.offset_of(2, 3), 6);
         assert_eq!(src.line_text(2), "cé d");
+    }
+
+    #[test]
+    fn long_lines_are_quoted_as_a_window_without_copying() {
+        let line = format!("{}é{}", "a".repeat(50_000), "b".repeat(50_000));
+        let src = SourceFile::new("t", line.clone());
+        let d = Diagnostic::error("x", "m").at(&src, 50_000, 1);
+        assert_eq!(d.location.as_ref().map(|l| l.column), Some(50_001));
+        let (quote, col) = d.source_line.as_ref().expect("quoted").quote();
+        assert!(quote.chars().count() <= MAX_QUOTE + 2, "{}", quote.len());
+        assert_eq!(quote.chars().nth(col - 1), Some('é'));
+        // Many diagnostics share the one text.
+        let ds: Vec<Diagnostic> = (0..1000)
+            .map(|k| Diagnostic::error("x", "m").at(&src, k * 90, 1))
+            .collect();
+        assert_eq!(Arc::strong_count(&src.text), 1 + 1 + ds.len());
+        assert!(render_all(&ds).contains("… and 980 more `x` errors in t"));
     }
 
     #[test]

@@ -1,13 +1,11 @@
 //! A JSON reader that keeps source spans, so evidence errors can point at the
-//! exact value (serde_json reports only syntax positions).
+//! exact value (serde_json reports only syntax positions). Valid packets take
+//! serde's fast path (`evidence::fast`); this reader runs to locate errors,
+//! so it is written for bounded memory on huge bad inputs: one pass, no token
+//! queue, nesting limited before recursion.
 
 use crate::diag::{Diagnostic, SourceFile};
 use crate::lang::ast::Span;
-use pest::Parser;
-
-#[derive(pest_derive::Parser)]
-#[grammar = "../grammar/json.pest"]
-struct JsonParser;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum JKind {
@@ -40,108 +38,288 @@ impl JNode {
 }
 
 /// Nesting deeper than this is refused rather than risking the stack.
-const MAX_DEPTH: usize = 64;
+const MAX_DEPTH: usize = crate::limits::MAX_JSON_DEPTH;
 
+/// Parses RFC 8259 JSON, every value with its span.
 pub fn parse(src: &SourceFile) -> Result<JNode, Diagnostic> {
-    // Guard the recursive builder against pathological nesting up front.
-    let mut depth = 0usize;
-    let mut in_str = false;
-    let mut escaped = false;
-    for (i, c) in src.text.char_indices() {
-        if in_str {
-            match (escaped, c) {
-                (true, _) => escaped = false,
-                (false, '\\') => escaped = true,
-                (false, '"') => in_str = false,
-                _ => {}
-            }
-            continue;
+    let mut p = Parser {
+        text: &src.text,
+        bytes: src.text.as_bytes(),
+        pos: 0,
+        depth: 0,
+    };
+    let result = p.ws().and_then(|_| p.value()).and_then(|v| {
+        p.ws()?;
+        if p.pos < p.bytes.len() {
+            return Err((p.pos, "end of input"));
         }
-        match c {
-            '"' => in_str = true,
-            '[' | '{' => {
-                depth += 1;
-                if depth > MAX_DEPTH {
-                    return Err(Diagnostic::error("json", "JSON nests too deeply")
-                        .at(src, i, 1)
-                        .expected(format!("at most {MAX_DEPTH} levels of nesting")));
-                }
-            }
-            ']' | '}' => depth = depth.saturating_sub(1),
-            _ => {}
+        Ok(v)
+    });
+    result.map_err(|(pos, expected)| {
+        if expected == NESTING {
+            Diagnostic::error("json", "JSON nests too deeply")
+                .at(src, pos, 1)
+                .expected(format!("at most {MAX_DEPTH} levels of nesting"))
+        } else {
+            Diagnostic::error("json", "invalid JSON")
+                .at(src, pos, 1)
+                .expected(expected)
+        }
+    })
+}
+
+const NESTING: &str = "less nesting";
+
+/// A syntax error: the byte offset and what was expected there.
+type Fail = (usize, &'static str);
+
+struct Parser<'a> {
+    text: &'a str,
+    bytes: &'a [u8],
+    pos: usize,
+    depth: usize,
+}
+
+impl Parser<'_> {
+    fn peek(&self) -> Option<u8> {
+        self.bytes.get(self.pos).copied()
+    }
+
+    fn ws(&mut self) -> Result<(), Fail> {
+        while matches!(self.peek(), Some(b' ' | b'\t' | b'\r' | b'\n')) {
+            self.pos += 1;
+        }
+        Ok(())
+    }
+
+    fn literal(&mut self, word: &str, kind: JKind) -> Result<JNode, Fail> {
+        let start = self.pos;
+        if self.bytes[start..].starts_with(word.as_bytes()) {
+            self.pos += word.len();
+            Ok(JNode {
+                kind,
+                span: Span::new(start, self.pos),
+            })
+        } else {
+            Err((start, "a JSON value"))
         }
     }
-    let mut pairs = JsonParser::parse(Rule::json_file, &src.text).map_err(|e| {
-        use pest::error::{ErrorVariant, InputLocation};
-        let pos = match e.location {
-            InputLocation::Pos(p) => p,
-            InputLocation::Span((s, _)) => s,
-        };
-        let expected = match &e.variant {
-            ErrorVariant::ParsingError { positives, .. } if !positives.is_empty() => {
-                let mut names: Vec<&str> = positives
-                    .iter()
-                    .map(|r| match r {
-                        Rule::object => "an object",
-                        Rule::array => "an array",
-                        Rule::string | Rule::inner | Rule::char => "a string",
-                        Rule::number => "a number",
-                        Rule::boolean => "true or false",
-                        Rule::null => "null",
-                        Rule::pair => "a \"key\": value pair",
-                        Rule::EOI => "end of input",
-                        _ => "a JSON value",
-                    })
-                    .collect();
-                names.sort();
-                names.dedup();
-                names.join(", ")
-            }
-            _ => "valid JSON".to_string(),
-        };
-        let expected = if expected.contains("a JSON value") || expected.is_empty() {
-            "a JSON value".to_string()
-        } else {
-            expected
-        };
-        Diagnostic::error("json", "invalid JSON")
-            .at(src, pos, 1)
-            .expected(expected)
-    })?;
-    let file = pairs.next().expect("json_file");
-    let v = file.into_inner().next().expect("value");
-    Ok(build(v))
-}
 
-fn build(p: pest::iterators::Pair<Rule>) -> JNode {
-    let s = p.as_span();
-    let span = Span::new(s.start(), s.end());
-    let kind = match p.as_rule() {
-        Rule::null => JKind::Null,
-        Rule::boolean => JKind::Bool(p.as_str() == "true"),
-        Rule::number => JKind::Num(p.as_str().parse().unwrap_or(f64::NAN)),
-        Rule::string => JKind::Str(unescape(
-            p.into_inner().next().map(|i| i.as_str()).unwrap_or(""),
-        )),
-        Rule::array => JKind::Arr(p.into_inner().map(build).collect()),
-        Rule::object => JKind::Obj(
-            p.into_inner()
-                .map(|pair| {
-                    let mut it = pair.into_inner();
-                    let k = it.next().expect("key");
-                    let ks = k.as_span();
-                    let key = unescape(k.into_inner().next().map(|i| i.as_str()).unwrap_or(""));
-                    let v = build(it.next().expect("value"));
-                    (key, Span::new(ks.start(), ks.end()), v)
+    fn value(&mut self) -> Result<JNode, Fail> {
+        match self.peek() {
+            Some(b'{') => self.object(),
+            Some(b'[') => self.array(),
+            Some(b'"') => {
+                let start = self.pos;
+                let s = self.string()?;
+                Ok(JNode {
+                    kind: JKind::Str(s),
+                    span: Span::new(start, self.pos),
                 })
-                .collect(),
-        ),
-        r => unreachable!("unexpected JSON rule {r:?}"),
-    };
-    JNode { kind, span }
-}
+            }
+            Some(b't') => self.literal("true", JKind::Bool(true)),
+            Some(b'f') => self.literal("false", JKind::Bool(false)),
+            Some(b'n') => self.literal("null", JKind::Null),
+            Some(b'-' | b'0'..=b'9') => self.number(),
+            _ => Err((self.pos, "a JSON value")),
+        }
+    }
 
-fn unescape(s: &str) -> String {
-    // The grammar admits only valid escapes, so serde_json can decode them.
-    serde_json::from_str::<String>(&format!("\"{s}\"")).unwrap_or_else(|_| s.to_string())
+    fn enter(&mut self) -> Result<(), Fail> {
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            return Err((self.pos, NESTING));
+        }
+        Ok(())
+    }
+
+    fn object(&mut self) -> Result<JNode, Fail> {
+        let start = self.pos;
+        self.enter()?;
+        self.pos += 1;
+        self.ws()?;
+        let mut entries = vec![];
+        if self.peek() == Some(b'}') {
+            self.pos += 1;
+        } else {
+            loop {
+                if self.peek() != Some(b'"') {
+                    return Err((self.pos, "a string"));
+                }
+                let ks = self.pos;
+                let key = self.string()?;
+                let kspan = Span::new(ks, self.pos);
+                self.ws()?;
+                if self.peek() != Some(b':') {
+                    return Err((self.pos, "`:`"));
+                }
+                self.pos += 1;
+                self.ws()?;
+                let v = self.value()?;
+                entries.push((key, kspan, v));
+                self.ws()?;
+                match self.peek() {
+                    Some(b',') => {
+                        self.pos += 1;
+                        self.ws()?;
+                    }
+                    Some(b'}') => {
+                        self.pos += 1;
+                        break;
+                    }
+                    _ => return Err((self.pos, "`,` or `}`")),
+                }
+            }
+        }
+        self.depth -= 1;
+        Ok(JNode {
+            kind: JKind::Obj(entries),
+            span: Span::new(start, self.pos),
+        })
+    }
+
+    fn array(&mut self) -> Result<JNode, Fail> {
+        let start = self.pos;
+        self.enter()?;
+        self.pos += 1;
+        self.ws()?;
+        let mut items = vec![];
+        if self.peek() == Some(b']') {
+            self.pos += 1;
+        } else {
+            loop {
+                items.push(self.value()?);
+                self.ws()?;
+                match self.peek() {
+                    Some(b',') => {
+                        self.pos += 1;
+                        self.ws()?;
+                    }
+                    Some(b']') => {
+                        self.pos += 1;
+                        break;
+                    }
+                    _ => return Err((self.pos, "`,` or `]`")),
+                }
+            }
+        }
+        self.depth -= 1;
+        Ok(JNode {
+            kind: JKind::Arr(items),
+            span: Span::new(start, self.pos),
+        })
+    }
+
+    /// A string literal at `self.pos` (on its opening quote), decoded.
+    fn string(&mut self) -> Result<String, Fail> {
+        self.pos += 1;
+        let mut out = String::new();
+        let mut run = self.pos;
+        loop {
+            match self.peek() {
+                None => return Err((self.pos, "a closing `\"`")),
+                Some(b'"') => {
+                    out.push_str(&self.text[run..self.pos]);
+                    self.pos += 1;
+                    return Ok(out);
+                }
+                Some(b'\\') => {
+                    out.push_str(&self.text[run..self.pos]);
+                    let at = self.pos;
+                    let c = match self.bytes.get(at + 1) {
+                        Some(b'"') => '"',
+                        Some(b'\\') => '\\',
+                        Some(b'/') => '/',
+                        Some(b'b') => '\u{8}',
+                        Some(b'f') => '\u{c}',
+                        Some(b'n') => '\n',
+                        Some(b'r') => '\r',
+                        Some(b't') => '\t',
+                        Some(b'u') => {
+                            self.pos = at + 2;
+                            let c = self.unicode_escape()?;
+                            out.push(c);
+                            run = self.pos;
+                            continue;
+                        }
+                        _ => return Err((at, "a valid escape (\\\" \\\\ \\/ \\b \\f \\n \\r \\t \\uXXXX)")),
+                    };
+                    out.push(c);
+                    self.pos = at + 2;
+                    run = self.pos;
+                }
+                Some(b) if b < 0x20 => return Err((self.pos, "no control characters in a string")),
+                Some(_) => self.pos += 1,
+            }
+        }
+    }
+
+    fn hex4(&mut self) -> Result<u32, Fail> {
+        let digits = self
+            .text
+            .get(self.pos..self.pos + 4)
+            .filter(|d| d.bytes().all(|b| b.is_ascii_hexdigit()))
+            .ok_or((self.pos, "four hex digits"))?;
+        self.pos += 4;
+        u32::from_str_radix(digits, 16).map_err(|_| (self.pos, "four hex digits"))
+    }
+
+    /// `XXXX` after `\u`, joining a surrogate pair; a lone surrogate becomes
+    /// U+FFFD (serde_json refuses it, so such a packet is never on the fast
+    /// path, and here it still reads).
+    fn unicode_escape(&mut self) -> Result<char, Fail> {
+        let hi = self.hex4()?;
+        if (0xD800..0xDC00).contains(&hi) && self.bytes[self.pos..].starts_with(b"\\u") {
+            let save = self.pos;
+            self.pos += 2;
+            let lo = self.hex4()?;
+            if (0xDC00..0xE000).contains(&lo) {
+                let c = 0x10000 + ((hi - 0xD800) << 10) + (lo - 0xDC00);
+                return Ok(char::from_u32(c).unwrap_or('\u{FFFD}'));
+            }
+            self.pos = save;
+        }
+        Ok(char::from_u32(hi).unwrap_or('\u{FFFD}'))
+    }
+
+    fn number(&mut self) -> Result<JNode, Fail> {
+        let start = self.pos;
+        let digits = |p: &mut Self| {
+            let s = p.pos;
+            while matches!(p.peek(), Some(b'0'..=b'9')) {
+                p.pos += 1;
+            }
+            p.pos > s
+        };
+        if self.peek() == Some(b'-') {
+            self.pos += 1;
+        }
+        match self.peek() {
+            Some(b'0') => self.pos += 1,
+            Some(b'1'..=b'9') => {
+                digits(self);
+            }
+            _ => return Err((self.pos, "a digit")),
+        }
+        if self.peek() == Some(b'.') {
+            self.pos += 1;
+            if !digits(self) {
+                return Err((self.pos, "a digit"));
+            }
+        }
+        if matches!(self.peek(), Some(b'e' | b'E')) {
+            self.pos += 1;
+            if matches!(self.peek(), Some(b'+' | b'-')) {
+                self.pos += 1;
+            }
+            if !digits(self) {
+                return Err((self.pos, "a digit"));
+            }
+        }
+        let n = self.text[start..self.pos].parse().unwrap_or(f64::NAN);
+        Ok(JNode {
+            kind: JKind::Num(n),
+            span: Span::new(start, self.pos),
+        })
+    }
 }

@@ -25,6 +25,7 @@ pub mod evidence;
 pub mod instantiate;
 pub mod json;
 pub mod lang;
+pub mod limits;
 pub mod ontology;
 pub mod project;
 pub mod rules;

@@ -212,6 +212,18 @@ impl Ontology {
 
     /// Resolves a class name or synonym (any case, spaces or underscores).
     pub fn lookup(&self, name: &str) -> Option<LabelId> {
+        // Names as the ontology writes them (`double_doors`) need no
+        // normalising: the common case, on the evidence hot path.
+        let plain = !name.is_empty()
+            && name
+                .bytes()
+                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
+            && !name.starts_with('_')
+            && !name.ends_with('_')
+            && !name.contains("__");
+        if plain {
+            return self.index.get(name).copied();
+        }
         self.index.get(&normalise(name)).copied()
     }
 

@@ -226,6 +226,8 @@ proptest! {
         prop_assert_eq!(decision.row, interp.decide(&json, &ctx), "evidence {}", json);
         // And the JSON form reads back to the same packet.
         let back = evidence::from_source(&SourceFile::new("e.json", json.to_string()), schema, onto).expect("round trip");
+        let positioned = evidence::positioned(&SourceFile::new("e.json", json.to_string()), schema, onto).expect("round trip");
+        prop_assert_eq!(&back, &positioned);
         prop_assert_eq!(back, ev);
     }
 }
@@ -302,6 +304,16 @@ proptest! {
     fn parsers_never_panic_on_mutated_evidence(text in mutated(shipped("contracts/examples/evidence/sink_search_in_view.json"))) {
         run_all_parsers(&text);
     }
+
+    /// The evidence fast path reads exactly what the positioned reader reads:
+    /// the same packet where it is valid, the positioned errors where not.
+    #[test]
+    fn evidence_fast_path_agrees_with_the_positioned_reader(text in mutated(shipped("contracts/examples/evidence/sink_search_in_view.json"))) {
+        let (schema, onto) = (schema(), ontology());
+        let fast = evidence::from_str("e.json", &text, &schema, &onto);
+        let slow = evidence::positioned(&SourceFile::new("e.json", text.as_str()), &schema, &onto);
+        prop_assert_eq!(fast, slow, "{}", text);
+    }
 }
 
 #[test]
@@ -332,4 +344,36 @@ fn deep_nesting_yields_diagnostics() {
     )
     .unwrap_err();
     assert_eq!(d[0].code, "json");
+}
+
+/// Corner cases of JSON the two evidence readers must agree on.
+#[test]
+fn evidence_readers_agree_on_corner_cases() {
+    let (schema, onto) = (schema(), ontology());
+    for text in [
+        r#"{}"#,
+        r#"{"fitness": null, "region": "Bathroom", "anchors": {"basin": {"distance": null}}}"#,
+        r#"{"fitness": 0.2, "fitness": 0.9}"#,
+        r#"{"anchors": {"sink": {"distance": 1}, "basin": {"distance": 2}}}"#,
+        r#"{"discoveries": ["sink", "basin", "bed", "sink"]}"#,
+        r#"{"stalled_steps": 3.0}"#,
+        r#"{"stalled_steps": 3.5}"#,
+        r#"{"fitness": 1.5}"#,
+        r#"{"anchors": {"sink": {"distance": -1}}}"#,
+        r#"{"observation": "caf\u00e9 \"quoted\""}"#,
+        r#"{"executor": {"kind": "local_search", "status": "running"}}"#,
+        r#"{"executor": null}"#,
+        r#"{"memory": {"remembered": ["double doors"], "prefix_valid": true}}"#,
+        r#"{"memory": 3}"#,
+        r#"{"unknown": 1}"#,
+        r#"{"fitness": 0.5} trailing"#,
+        r#"[]"#,
+        r#"{"anchors": {"snk": {"distance": 1}}}"#,
+        "{\"fitness\": 1e999}",
+        "{\"fitness\": -0}",
+    ] {
+        let fast = evidence::from_str("e.json", text, &schema, &onto);
+        let slow = evidence::positioned(&SourceFile::new("e.json", text), &schema, &onto);
+        assert_eq!(fast, slow, "{text}");
+    }
 }

@@ -113,6 +113,9 @@ pub struct Schema {
     pub packet: Vec<FieldDecl>,
     pub memory: Vec<FieldDecl>,
     pub slots: Vec<Slot>,
+    /// The evidence fast path's field plan, built on first use.
+    #[serde(skip)]
+    fast_plan: std::sync::OnceLock<std::sync::Arc<crate::evidence::fast::Plan>>,
 }
 
 /// The packet components of the paper, `<o, a, p, r, d, u, q>`.
@@ -127,6 +130,12 @@ impl Schema {
     pub fn from_source(src: &SourceFile) -> Result<Schema, Vec<Diagnostic>> {
         let ast = parse_schema(src).map_err(|d| vec![d])?;
         resolve(src, &ast)
+    }
+
+    /// Slot indices resolved once for reading packets (see `evidence::fast`).
+    pub(crate) fn fast_plan(&self) -> &crate::evidence::fast::Plan {
+        self.fast_plan
+            .get_or_init(|| std::sync::Arc::new(crate::evidence::fast::Plan::new(self)))
     }
 
     pub fn slot(&self, path: &str) -> Option<usize> {
@@ -161,6 +170,7 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
         packet: vec![],
         memory: vec![],
         slots: vec![],
+        fast_plan: Default::default(),
     };
     let mut declared: Vec<(String, Span)> = vec![];
     let mut declare = |n: &Name, diags: &mut Vec<Diagnostic>| {

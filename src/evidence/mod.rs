@@ -1,23 +1,56 @@
 //! Evidence packets as JSON: reading (validated against the schema, with
 //! positioned errors) and writing (names, not ids, for traces and humans).
 
-use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use crate::diag::{did_you_mean, Diagnostic, Sink, SourceFile};
 use crate::json::{self, JKind, JNode};
 use crate::lang::eval::{AnchorEntry, Evidence, Val};
 use crate::lang::schema::{FieldDecl, Schema, Type};
 use crate::ontology::Ontology;
 use serde_json::{json, Map, Value};
 
+pub(crate) mod fast;
+
+/// Reads a packet file (at most [`crate::limits::MAX_PACKET_BYTES`]).
 pub fn read(
     path: &std::path::Path,
     schema: &Schema,
     onto: &Ontology,
 ) -> Result<Evidence, Vec<Diagnostic>> {
-    let src = SourceFile::read(path).map_err(|d| vec![d])?;
+    let src = SourceFile::read_limited(path, crate::limits::MAX_PACKET_BYTES)
+        .map_err(|d| vec![d])?;
     from_source(&src, schema, onto)
 }
 
+/// A packet from JSON text. Valid packets take the fast path (serde straight
+/// into the slots); only when it refuses is the text read again with source
+/// positions, to say where and why.
+pub fn from_str(
+    name: &str,
+    text: &str,
+    schema: &Schema,
+    onto: &Ontology,
+) -> Result<Evidence, Vec<Diagnostic>> {
+    match fast::parse(text, schema.fast_plan(), schema, onto) {
+        Some(ev) => Ok(ev),
+        None => positioned(&SourceFile::new(name, text), schema, onto),
+    }
+}
+
+/// [`from_str`] for a loaded source.
 pub fn from_source(
+    src: &SourceFile,
+    schema: &Schema,
+    onto: &Ontology,
+) -> Result<Evidence, Vec<Diagnostic>> {
+    match fast::parse(&src.text, schema.fast_plan(), schema, onto) {
+        Some(ev) => Ok(ev),
+        None => positioned(src, schema, onto),
+    }
+}
+
+/// The positioned reader alone: every error located, the reference the fast
+/// path is tested against.
+pub fn positioned(
     src: &SourceFile,
     schema: &Schema,
     onto: &Ontology,
@@ -36,14 +69,14 @@ pub fn from_node(
         src,
         schema,
         onto,
-        diags: vec![],
+        diags: Sink::default(),
         ev: Evidence::empty(schema.slots.len()),
     };
     r.object(root, &schema.packet, "", true);
     if r.diags.is_empty() {
         Ok(r.ev)
     } else {
-        Err(r.diags)
+        Err(r.diags.finish())
     }
 }
 
@@ -51,7 +84,7 @@ struct Reader<'a> {
     src: &'a SourceFile,
     schema: &'a Schema,
     onto: &'a Ontology,
-    diags: Vec<Diagnostic>,
+    diags: Sink,
     ev: Evidence,
 }
 
@@ -198,6 +231,12 @@ impl Reader<'_> {
                 let mut out: Vec<AnchorEntry> = vec![];
                 for (key, kspan, v) in entries {
                     let Some(label) = self.onto.lookup(key) else {
+                        // A recorder writing raw detector classes can send
+                        // thousands: past the cap, count them, search no hints.
+                        if !self.diags.wants("unknown-label") {
+                            self.diags.count_dropped("unknown-label");
+                            continue;
+                        }
                         let help = self.onto.suggest(key);
                         self.diags.push(
                             Diagnostic::error(
@@ -274,6 +313,10 @@ impl Reader<'_> {
             _ => None,
         };
         if found.is_none() {
+            if !self.diags.wants("unknown-value") {
+                self.diags.count_dropped("unknown-value");
+                return None;
+            }
             let (expected, help) = match ty {
                 Type::Label => (
                     "a class of the label ontology".to_string(),

@@ -1,0 +1,50 @@
+//! What every reader accepts, stated once. Input past a limit is refused
+//! with a located diagnostic before it is allocated or walked, so one bad
+//! recording cannot take down the machine that replays it. The figures are
+//! far above anything authored or recorded in normal use (see the
+//! adversarial-size suite, `scripts/adversarial.sh`).
+
+use crate::diag::Diagnostic;
+
+/// Authored files: schema, ontology, contracts, rule files, scenes, splits.
+pub const MAX_SOURCE_BYTES: u64 = 16 << 20;
+/// One evidence packet.
+pub const MAX_PACKET_BYTES: u64 = 64 << 20;
+/// One line (record) of a decision trace; the trace itself is streamed and
+/// has no length limit.
+pub const MAX_TRACE_LINE_BYTES: usize = 64 << 20;
+/// One instruction given to an instantiator.
+pub const MAX_INSTRUCTION_BYTES: usize = 4 << 20;
+/// Nesting of JSON arrays and objects.
+pub const MAX_JSON_DEPTH: usize = 64;
+/// Rows in one rule set.
+pub const MAX_RULE_ROWS: usize = 100_000;
+/// Diagnostics of one kind a reader keeps; the rest are counted.
+pub const MAX_DIAGNOSTICS_PER_KIND: usize = 1_000;
+
+/// The diagnostic for a file over its size limit.
+pub fn too_large(name: &str, size: u64, max: u64) -> Diagnostic {
+    Diagnostic::error(
+        "too-large",
+        format!("`{name}` is {} (limit {})", bytes(size), bytes(max)),
+    )
+    .in_file(name)
+    .expected(format!("a file of at most {}", bytes(max)))
+    .help("split the input, or check that this is the file you meant")
+}
+
+/// A byte count for people: `12.3 MiB`.
+pub fn bytes(n: u64) -> String {
+    const UNITS: [&str; 4] = ["B", "KiB", "MiB", "GiB"];
+    let mut v = n as f64;
+    let mut u = 0;
+    while v >= 1024.0 && u + 1 < UNITS.len() {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{n} B")
+    } else {
+        format!("{v:.1} {}", UNITS[u])
+    }
+}
