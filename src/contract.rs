@@ -129,7 +129,7 @@ impl Workflow {
         };
         let mut diags = vec![];
         let mut stages: Vec<Stage> = vec![];
-        let mut ids: Vec<&Name> = vec![];
+        let mut ids: std::collections::HashMap<&str, &Name> = std::collections::HashMap::new();
         if ast.stages.is_empty() {
             diags.push(
                 Diagnostic::error(
@@ -141,7 +141,7 @@ impl Workflow {
             );
         }
         for (i, st) in ast.stages.iter().enumerate() {
-            if let Some(prev) = ids.iter().find(|n| n.text == st.id.text) {
+            if let Some(prev) = ids.get(st.id.text.as_str()) {
                 let (l, c) = src.line_col(prev.span.start);
                 diags.push(
                     Diagnostic::error(
@@ -153,7 +153,7 @@ impl Workflow {
                     .help(format!("first declared at {}:{l}:{c}", src.name)),
                 );
             }
-            ids.push(&st.id);
+            ids.entry(&st.id.text).or_insert(&st.id);
             if st.terminal && i + 1 != ast.stages.len() {
                 diags.push(
                     Diagnostic::error(

@@ -13,8 +13,9 @@ pub const MAX_PACKET_BYTES: u64 = 64 << 20;
 /// One line (record) of a decision trace; the trace itself is streamed and
 /// has no length limit.
 pub const MAX_TRACE_LINE_BYTES: usize = 64 << 20;
-/// One instruction given to an instantiator.
-pub const MAX_INSTRUCTION_BYTES: usize = 4 << 20;
+/// One instruction given to an instantiator: 100x R2R's longest. Its
+/// workflow is about 14x its size in contract DSL, parsed and checked again.
+pub const MAX_INSTRUCTION_BYTES: usize = 128 << 10;
 /// Nesting of JSON arrays and objects.
 pub const MAX_JSON_DEPTH: usize = 64;
 /// Rows in one rule set.

@@ -74,6 +74,7 @@ enum Command {
     /// Turn a route instruction into a workflow of stage contracts (printed as
     /// contract DSL, or JSON with --json).
     Instantiate {
+        /// The instruction, or `-` to read it from standard input.
         instruction: String,
         /// Base URL of an OpenAI-compatible server (default: offline instantiator).
         #[arg(long)]
@@ -577,9 +578,8 @@ fn cmd_follow(
 fn cmd_replay(project: &Project, trace: PathBuf, rules: Option<PathBuf>, json: bool) -> CmdResult {
     use contextflow::runtime::{replay, trace as tr};
     let engine = project.engine(rules.as_deref())?;
-    let src = contextflow::diag::SourceFile::read(&trace).map_err(|d| vec![d])?;
-    let t = tr::read(&src).map_err(|d| vec![d])?;
-    let report = replay::replay(&engine, &t, &trace.display().to_string())?;
+    let stream = tr::open(&trace).map_err(|d| vec![d])?;
+    let report = replay::replay_stream(&engine, stream, &trace.display().to_string())?;
     if json {
         out(&format!(
             "{}\n",
@@ -588,11 +588,39 @@ fn cmd_replay(project: &Project, trace: PathBuf, rules: Option<PathBuf>, json: b
     } else {
         out(&replay::render(&report));
     }
-    Ok(if report.changes.is_empty() {
+    Ok(if report.changed == 0 {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
     })
+}
+
+/// The instruction text, read from standard input for `-` (bounded).
+fn instruction_text(arg: &str) -> Result<String, Vec<Diagnostic>> {
+    use std::io::Read;
+    if arg != "-" {
+        return Ok(arg.to_string());
+    }
+    let max = contextflow::limits::MAX_INSTRUCTION_BYTES;
+    let mut text = String::new();
+    std::io::stdin()
+        .take(max as u64 + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| {
+            vec![Diagnostic::error("io", format!("cannot read the instruction from standard input: {e}"))
+                .in_file("<stdin>")
+                .expected("UTF-8 text")]
+        })?;
+    if text.len() > max {
+        let limit = contextflow::limits::bytes(max as u64);
+        return Err(vec![Diagnostic::error(
+            "too-large",
+            format!("the instruction on standard input is larger than {limit}"),
+        )
+        .in_file("<stdin>")
+        .expected(format!("a route instruction of at most {limit}"))]);
+    }
+    Ok(text)
 }
 
 fn cmd_instantiate(
@@ -607,6 +635,7 @@ fn cmd_instantiate(
     use contextflow::instantiate::llm::{LlmConfig, LlmInstantiator, Source};
     let schema = project.schema()?;
     let onto = project.ontology()?;
+    let instruction = &instruction_text(instruction)?;
     let offline = contextflow::instantiate::offline::OfflineInstantiator::new(&schema, &onto);
     let (dsl, source, workflow, clauses) = match llm {
         None => {

@@ -792,15 +792,11 @@ impl Split {
     }
 
     pub fn load(path: &std::path::Path) -> Result<Split, SceneError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError {
-            file: file.clone(),
-            line: 1,
-            column: 1,
-            message: format!("cannot read the split: {e}"),
-            expected: "a readable split file (sim/splits/native.yaml or sim/splits/stress.yaml)"
-                .into(),
-        })?;
-        Split::parse(&file, &text)
+        let text = crate::scene::read_bounded(
+            path,
+            "split",
+            "a readable split file (sim/splits/native.yaml or sim/splits/stress.yaml)",
+        )?;
+        Split::parse(&path.display().to_string(), &text)
     }
 }

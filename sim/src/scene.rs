@@ -247,16 +247,36 @@ pub struct Scene {
     pub start: Option<StartSpec>,
 }
 
-pub fn load(path: &std::path::Path, classes: &ClassTable) -> Result<Scene, SceneError> {
+/// The largest scene or split file read (a 100-room scene is about 20 KB).
+pub const MAX_FILE_BYTES: u64 = 16 << 20;
+
+/// Reads a scene or split file of at most [`MAX_FILE_BYTES`]; a larger one is
+/// refused before it is read.
+pub fn read_bounded(path: &std::path::Path, what: &str, expected: &str) -> Result<String, SceneError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+    let fail = |message: String, expected: String| SceneError {
         file: file.clone(),
         line: 1,
         column: 1,
-        message: format!("cannot read the scene: {e}"),
-        expected: "a readable YAML file".into(),
-    })?;
-    parse(&file, &text, classes)
+        message,
+        expected,
+    };
+    let size = std::fs::metadata(path)
+        .map_err(|e| fail(format!("cannot read the {what}: {e}"), expected.into()))?
+        .len();
+    if size > MAX_FILE_BYTES {
+        return Err(fail(
+            format!("the {what} is {size} bytes (limit {MAX_FILE_BYTES})"),
+            format!("a {what} file of at most {} MiB", MAX_FILE_BYTES >> 20),
+        ));
+    }
+    std::fs::read_to_string(path)
+        .map_err(|e| fail(format!("cannot read the {what}: {e}"), expected.into()))
+}
+
+pub fn load(path: &std::path::Path, classes: &ClassTable) -> Result<Scene, SceneError> {
+    let text = read_bounded(path, "scene", "a readable YAML file")?;
+    parse(&path.display().to_string(), &text, classes)
 }
 
 pub fn parse(file: &str, text: &str, classes: &ClassTable) -> Result<Scene, SceneError> {

@@ -157,6 +157,19 @@ impl<'a> OfflineInstantiator<'a> {
 
     /// Splits, analyses and emits a checked workflow.
     pub fn instantiate(&self, instruction: &str) -> Result<Instantiated, Vec<Diagnostic>> {
+        let max = crate::limits::MAX_INSTRUCTION_BYTES;
+        if instruction.len() > max {
+            return Err(vec![Diagnostic::error(
+                "too-large",
+                format!(
+                    "the instruction is {} (limit {})",
+                    crate::limits::bytes(instruction.len() as u64),
+                    crate::limits::bytes(max as u64)
+                ),
+            )
+            .in_file("<instruction>")
+            .expected("a route instruction (R2R's longest is under 1 KB)")]);
+        }
         let clauses = self.clauses(instruction);
         let dsl = self.emit(instruction, &clauses);
         let src = SourceFile::new("<offline instantiator>", dsl.clone());

@@ -2,7 +2,7 @@
 //! (possibly edited) rules, in the workflow state it was recorded in, and
 //! report which steps now decide differently. Used to gate rule edits.
 
-use super::trace::Trace;
+use super::trace::{Trace, TraceHeader, TraceRecord};
 use crate::contract::{StageStatus, Workflow};
 use crate::decide::Engine;
 use crate::diag::{Diagnostic, SourceFile};
@@ -26,12 +26,48 @@ pub struct ReplayReport {
     pub records: usize,
     /// (line, bytes present) of a record cut off at the end of the file.
     pub truncated: Option<(usize, usize)>,
+    /// The first [`MAX_CHANGES_LISTED`] changed decisions.
     pub changes: Vec<Change>,
+    /// How many decisions changed in all.
+    pub changed: usize,
 }
 
+/// Changed decisions a report lists; the rest are counted in `changed`.
+pub const MAX_CHANGES_LISTED: usize = 10_000;
+
+/// Replays a trace held in memory.
 pub fn replay(
     engine: &Engine,
     trace: &Trace,
+    trace_name: &str,
+) -> Result<ReplayReport, Vec<Diagnostic>> {
+    let mut report = replay_records(
+        engine,
+        &trace.header,
+        trace.records.iter().cloned().map(Ok),
+        trace_name,
+    )?;
+    report.truncated = trace.truncated;
+    Ok(report)
+}
+
+/// Replays a stream of records (`trace::open`): memory stays that of one
+/// record and the listed changes, whatever the trace's length.
+pub fn replay_stream<R: std::io::BufRead>(
+    engine: &Engine,
+    mut stream: super::trace::TraceStream<R>,
+    trace_name: &str,
+) -> Result<ReplayReport, Vec<Diagnostic>> {
+    let header = stream.header.clone();
+    let mut report = replay_records(engine, &header, stream.by_ref(), trace_name)?;
+    report.truncated = stream.truncated;
+    Ok(report)
+}
+
+fn replay_records(
+    engine: &Engine,
+    header: &TraceHeader,
+    records: impl Iterator<Item = Result<TraceRecord, Diagnostic>>,
     trace_name: &str,
 ) -> Result<ReplayReport, Vec<Diagnostic>> {
     let parse_wf = |dsl: &str, what: &str| {
@@ -41,9 +77,13 @@ pub fn replay(
             &engine.ontology,
         )
     };
-    let mut wf = parse_wf(&trace.header.workflow, "header workflow")?;
+    let mut wf = parse_wf(&header.workflow, "header workflow")?;
     let mut changes = vec![];
-    for (i, r) in trace.records.iter().enumerate() {
+    let mut changed = 0;
+    let mut count = 0;
+    for (i, r) in records.enumerate() {
+        let r = r.map_err(|d| vec![d])?;
+        count += 1;
         for st in &r.state {
             let Some(s) = wf.stages.iter_mut().find(|s| s.id == st.id) else {
                 return Err(vec![Diagnostic::error(
@@ -57,8 +97,9 @@ pub fn replay(
             s.refined = st.refined;
         }
         let text = serde_json::to_string(&r.packet).unwrap_or_default();
-        let ev = crate::evidence::from_source(
-            &SourceFile::new(format!("{trace_name} (step {})", r.step), text),
+        let ev = crate::evidence::from_str(
+            &format!("{trace_name} (step {})", r.step),
+            &text,
             &engine.schema,
             &engine.ontology,
         )?;
@@ -66,6 +107,9 @@ pub fn replay(
         let new_row = d.row.map(|k| engine.table.rows[k].id.clone());
         let new_update = engine.update_json(&d.update, &wf);
         if new_row != r.fired || new_update != r.update {
+            changed += 1;
+        }
+        if (new_row != r.fired || new_update != r.update) && changes.len() < MAX_CHANGES_LISTED {
             changes.push(Change {
                 step: r.step,
                 active: r.active.clone(),
@@ -82,16 +126,17 @@ pub fn replay(
         }
     }
     Ok(ReplayReport {
-        records: trace.records.len(),
-        truncated: trace.truncated,
+        records: count,
+        truncated: None,
         changes,
+        changed,
     })
 }
 
 /// Side-by-side text rendering of a replay report.
 pub fn render(report: &ReplayReport) -> String {
     let mut s = String::new();
-    if report.changes.is_empty() {
+    if report.changed == 0 {
         s.push_str(&format!(
             "{} decision(s) replayed: none changed\n",
             report.records
@@ -121,10 +166,15 @@ pub fn render(report: &ReplayReport) -> String {
                 c.new_text,
             ));
         }
+        if report.changed > report.changes.len() {
+            s.push_str(&format!(
+                "(the first {} changes are listed)\n",
+                report.changes.len()
+            ));
+        }
         s.push_str(&format!(
             "{} of {} decision(s) would change\n",
-            report.changes.len(),
-            report.records
+            report.changed, report.records
         ));
     }
     if let Some((line, bytes)) = report.truncated {

@@ -117,80 +117,190 @@ pub struct Trace {
     pub truncated: Option<(usize, usize)>,
 }
 
-/// Reads a trace, accepting a last line cut off mid-record.
+/// Reads a whole trace held in memory, accepting a last line cut off
+/// mid-record. Viewers that need every record use this; replay streams.
 pub fn read(src: &SourceFile) -> Result<Trace, Diagnostic> {
-    let text = &src.text;
-    let mut lines: Vec<(usize, &str)> = vec![];
-    let mut start = 0;
-    for (i, b) in text.bytes().enumerate() {
-        if b == b'\n' {
-            lines.push((start, &text[start..i]));
-            start = i + 1;
-        }
-    }
-    let tail = &text[start..];
-    let Some(&(_, first)) = lines.first() else {
-        return Err(
-            Diagnostic::error("trace", "the trace has no complete header line")
-                .at(src, 0, 1)
-                .expected(format!("a `{TRACE_FORMAT}` header line")),
-        );
-    };
-    let header: TraceHeader =
-        serde_json::from_str(first).map_err(|e| json_error(src, 0, &e, "the trace header"))?;
-    if header.format != TRACE_FORMAT {
-        return Err(Diagnostic::error(
-            "trace",
-            format!("not a ContextFlow trace (format `{}`)", header.format),
-        )
-        .at(src, 0, 1)
-        .expected(format!("format `{TRACE_FORMAT}`")));
-    }
-    if header.version != TRACE_VERSION {
-        return Err(Diagnostic::error(
-            "trace",
-            format!("trace version {} is not supported", header.version),
-        )
-        .at(src, 0, 1)
-        .expected(format!("version {TRACE_VERSION}")));
-    }
-    let mut records = vec![];
-    for &(off, line) in &lines[1..] {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let r: TraceRecord =
-            serde_json::from_str(line).map_err(|e| json_error(src, off, &e, "a trace record"))?;
-        records.push(r);
-    }
-    let truncated = if tail.trim().is_empty() {
-        None
-    } else {
-        match serde_json::from_str::<TraceRecord>(tail) {
-            // A complete record whose newline was lost is still whole.
-            Ok(r) => {
-                records.push(r);
-                None
-            }
-            Err(_) => Some((lines.len() + 1, tail.len())),
-        }
-    };
+    let mut stream = TraceStream::new(&src.name, src.text.as_bytes())?;
+    let records = stream.by_ref().collect::<Result<Vec<_>, _>>()?;
     Ok(Trace {
-        header,
+        header: stream.header.clone(),
         records,
-        truncated,
+        truncated: stream.truncated,
     })
 }
 
-fn json_error(src: &SourceFile, line_off: usize, e: &serde_json::Error, what: &str) -> Diagnostic {
-    let (line, _) = src.line_col(line_off);
-    let col = e.column().max(1);
-    let offset = src.offset_of(line, col).max(line_off);
-    let msg = e.to_string();
-    let msg = msg.split(" at line").next().unwrap_or(&msg).to_string();
-    Diagnostic::error("trace", format!("cannot read {what}: {msg}"))
-        .at(src, offset, 1)
-        .expected(format!("{what} as one JSON object per line"))
+/// Opens a trace file as a stream of records.
+pub fn open(
+    path: &std::path::Path,
+) -> Result<TraceStream<std::io::BufReader<std::fs::File>>, Diagnostic> {
+    let name = path.display().to_string();
+    let f = std::fs::File::open(path).map_err(|e| {
+        Diagnostic::error("io", format!("cannot read `{name}`: {e}")).in_file(&name)
+    })?;
+    TraceStream::new(&name, std::io::BufReader::new(f))
+}
+
+/// A trace read record by record from any reader: memory stays that of one
+/// record, whatever the trace's length. A last line cut off mid-record (a
+/// crash while writing) ends the stream and is reported in `truncated`.
+pub struct TraceStream<R> {
+    name: String,
+    input: R,
+    pub header: TraceHeader,
+    /// 1-based number of the last line read.
+    line: usize,
+    buf: Vec<u8>,
+    /// (1-based line, bytes present) of a record cut off at the end.
+    pub truncated: Option<(usize, usize)>,
+    done: bool,
+}
+
+/// One line of the input: its bytes (newline removed) and whether it ended
+/// with a newline.
+enum Line {
+    End,
+    Complete,
+    Cut,
+}
+
+impl<R: std::io::BufRead> TraceStream<R> {
+    /// Reads and checks the header line.
+    pub fn new(name: &str, input: R) -> Result<Self, Diagnostic> {
+        let mut s = TraceStream {
+            name: name.to_string(),
+            input,
+            header: TraceHeader {
+                format: String::new(),
+                version: 0,
+                workflow: String::new(),
+                instruction: None,
+                rules: String::new(),
+                latency: 0,
+                meta: Value::Null,
+            },
+            line: 0,
+            buf: vec![],
+            truncated: None,
+            done: false,
+        };
+        match s.next_line()? {
+            Line::Complete => {}
+            Line::End | Line::Cut => {
+                return Err(
+                    Diagnostic::error("trace", "the trace has no complete header line")
+                        .in_file(name)
+                        .expected(format!("a `{TRACE_FORMAT}` header line")),
+                )
+            }
+        }
+        s.header = serde_json::from_slice(&s.buf)
+            .map_err(|e| s.located(&e, "the trace header"))?;
+        if s.header.format != TRACE_FORMAT {
+            return Err(Diagnostic::error(
+                "trace",
+                format!("not a ContextFlow trace (format `{}`)", s.header.format),
+            )
+            .in_file(name)
+            .expected(format!("format `{TRACE_FORMAT}`")));
+        }
+        if s.header.version != TRACE_VERSION {
+            return Err(Diagnostic::error(
+                "trace",
+                format!("trace version {} is not supported", s.header.version),
+            )
+            .in_file(name)
+            .expected(format!("version {TRACE_VERSION}")));
+        }
+        Ok(s)
+    }
+
+    /// The next line into `buf`, at most [`MAX_TRACE_LINE_BYTES`] long.
+    fn next_line(&mut self) -> Result<Line, Diagnostic> {
+        use std::io::{BufRead, Read};
+        self.buf.clear();
+        let limit = crate::limits::MAX_TRACE_LINE_BYTES;
+        let n = (&mut self.input)
+            .take(limit as u64 + 1)
+            .read_until(b'\n', &mut self.buf)
+            .map_err(|e| {
+                Diagnostic::error("io", format!("cannot read `{}`: {e}", self.name))
+                    .in_file(&self.name)
+            })?;
+        if n == 0 {
+            return Ok(Line::End);
+        }
+        self.line += 1;
+        if self.buf.last() == Some(&b'\n') {
+            self.buf.pop();
+            return Ok(Line::Complete);
+        }
+        if self.buf.len() > limit {
+            return Err(Diagnostic::error(
+                "too-large",
+                format!("line {} of the trace is longer than {}", self.line, crate::limits::bytes(limit as u64)),
+            )
+            .in_file(&self.name)
+            .expected("one decision record per line"));
+        }
+        // Reading `(&mut input).take(..)` can end early on a short read;
+        // only end of input makes a line without a newline.
+        if self.input.fill_buf().map(|b| b.is_empty()).unwrap_or(true) {
+            Ok(Line::Cut)
+        } else {
+            Ok(Line::Complete)
+        }
+    }
+
+    /// A serde error in the current line, located in the file.
+    fn located(&self, e: &serde_json::Error, what: &str) -> Diagnostic {
+        let text = String::from_utf8_lossy(&self.buf);
+        let src = SourceFile::new(self.name.clone(), text.into_owned());
+        let offset = src.offset_of(1, e.column().max(1));
+        let msg = e.to_string();
+        let msg = msg.split(" at line").next().unwrap_or(&msg).to_string();
+        let mut d = Diagnostic::error("trace", format!("cannot read {what}: {msg}"))
+            .at(&src, offset, 1)
+            .expected(format!("{what} as one JSON object per line"));
+        if let Some(loc) = &mut d.location {
+            loc.line = self.line;
+        }
+        d
+    }
+}
+
+impl<R: std::io::BufRead> Iterator for TraceStream<R> {
+    type Item = Result<TraceRecord, Diagnostic>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        while !self.done {
+            let line = match self.next_line() {
+                Ok(l) => l,
+                Err(d) => {
+                    self.done = true;
+                    return Some(Err(d));
+                }
+            };
+            match line {
+                Line::End => self.done = true,
+                _ if self.buf.iter().all(u8::is_ascii_whitespace) => {}
+                Line::Complete => {
+                    return Some(serde_json::from_slice(&self.buf).map_err(|e| {
+                        self.done = true;
+                        self.located(&e, "a trace record")
+                    }))
+                }
+                Line::Cut => {
+                    self.done = true;
+                    // A complete record whose newline was lost is still whole.
+                    match serde_json::from_slice(&self.buf) {
+                        Ok(r) => return Some(Ok(r)),
+                        Err(_) => self.truncated = Some((self.line, self.buf.len())),
+                    }
+                }
+            }
+        }
+        None
+    }
 }
 
 /// Creates a trace file (and its directory) with its header written: the
