@@ -31,7 +31,8 @@ write("packet_valid_10mb.json", json.dumps({"observation": "x" * (10 << 20), "fi
 # 10,000 rule rows over the default factors.
 rows = []
 for k in range(10_000):
-    fit = f"< {0.05 + (k % 90) / 100:.2f}"
+    # 40 distinct thresholds: the compiler takes at most 64 distinct tests.
+    fit = f"< {0.05 + (k % 40) / 50:.2f}"
     rows.append(
         f"  - id: row_{k:05d}\n"
         f"    when: {{ handoff_met: {'true' if k % 2 else 'false'}, executor_fitness: \"{fit}\" }}\n"

@@ -77,7 +77,11 @@ impl SourceLine {
         let at = self.offset.clamp(self.line.start, self.line.end) - self.line.start;
         let at = floor_char_boundary(line, at);
         // Up to half the window before the offset, the rest after it.
-        let before: Vec<(usize, char)> = line[..at].char_indices().rev().take(MAX_QUOTE / 2).collect();
+        let before: Vec<(usize, char)> = line[..at]
+            .char_indices()
+            .rev()
+            .take(MAX_QUOTE / 2)
+            .collect();
         let from = before.last().map(|(i, _)| *i).unwrap_or(at);
         let budget = MAX_QUOTE - before.len();
         let to = line[at..]

@@ -242,7 +242,12 @@ impl Parser<'_> {
                             run = self.pos;
                             continue;
                         }
-                        _ => return Err((at, "a valid escape (\\\" \\\\ \\/ \\b \\f \\n \\r \\t \\uXXXX)")),
+                        _ => {
+                            return Err((
+                                at,
+                                "a valid escape (\\\" \\\\ \\/ \\b \\f \\n \\r \\t \\uXXXX)",
+                            ))
+                        }
                     };
                     out.push(c);
                     self.pos = at + 2;

@@ -117,3 +117,79 @@ fn table_checks_are_exact() {
         gap.message
     );
 }
+
+#[test]
+fn an_empty_file_in_a_rule_set_is_warned_about() {
+    let (schema, onto) = (schema(), ontology());
+    let rules = RuleSet::from_sources(vec![
+        source("rules/default.yaml"),
+        contextflow::diag::SourceFile::new("rules/empty.yaml", "# nothing yet\n"),
+    ])
+    .expect("loads");
+    let c = compile(&rules, &schema, &onto);
+    assert!(c.table.is_some(), "a warning, not an error");
+    let w: Vec<&Diagnostic> = c
+        .diagnostics
+        .iter()
+        .filter(|d| d.code == "empty-rule-file")
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", c.diagnostics);
+    assert!(!w[0].is_error());
+    assert_eq!(
+        w[0].location.as_ref().map(|l| l.file.as_str()),
+        Some("rules/empty.yaml")
+    );
+}
+
+/// A packet full of unknown labels (a recorder writing raw detector
+/// classes): the reader keeps a bounded number of diagnostics, each quoting
+/// a bounded window of the one long line, and says how many it dropped; the
+/// terminal rendering shows a few per kind and counts the rest.
+#[test]
+fn diagnostics_on_a_huge_bad_packet_stay_bounded() {
+    let (schema, onto) = (schema(), ontology());
+    let n = 20_000;
+    let anchors: Vec<String> = (0..n)
+        .map(|k| format!("\"raw_class_{k:06}\":{{\"distance\":1.5}}"))
+        .collect();
+    let text = format!("{{\"anchors\":{{{}}}}}", anchors.join(","));
+    let src = contextflow::diag::SourceFile::new("big.json", text);
+    let d = contextflow::evidence::from_source(&src, &schema, &onto).unwrap_err();
+    let max = contextflow::limits::MAX_DIAGNOSTICS_PER_KIND;
+    assert_eq!(
+        d.len(),
+        max + 1,
+        "kept at most {max}, plus one that counts the rest"
+    );
+    let last = d.last().expect("closing diagnostic");
+    assert_eq!(last.code, "too-many-errors");
+    assert!(
+        last.message
+            .contains(&format!("{} more `unknown-label`", n - max)),
+        "{}",
+        last.message
+    );
+    // The last kept one is located exactly, and quotes a window of its line.
+    let k = max - 1;
+    let at = src
+        .text
+        .find(&format!("raw_class_{k:06}"))
+        .expect("in text")
+        - 1;
+    let loc = d[k].location.as_ref().expect("located");
+    assert_eq!((loc.line, loc.column), (1, at + 1));
+    assert!(d[k].to_string().lines().all(|l| l.chars().count() < 200));
+    let shown = render(&d);
+    assert!(
+        shown.contains(&format!(
+            "… and {} more `unknown-label` errors in big.json",
+            max - contextflow::diag::SHOWN_PER_KIND
+        )),
+        "{shown}"
+    );
+    assert!(
+        shown.lines().count() < 200,
+        "{} lines",
+        shown.lines().count()
+    );
+}

@@ -607,9 +607,12 @@ fn instruction_text(arg: &str) -> Result<String, Vec<Diagnostic>> {
         .take(max as u64 + 1)
         .read_to_string(&mut text)
         .map_err(|e| {
-            vec![Diagnostic::error("io", format!("cannot read the instruction from standard input: {e}"))
-                .in_file("<stdin>")
-                .expected("UTF-8 text")]
+            vec![Diagnostic::error(
+                "io",
+                format!("cannot read the instruction from standard input: {e}"),
+            )
+            .in_file("<stdin>")
+            .expected("UTF-8 text")]
         })?;
     if text.len() > max {
         let limit = contextflow::limits::bytes(max as u64);

@@ -252,7 +252,11 @@ pub const MAX_FILE_BYTES: u64 = 16 << 20;
 
 /// Reads a scene or split file of at most [`MAX_FILE_BYTES`]; a larger one is
 /// refused before it is read.
-pub fn read_bounded(path: &std::path::Path, what: &str, expected: &str) -> Result<String, SceneError> {
+pub fn read_bounded(
+    path: &std::path::Path,
+    what: &str,
+    expected: &str,
+) -> Result<String, SceneError> {
     let file = path.display().to_string();
     let fail = |message: String, expected: String| SceneError {
         file: file.clone(),

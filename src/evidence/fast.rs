@@ -27,7 +27,10 @@ struct PlanField {
 #[derive(Debug)]
 enum PlanKind {
     /// A value stored in a slot (`None`: declared but not flattened).
-    Value { ty: Type, slot: Option<usize> },
+    Value {
+        ty: Type,
+        slot: Option<usize>,
+    },
     Record(Vec<PlanField>),
 }
 
@@ -344,4 +347,3 @@ impl<'de> Visitor<'de> for Record<'_> {
         Ok(vals)
     }
 }
-

@@ -16,8 +16,8 @@ pub fn read(
     schema: &Schema,
     onto: &Ontology,
 ) -> Result<Evidence, Vec<Diagnostic>> {
-    let src = SourceFile::read_limited(path, crate::limits::MAX_PACKET_BYTES)
-        .map_err(|d| vec![d])?;
+    let src =
+        SourceFile::read_limited(path, crate::limits::MAX_PACKET_BYTES).map_err(|d| vec![d])?;
     from_source(&src, schema, onto)
 }
 

@@ -355,17 +355,20 @@ pub fn compile_with(
                 }
             };
             if ai >= 64 {
-                diags.push(
-                    rules.diag_at(
-                        Diagnostic::error(
-                            "too-large",
-                            "the table tests more than 64 distinct conditions",
-                        )
-                        .expected("at most 64 distinct factor tests"),
-                        c.pos,
-                        1,
-                    ),
-                );
+                // Said once, at the first test past the limit.
+                if ai == 64 {
+                    diags.push(
+                        rules.diag_at(
+                            Diagnostic::error(
+                                "too-large",
+                                "the table tests more than 64 distinct conditions",
+                            )
+                            .expected("at most 64 distinct factor tests"),
+                            c.pos,
+                            1,
+                        ),
+                    );
+                }
                 ok = false;
                 continue;
             }
@@ -453,6 +456,7 @@ pub fn compile_with(
         };
     }
     if analyse_table {
+        warn_empty_files(rules, &mut diags);
         analyse(rules, &table, &mut diags);
     }
     if table.atoms.len() <= DENSE_ATOMS {
@@ -590,6 +594,26 @@ fn factor_cases(table: &DecisionTable) -> Vec<Vec<(u64, String)>> {
             }
         })
         .collect()
+}
+
+/// A file of a rule set that declares nothing is almost always a mistake
+/// (an unsaved editor buffer, a file meant for another directory).
+fn warn_empty_files(rules: &RuleSet, diags: &mut Vec<Diagnostic>) {
+    for (fi, src) in rules.sources.iter().enumerate() {
+        let used = rules.factors.iter().any(|f| f.pos.file == fi)
+            || rules.rows.iter().any(|r| r.pos.file == fi);
+        if !used {
+            diags.push(
+                Diagnostic::warning(
+                    "empty-rule-file",
+                    format!("rule file `{}` declares no factors and no rows", src.name),
+                )
+                .in_file(&src.name)
+                .expected("`factors:` or `rows:` in every file of a rule set")
+                .help("remove the file from the rule set's directory, or fill it"),
+            );
+        }
+    }
 }
 
 fn analyse(rules: &RuleSet, table: &DecisionTable, diags: &mut Vec<Diagnostic>) {

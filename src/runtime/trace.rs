@@ -193,8 +193,7 @@ impl<R: std::io::BufRead> TraceStream<R> {
                 )
             }
         }
-        s.header = serde_json::from_slice(&s.buf)
-            .map_err(|e| s.located(&e, "the trace header"))?;
+        s.header = serde_json::from_slice(&s.buf).map_err(|e| s.located(&e, "the trace header"))?;
         if s.header.format != TRACE_FORMAT {
             return Err(Diagnostic::error(
                 "trace",
@@ -237,7 +236,11 @@ impl<R: std::io::BufRead> TraceStream<R> {
         if self.buf.len() > limit {
             return Err(Diagnostic::error(
                 "too-large",
-                format!("line {} of the trace is longer than {}", self.line, crate::limits::bytes(limit as u64)),
+                format!(
+                    "line {} of the trace is longer than {}",
+                    self.line,
+                    crate::limits::bytes(limit as u64)
+                ),
             )
             .in_file(&self.name)
             .expected("one decision record per line"));
