@@ -556,6 +556,34 @@ proptest! {
     }
 }
 
+/// A long trace is replayed as a stream: the same report as reading it
+/// whole, one record in memory at a time, every change counted even past
+/// the listed ones.
+#[test]
+fn streamed_replay_equals_replay_of_the_whole_trace() {
+    let engine = engine();
+    let dir = temp_dir("stream");
+    let p = dir.join("stage_lock.jsonl");
+    follow(&engine, "stage_lock", Some(&p));
+    let text = std::fs::read_to_string(&p).unwrap();
+    let (header, body) = text.split_at(text.find('\n').unwrap() + 1);
+    // The same records many times over.
+    let long = format!("{header}{}", body.repeat(200));
+    let long_path = dir.join("long.jsonl");
+    std::fs::write(&long_path, &long).unwrap();
+    let whole = trace::read(&SourceFile::new("long.jsonl", long.as_str())).unwrap();
+    let a = replay::replay(&engine, &whole, "long.jsonl").unwrap();
+    let b = replay::replay_stream(&engine, trace::open(&long_path).unwrap(), "long.jsonl").unwrap();
+    assert_eq!(a, b);
+    assert_eq!(b.records, whole.records.len());
+    assert_eq!(b.records, body.lines().count() * 200);
+    // A cut last line is reported by the stream too.
+    let cut = &long[..long.len() - 10];
+    let mut s = trace::TraceStream::new("cut.jsonl", cut.as_bytes()).unwrap();
+    assert_eq!(s.by_ref().filter(|r| r.is_ok()).count(), b.records - 1);
+    assert!(s.truncated.is_some());
+}
+
 #[test]
 fn corrupt_trace_lines_are_reported_with_their_position() {
     let text = "{\"format\":\"contextflow-trace\",\"version\":1,\"workflow\":\"x\",\"instruction\":null,\"rules\":\"r\",\"latency\":0}\n{not json}\n{}\n";

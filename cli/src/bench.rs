@@ -77,6 +77,32 @@ pub fn cmd_split(kind: &str, count: usize, seed: u64, output: Option<PathBuf>) -
     Ok(ExitCode::SUCCESS)
 }
 
+pub fn cmd_scene(file: &Path, svg: Option<PathBuf>) -> CmdResult {
+    let scene = contextflow_sim::scene::load(file, &ClassTable::embedded())
+        .map_err(|e| fail("scene", e.to_string()))?;
+    let w = &scene.world;
+    let mut kinds: std::collections::BTreeMap<&str, usize> = Default::default();
+    for r in &w.rooms {
+        *kinds.entry(r.kind.as_str()).or_default() += 1;
+    }
+    let kinds: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
+    let free = w.grid.free.iter().filter(|f| **f).count() as f32 * w.grid.cell * w.grid.cell;
+    out(&format!(
+        "scene `{}`: {} rooms ({}), {} doors, {} objects, {free:.1} m² free\n",
+        w.name,
+        w.rooms.len(),
+        kinds.join(", "),
+        w.doors.len(),
+        w.objects.len(),
+    ));
+    if let Some(p) = svg {
+        std::fs::write(&p, contextflow_sim::render::svg(w, &[], None))
+            .map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))?;
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 pub struct BenchArgs {
     pub split: String,
     pub agents: String,

@@ -125,6 +125,13 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Load a scene file and print what it holds (rooms, doors, objects, free
+    /// space), or where it is wrong; --svg draws it.
+    Scene {
+        file: PathBuf,
+        #[arg(long)]
+        svg: Option<PathBuf>,
+    },
     /// Run the benchmark: every episode of the splits for every agent, in
     /// parallel; print the paper's tables and write tables.md, bench.json,
     /// episodes.jsonl and decision traces under --out.
@@ -249,6 +256,7 @@ fn main() -> ExitCode {
             seed,
             output,
         } => bench::cmd_split(&split, count, seed, output),
+        Command::Scene { file, svg } => bench::cmd_scene(&file, svg),
         Command::Bench {
             split,
             agents,

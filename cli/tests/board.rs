@@ -64,7 +64,7 @@ fn need(tool: &str) {
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false);
-    assert!(ok, "`{tool}` is not installed: run .ci/run's setup (apt-get install tmux chromium chromium-driver)");
+    assert!(ok, "`{tool}` is not installed: run scripts/test, which installs it (or apt-get install tmux chromium chromium-driver)");
 }
 
 fn tmux(args: &[&str]) -> String {

@@ -1,0 +1,31 @@
+//! Evidence packets against the shipped schema, differentially: the serde
+//! fast path and the positioned reader must agree on every input (the same
+//! packet, or the positioned reader's errors). Any panic or disagreement is
+//! a bug.
+#![no_main]
+
+use contextflow::diag::SourceFile;
+use contextflow::project::Project;
+use libfuzzer_sys::fuzz_target;
+use std::sync::OnceLock;
+
+type Defaults = (contextflow::lang::schema::Schema, contextflow::ontology::Ontology);
+
+fn defaults() -> &'static Defaults {
+    static D: OnceLock<Defaults> = OnceLock::new();
+    D.get_or_init(|| {
+        let p = Project { root: None };
+        (p.schema().expect("embedded schema"), p.ontology().expect("embedded ontology"))
+    })
+}
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(text) = std::str::from_utf8(data) else { return };
+    let (schema, onto) = defaults();
+    let fast = contextflow::evidence::from_str("fuzz.json", text, schema, onto);
+    let slow = contextflow::evidence::positioned(&SourceFile::new("fuzz.json", text), schema, onto);
+    assert_eq!(fast, slow, "the two evidence readers disagree");
+    if let Err(ds) = slow {
+        let _ = contextflow::diag::render_all(&ds);
+    }
+});
