@@ -200,6 +200,17 @@ impl RuleSet {
                 diags.push(d);
             }
         }
+        let max = crate::limits::MAX_RULE_ROWS;
+        if set.rows.len() > max {
+            diags.push(
+                Diagnostic::error(
+                    "too-large",
+                    format!("the rule set has {} rows (limit {max})", set.rows.len()),
+                )
+                .in_file(sources.first().map(|s| s.name.as_str()).unwrap_or("rules"))
+                .expected(format!("at most {max} rows")),
+            );
+        }
         set.sources = sources;
         if let Some((p, _)) = policy {
             set.hit_policy = p;
