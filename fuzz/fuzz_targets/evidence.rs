@@ -4,20 +4,12 @@
 //! a bug.
 #![no_main]
 
+mod common;
+
+use common::*;
+
 use contextflow::diag::SourceFile;
-use contextflow::project::Project;
 use libfuzzer_sys::fuzz_target;
-use std::sync::OnceLock;
-
-type Defaults = (contextflow::lang::schema::Schema, contextflow::ontology::Ontology);
-
-fn defaults() -> &'static Defaults {
-    static D: OnceLock<Defaults> = OnceLock::new();
-    D.get_or_init(|| {
-        let p = Project { root: None };
-        (p.schema().expect("embedded schema"), p.ontology().expect("embedded ontology"))
-    })
-}
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else { return };

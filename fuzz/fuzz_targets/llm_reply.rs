@@ -4,22 +4,14 @@
 //! panic is a bug.
 #![no_main]
 
+mod common;
+
+use common::*;
+
 use contextflow::contract::Workflow;
 use contextflow::diag::SourceFile;
 use contextflow::instantiate::llm::extract_dsl;
-use contextflow::project::Project;
 use libfuzzer_sys::fuzz_target;
-use std::sync::OnceLock;
-
-type Defaults = (contextflow::lang::schema::Schema, contextflow::ontology::Ontology);
-
-fn defaults() -> &'static Defaults {
-    static D: OnceLock<Defaults> = OnceLock::new();
-    D.get_or_init(|| {
-        let p = Project { root: None };
-        (p.schema().expect("embedded schema"), p.ontology().expect("embedded ontology"))
-    })
-}
 
 const INSTRUCTION: &str = "exit the closet, go straight to the double doors, turn right, and find the nearest sink";
 

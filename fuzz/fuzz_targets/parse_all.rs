@@ -8,21 +8,15 @@
 //! (cargo-fuzz needs nightly flags; RUSTC_BOOTSTRAP enables them on stable.)
 #![no_main]
 
+mod common;
+
+use common::*;
+
 use contextflow::contract::Workflow;
 use contextflow::diag::SourceFile;
-use contextflow::project::Project;
 use contextflow::rules::compile::compile;
 use contextflow::rules::RuleSet;
 use libfuzzer_sys::fuzz_target;
-use std::sync::OnceLock;
-
-fn defaults() -> &'static (contextflow::lang::schema::Schema, contextflow::ontology::Ontology) {
-    static D: OnceLock<(contextflow::lang::schema::Schema, contextflow::ontology::Ontology)> = OnceLock::new();
-    D.get_or_init(|| {
-        let p = Project { root: None };
-        (p.schema().expect("embedded schema"), p.ontology().expect("embedded ontology"))
-    })
-}
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else { return };

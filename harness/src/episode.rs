@@ -229,6 +229,37 @@ fn attempts(engine: &Engine, wf: &Workflow, k: usize, failed: &[u32]) -> Vec<u32
     order
 }
 
+/// What a baseline does when its executor has ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Baseline {
+    /// The terminal stage's executor succeeded: stop, arrived.
+    Arrive,
+    /// On to the next stage (its executor succeeded, or every attempt failed).
+    Handoff,
+    /// Full-replan: instantiate again and resume here.
+    Replan,
+    /// The next executor in the stage's attempt order.
+    NextAttempt,
+    /// Stop without having arrived.
+    GiveUp,
+}
+
+/// Starts stage `k` on the first of its [`attempts`]; returns the rest and
+/// the executor started.
+fn begin_stage(
+    engine: &Engine,
+    port: &mut SimPort,
+    wf: &Workflow,
+    k: usize,
+    failed: &[u32],
+) -> (Vec<u32>, u32) {
+    let mut queue = attempts(engine, wf, k, failed);
+    // A contract has at least one carrier (the checker refuses none).
+    let carrier = queue.remove(0);
+    start_stage(port, wf, k, carrier);
+    (queue, carrier)
+}
+
 fn search_executor(engine: &Engine) -> Option<u32> {
     engine.schema.executor("local_search").map(|i| i as u32)
 }
@@ -258,9 +289,7 @@ fn run_baseline(
     let mut replans = 0u32;
     // Executors that failed on the current stage, and the order left to try.
     let mut failed: Vec<u32> = vec![];
-    let mut queue = attempts(engine, &wf, 0, &failed);
-    let mut carrier = queue.remove(0);
-    start_stage(&mut port, &wf, 0, carrier);
+    let (mut queue, mut carrier) = begin_stage(engine, &mut port, &wf, 0, &failed);
     for t in 0..spec.budget {
         let obs = perception.observe(&body.pose, body.collided, rng);
         if let Some(a) = port.act(&obs, &body.pose, &spec.world) {
@@ -275,68 +304,66 @@ fn run_baseline(
             && wf.stages[k].terminal
             && Some(carrier) == search_executor(engine)
             && !queue.is_empty();
-        if succeeded && !searched {
-            wf.stages[k].status = StageStatus::Done;
+        let event = if succeeded && !searched {
             if last {
-                *termination = Termination::Arrived;
-                body.act(&spec.world, Action::Stop);
-                break;
+                Baseline::Arrive
+            } else {
+                Baseline::Handoff
             }
-            updates.push((t, "handoff".into()));
-            k += 1;
-            failed.clear();
-            queue = attempts(engine, &wf, k, &failed);
-            carrier = queue.remove(0);
-            start_stage(&mut port, &wf, k, carrier);
         } else if agent == Agent::FullReplan && !searched {
             if replans >= REPLANS {
-                updates.push((t, "give_up".into()));
-                *termination = Termination::GaveUp;
+                Baseline::GiveUp
+            } else {
+                Baseline::Replan
+            }
+        } else if !queue.is_empty() {
+            Baseline::NextAttempt
+        } else if last {
+            Baseline::GiveUp
+        } else {
+            // Every executor failed here: move on regardless.
+            Baseline::Handoff
+        };
+        if !succeeded && !failed.contains(&carrier) {
+            failed.push(carrier);
+        }
+        match event {
+            Baseline::Arrive | Baseline::GiveUp => {
+                if event == Baseline::GiveUp {
+                    updates.push((t, "give_up".into()));
+                }
+                *termination = if event == Baseline::Arrive {
+                    Termination::Arrived
+                } else {
+                    Termination::GaveUp
+                };
                 body.act(&spec.world, Action::Stop);
                 break;
             }
-            replans += 1;
-            updates.push((t, "replan".into()));
-            if !failed.contains(&carrier) {
-                failed.push(carrier);
+            Baseline::Handoff => {
+                wf.stages[k].status = StageStatus::Done;
+                updates.push((t, "handoff".into()));
+                k += 1;
+                failed.clear();
+                (queue, carrier) = begin_stage(engine, &mut port, &wf, k, &failed);
             }
-            let done: Vec<StageStatus> = wf.stages.iter().map(|s| s.status).collect();
-            wf = instantiate(engine, &spec.instruction)?;
-            for (s, st) in wf.stages.iter_mut().zip(done) {
-                s.status = st;
-            }
-            queue = attempts(engine, &wf, k, &failed);
-            carrier = queue.remove(0);
-            start_stage(&mut port, &wf, k, carrier);
-        } else if let Some(next) = (!queue.is_empty()).then(|| queue.remove(0)) {
-            if !searched && !failed.contains(&carrier) {
-                failed.push(carrier);
-            }
-            updates.push((
-                t,
-                if next == carrier {
-                    "retry"
-                } else {
-                    "next_carrier"
+            Baseline::Replan => {
+                replans += 1;
+                updates.push((t, "replan".into()));
+                let done: Vec<StageStatus> = wf.stages.iter().map(|s| s.status).collect();
+                wf = instantiate(engine, &spec.instruction)?;
+                for (s, st) in wf.stages.iter_mut().zip(done) {
+                    s.status = st;
                 }
-                .into(),
-            ));
-            carrier = next;
-            start_stage(&mut port, &wf, k, carrier);
-        } else if last {
-            updates.push((t, "give_up".into()));
-            *termination = Termination::GaveUp;
-            body.act(&spec.world, Action::Stop);
-            break;
-        } else {
-            // Every executor failed here: move on regardless.
-            wf.stages[k].status = StageStatus::Done;
-            updates.push((t, "handoff".into()));
-            k += 1;
-            failed.clear();
-            queue = attempts(engine, &wf, k, &failed);
-            carrier = queue.remove(0);
-            start_stage(&mut port, &wf, k, carrier);
+                (queue, carrier) = begin_stage(engine, &mut port, &wf, k, &failed);
+            }
+            Baseline::NextAttempt => {
+                let next = queue.remove(0);
+                let kind = if next == carrier { "retry" } else { "next_carrier" };
+                updates.push((t, kind.into()));
+                carrier = next;
+                start_stage(&mut port, &wf, k, carrier);
+            }
         }
         body.act(&spec.world, Action::TurnLeft);
     }

@@ -277,13 +277,7 @@ impl<'de> Visitor<'de> for Value<'_> {
                 cx: self.cx,
                 fields,
             })?;
-            match out.iter_mut().find(|e| e.label == label) {
-                Some(e) => e.fields = vals,
-                None => out.push(AnchorEntry {
-                    label,
-                    fields: vals,
-                }),
-            }
+            super::merge_anchor(&mut out, label, vals);
         }
         out.sort_by_key(|e| e.label);
         Ok(Val::Map(out))

@@ -290,13 +290,7 @@ impl Reader<'_> {
                             continue;
                         }
                     }
-                    match out.iter_mut().find(|e| e.label == label) {
-                        Some(e) => e.fields = vals,
-                        None => out.push(AnchorEntry {
-                            label,
-                            fields: vals,
-                        }),
-                    }
+                    merge_anchor(&mut out, label, vals);
                 }
                 out.sort_by_key(|e| e.label);
                 Some(Val::Map(out))
@@ -349,6 +343,15 @@ impl Reader<'_> {
             );
         }
         found
+    }
+}
+
+/// A map entry into a packet's anchors: a label given twice keeps its first
+/// place and its last fields (JSON objects: the last key wins).
+fn merge_anchor(out: &mut Vec<AnchorEntry>, label: u32, fields: Vec<Val>) {
+    match out.iter_mut().find(|e| e.label == label) {
+        Some(e) => e.fields = fields,
+        None => out.push(AnchorEntry { label, fields }),
     }
 }
 
