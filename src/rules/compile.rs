@@ -688,13 +688,9 @@ fn analyse(rules: &RuleSet, table: &DecisionTable, diags: &mut Vec<Diagnostic>) 
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let row_def = |id: &str| {
-        rules
-            .rows
-            .iter()
-            .find(|r| r.id == id)
-            .expect("row compiled from a def")
-    };
+    let defs: std::collections::HashMap<&str, &super::RowDef> =
+        rules.rows.iter().map(|r| (r.id.as_str(), r)).collect();
+    let row_def = |id: &str| *defs.get(id).expect("row compiled from a def");
     for (ri, r) in table.rows.iter().enumerate() {
         if !fires[ri] {
             let by: Vec<String> = shadowed_by[ri]

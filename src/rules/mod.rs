@@ -195,8 +195,9 @@ impl RuleSet {
             rows: vec![],
         };
         let mut policy: Option<(HitPolicy, usize)> = None;
+        let mut row_ids = std::collections::HashSet::new();
         for (fi, src) in sources.iter().enumerate() {
-            if let Err(d) = load_file(src, fi, &mut set, &mut policy, &mut diags) {
+            if let Err(d) = load_file(src, fi, &mut set, &mut policy, &mut row_ids, &mut diags) {
                 diags.push(d);
             }
         }
@@ -288,6 +289,7 @@ fn load_file(
     fi: usize,
     set: &mut RuleSet,
     policy: &mut Option<(HitPolicy, usize)>,
+    row_ids: &mut std::collections::HashSet<String>,
     diags: &mut Vec<Diagnostic>,
 ) -> Result<(), Diagnostic> {
     let root = yamlx::parse(src)?;
@@ -376,7 +378,7 @@ fn load_file(
         for (i, r) in rows.iter().enumerate() {
             match load_row(src, fi, i, r, diags) {
                 Ok(row) => {
-                    if set.rows.iter().any(|p| p.id == row.id) {
+                    if !row_ids.insert(row.id.clone()) {
                         diags.push(
                             Diagnostic::error(
                                 "duplicate",
