@@ -6,6 +6,30 @@ use crate::diag::{did_you_mean, Diagnostic, SourceFile};
 use crate::yamlx;
 use serde::Serialize;
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// FNV-1a for the name index: every lookup of an evidence label goes through
+/// it, and its keys are the ontology's own names (input is only looked up,
+/// never inserted), so a fast unkeyed hash is safe here.
+pub(crate) struct Fnv(u64);
+
+impl Default for Fnv {
+    fn default() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Hasher for Fnv {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 ^= u64::from(*b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
 
 pub type LabelId = u32;
 
@@ -48,7 +72,7 @@ pub struct LabelClass {
 pub struct Ontology {
     pub classes: Vec<LabelClass>,
     #[serde(skip)]
-    index: HashMap<String, LabelId>,
+    index: HashMap<String, LabelId, BuildHasherDefault<Fnv>>,
 }
 
 /// Normalises a label as written in the DSL or in text: lower case, `_` for spaces.
@@ -83,7 +107,7 @@ impl Ontology {
         let classes = yamlx::as_map(src, classes_node, "`classes`").map_err(|d| vec![d])?;
         let mut onto = Ontology {
             classes: vec![],
-            index: HashMap::new(),
+            index: HashMap::default(),
         };
         let mut spans = vec![];
         for (k, v) in classes.iter() {
