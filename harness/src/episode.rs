@@ -359,7 +359,11 @@ fn run_baseline(
             }
             Baseline::NextAttempt => {
                 let next = queue.remove(0);
-                let kind = if next == carrier { "retry" } else { "next_carrier" };
+                let kind = if next == carrier {
+                    "retry"
+                } else {
+                    "next_carrier"
+                };
                 updates.push((t, kind.into()));
                 carrier = next;
                 start_stage(&mut port, &wf, k, carrier);

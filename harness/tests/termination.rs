@@ -40,6 +40,14 @@ fn events(o: &EpisodeOutcome) -> Vec<&str> {
     o.updates.iter().map(|(_, k)| k.as_str()).collect()
 }
 
+/// Runs `agent` and checks how it ended and how that is scored.
+fn ends(agent: Agent, spec: &EpisodeSpec, how: Termination, scored: Outcome) -> EpisodeOutcome {
+    let o = run(agent, spec);
+    assert_eq!(o.termination, how, "{agent:?}: {:?}", events(&o));
+    assert_eq!(o.metrics.outcome, scored, "{agent:?}: {:?}", o.metrics);
+    o
+}
+
 #[test]
 fn stopping_at_the_goal_is_a_success() {
     // Started 4 m from the sink, facing it: every agent can see it.
@@ -50,19 +58,7 @@ fn stopping_at_the_goal_is_a_success() {
         DEFAULT_BUDGET,
     );
     for agent in [Agent::ContextFlow, Agent::ExecDriven, Agent::FullReplan] {
-        let o = run(agent, &spec);
-        assert_eq!(
-            o.termination,
-            Termination::Arrived,
-            "{agent:?}: {:?}",
-            events(&o)
-        );
-        assert_eq!(
-            o.metrics.outcome,
-            Outcome::Success,
-            "{agent:?}: {:?}",
-            o.metrics
-        );
+        let o = ends(agent, &spec, Termination::Arrived, Outcome::Success);
         assert!(o.metrics.success && o.metrics.spl > 0.5, "{:?}", o.metrics);
     }
 }
@@ -78,19 +74,7 @@ fn arriving_at_the_wrong_place_is_a_wrong_stop() {
         DEFAULT_BUDGET,
     );
     for agent in [Agent::ContextFlow, Agent::ExecDriven] {
-        let o = run(agent, &spec);
-        assert_eq!(
-            o.termination,
-            Termination::Arrived,
-            "{agent:?}: {:?}",
-            events(&o)
-        );
-        assert_eq!(
-            o.metrics.outcome,
-            Outcome::WrongStop,
-            "{agent:?}: {:?}",
-            o.metrics
-        );
+        let o = ends(agent, &spec, Termination::Arrived, Outcome::WrongStop);
         assert!(!o.metrics.success && o.metrics.ne > 3.0);
     }
 }
@@ -106,31 +90,28 @@ fn a_target_that_is_not_there_ends_in_an_early_stop_after_every_recovery() {
         DEFAULT_BUDGET,
     );
 
-    let exec = run(Agent::ExecDriven, &spec);
+    let exec = ends(
+        Agent::ExecDriven,
+        &spec,
+        Termination::GaveUp,
+        Outcome::EarlyStop,
+    );
     let ev = events(&exec);
     assert!(
         ev.contains(&"next_carrier"),
         "searched before giving up: {ev:?}"
     );
     assert_eq!(ev.last(), Some(&"give_up"), "{ev:?}");
-    assert_eq!(exec.termination, Termination::GaveUp);
-    assert_eq!(
-        exec.metrics.outcome,
-        Outcome::EarlyStop,
-        "{:?}",
-        exec.metrics
-    );
 
-    let replan = run(Agent::FullReplan, &spec);
+    let replan = ends(
+        Agent::FullReplan,
+        &spec,
+        Termination::GaveUp,
+        Outcome::EarlyStop,
+    );
     let ev = events(&replan);
     assert_eq!(ev.iter().filter(|e| **e == "replan").count(), 3, "{ev:?}");
     assert_eq!(ev.last(), Some(&"give_up"), "{ev:?}");
-    assert_eq!(
-        replan.metrics.outcome,
-        Outcome::EarlyStop,
-        "{:?}",
-        replan.metrics
-    );
     // Replanning resumes where it is: the hallway stage it completed is
     // never handed off twice.
     assert_eq!(ev.iter().filter(|e| **e == "handoff").count(), 1, "{ev:?}");
@@ -143,14 +124,7 @@ fn a_run_that_ends_on_the_budget_is_never_a_success() {
     let near = P2::new(2.6, 0.8);
     let spec = corridor("Walk down the hallway and stop at the sink.", 0.6, near, 50);
     for agent in [Agent::ContextFlow, Agent::ExecDriven] {
-        let o = run(agent, &spec);
-        assert_eq!(
-            o.termination,
-            Termination::Budget,
-            "{agent:?}: {:?}",
-            events(&o)
-        );
-        assert_eq!(o.metrics.outcome, Outcome::Budget);
+        let o = ends(agent, &spec, Termination::Budget, Outcome::Budget);
         assert!(o.metrics.oracle_success, "{agent:?} passed near the goal");
         assert!(
             !o.metrics.success && o.metrics.spl == 0.0,
