@@ -421,6 +421,9 @@ where
     let limit = (n / 3).max(1) + 1;
     candidates
         .into_iter()
+        // The distance is at least the difference in length: skip the
+        // search where that alone is over the limit.
+        .filter(|c| c.chars().count().abs_diff(n) <= limit)
         .map(|c| (edit_distance(word, c), c))
         .filter(|(d, _)| *d <= limit)
         .min_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(b.1)))
@@ -495,6 +498,13 @@ impl Sink {
         } else {
             self.count_dropped(d.code);
         }
+    }
+
+    /// Whether a diagnostic of `code` should still search for a "did you
+    /// mean" hint: only the first [`crate::limits::MAX_HINTS_PER_KIND`] do,
+    /// since a search costs an edit distance per known name.
+    pub fn wants_hint(&self, code: &'static str) -> bool {
+        self.kept.get(code).copied().unwrap_or(0) < crate::limits::MAX_HINTS_PER_KIND
     }
 
     /// Counts a diagnostic that was not built because [`Sink::wants`] said no.

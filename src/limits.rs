@@ -22,6 +22,8 @@ pub const MAX_JSON_DEPTH: usize = 64;
 pub const MAX_RULE_ROWS: usize = 100_000;
 /// Diagnostics of one kind a reader keeps; the rest are counted.
 pub const MAX_DIAGNOSTICS_PER_KIND: usize = 1_000;
+/// Diagnostics of one kind that search for a "did you mean" hint.
+pub const MAX_HINTS_PER_KIND: usize = 100;
 
 /// The diagnostic for a file over its size limit.
 pub fn too_large(name: &str, size: u64, max: u64) -> Diagnostic {

@@ -237,7 +237,11 @@ impl Reader<'_> {
                             self.diags.count_dropped("unknown-label");
                             continue;
                         }
-                        let help = self.onto.suggest(key);
+                        let help = if self.diags.wants_hint("unknown-label") {
+                            self.onto.suggest(key)
+                        } else {
+                            None
+                        };
                         self.diags.push(
                             Diagnostic::error(
                                 "unknown-label",
@@ -311,10 +315,11 @@ impl Reader<'_> {
                 self.diags.count_dropped("unknown-value");
                 return None;
             }
+            let hint = self.diags.wants_hint("unknown-value");
             let (expected, help) = match ty {
                 Type::Label => (
                     "a class of the label ontology".to_string(),
-                    self.onto.suggest(s),
+                    if hint { self.onto.suggest(s) } else { None },
                 ),
                 Type::Executor => (
                     "an executor declared in the schema".to_string(),
