@@ -3,7 +3,9 @@
 use crate::{out, CmdResult};
 use contextflow::diag::Diagnostic;
 use contextflow::project::Project;
+use contextflow::runtime::monitor::MonitorConfig;
 use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
+use contextflow_harness::r2r::{self, R2rData, R2rOptions};
 use contextflow_harness::{run_episode, trace_header, Agent, Engines, EpisodeSpec};
 use contextflow_sim::episodes::{draw, Split, SplitKind};
 use contextflow_sim::scene::ClassTable;
@@ -104,8 +106,11 @@ pub fn cmd_scene(file: &Path, svg: Option<PathBuf>) -> CmdResult {
 }
 
 pub struct BenchArgs {
-    pub split: String,
-    pub agents: String,
+    pub env: String,
+    pub split: Option<String>,
+    pub agents: Option<String>,
+    pub data: Option<PathBuf>,
+    pub limit: Option<usize>,
     pub generate: Option<usize>,
     pub seeds: String,
     pub threads: Option<usize>,
@@ -125,8 +130,28 @@ fn threads(n: Option<usize>) -> usize {
 }
 
 pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
-    let kinds = split_kinds(&a.split)?;
-    let agents = Agent::parse_list(&a.agents).map_err(|e| fail("usage", e))?;
+    match a.env.as_str() {
+        "houses" => {}
+        "r2r" => return cmd_bench_r2r(project, a),
+        other => {
+            return Err(fail(
+                "usage",
+                format!("unknown --env `{other}`; expected houses or r2r"),
+            ))
+        }
+    }
+    if a.data.is_some() || a.limit.is_some() {
+        return Err(fail("usage", "--data and --limit go with --env r2r"));
+    }
+    let kinds = split_kinds(a.split.as_deref().unwrap_or("all"))?;
+    let agents =
+        Agent::parse_list(a.agents.as_deref().unwrap_or("all")).map_err(|e| fail("usage", e))?;
+    if let Some(r) = agents.iter().find(|a| a.reference()) {
+        return Err(fail(
+            "usage",
+            format!("`{}` is a reference agent of --env r2r only", r.name()),
+        ));
+    }
     let shard = a
         .shard
         .as_deref()
@@ -180,6 +205,70 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
     let secs = t0.elapsed().as_secs_f64();
     let runs = results.len();
     let report = bench::aggregate(results).map_err(|e| fail("bench", e))?;
+    report.write(&a.out).map_err(|e| fail("io", e))?;
+    out(&report.markdown());
+    eprintln!(
+        "{runs} runs in {secs:.1} s: {:.1} runs/s on {} threads; wrote {}/tables.md, bench.json, episodes.jsonl",
+        runs as f64 / secs.max(1e-9),
+        opts.threads,
+        a.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `bench --env r2r`: R2R's instructions in the real buildings.
+fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
+    let Some(data) = a.data.as_deref() else {
+        return Err(fail(
+            "usage",
+            "--env r2r needs --data DIR (a folder with mp3d/ and r2r/, e.g. ../shared/data)",
+        ));
+    };
+    if a.generate.is_some() || a.shard.is_some() {
+        return Err(fail("usage", "--generate and --shard go with --env houses"));
+    }
+    let traces =
+        match a.traces.as_str() {
+            "none" => false,
+            "contextflow" => true,
+            other => return Err(fail(
+                "usage",
+                format!(
+                    "unknown trace choice `{other}` for --env r2r; expected none or contextflow"
+                ),
+            )),
+        };
+    let split = a.split.as_deref().unwrap_or("val_seen");
+    let agents = Agent::parse_list(
+        a.agents
+            .as_deref()
+            .unwrap_or("contextflow,baselines,reference"),
+    )
+    .map_err(|e| fail("usage", e))?;
+    let engines = Engines::load(project, a.rules.as_deref(), &agents)?;
+    let t0 = Instant::now();
+    let data =
+        R2rData::load(data, split, a.limit, &project.ontology()?).map_err(|e| fail("data", e))?;
+    eprintln!(
+        "bench: {} instructions of {} in {} buildings (read in {:.1} s) x {} agents on {} threads",
+        data.episodes.len(),
+        data.file.display(),
+        data.worlds.len(),
+        t0.elapsed().as_secs_f64(),
+        agents.len(),
+        threads(a.threads)
+    );
+    let opts = R2rOptions {
+        threads: threads(a.threads),
+        out: Some(a.out.clone()),
+        traces,
+        progress: !a.quiet,
+    };
+    let t1 = Instant::now();
+    let results = r2r::run(&data, &agents, &engines, &opts).map_err(|e| fail("bench", e))?;
+    let secs = t1.elapsed().as_secs_f64();
+    let runs = results.len();
+    let report = r2r::aggregate(&data, results);
     report.write(&a.out).map_err(|e| fail("io", e))?;
     out(&report.markdown());
     eprintln!(
@@ -296,7 +385,13 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
             ),
         ));
     }
-    let header = trace_header(engine, &spec.instruction, meta).map_err(|m| fail("trace", m))?;
+    let header = trace_header(
+        engine,
+        &spec.instruction,
+        MonitorConfig::default().latency,
+        meta,
+    )
+    .map_err(|m| fail("trace", m))?;
     let file: Option<Box<dyn std::io::Write + Send>> = match &a.trace {
         Some(p) => Some(
             contextflow::runtime::trace::create_file(p, &header)

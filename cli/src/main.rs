@@ -136,12 +136,24 @@ enum Command {
     /// parallel; print the paper's tables and write tables.md, bench.json,
     /// episodes.jsonl and decision traces under --out.
     Bench {
-        /// native, stress or all
-        #[arg(long, default_value = "all")]
-        split: String,
-        /// Comma-separated agents, or all / baselines / ablations.
-        #[arg(long, default_value = "all")]
-        agents: String,
+        /// houses (the generated houses) or r2r (R2R's navigation graphs of
+        /// real buildings, with human instructions; needs --data).
+        #[arg(long, default_value = "houses")]
+        env: String,
+        /// houses: native, stress or all (default all); r2r: the split file
+        /// r2r/FGR2R_<SPLIT>.json or r2r/R2R_<SPLIT>.json (default val_seen).
+        #[arg(long)]
+        split: Option<String>,
+        /// Comma-separated agents, or all / baselines / ablations / reference
+        /// (default: houses all; r2r contextflow,baselines,reference).
+        #[arg(long)]
+        agents: Option<String>,
+        /// With --env r2r: the data folder (mp3d/ and r2r/ in the public layout).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// With --env r2r: only the first N instructions of the split.
+        #[arg(long)]
+        limit: Option<usize>,
         /// Draw N episodes per split and seed instead of the shipped splits.
         #[arg(long)]
         generate: Option<usize>,
@@ -258,8 +270,11 @@ fn main() -> ExitCode {
         } => bench::cmd_split(&split, count, seed, output),
         Command::Scene { file, svg } => bench::cmd_scene(&file, svg),
         Command::Bench {
+            env,
             split,
             agents,
+            data,
+            limit,
             generate,
             seed,
             threads,
@@ -271,8 +286,11 @@ fn main() -> ExitCode {
         } => bench::cmd_bench(
             &project,
             bench::BenchArgs {
+                env,
                 split,
                 agents,
+                data,
+                limit,
                 generate,
                 seeds: seed,
                 threads,

@@ -29,6 +29,12 @@ pub enum Agent {
     NoRefine,
     /// The alignment layer repairing globally instead of the suffix only.
     GlobalRepair,
+    /// Reference on the navigation graph: a random walk of R2R's mean path
+    /// length, then STOP (R2R's own lower reference).
+    Random,
+    /// Reference on the navigation graph: the shortest path to the goal,
+    /// then STOP (the ceiling; it is told the goal).
+    Oracle,
 }
 
 impl Agent {
@@ -51,21 +57,32 @@ impl Agent {
             Agent::NoTransfer => "no-transfer",
             Agent::NoRefine => "no-refine",
             Agent::GlobalRepair => "global-repair",
+            Agent::Random => "random",
+            Agent::Oracle => "oracle",
         }
     }
+
+    /// The two reference agents of the navigation-graph benchmark.
+    pub const REFERENCE: [Agent; 2] = [Agent::Random, Agent::Oracle];
 
     pub fn parse(s: &str) -> Result<Agent, String> {
         Agent::ALL
             .iter()
+            .chain(&Agent::REFERENCE)
             .copied()
             .find(|a| a.name() == s)
             .ok_or_else(|| {
-                let names: Vec<&str> = Agent::ALL.iter().map(|a| a.name()).collect();
+                let names: Vec<&str> = Agent::ALL
+                    .iter()
+                    .chain(&Agent::REFERENCE)
+                    .map(|a| a.name())
+                    .collect();
                 format!("unknown agent `{s}`; expected one of {}", names.join(", "))
             })
     }
 
-    /// A comma-separated list, `all`, or `baselines`/`ablations` groups.
+    /// A comma-separated list, `all` (the seven agents of the house
+    /// benchmark), or the groups `baselines`, `ablations`, `reference`.
     pub fn parse_list(s: &str) -> Result<Vec<Agent>, String> {
         let mut out = vec![];
         for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
@@ -73,6 +90,7 @@ impl Agent {
                 "all" => out.extend(Agent::ALL),
                 "baselines" => out.extend([Agent::ExecDriven, Agent::FullReplan]),
                 "ablations" => out.extend(&Agent::ALL[3..]),
+                "reference" => out.extend(Agent::REFERENCE),
                 p => out.push(Agent::parse(p)?),
             }
         }
@@ -96,7 +114,15 @@ impl Agent {
 
     /// Whether the agent runs the alignment layer (and so writes a decision trace).
     pub fn aligned(self) -> bool {
-        !matches!(self, Agent::ExecDriven | Agent::FullReplan)
+        !matches!(
+            self,
+            Agent::ExecDriven | Agent::FullReplan | Agent::Random | Agent::Oracle
+        )
+    }
+
+    /// A reference agent: no contracts, no executors (random walk, oracle).
+    pub fn reference(self) -> bool {
+        Agent::REFERENCE.contains(&self)
     }
 }
 

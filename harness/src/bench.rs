@@ -9,6 +9,7 @@
 
 use crate::agents::{Agent, Engines};
 use crate::episode::{run_episode, trace_header, EpisodeSpec};
+use contextflow::runtime::monitor::MonitorConfig;
 use contextflow_sim::episodes::{Episode, DIAGNOSTIC_TYPES};
 use contextflow_sim::metrics::{summarise, EpisodeMetrics, Summary};
 use contextflow_sim::scene::ClassTable;
@@ -180,7 +181,12 @@ fn run_job(
             let rel = trace_rel(&j.set.split, &j.set.set, &e.id, j.agent);
             let path = out.join(&rel);
             let meta = episode_meta(&j.set.split, &j.set.set, e, j.agent);
-            let header = trace_header(engine, &e.instruction, meta)?;
+            let header = trace_header(
+                engine,
+                &e.instruction,
+                MonitorConfig::default().latency,
+                meta,
+            )?;
             let w = contextflow::runtime::trace::create_file(&path, &header)
                 .map_err(|err| format!("cannot write {}: {err}", path.display()))?;
             trace_path = Some(rel);
@@ -221,7 +227,7 @@ pub fn episode_meta(split: &str, set: &str, e: &Episode, agent: Agent) -> serde_
     })
 }
 
-fn progress(done: &AtomicUsize, finished: &AtomicBool, total: usize, started: Instant) {
+pub(crate) fn progress(done: &AtomicUsize, finished: &AtomicBool, total: usize, started: Instant) {
     let tty = std::io::stderr().is_terminal();
     let mut last_logged = 0usize;
     loop {

@@ -6,13 +6,13 @@ use crate::port::{to_engine, SimPort};
 use contextflow::contract::{StageStatus, Workflow};
 use contextflow::decide::Engine;
 use contextflow::instantiate::offline::OfflineInstantiator;
-use contextflow::runtime::monitor::MonitorConfig;
-use contextflow::runtime::port::{ExecStatus, ExecutorPort, StageGoal};
+use contextflow::runtime::monitor::{MonitorConfig, Observation as EngineObservation};
+use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
 use contextflow::runtime::session::{BoxedTrace, Session, SessionConfig};
 use contextflow_sim::agent::{Action, Agent as Body, Pose, DEFAULT_BUDGET};
 use contextflow_sim::episodes::Episode;
 use contextflow_sim::metrics::{EpisodeMetrics, Evaluator, Termination};
-use contextflow_sim::perception::{Perception, PerceptionConfig};
+use contextflow_sim::perception::{Observation, Perception, PerceptionConfig};
 use contextflow_sim::rng::Rng;
 use contextflow_sim::scene::ClassTable;
 use contextflow_sim::world::{World, P2};
@@ -87,10 +87,12 @@ fn instantiate(engine: &Engine, instruction: &str) -> Result<Workflow, String> {
 }
 
 /// The trace header for an episode of `instruction` (its workflow as
-/// instantiated offline, the engine's rule set, the monitor's latency).
+/// instantiated offline, the engine's rule set, the monitor's latency in
+/// steps).
 pub fn trace_header(
     engine: &Engine,
     instruction: &str,
+    latency: u32,
     meta: serde_json::Value,
 ) -> Result<contextflow::runtime::trace::TraceHeader, String> {
     use contextflow::runtime::trace::{TraceHeader, TRACE_FORMAT, TRACE_VERSION};
@@ -101,9 +103,139 @@ pub fn trace_header(
         workflow: wf.to_dsl(&engine.schema, &engine.ontology),
         instruction: wf.instruction.clone(),
         rules: engine.table.name.clone(),
-        latency: MonitorConfig::default().latency,
+        latency,
         meta,
     })
+}
+
+/// What an agent's loop drives: a body in a world, its perception, and the
+/// executors behind the engine's port. The houses and the navigation graphs
+/// each implement it once; the agents' logic below is written once for both.
+pub trait Embodiment: ExecutorPort {
+    /// Perceives where the body is now (kept for [`Embodiment::advance`]).
+    fn perceive(&mut self);
+    /// The last perception in the engine's terms.
+    fn observation(&self, engine: &Engine) -> EngineObservation;
+    /// Context for the trace record (the pose); the engine never reads it.
+    fn annotation(&self) -> serde_json::Value;
+    /// The current executor acts once on the last perception; `false` when
+    /// it had terminated (nothing moved).
+    fn advance(&mut self) -> bool;
+    /// Runs the current goal again from here (the stage goes on).
+    fn restart(&mut self);
+    /// Spends a step in place.
+    fn idle(&mut self);
+    /// STOP.
+    fn halt(&mut self);
+}
+
+/// The house world as an [`Embodiment`].
+pub struct HouseBody<'w> {
+    world: &'w World,
+    perception: Perception<'w>,
+    rng: Rng,
+    pub body: Body,
+    port: SimPort,
+    obs: Observation,
+}
+
+impl<'w> HouseBody<'w> {
+    pub fn new(
+        engine: &Engine,
+        classes: &'w ClassTable,
+        spec: &'w EpisodeSpec,
+    ) -> Result<HouseBody<'w>, String> {
+        Ok(HouseBody {
+            world: &spec.world,
+            perception: Perception::new(&spec.world, classes, PerceptionConfig::default()),
+            rng: Rng::fork(spec.seed, "perception"),
+            body: Body::new(spec.start),
+            port: SimPort::new(engine, classes)?,
+            obs: Observation::default(),
+        })
+    }
+}
+
+impl ExecutorPort for HouseBody<'_> {
+    fn start(&mut self, executor: u32, goal: &StageGoal) {
+        self.port.start(executor, goal)
+    }
+    fn stop(&mut self) {
+        self.port.stop()
+    }
+    fn report(&self) -> ExecutorReport {
+        self.port.report()
+    }
+    fn current(&self) -> Option<u32> {
+        self.port.current()
+    }
+}
+
+impl Embodiment for HouseBody<'_> {
+    fn perceive(&mut self) {
+        self.obs = self
+            .perception
+            .observe(&self.body.pose, self.body.collided, &mut self.rng);
+    }
+    fn observation(&self, engine: &Engine) -> EngineObservation {
+        to_engine(&self.obs, engine)
+    }
+    fn annotation(&self) -> serde_json::Value {
+        let p = &self.body.pose;
+        serde_json::json!({
+            "pose": [round3(p.x), round3(p.y), round3(p.heading.to_degrees())]
+        })
+    }
+    fn advance(&mut self) -> bool {
+        match self.port.act(&self.obs, &self.body.pose, self.world) {
+            Some(a) => {
+                self.body.act(self.world, a);
+                true
+            }
+            None => false,
+        }
+    }
+    fn restart(&mut self) {
+        self.port.restart()
+    }
+    fn idle(&mut self) {
+        self.body.act(self.world, Action::TurnLeft)
+    }
+    fn halt(&mut self) {
+        self.body.act(self.world, Action::Stop)
+    }
+}
+
+/// How one agent's run went, whatever the world.
+#[derive(Debug, Clone)]
+pub struct Drive {
+    pub termination: Termination,
+    /// (step, update kind) of every update that was not `continue`.
+    pub updates: Vec<(u32, String)>,
+}
+
+/// Runs one agent on an embodiment for at most `budget` steps.
+pub fn drive<E: Embodiment>(
+    engine: &Engine,
+    instruction: &str,
+    agent: Agent,
+    body: &mut E,
+    budget: u32,
+    monitor: MonitorConfig,
+    trace: Option<BoxedTrace>,
+) -> Result<Drive, String> {
+    if agent.reference() {
+        return Err(format!(
+            "`{}` is a reference agent of the navigation-graph benchmark (--env r2r)",
+            agent.name()
+        ));
+    }
+    let wf = instantiate(engine, instruction)?;
+    if agent.aligned() {
+        run_aligned(engine, wf, body, budget, monitor, trace)
+    } else {
+        run_baseline(engine, instruction, agent, wf, body, budget)
+    }
 }
 
 /// Runs one episode. `engine` is the agent's (ablated where it is an
@@ -115,69 +247,70 @@ pub fn run_episode(
     agent: Agent,
     trace: Option<BoxedTrace>,
 ) -> Result<EpisodeOutcome, String> {
-    let wf = instantiate(engine, &spec.instruction)?;
-    let perception = Perception::new(&spec.world, classes, PerceptionConfig::default());
-    let mut rng = Rng::fork(spec.seed, "perception");
-    let mut body = Body::new(spec.start);
-    let port = SimPort::new(engine, classes)?;
-    let mut termination = Termination::Budget;
-    let updates = if agent.aligned() {
-        let cfg = SessionConfig {
-            monitor: MonitorConfig::default(),
-            threaded: false,
-        };
-        let mut s = Session::new(engine, wf, port, cfg).map_err(|e| e.to_string())?;
-        if let Some(t) = trace {
-            s.set_trace(t);
-        }
-        let mut updates = vec![];
-        for t in 0..spec.budget {
-            let obs = perception.observe(&body.pose, body.collided, &mut rng);
-            // Viewers draw the trajectory from this; the engine only carries it.
-            s.annotate(serde_json::json!({
-                "pose": [round3(body.pose.x), round3(body.pose.y), round3(body.pose.heading.to_degrees())]
-            }));
-            let o = s
-                .step(t, Some(to_engine(&obs, engine)))
-                .map_err(|e| e.to_string())?;
-            if o.update.kind() != "continue" {
-                updates.push((t, o.update.kind().to_string()));
-            }
-            if o.stop {
-                // The session stops only when the terminal stage is accepted.
-                termination = Termination::Arrived;
-                body.act(&spec.world, Action::Stop);
-                break;
-            }
-            match s.port.act(&obs, &body.pose, &spec.world) {
-                Some(a) => body.act(&spec.world, a),
-                None => {
-                    // The executor ended but the stage goes on: run it again.
-                    s.port.restart();
-                    body.act(&spec.world, Action::TurnLeft);
-                }
-            }
-        }
-        updates
-    } else {
-        run_baseline(
-            engine,
-            spec,
-            agent,
-            wf,
-            port,
-            &perception,
-            &mut rng,
-            &mut body,
-            &mut termination,
-        )?
-    };
-    debug_assert_eq!(termination.stopped(), body.stopped);
+    let mut house = HouseBody::new(engine, classes, spec)?;
+    let d = drive(
+        engine,
+        &spec.instruction,
+        agent,
+        &mut house,
+        spec.budget,
+        MonitorConfig::default(),
+        trace,
+    )?;
+    let body = house.body;
+    debug_assert_eq!(d.termination.stopped(), body.stopped);
     let ev = Evaluator::new(&spec.world, spec.start.position(), spec.goal);
-    let metrics = ev.evaluate(&body.path, termination, body.steps);
+    let metrics = ev.evaluate(&body.path, d.termination, body.steps);
     Ok(EpisodeOutcome {
         metrics,
         path: body.path,
+        termination: d.termination,
+        updates: d.updates,
+    })
+}
+
+/// The alignment layer: the session decides every step from the evidence;
+/// the executor acts in between.
+fn run_aligned<E: Embodiment>(
+    engine: &Engine,
+    wf: Workflow,
+    body: &mut E,
+    budget: u32,
+    monitor: MonitorConfig,
+    trace: Option<BoxedTrace>,
+) -> Result<Drive, String> {
+    let cfg = SessionConfig {
+        monitor,
+        threaded: false,
+    };
+    let mut s = Session::new(engine, wf, body, cfg).map_err(|e| e.to_string())?;
+    if let Some(t) = trace {
+        s.set_trace(t);
+    }
+    let mut updates = vec![];
+    let mut termination = Termination::Budget;
+    for t in 0..budget {
+        s.port.perceive();
+        // Viewers draw the trajectory from this; the engine only carries it.
+        s.annotate(s.port.annotation());
+        let obs = s.port.observation(engine);
+        let o = s.step(t, Some(obs)).map_err(|e| e.to_string())?;
+        if o.update.kind() != "continue" {
+            updates.push((t, o.update.kind().to_string()));
+        }
+        if o.stop {
+            // The session stops only when the terminal stage is accepted.
+            termination = Termination::Arrived;
+            s.port.halt();
+            break;
+        }
+        if !s.port.advance() {
+            // The executor ended but the stage goes on: run it again.
+            s.port.restart();
+            s.port.idle();
+        }
+    }
+    Ok(Drive {
         termination,
         updates,
     })
@@ -187,7 +320,7 @@ fn round3(x: f32) -> f64 {
     (x as f64 * 1000.0).round() / 1000.0
 }
 
-fn start_stage(port: &mut SimPort, wf: &Workflow, k: usize, carrier: u32) {
+fn start_stage(port: &mut impl ExecutorPort, wf: &Workflow, k: usize, carrier: u32) {
     let s = &wf.stages[k];
     port.start(
         carrier,
@@ -248,7 +381,7 @@ enum Baseline {
 /// the executor started.
 fn begin_stage(
     engine: &Engine,
-    port: &mut SimPort,
+    port: &mut impl ExecutorPort,
     wf: &Workflow,
     k: usize,
     failed: &[u32],
@@ -272,28 +405,24 @@ fn search_executor(engine: &Engine) -> Option<u32> {
 /// from the instruction and resumed from where it is (the stages it completed
 /// stay done) with the executors that failed there tried last; after
 /// `REPLANS` replans it gives up and stops.
-#[allow(clippy::too_many_arguments)]
-fn run_baseline(
+fn run_baseline<E: Embodiment>(
     engine: &Engine,
-    spec: &EpisodeSpec,
+    instruction: &str,
     agent: Agent,
     mut wf: Workflow,
-    mut port: SimPort,
-    perception: &Perception,
-    rng: &mut Rng,
-    body: &mut Body,
-    termination: &mut Termination,
-) -> Result<Vec<(u32, String)>, String> {
+    port: &mut E,
+    budget: u32,
+) -> Result<Drive, String> {
     let mut updates = vec![];
+    let mut termination = Termination::Budget;
     let mut k = 0usize;
     let mut replans = 0u32;
     // Executors that failed on the current stage, and the order left to try.
     let mut failed: Vec<u32> = vec![];
-    let (mut queue, mut carrier) = begin_stage(engine, &mut port, &wf, 0, &failed);
-    for t in 0..spec.budget {
-        let obs = perception.observe(&body.pose, body.collided, rng);
-        if let Some(a) = port.act(&obs, &body.pose, &spec.world) {
-            body.act(&spec.world, a);
+    let (mut queue, mut carrier) = begin_stage(engine, port, &wf, 0, &failed);
+    for t in 0..budget {
+        port.perceive();
+        if port.advance() {
             continue;
         }
         let succeeded = port.report().status == ExecStatus::Succeeded;
@@ -332,12 +461,12 @@ fn run_baseline(
                 if event == Baseline::GiveUp {
                     updates.push((t, "give_up".into()));
                 }
-                *termination = if event == Baseline::Arrive {
+                termination = if event == Baseline::Arrive {
                     Termination::Arrived
                 } else {
                     Termination::GaveUp
                 };
-                body.act(&spec.world, Action::Stop);
+                port.halt();
                 break;
             }
             Baseline::Handoff => {
@@ -345,17 +474,17 @@ fn run_baseline(
                 updates.push((t, "handoff".into()));
                 k += 1;
                 failed.clear();
-                (queue, carrier) = begin_stage(engine, &mut port, &wf, k, &failed);
+                (queue, carrier) = begin_stage(engine, port, &wf, k, &failed);
             }
             Baseline::Replan => {
                 replans += 1;
                 updates.push((t, "replan".into()));
                 let done: Vec<StageStatus> = wf.stages.iter().map(|s| s.status).collect();
-                wf = instantiate(engine, &spec.instruction)?;
+                wf = instantiate(engine, instruction)?;
                 for (s, st) in wf.stages.iter_mut().zip(done) {
                     s.status = st;
                 }
-                (queue, carrier) = begin_stage(engine, &mut port, &wf, k, &failed);
+                (queue, carrier) = begin_stage(engine, port, &wf, k, &failed);
             }
             Baseline::NextAttempt => {
                 let next = queue.remove(0);
@@ -366,10 +495,13 @@ fn run_baseline(
                 };
                 updates.push((t, kind.into()));
                 carrier = next;
-                start_stage(&mut port, &wf, k, carrier);
+                start_stage(port, &wf, k, carrier);
             }
         }
-        body.act(&spec.world, Action::TurnLeft);
+        port.idle();
     }
-    Ok(updates)
+    Ok(Drive {
+        termination,
+        updates,
+    })
 }

@@ -13,7 +13,9 @@
 pub mod agents;
 pub mod bench;
 pub mod episode;
+pub mod graph;
 pub mod port;
+pub mod r2r;
 
 pub use agents::{Agent, Engines};
 pub use episode::{run_episode, sink_demo_spec, trace_header, EpisodeOutcome, EpisodeSpec};

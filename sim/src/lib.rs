@@ -10,12 +10,14 @@
 //! * [`executors`] — route navigation, local search, endpoint approach
 //! * [`metrics`] — geodesic distances and the R2R-CE metrics
 //! * [`render`] — SVG pictures
+//! * [`graph`] — the second world: a real building as R2R's navigation graph
 //! * [`rng`] — the seeded PRNG behind every random draw
 
 pub mod agent;
 pub mod episodes;
 pub mod executors;
 pub mod generate;
+pub mod graph;
 pub mod metrics;
 pub mod perception;
 pub mod render;

@@ -74,6 +74,26 @@ pub trait ExecutorPort {
     fn current(&self) -> Option<u32>;
 }
 
+/// A session can drive a port it borrows: the caller keeps the body and
+/// world behind it once the session is done.
+impl<P: ExecutorPort + ?Sized> ExecutorPort for &mut P {
+    fn start(&mut self, executor: u32, goal: &StageGoal) {
+        (**self).start(executor, goal)
+    }
+    fn stop(&mut self) {
+        (**self).stop()
+    }
+    fn reassign(&mut self, executor: u32, goal: &StageGoal) {
+        (**self).reassign(executor, goal)
+    }
+    fn report(&self) -> ExecutorReport {
+        (**self).report()
+    }
+    fn current(&self) -> Option<u32> {
+        (**self).current()
+    }
+}
+
 /// A port that hosts no executors and records the calls made to it: for
 /// replaying hand-made evidence, where no executor exists.
 #[derive(Debug, Clone, Default)]

@@ -1,0 +1,244 @@
+//! The navigation-graph world as an [`Embodiment`]: the simulator's graph
+//! executors behind the engine's port, annotations resolved to the ontology.
+
+use crate::episode::Embodiment;
+use contextflow::decide::Engine;
+use contextflow::ontology::{LabelKind, Ontology};
+use contextflow::runtime::monitor::{
+    Detection as EngineDetection, MonitorConfig, Observation as EngineObservation,
+};
+use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
+use contextflow_sim::executors::{Goal, Status};
+use contextflow_sim::graph::data::Building;
+use contextflow_sim::graph::executors::{make, GraphExecutor};
+use contextflow_sim::graph::{
+    GraphBody, GraphObservation, GraphPerceptionConfig, GraphWorld, RegionNames,
+};
+use contextflow_sim::rng::Rng;
+
+/// Moves and looks in place both count. R2R agents are usually given 15–30
+/// moves; the longest R2R reference path has 6 edges, and an agent of five
+/// stages spends about one step in place at each stage change.
+pub const GRAPH_BUDGET: u32 = 40;
+
+/// The monitor on the graph's time scale: a step is a move of about 2 m, not
+/// 0.25 m, so evidence is delivered at once (latency 0) and an executor is
+/// judged after 2 steps, stalled after 8.
+pub fn graph_monitor() -> MonitorConfig {
+    MonitorConfig {
+        latency: 0,
+        fitness_window: 6,
+        stall_scale: 6.0,
+        fitness_warmup: 2,
+        stall_failure_steps: 8,
+        ..MonitorConfig::default()
+    }
+}
+
+/// A building whose annotations are named in the engine's ontology: raw
+/// object names (and `category_mapping.tsv`'s coarser names for them) and
+/// region names resolve to the first class the ontology knows.
+pub fn graph_world(building: Building, ontology: &Ontology) -> GraphWorld {
+    let resolve = |names: &[String]| {
+        names
+            .iter()
+            .find_map(|n| ontology.lookup(n))
+            .map(|id| ontology.classes[id as usize].name.clone())
+    };
+    GraphWorld::new(building, &RegionNames::embedded(), &resolve)
+}
+
+pub struct GraphEmbodied<'w> {
+    world: &'w GraphWorld,
+    ontology: &'w Ontology,
+    cfg: GraphPerceptionConfig,
+    rng: Rng,
+    pub body: GraphBody,
+    execs: Vec<Box<dyn GraphExecutor>>,
+    current: Option<u32>,
+    goal: Option<Goal>,
+    pending: bool,
+    obs: GraphObservation,
+}
+
+impl<'w> GraphEmbodied<'w> {
+    pub fn new(
+        engine: &'w Engine,
+        world: &'w GraphWorld,
+        start: usize,
+        heading: f32,
+        seed: u64,
+    ) -> Result<GraphEmbodied<'w>, String> {
+        let execs = engine
+            .schema
+            .executors
+            .iter()
+            .map(|e| {
+                make(&e.name).ok_or_else(|| {
+                    format!(
+                        "the graph world has no executor `{}` (it has route_nav, local_search, endpoint_approach)",
+                        e.name
+                    )
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(GraphEmbodied {
+            world,
+            ontology: &engine.ontology,
+            cfg: GraphPerceptionConfig::default(),
+            rng: Rng::fork(seed, "graph-perception"),
+            body: GraphBody::new(start, heading),
+            execs,
+            current: None,
+            goal: None,
+            pending: false,
+            obs: GraphObservation::default(),
+        })
+    }
+
+    fn sim_goal(&self, g: &StageGoal) -> Goal {
+        let kind = g.target.and_then(|l| self.ontology.kind(l));
+        Goal {
+            action: g.action.clone().unwrap_or_else(|| "go_to".into()),
+            target: g
+                .target
+                .and_then(|l| self.ontology.classes.get(l as usize))
+                .map(|c| c.name.clone()),
+            text: g.goal.clone(),
+            target_is_room: kind == Some(LabelKind::Room),
+            target_is_door: kind == Some(LabelKind::Door),
+        }
+    }
+
+    /// The current executor's choice on the last perception, without moving
+    /// (teacher forcing moves the body itself).
+    pub fn executor_step(&mut self) -> Option<usize> {
+        let k = self.current? as usize;
+        if self.pending {
+            self.pending = false;
+            let g = self.goal.clone()?;
+            self.execs[k].start(g, &self.obs);
+        }
+        self.execs[k].act(&self.obs)
+    }
+}
+
+impl ExecutorPort for GraphEmbodied<'_> {
+    fn start(&mut self, executor: u32, goal: &StageGoal) {
+        self.current = Some(executor);
+        self.goal = Some(self.sim_goal(goal));
+        self.pending = true;
+    }
+
+    fn stop(&mut self) {
+        self.current = None;
+        self.goal = None;
+    }
+
+    fn report(&self) -> ExecutorReport {
+        let Some(k) = self.current else {
+            return ExecutorReport::default();
+        };
+        if self.pending {
+            return ExecutorReport {
+                status: ExecStatus::Running,
+                progress: 0.0,
+                confidence: 0.5,
+                recovering: false,
+            };
+        }
+        let r = self.execs[k as usize].report();
+        ExecutorReport {
+            status: match r.status {
+                Status::Idle => ExecStatus::Idle,
+                Status::Running => ExecStatus::Running,
+                Status::Succeeded => ExecStatus::Succeeded,
+                Status::Failed => ExecStatus::Failed,
+                Status::Blocked => ExecStatus::Blocked,
+            },
+            progress: r.progress as f64,
+            confidence: r.confidence as f64,
+            recovering: r.recovering,
+        }
+    }
+
+    fn current(&self) -> Option<u32> {
+        self.current
+    }
+}
+
+impl Embodiment for GraphEmbodied<'_> {
+    fn perceive(&mut self) {
+        self.obs = self
+            .world
+            .observe(self.body.at, self.body.heading, &self.cfg, &mut self.rng);
+    }
+
+    fn observation(&self, engine: &Engine) -> EngineObservation {
+        graph_to_engine(&self.obs, engine)
+    }
+
+    fn annotation(&self) -> serde_json::Value {
+        let b = &self.world.building;
+        let v = &b.viewpoints[self.body.at];
+        serde_json::json!({
+            "viewpoint": v.id,
+            "pose": [round3(v.position[0]), round3(v.position[1]), round3(self.body.heading.to_degrees())],
+        })
+    }
+
+    fn advance(&mut self) -> bool {
+        match self.executor_step() {
+            Some(v) => {
+                self.body.move_to(&self.world.building, v);
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn restart(&mut self) {
+        if self.current.is_some() && self.goal.is_some() {
+            self.pending = true;
+        }
+    }
+
+    fn idle(&mut self) {
+        self.body.stay();
+    }
+
+    fn halt(&mut self) {
+        self.body.stop();
+    }
+}
+
+fn round3(x: f32) -> f64 {
+    (x as f64 * 1000.0).round() / 1000.0
+}
+
+/// Graph perception in the engine's terms (its classes are already the
+/// ontology's names).
+pub fn graph_to_engine(obs: &GraphObservation, engine: &Engine) -> EngineObservation {
+    EngineObservation {
+        detections: obs
+            .detections
+            .iter()
+            .filter_map(|d| {
+                engine
+                    .ontology
+                    .lookup(&d.class)
+                    .map(|label| EngineDetection {
+                        label,
+                        distance: d.distance as f64,
+                        bearing: d.bearing as f64,
+                        confidence: d.confidence as f64,
+                    })
+            })
+            .collect(),
+        region: obs
+            .region
+            .as_deref()
+            .and_then(|r| engine.ontology.lookup(r)),
+        summary: String::new(),
+    }
+}

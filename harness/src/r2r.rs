@@ -1,0 +1,537 @@
+//! The Room-to-Room benchmark: R2R's paths and human instructions in the
+//! real buildings' navigation graphs, scored as R2R scores (STOP within 3 m
+//! of the goal viewpoint, geodesic).
+//!
+//! The same agents as in the houses run here through the same loop
+//! ([`crate::episode::drive`]) on a [`GraphEmbodied`]; two reference agents
+//! (a random walk and the shortest-path oracle) bracket them.
+
+use crate::agents::{Agent, Engines};
+use crate::bench::progress;
+use crate::episode::{drive, trace_header};
+use crate::graph::{graph_monitor, graph_world, GraphEmbodied, GRAPH_BUDGET};
+use contextflow::ontology::Ontology;
+use contextflow::runtime::session::BoxedTrace;
+use contextflow_sim::graph::data::{
+    load_split, Building, CategoryMap, DataDir, R2rEpisode, Regions,
+};
+use contextflow_sim::graph::metrics::{evaluate, summarise, GraphMetrics, GraphSummary};
+use contextflow_sim::graph::{GraphBody, GraphWorld};
+use contextflow_sim::metrics::Termination;
+use contextflow_sim::rng::Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// R2R's paths have 4–6 edges (mean 5); the random walk takes 5, then stops.
+pub const RANDOM_MOVES: u32 = 5;
+
+/// An episode with its reference path as viewpoint indices of its building.
+#[derive(Debug, Clone)]
+pub struct GraphEpisode {
+    pub episode: R2rEpisode,
+    pub reference: Vec<usize>,
+    pub start: usize,
+}
+
+impl GraphEpisode {
+    /// A seed per instruction, so every agent sees the same noise stream.
+    pub fn seed(&self) -> u64 {
+        self.episode.path_id * 8 + self.episode.instruction_index as u64
+    }
+
+    pub fn words(&self) -> usize {
+        self.episode.instruction.split_whitespace().count()
+    }
+}
+
+/// A split of R2R with the buildings it needs.
+pub struct R2rData {
+    pub split: String,
+    pub file: PathBuf,
+    pub episodes: Vec<GraphEpisode>,
+    pub worlds: BTreeMap<String, GraphWorld>,
+    /// Buildings without an objects file (they have no object annotations).
+    pub without_objects: Vec<String>,
+}
+
+impl R2rData {
+    /// Reads `split` from `data` (the first `limit` instructions, in file
+    /// order, when given) and the buildings its episodes use.
+    pub fn load(
+        data: &Path,
+        split: &str,
+        limit: Option<usize>,
+        ontology: &Ontology,
+    ) -> Result<R2rData, String> {
+        let dir = DataDir::open(data).map_err(|e| e.to_string())?;
+        let file = dir.split(split).map_err(|e| e.to_string())?;
+        let mut raw = load_split(&file).map_err(|e| e.to_string())?;
+        if let Some(n) = limit {
+            raw.truncate(n);
+        }
+        let regions = Regions::load(&dir.regions()).map_err(|e| e.to_string())?;
+        let categories = CategoryMap::load(&dir.category_mapping()).map_err(|e| e.to_string())?;
+        let mut scans: Vec<String> = raw.iter().map(|e| e.scan.clone()).collect();
+        scans.sort();
+        scans.dedup();
+        let buildings: Vec<Building> = scans
+            .par_iter()
+            .map(|s| Building::load(&dir, s, &regions, &categories).map_err(|e| e.to_string()))
+            .collect::<Result<_, _>>()?;
+        let without_objects = buildings
+            .iter()
+            .filter(|b| !b.has_objects)
+            .map(|b| b.scan.clone())
+            .collect();
+        let worlds: BTreeMap<String, GraphWorld> = buildings
+            .into_iter()
+            .map(|b| (b.scan.clone(), graph_world(b, ontology)))
+            .collect();
+        let mut episodes = vec![];
+        for e in raw {
+            let b = &worlds[&e.scan].building;
+            let reference = e
+                .path
+                .iter()
+                .map(|id| {
+                    b.viewpoint(id).ok_or_else(|| {
+                        format!(
+                            "error: path {} goes through viewpoint {id}, which {} does not have (or does not include)\n --> {}\n  = expected viewpoints of mp3d/connectivity/{}_connectivity.json",
+                            e.path_id,
+                            e.scan,
+                            file.display(),
+                            e.scan
+                        )
+                    })
+                })
+                .collect::<Result<Vec<usize>, String>>()?;
+            episodes.push(GraphEpisode {
+                start: reference[0],
+                reference,
+                episode: e,
+            });
+        }
+        Ok(R2rData {
+            split: split.to_string(),
+            file,
+            episodes,
+            worlds,
+            without_objects,
+        })
+    }
+
+    pub fn world(&self, e: &GraphEpisode) -> &GraphWorld {
+        &self.worlds[&e.episode.scan]
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct GraphOutcome {
+    pub metrics: GraphMetrics,
+    pub path: Vec<usize>,
+    pub termination: Termination,
+    pub updates: Vec<(u32, String)>,
+}
+
+/// One agent on one episode.
+pub fn run_graph_episode(
+    engines: &Engines,
+    world: &GraphWorld,
+    e: &GraphEpisode,
+    agent: Agent,
+    trace: Option<BoxedTrace>,
+) -> Result<GraphOutcome, String> {
+    let b = &world.building;
+    let (body, termination, updates) = match agent {
+        Agent::Random => {
+            let mut rng = Rng::fork(e.seed(), "random-walk");
+            let mut body = GraphBody::new(e.start, e.episode.heading);
+            for _ in 0..RANDOM_MOVES {
+                let here = &b.viewpoints[body.at].neighbours;
+                let back = body.path.len().checked_sub(2).map(|i| body.path[i]);
+                let forward: Vec<usize> =
+                    here.iter().copied().filter(|&v| Some(v) != back).collect();
+                let choice = rng
+                    .pick(if forward.is_empty() { here } else { &forward })
+                    .copied();
+                match choice {
+                    Some(v) => {
+                        body.move_to(b, v);
+                    }
+                    None => break,
+                }
+            }
+            body.stop();
+            (body, Termination::Arrived, vec![])
+        }
+        Agent::Oracle => {
+            let mut body = GraphBody::new(e.start, e.episode.heading);
+            let goal = *e.reference.last().expect("paths have 2+ viewpoints");
+            for v in b
+                .shortest_path(e.start, goal)
+                .unwrap_or_default()
+                .into_iter()
+                .skip(1)
+            {
+                body.move_to(b, v);
+            }
+            body.stop();
+            (body, Termination::Arrived, vec![])
+        }
+        _ => {
+            let engine = engines.get(agent);
+            let mut g = GraphEmbodied::new(engine, world, e.start, e.episode.heading, e.seed())?;
+            let d = drive(
+                engine,
+                &e.episode.instruction,
+                agent,
+                &mut g,
+                GRAPH_BUDGET,
+                graph_monitor(),
+                trace,
+            )?;
+            (g.body, d.termination, d.updates)
+        }
+    };
+    let metrics = evaluate(b, &e.reference, &body.path, termination, body.steps);
+    Ok(GraphOutcome {
+        metrics,
+        path: body.path,
+        termination,
+        updates,
+    })
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct R2rResult {
+    pub split: String,
+    pub index: usize,
+    pub episode: String,
+    pub scan: String,
+    pub agent: Agent,
+    pub words: usize,
+    /// FGR2R's sub-instruction count, where the split has it.
+    pub sub_instructions: Option<usize>,
+    pub metrics: GraphMetrics,
+    pub updates: BTreeMap<String, u32>,
+    /// Viewpoint ids walked, start first.
+    pub path: Vec<String>,
+    pub trace: Option<String>,
+}
+
+pub struct R2rOptions {
+    pub threads: usize,
+    pub out: Option<PathBuf>,
+    /// Write decision traces of the full layer's runs.
+    pub traces: bool,
+    pub progress: bool,
+}
+
+pub fn trace_rel(split: &str, episode: &str, agent: Agent) -> String {
+    format!("traces/r2r-{split}/{episode}/{}.jsonl", agent.name())
+}
+
+/// Runs every (episode, agent) pair; results in job order.
+pub fn run(
+    data: &R2rData,
+    agents: &[Agent],
+    engines: &Engines,
+    opts: &R2rOptions,
+) -> Result<Vec<R2rResult>, String> {
+    let jobs: Vec<(usize, Agent)> = (0..data.episodes.len())
+        .flat_map(|i| agents.iter().map(move |&a| (i, a)))
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.max(1))
+        .build()
+        .map_err(|e| format!("cannot start {} worker threads: {e}", opts.threads))?;
+    let done = AtomicUsize::new(0);
+    let finished = AtomicBool::new(false);
+    let started = Instant::now();
+    std::thread::scope(|scope| {
+        if opts.progress {
+            scope.spawn(|| progress(&done, &finished, jobs.len(), started));
+        }
+        let r = pool.install(|| {
+            jobs.par_iter()
+                .map(|&(i, agent)| {
+                    let r = run_job(data, i, agent, engines, opts);
+                    done.fetch_add(1, Ordering::Relaxed);
+                    r
+                })
+                .collect::<Result<Vec<_>, String>>()
+        });
+        finished.store(true, Ordering::Relaxed);
+        r
+    })
+}
+
+fn run_job(
+    data: &R2rData,
+    index: usize,
+    agent: Agent,
+    engines: &Engines,
+    opts: &R2rOptions,
+) -> Result<R2rResult, String> {
+    let e = &data.episodes[index];
+    let world = data.world(e);
+    let mut trace_path = None;
+    let trace = match &opts.out {
+        Some(out) if opts.traces && agent == Agent::ContextFlow => {
+            let rel = trace_rel(&data.split, &e.episode.id, agent);
+            let path = out.join(&rel);
+            let b = &world.building;
+            let meta = serde_json::json!({
+                "env": "r2r",
+                "split": data.split,
+                "episode": e.episode.id,
+                "agent": agent.name(),
+                "scan": e.episode.scan,
+                "start": b.viewpoints[e.start].id,
+            });
+            let engine = engines.get(agent);
+            let header = trace_header(
+                engine,
+                &e.episode.instruction,
+                graph_monitor().latency,
+                meta,
+            )?;
+            let w = contextflow::runtime::trace::create_file(&path, &header)
+                .map_err(|err| format!("cannot write {}: {err}", path.display()))?;
+            trace_path = Some(rel);
+            Some(w)
+        }
+        _ => None,
+    };
+    let o = run_graph_episode(engines, world, e, agent, trace)
+        .map_err(|err| format!("episode {} ({}): {err}", e.episode.id, agent.name()))?;
+    let mut updates = BTreeMap::new();
+    for (_, k) in &o.updates {
+        *updates.entry(k.clone()).or_insert(0) += 1;
+    }
+    Ok(R2rResult {
+        split: data.split.clone(),
+        index,
+        episode: e.episode.id.clone(),
+        scan: e.episode.scan.clone(),
+        agent,
+        words: e.words(),
+        sub_instructions: e.episode.sub_instructions.as_ref().map(Vec::len),
+        metrics: o.metrics,
+        updates,
+        path: o
+            .path
+            .iter()
+            .map(|&v| world.building.viewpoints[v].id.clone())
+            .collect(),
+        trace: trace_path,
+    })
+}
+
+// -------------------------------------------------------------- aggregation
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct R2rRow {
+    pub agent: Agent,
+    pub summary: GraphSummary,
+    /// SR per instruction-length bucket and per sub-instruction-count bucket.
+    pub by_length: BTreeMap<String, (usize, f64)>,
+    pub by_subs: BTreeMap<String, (usize, f64)>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct R2rReport {
+    pub format: &'static str,
+    pub split: String,
+    pub instructions: usize,
+    pub paths: usize,
+    pub buildings: usize,
+    pub without_objects: Vec<String>,
+    pub budget: u32,
+    pub rows: Vec<R2rRow>,
+    pub episodes: Vec<R2rResult>,
+}
+
+/// Instruction length buckets (words, whitespace-separated).
+pub const LENGTH_BUCKETS: [(&str, usize, usize); 4] = [
+    ("≤ 20 words", 0, 20),
+    ("21–30", 21, 30),
+    ("31–45", 31, 45),
+    ("> 45", 46, usize::MAX),
+];
+
+pub const SUB_BUCKETS: [(&str, usize, usize); 4] = [
+    ("1–2 sub-instr.", 0, 2),
+    ("3", 3, 3),
+    ("4", 4, 4),
+    ("≥ 5", 5, usize::MAX),
+];
+
+fn bucket_sr<'a>(
+    of: &[&'a R2rResult],
+    buckets: &[(&str, usize, usize)],
+    key: impl Fn(&R2rResult) -> Option<usize>,
+) -> BTreeMap<String, (usize, f64)> {
+    let mut out = BTreeMap::new();
+    for (name, lo, hi) in buckets {
+        let xs: Vec<&&R2rResult> = of
+            .iter()
+            .filter(|r| key(r).is_some_and(|k| k >= *lo && k <= *hi))
+            .collect();
+        if !xs.is_empty() {
+            let sr = xs.iter().filter(|r| r.metrics.success).count() as f64 / xs.len() as f64;
+            out.insert(name.to_string(), (xs.len(), sr));
+        }
+    }
+    out
+}
+
+pub fn aggregate(data: &R2rData, results: Vec<R2rResult>) -> R2rReport {
+    let mut agents: Vec<Agent> = results.iter().map(|r| r.agent).collect();
+    agents.sort();
+    agents.dedup();
+    let rows = agents
+        .iter()
+        .map(|&agent| {
+            let of: Vec<&R2rResult> = results.iter().filter(|r| r.agent == agent).collect();
+            let ms: Vec<GraphMetrics> = of.iter().map(|r| r.metrics).collect();
+            R2rRow {
+                agent,
+                summary: summarise(&ms),
+                by_length: bucket_sr(&of, &LENGTH_BUCKETS, |r| Some(r.words)),
+                by_subs: bucket_sr(&of, &SUB_BUCKETS, |r| r.sub_instructions),
+            }
+        })
+        .collect();
+    let mut paths: Vec<u64> = data.episodes.iter().map(|e| e.episode.path_id).collect();
+    paths.sort_unstable();
+    paths.dedup();
+    let mut scans: Vec<&str> = data
+        .episodes
+        .iter()
+        .map(|e| e.episode.scan.as_str())
+        .collect();
+    scans.sort_unstable();
+    scans.dedup();
+    R2rReport {
+        format: "contextflow-r2r-bench/1",
+        split: data.split.clone(),
+        instructions: data.episodes.len(),
+        paths: paths.len(),
+        buildings: scans.len(),
+        without_objects: data.without_objects.clone(),
+        budget: GRAPH_BUDGET,
+        rows,
+        episodes: results,
+    }
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.1}%", 100.0 * x)
+}
+
+impl R2rReport {
+    pub fn markdown(&self) -> String {
+        let mut s = format!(
+            "### R2R {} ({} instructions, {} paths, {} buildings; STOP within 3 m required, {}-step budget)\n\n",
+            self.split, self.instructions, self.paths, self.buildings, self.budget
+        );
+        s.push_str("| Method | SR ↑ | OSR ↑ | SPL ↑ | NE ↓ | TL | nDTW ↑ | SDTW ↑ | Moves | Wrong stop | Early stop | Budget |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        for r in &self.rows {
+            let m = &r.summary;
+            // Standard error of a proportion: how far SR may move on
+            // another draw of instructions of the same kind.
+            let se = (m.sr * (1.0 - m.sr) / m.episodes.max(1) as f64).sqrt();
+            s.push_str(&format!(
+                "| {} | {} ± {:.1} | {} | {} | {:.2} | {:.2} | {} | {} | {:.2} | {} | {} | {} |\n",
+                r.agent.name(),
+                pct(m.sr),
+                100.0 * se,
+                pct(m.osr),
+                pct(m.spl),
+                m.ne,
+                m.tl,
+                pct(m.ndtw),
+                pct(m.sdtw),
+                m.moves,
+                pct(m.wrong_stop),
+                pct(m.early_stop),
+                pct(m.budget),
+            ));
+        }
+        s.push_str("\n(± is the standard error of SR over instructions.)\n\n");
+        for (title, pick, buckets) in [
+            (
+                "SR by instruction length",
+                (|r: &R2rRow| &r.by_length) as fn(&R2rRow) -> &BTreeMap<String, (usize, f64)>,
+                &LENGTH_BUCKETS,
+            ),
+            (
+                "SR by FGR2R sub-instruction count",
+                |r: &R2rRow| &r.by_subs,
+                &SUB_BUCKETS,
+            ),
+        ] {
+            let present: Vec<&str> = buckets
+                .iter()
+                .map(|b| b.0)
+                .filter(|b| self.rows.iter().any(|r| pick(r).contains_key(*b)))
+                .collect();
+            if present.is_empty() {
+                continue;
+            }
+            s.push_str(&format!("#### {title}\n\n| Method |"));
+            for b in &present {
+                let n = self
+                    .rows
+                    .first()
+                    .and_then(|r| pick(r).get(*b))
+                    .map(|x| x.0)
+                    .unwrap_or(0);
+                s.push_str(&format!(" {b} (n={n}) |"));
+            }
+            s.push_str(&format!("\n|---|{}\n", "---|".repeat(present.len())));
+            for r in &self.rows {
+                s.push_str(&format!("| {} |", r.agent.name()));
+                for b in &present {
+                    let cell = pick(r)
+                        .get(*b)
+                        .map(|x| pct(x.1))
+                        .unwrap_or_else(|| "–".into());
+                    s.push_str(&format!(" {cell} |"));
+                }
+                s.push('\n');
+            }
+            s.push('\n');
+        }
+        if !self.without_objects.is_empty() {
+            s.push_str(&format!(
+                "Buildings without object annotations (region labels only): {}.\n",
+                self.without_objects.join(", ")
+            ));
+        }
+        s
+    }
+
+    pub fn write(&self, out: &Path) -> Result<(), String> {
+        std::fs::create_dir_all(out)
+            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        let write = |name: &str, text: String| {
+            let p = out.join(name);
+            std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))
+        };
+        write("tables.md", self.markdown())?;
+        let json = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
+        write("bench.json", json + "\n")?;
+        let mut lines = String::new();
+        for r in &self.episodes {
+            lines.push_str(&serde_json::to_string(r).map_err(|e| e.to_string())?);
+            lines.push('\n');
+        }
+        write("episodes.jsonl", lines)
+    }
+}
