@@ -51,6 +51,9 @@ factors:
   grounding_uncertain:
     expr: uncertainty
     doc: Ambiguity of the current grounding.
+  target_unseen:
+    expr: active.target_unseen
+    doc: Perception has nothing on the active stage's target (no tracked anchor, not the current region), so its handoff can be neither supported nor contradicted.
 
 rows:
   - id: complete_at_endpoint
@@ -87,6 +90,16 @@ rows:
     when: { executor_fitness: "< 0.35", alternative_carrier: true, executor_settled: true, already_transferred: false }
     update: transfer
     explain: "{executor} fits {active} poorly (fitness {executor_fitness}); keep the goal, transfer to {target}"
+
+  - id: unobservable_endpoint
+    when: { terminal: true, handoff_met: false, executor_stopped: true, target_unseen: true }
+    update: complete
+    explain: "{executor} ended at {active}, whose target perception has not reported at all: there is no evidence to wait for, and the completed route is the best support for stopping here"
+
+  - id: unobservable_handoff
+    when: { terminal: false, handoff_met: false, executor_stopped: true, target_unseen: true }
+    update: { promote: next }
+    explain: "{executor} ended {active} and perception has nothing on its target to check the handoff against, for or against; advance rather than wait for evidence that cannot come"
 
   - id: unsupported_handoff_refine
     when: { executor_stopped: true, handoff_met: false, can_refine: true }

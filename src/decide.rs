@@ -5,7 +5,7 @@ use crate::contract::{StageStatus, Workflow};
 use crate::diag::Diagnostic;
 use crate::lang::eval::{Context, CtxVar, Evidence, Val};
 use crate::lang::schema::{Schema, Type};
-use crate::ontology::Ontology;
+use crate::ontology::{LabelId, Ontology};
 use crate::rules::compile::{compile, DecisionTable, FactorKind, FactorValues};
 use crate::rules::{PromoteTarget, RepairScope, RuleSet, UpdateSpec};
 use serde::Serialize;
@@ -20,6 +20,8 @@ pub struct Engine {
     /// Warnings the compiler raised (errors prevent construction).
     pub warnings: Vec<Diagnostic>,
     executor_slot: Option<usize>,
+    anchors_slot: Option<usize>,
+    region_slot: Option<usize>,
 }
 
 /// The scoped update with its parameters resolved against the workflow.
@@ -117,12 +119,18 @@ impl Engine {
                 let executor_slot = schema
                     .slot("executor.kind")
                     .filter(|&i| schema.slots[i].ty == Type::Executor);
+                let anchors_slot = schema.slot("anchors");
+                let region_slot = schema
+                    .slot("region")
+                    .filter(|&i| schema.slots[i].ty == Type::Label);
                 Ok(Engine {
                     schema,
                     ontology,
                     table,
                     warnings: compiled.diagnostics,
                     executor_slot,
+                    anchors_slot,
+                    region_slot,
                 })
             }
             None => Err(compiled.diagnostics),
@@ -146,6 +154,21 @@ impl Engine {
             Some(Val::Sym(s)) => Some(*s),
             _ => None,
         }
+    }
+
+    /// Whether perception has nothing on `label`: no tracked anchor and not
+    /// the current region. A handoff on such a target can be neither
+    /// supported nor contradicted by what the agent perceives.
+    pub fn unseen(&self, label: LabelId, ev: &Evidence) -> bool {
+        let tracked = match self.anchors_slot.and_then(|i| ev.slots.get(i)) {
+            Some(Val::Map(entries)) => entries.iter().any(|e| e.label == label),
+            _ => false,
+        };
+        let here = matches!(
+            self.region_slot.and_then(|i| ev.slots.get(i)),
+            Some(Val::Sym(r)) if *r == label
+        );
+        !tracked && !here
     }
 
     /// Computes the engine context variables for the active stage.
@@ -194,6 +217,10 @@ impl Engine {
         );
         cx.set_bool(CtxVar::DownstreamExpected, down_expected);
         cx.set_bool(CtxVar::DownstreamHandoff, down_handoff);
+        cx.set_bool(
+            CtxVar::ActiveTargetUnseen,
+            st.target.is_some_and(|t| self.unseen(t, ev)),
+        );
         cx.set_num(CtxVar::ActiveIndex, k as f64);
         cx.set_num(CtxVar::WorkflowRemaining, (wf.stages.len() - k - 1) as f64);
         cx

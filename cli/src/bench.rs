@@ -3,8 +3,8 @@
 use crate::{out, CmdResult};
 use contextflow::diag::Diagnostic;
 use contextflow::project::Project;
-use contextflow::runtime::monitor::MonitorConfig;
 use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
+use contextflow_harness::episode::WorldProfile;
 use contextflow_harness::r2r::{self, R2rData, R2rOptions};
 use contextflow_harness::{run_episode, trace_header, Agent, Engines, EpisodeSpec};
 use contextflow_sim::episodes::{draw, Split, SplitKind};
@@ -227,17 +227,18 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
     if a.generate.is_some() || a.shard.is_some() {
         return Err(fail("usage", "--generate and --shard go with --env houses"));
     }
-    let traces =
-        match a.traces.as_str() {
-            "none" => false,
-            "contextflow" => true,
-            other => return Err(fail(
+    let traces = match a.traces.as_str() {
+        "none" => false,
+        "contextflow" => true,
+        other => {
+            return Err(fail(
                 "usage",
                 format!(
                     "unknown trace choice `{other}` for --env r2r; expected none or contextflow"
                 ),
-            )),
-        };
+            ))
+        }
+    };
     let split = a.split.as_deref().unwrap_or("val_seen");
     let agents = Agent::parse_list(
         a.agents
@@ -388,7 +389,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
     let header = trace_header(
         engine,
         &spec.instruction,
-        MonitorConfig::default().latency,
+        &WorldProfile::house(spec.budget),
         meta,
     )
     .map_err(|m| fail("trace", m))?;

@@ -8,8 +8,8 @@
 //! run exactly once and [`merge`] rebuilds the same tables from them.
 
 use crate::agents::{Agent, Engines};
-use crate::episode::{run_episode, trace_header, EpisodeSpec};
-use contextflow::runtime::monitor::MonitorConfig;
+use crate::episode::{run_episode, trace_header, EpisodeSpec, WorldProfile};
+use contextflow_sim::agent::DEFAULT_BUDGET;
 use contextflow_sim::episodes::{Episode, DIAGNOSTIC_TYPES};
 use contextflow_sim::metrics::{summarise, EpisodeMetrics, Summary};
 use contextflow_sim::scene::ClassTable;
@@ -184,7 +184,7 @@ fn run_job(
             let header = trace_header(
                 engine,
                 &e.instruction,
-                MonitorConfig::default().latency,
+                &WorldProfile::house(DEFAULT_BUDGET),
                 meta,
             )?;
             let w = contextflow::runtime::trace::create_file(&path, &header)

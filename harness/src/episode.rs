@@ -5,7 +5,7 @@ use crate::agents::Agent;
 use crate::port::{to_engine, SimPort};
 use contextflow::contract::{StageStatus, Workflow};
 use contextflow::decide::Engine;
-use contextflow::instantiate::offline::OfflineInstantiator;
+use contextflow::instantiate::offline::{OfflineInstantiator, Reach};
 use contextflow::runtime::monitor::{MonitorConfig, Observation as EngineObservation};
 use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
 use contextflow::runtime::session::{BoxedTrace, Session, SessionConfig};
@@ -79,8 +79,29 @@ pub fn sink_demo_spec(
     })
 }
 
-fn instantiate(engine: &Engine, instruction: &str) -> Result<Workflow, String> {
+/// What differs between worlds for the same agents: the step budget, the
+/// monitor's time scale and how close "at" a landmark is.
+#[derive(Debug, Clone)]
+pub struct WorldProfile {
+    pub budget: u32,
+    pub monitor: MonitorConfig,
+    pub reach: Reach,
+}
+
+impl WorldProfile {
+    /// The houses: 0.25 m steps, a 500-step budget.
+    pub fn house(budget: u32) -> WorldProfile {
+        WorldProfile {
+            budget,
+            monitor: MonitorConfig::default(),
+            reach: Reach::default(),
+        }
+    }
+}
+
+fn instantiate(engine: &Engine, instruction: &str, reach: Reach) -> Result<Workflow, String> {
     OfflineInstantiator::new(&engine.schema, &engine.ontology)
+        .with_reach(reach)
         .instantiate(instruction)
         .map(|i| i.workflow)
         .map_err(|d| contextflow::diag::render_all(&d))
@@ -92,11 +113,12 @@ fn instantiate(engine: &Engine, instruction: &str) -> Result<Workflow, String> {
 pub fn trace_header(
     engine: &Engine,
     instruction: &str,
-    latency: u32,
+    profile: &WorldProfile,
     meta: serde_json::Value,
 ) -> Result<contextflow::runtime::trace::TraceHeader, String> {
     use contextflow::runtime::trace::{TraceHeader, TRACE_FORMAT, TRACE_VERSION};
-    let wf = instantiate(engine, instruction)?;
+    let wf = instantiate(engine, instruction, profile.reach)?;
+    let latency = profile.monitor.latency;
     Ok(TraceHeader {
         format: TRACE_FORMAT.into(),
         version: TRACE_VERSION,
@@ -214,14 +236,13 @@ pub struct Drive {
     pub updates: Vec<(u32, String)>,
 }
 
-/// Runs one agent on an embodiment for at most `budget` steps.
+/// Runs one agent on an embodiment for at most the profile's budget.
 pub fn drive<E: Embodiment>(
     engine: &Engine,
     instruction: &str,
     agent: Agent,
     body: &mut E,
-    budget: u32,
-    monitor: MonitorConfig,
+    profile: &WorldProfile,
     trace: Option<BoxedTrace>,
 ) -> Result<Drive, String> {
     if agent.reference() {
@@ -230,11 +251,11 @@ pub fn drive<E: Embodiment>(
             agent.name()
         ));
     }
-    let wf = instantiate(engine, instruction)?;
+    let wf = instantiate(engine, instruction, profile.reach)?;
     if agent.aligned() {
-        run_aligned(engine, wf, body, budget, monitor, trace)
+        run_aligned(engine, wf, body, profile, trace)
     } else {
-        run_baseline(engine, instruction, agent, wf, body, budget)
+        run_baseline(engine, instruction, agent, wf, body, profile)
     }
 }
 
@@ -253,8 +274,7 @@ pub fn run_episode(
         &spec.instruction,
         agent,
         &mut house,
-        spec.budget,
-        MonitorConfig::default(),
+        &WorldProfile::house(spec.budget),
         trace,
     )?;
     let body = house.body;
@@ -275,12 +295,11 @@ fn run_aligned<E: Embodiment>(
     engine: &Engine,
     wf: Workflow,
     body: &mut E,
-    budget: u32,
-    monitor: MonitorConfig,
+    profile: &WorldProfile,
     trace: Option<BoxedTrace>,
 ) -> Result<Drive, String> {
     let cfg = SessionConfig {
-        monitor,
+        monitor: profile.monitor.clone(),
         threaded: false,
     };
     let mut s = Session::new(engine, wf, body, cfg).map_err(|e| e.to_string())?;
@@ -289,7 +308,10 @@ fn run_aligned<E: Embodiment>(
     }
     let mut updates = vec![];
     let mut termination = Termination::Budget;
-    for t in 0..budget {
+    // An executor that has ended keeps its report for one step, so the
+    // session sees `succeeded` or `failed` before the stage is run again.
+    let mut ended = false;
+    for t in 0..profile.budget {
         s.port.perceive();
         // Viewers draw the trajectory from this; the engine only carries it.
         s.annotate(s.port.annotation());
@@ -304,9 +326,14 @@ fn run_aligned<E: Embodiment>(
             s.port.halt();
             break;
         }
-        if !s.port.advance() {
-            // The executor ended but the stage goes on: run it again.
-            s.port.restart();
+        if s.port.advance() {
+            ended = false;
+        } else {
+            if ended {
+                // The session saw it end and the stage goes on: run it again.
+                s.port.restart();
+            }
+            ended = !ended;
             s.port.idle();
         }
     }
@@ -411,7 +438,7 @@ fn run_baseline<E: Embodiment>(
     agent: Agent,
     mut wf: Workflow,
     port: &mut E,
-    budget: u32,
+    profile: &WorldProfile,
 ) -> Result<Drive, String> {
     let mut updates = vec![];
     let mut termination = Termination::Budget;
@@ -420,7 +447,7 @@ fn run_baseline<E: Embodiment>(
     // Executors that failed on the current stage, and the order left to try.
     let mut failed: Vec<u32> = vec![];
     let (mut queue, mut carrier) = begin_stage(engine, port, &wf, 0, &failed);
-    for t in 0..budget {
+    for t in 0..profile.budget {
         port.perceive();
         if port.advance() {
             continue;
@@ -480,7 +507,7 @@ fn run_baseline<E: Embodiment>(
                 replans += 1;
                 updates.push((t, "replan".into()));
                 let done: Vec<StageStatus> = wf.stages.iter().map(|s| s.status).collect();
-                wf = instantiate(engine, instruction)?;
+                wf = instantiate(engine, instruction, profile.reach)?;
                 for (s, st) in wf.stages.iter_mut().zip(done) {
                     s.status = st;
                 }

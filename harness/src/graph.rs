@@ -1,8 +1,9 @@
 //! The navigation-graph world as an [`Embodiment`]: the simulator's graph
 //! executors behind the engine's port, annotations resolved to the ontology.
 
-use crate::episode::Embodiment;
+use crate::episode::{Embodiment, WorldProfile};
 use contextflow::decide::Engine;
+use contextflow::instantiate::offline::Reach;
 use contextflow::ontology::{LabelKind, Ontology};
 use contextflow::runtime::monitor::{
     Detection as EngineDetection, MonitorConfig, Observation as EngineObservation,
@@ -11,6 +12,7 @@ use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, Stage
 use contextflow_sim::executors::{Goal, Status};
 use contextflow_sim::graph::data::Building;
 use contextflow_sim::graph::executors::{make, GraphExecutor};
+use contextflow_sim::graph::executors::{ANNOTATION_RADIUS_M, APPROACH_NEAR_M};
 use contextflow_sim::graph::{
     GraphBody, GraphObservation, GraphPerceptionConfig, GraphWorld, RegionNames,
 };
@@ -21,17 +23,30 @@ use contextflow_sim::rng::Rng;
 /// stages spends about one step in place at each stage change.
 pub const GRAPH_BUDGET: u32 = 40;
 
-/// The monitor on the graph's time scale: a step is a move of about 2 m, not
-/// 0.25 m, so evidence is delivered at once (latency 0) and an executor is
-/// judged after 2 steps, stalled after 8.
-pub fn graph_monitor() -> MonitorConfig {
-    MonitorConfig {
-        latency: 0,
-        fitness_window: 6,
-        stall_scale: 6.0,
-        fitness_warmup: 2,
-        stall_failure_steps: 8,
-        ..MonitorConfig::default()
+/// The agents' settings on the graph. The monitor works on the graph's time
+/// scale: a step is a move of about 2 m, not 0.25 m, so evidence is
+/// delivered at once (latency 0) and an executor is judged after 2 steps,
+/// stalled after 8. Reach: an object annotated at a viewpoint is within 3 m
+/// of it (REVERIE's convention, and route navigation's tolerance); the stop
+/// target is close at 2 m by its apparent size (the endpoint approach's own
+/// criterion, [`APPROACH_NEAR_M`]); a doorway is still near within 1 m.
+pub fn graph_profile() -> WorldProfile {
+    WorldProfile {
+        budget: GRAPH_BUDGET,
+        monitor: MonitorConfig {
+            latency: 0,
+            fitness_window: 6,
+            stall_scale: 6.0,
+            fitness_warmup: 2,
+            stall_failure_steps: 8,
+            success_radius: APPROACH_NEAR_M as f64,
+            ..MonitorConfig::default()
+        },
+        reach: Reach {
+            near_m: ANNOTATION_RADIUS_M as f64,
+            close_m: APPROACH_NEAR_M as f64,
+            touch_m: 1.0,
+        },
     }
 }
 

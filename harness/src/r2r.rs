@@ -9,7 +9,7 @@
 use crate::agents::{Agent, Engines};
 use crate::bench::progress;
 use crate::episode::{drive, trace_header};
-use crate::graph::{graph_monitor, graph_world, GraphEmbodied, GRAPH_BUDGET};
+use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
 use contextflow::ontology::Ontology;
 use contextflow::runtime::session::BoxedTrace;
 use contextflow_sim::graph::data::{
@@ -190,8 +190,7 @@ pub fn run_graph_episode(
                 &e.episode.instruction,
                 agent,
                 &mut g,
-                GRAPH_BUDGET,
-                graph_monitor(),
+                &graph_profile(),
                 trace,
             )?;
             (g.body, d.termination, d.updates)
@@ -294,12 +293,7 @@ fn run_job(
                 "start": b.viewpoints[e.start].id,
             });
             let engine = engines.get(agent);
-            let header = trace_header(
-                engine,
-                &e.episode.instruction,
-                graph_monitor().latency,
-                meta,
-            )?;
+            let header = trace_header(engine, &e.episode.instruction, &graph_profile(), meta)?;
             let w = contextflow::runtime::trace::create_file(&path, &header)
                 .map_err(|err| format!("cannot write {}: {err}", path.display()))?;
             trace_path = Some(rel);

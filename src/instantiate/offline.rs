@@ -148,11 +148,54 @@ fn is_verb(w: &str) -> bool {
 pub struct OfflineInstantiator<'a> {
     pub schema: &'a Schema,
     pub onto: &'a Ontology,
+    pub reach: Reach,
+}
+
+/// How close "at" a landmark is in the world the contracts are for: the
+/// distances written into `near(...)` conditions. Where an agent moves
+/// freely (the houses) it can stand within a metre of a sink; on a
+/// navigation graph it stands on the nearest viewpoint, and R2R's
+/// annotations count an object as at a viewpoint within 3 m (REVERIE's
+/// convention), so the same words need wider radii there.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Reach {
+    /// Reached a landmark on the way (route navigation's tolerance).
+    pub near_m: f64,
+    /// At the stop target, or approached.
+    pub close_m: f64,
+    /// Still in the doorway.
+    pub touch_m: f64,
+}
+
+impl Default for Reach {
+    /// An agent that moves freely.
+    fn default() -> Self {
+        Reach {
+            near_m: 1.5,
+            close_m: 1.0,
+            touch_m: 0.5,
+        }
+    }
+}
+
+/// A distance as the DSL writes it: `1.5m`, `1.0m`.
+fn metres(x: f64) -> String {
+    format!("{x:.1}m")
 }
 
 impl<'a> OfflineInstantiator<'a> {
     pub fn new(schema: &'a Schema, onto: &'a Ontology) -> Self {
-        OfflineInstantiator { schema, onto }
+        OfflineInstantiator {
+            schema,
+            onto,
+            reach: Reach::default(),
+        }
+    }
+
+    /// The same instantiator for a world of another positional resolution.
+    pub fn with_reach(mut self, reach: Reach) -> Self {
+        self.reach = reach;
+        self
     }
 
     /// Splits, analyses and emits a checked workflow.
@@ -687,6 +730,11 @@ impl<'a> OfflineInstantiator<'a> {
             .unwrap_or_default();
         let is_room = kind == Some(LabelKind::Room);
         let is_door = kind == Some(LabelKind::Door);
+        let (near, close, touch) = (
+            metres(self.reach.near_m),
+            metres(self.reach.close_m),
+            metres(self.reach.touch_m),
+        );
         if terminal {
             // The stop stage needs endpoint evidence.
             return match (target, is_room) {
@@ -698,9 +746,9 @@ impl<'a> OfflineInstantiator<'a> {
                 ),
                 (Some(_), false) => (
                     Some(format!("seen({name})")),
-                    format!("near({name}, 1.0m) and confidence({name}) >= 0.6"),
+                    format!("near({name}, {close}) and confidence({name}) >= 0.6"),
                     Some(format!(
-                        "near({name}, 1.0m) and confidence({name}) >= 0.75 and bearing({name}) <= 30deg and bearing({name}) >= -30deg"
+                        "near({name}, {close}) and confidence({name}) >= 0.75 and bearing({name}) <= 30deg and bearing({name}) >= -30deg"
                     )),
                     "endpoint_approach, local_search",
                 ),
@@ -726,7 +774,7 @@ impl<'a> OfflineInstantiator<'a> {
             }
             (Action::Enter | Action::Cross, Some(_)) if is_door => (
                 Some(format!("seen({name})")),
-                format!("region_changed or (remembered({name}) and not near({name}, 0.5m) and not seen({name}))"),
+                format!("region_changed or (remembered({name}) and not near({name}, {touch}) and not seen({name}))"),
                 None,
                 "route_nav",
             ),
@@ -744,15 +792,15 @@ impl<'a> OfflineInstantiator<'a> {
             ),
             (Action::Approach, Some(_)) => (
                 Some(format!("seen({name})")),
-                format!("near({name}, 1.0m)"),
+                format!("near({name}, {close})"),
                 None,
                 "endpoint_approach, route_nav",
             ),
             // A look-alike seen with low confidence must not count as arriving.
             (_, Some(_)) => (
                 Some(format!("seen({name})")),
-                format!("near({name}, 1.5m) and confidence({name}) >= 0.6"),
-                Some(format!("near({name}, 1.0m) and confidence({name}) >= 0.7")),
+                format!("near({name}, {near}) and confidence({name}) >= 0.6"),
+                Some(format!("near({name}, {close}) and confidence({name}) >= 0.7")),
                 // Route navigation stops within 1.5 m; the approach gets there.
                 "route_nav, endpoint_approach",
             ),

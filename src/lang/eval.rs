@@ -64,15 +64,16 @@ pub enum CtxVar {
     ActiveHasAlternative,
     DownstreamExpected,
     DownstreamHandoff,
+    ActiveTargetUnseen,
     ActiveIndex,
     WorkflowRemaining,
 }
 
-pub const N_CTX_BOOLS: usize = 10;
+pub const N_CTX_BOOLS: usize = 11;
 pub const N_CTX_NUMS: usize = 2;
 
 impl CtxVar {
-    pub const ALL: [CtxVar; 12] = [
+    pub const ALL: [CtxVar; 13] = [
         CtxVar::ActiveHandoff,
         CtxVar::ActiveExpected,
         CtxVar::ActiveRefinement,
@@ -83,6 +84,7 @@ impl CtxVar {
         CtxVar::ActiveHasAlternative,
         CtxVar::DownstreamExpected,
         CtxVar::DownstreamHandoff,
+        CtxVar::ActiveTargetUnseen,
         CtxVar::ActiveIndex,
         CtxVar::WorkflowRemaining,
     ];
@@ -99,6 +101,7 @@ impl CtxVar {
             CtxVar::ActiveHasAlternative => "active.has_alternative",
             CtxVar::DownstreamExpected => "downstream.expected",
             CtxVar::DownstreamHandoff => "downstream.handoff",
+            CtxVar::ActiveTargetUnseen => "active.target_unseen",
             CtxVar::ActiveIndex => "active.index",
             CtxVar::WorkflowRemaining => "workflow.remaining",
         }
@@ -118,6 +121,9 @@ impl CtxVar {
             }
             CtxVar::DownstreamExpected => "a later stage's expected evidence already holds",
             CtxVar::DownstreamHandoff => "a later stage's handoff condition already holds",
+            CtxVar::ActiveTargetUnseen => {
+                "the active stage names a target that perception is not tracking (never seen, or faded) and that is not the current region"
+            }
             CtxVar::ActiveIndex => "0-based index of the active stage",
             CtxVar::WorkflowRemaining => "number of stages after the active one",
         }

@@ -23,6 +23,10 @@ use super::GraphObservation;
 use crate::executors::{Goal, Report, Status};
 use std::collections::BTreeSet;
 
+/// Objects are annotated at a viewpoint when within this distance (REVERIE):
+/// route navigation counts a landmark as reached there.
+pub const ANNOTATION_RADIUS_M: f32 = 3.0;
+
 pub trait GraphExecutor: Send {
     fn name(&self) -> &'static str;
     fn start(&mut self, goal: Goal, obs: &GraphObservation);
@@ -202,7 +206,7 @@ impl GraphExecutor for GraphRouteNav {
                     moved && obs.region.as_deref() == Some(room)
                 }
             }
-            Some(target) => here(obs, target, 3.0).is_some() && (moved || !exit),
+            Some(target) => here(obs, target, ANNOTATION_RADIUS_M).is_some() && (moved || !exit),
             None => {
                 let bare_turn = direction_of(&g.text).is_some()
                     && ![
@@ -298,7 +302,7 @@ impl GraphExecutor for GraphLocalSearch {
         let found = if g.target_is_room {
             obs.region.as_deref() == Some(target.as_str())
         } else {
-            here(obs, &target, 3.0).is_some()
+            here(obs, &target, ANNOTATION_RADIUS_M).is_some()
         };
         if found {
             return self.t.end(Status::Succeeded);
@@ -332,7 +336,8 @@ pub struct GraphEndpointApproach {
 }
 
 const APPROACH_MOVES: u32 = 3;
-const APPROACH_NEAR_M: f32 = 2.0;
+/// The approach ends when its target looks this close (by apparent size).
+pub const APPROACH_NEAR_M: f32 = 2.0;
 
 impl GraphExecutor for GraphEndpointApproach {
     fn name(&self) -> &'static str {
