@@ -3,11 +3,13 @@
 use crate::{out, CmdResult};
 use contextflow::diag::Diagnostic;
 use contextflow::project::Project;
+use contextflow_harness::align;
 use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
 use contextflow_harness::episode::WorldProfile;
 use contextflow_harness::r2r::{self, R2rData, R2rOptions};
 use contextflow_harness::{run_episode, trace_header, Agent, Engines, EpisodeSpec};
 use contextflow_sim::episodes::{draw, Split, SplitKind};
+use contextflow_sim::graph::data::DataDir;
 use contextflow_sim::scene::ClassTable;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -277,6 +279,36 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
         runs as f64 / secs.max(1e-9),
         opts.threads,
         a.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn cmd_align(
+    project: &Project,
+    data: &Path,
+    split: &str,
+    limit: Option<usize>,
+    rules: Option<&Path>,
+    json: bool,
+) -> CmdResult {
+    let engines = Engines::load(project, rules, &[Agent::ContextFlow])?;
+    let t0 = Instant::now();
+    let set =
+        R2rData::load(data, split, limit, &project.ontology()?).map_err(|e| fail("data", e))?;
+    let dir = DataDir::open(data).map_err(|e| fail("data", e.to_string()))?;
+    let report =
+        align::align(engines.get(Agent::ContextFlow), &set, &dir).map_err(|e| fail("align", e))?;
+    if json {
+        out(
+            &(serde_json::to_string_pretty(&report).map_err(|e| fail("io", e.to_string()))? + "\n"),
+        );
+    } else {
+        out(&report.markdown());
+    }
+    eprintln!(
+        "aligned {} instructions in {:.1} s",
+        report.instructions,
+        t0.elapsed().as_secs_f64()
     );
     Ok(ExitCode::SUCCESS)
 }

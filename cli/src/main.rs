@@ -226,6 +226,25 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Handoff timing against people on R2R: the layer teacher-forced along
+    /// each reference path, its stage promotions against FGR2R's
+    /// sub-instruction boundaries (and LAR2R where present), beside two
+    /// reference timings.
+    Align {
+        /// The data folder (mp3d/ and r2r/ in the public layout).
+        #[arg(long)]
+        data: PathBuf,
+        /// r2r/FGR2R_<SPLIT>.json (instructions without FGR2R alignment are skipped).
+        #[arg(long, default_value = "val_seen")]
+        split: String,
+        /// Only the first N instructions of the split.
+        #[arg(long)]
+        limit: Option<usize>,
+        #[arg(long)]
+        rules: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Join the outputs of sharded bench runs into one set of tables.
     Merge {
         dirs: Vec<PathBuf>,
@@ -334,6 +353,13 @@ fn main() -> ExitCode {
             output,
         } => bench::cmd_report(&project, trace, dir, &output),
         Command::Merge { dirs, out } => bench::cmd_merge(&dirs, &out),
+        Command::Align {
+            data,
+            split,
+            limit,
+            rules,
+            json,
+        } => bench::cmd_align(&project, &data, &split, limit, rules.as_deref(), json),
         Command::Instantiate {
             instruction,
             llm,

@@ -99,7 +99,11 @@ impl WorldProfile {
     }
 }
 
-fn instantiate(engine: &Engine, instruction: &str, reach: Reach) -> Result<Workflow, String> {
+pub(crate) fn instantiate(
+    engine: &Engine,
+    instruction: &str,
+    reach: Reach,
+) -> Result<Workflow, String> {
     OfflineInstantiator::new(&engine.schema, &engine.ontology)
         .with_reach(reach)
         .instantiate(instruction)

@@ -11,6 +11,7 @@
 //! only by [`bench`]'s aggregation.
 
 pub mod agents;
+pub mod align;
 pub mod bench;
 pub mod episode;
 pub mod graph;

@@ -462,7 +462,7 @@ pub struct LlmEvalReport {
 }
 
 /// Word index of each stage start (after the first), from stage spans.
-fn span_boundaries(wf: &crate::contract::Workflow, instruction: &str) -> Vec<usize> {
+pub fn span_boundaries(wf: &crate::contract::Workflow, instruction: &str) -> Vec<usize> {
     let ws = words(instruction);
     let mut out: Vec<usize> = wf
         .stages
@@ -476,15 +476,19 @@ fn span_boundaries(wf: &crate::contract::Workflow, instruction: &str) -> Vec<usi
 }
 
 fn reference_boundaries(ex: &Example) -> Vec<usize> {
-    let orig: Vec<String> = words(&ex.instruction)
-        .iter()
-        .map(|t| t.text.clone())
-        .collect();
-    let flat: Vec<String> = ex.chunks.iter().flatten().cloned().collect();
+    chunk_boundaries(&ex.instruction, &ex.chunks)
+}
+
+/// Word index (into [`words`] of `instruction`) where each FGR2R
+/// sub-instruction after the first starts: the lemmatised tokens are aligned
+/// to the original words by order.
+pub fn chunk_boundaries(instruction: &str, chunks: &[Vec<String>]) -> Vec<usize> {
+    let orig: Vec<String> = words(instruction).iter().map(|t| t.text.clone()).collect();
+    let flat: Vec<String> = chunks.iter().flatten().cloned().collect();
     let map = align(&orig, &flat);
     let mut starts = vec![];
     let mut k = 0;
-    for c in &ex.chunks {
+    for c in chunks {
         starts.push(map.get(k).copied().unwrap_or(orig.len()).min(orig.len()));
         k += c.len();
     }

@@ -1,0 +1,480 @@
+//! Handoff timing against people. A teacher moves the agent along the
+//! reference path; at each viewpoint the layer decides (up to
+//! [`SETTLE_STEPS`] times in place while its executor has ended), and we
+//! record when it promoted each stage. Its stage boundaries are matched to
+//! FGR2R's sub-instruction boundaries by instruction words (±1 word); for
+//! each gold boundary the promotion is *exact* (at the viewpoint where the
+//! gold sub-instruction ends), *within one* viewpoint, *early*, *late* or
+//! *never* (no matching boundary, or never promoted). Viewpoint-level stage
+//! accuracy: the layer's active stage (mapped to the sub-instruction it
+//! overlaps most) is one of the sub-instructions annotated at the viewpoint.
+//!
+//! Two references from the gold sub-instructions themselves: *proportional*
+//! (sub-instruction k ends after the share of the path its words have) and
+//! *one per step* (sub-instruction k ends at viewpoint k + 1). LAR2R, where
+//! present, is a second ground truth: a stage ends at the last viewpoint
+//! annotators tied any of its words to.
+
+use crate::episode::instantiate;
+use crate::graph::{graph_profile, GraphEmbodied};
+use crate::r2r::{GraphEpisode, R2rData};
+use contextflow::decide::Engine;
+use contextflow::instantiate::eval::chunk_boundaries;
+use contextflow::instantiate::text::words;
+use contextflow::runtime::session::{Session, SessionConfig};
+use contextflow_sim::graph::data::{load_landmark_alignment, DataDir, LandmarkAlignment};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::episode::Embodiment;
+
+/// Decisions the layer may take in place at one viewpoint while its
+/// executor has ended (a handoff, then the next stage's first look).
+pub const SETTLE_STEPS: usize = 3;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Timing {
+    Exact,
+    WithinOne,
+    Early,
+    Late,
+    Never,
+}
+
+pub fn classify(promoted: Option<usize>, gold: usize) -> Timing {
+    match promoted {
+        None => Timing::Never,
+        Some(p) if p == gold => Timing::Exact,
+        Some(p) if p.abs_diff(gold) == 1 => Timing::WithinOne,
+        Some(p) if p < gold => Timing::Early,
+        Some(_) => Timing::Late,
+    }
+}
+
+/// One timing's figures over all gold boundaries.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct TimingRow {
+    pub name: String,
+    pub boundaries: usize,
+    pub exact: usize,
+    pub within_one: usize,
+    pub early: usize,
+    pub late: usize,
+    pub never: usize,
+    /// Viewpoints scored for stage accuracy, and how many were right.
+    pub viewpoints: usize,
+    pub stage_correct: usize,
+}
+
+impl TimingRow {
+    fn named(name: &str) -> TimingRow {
+        TimingRow {
+            name: name.into(),
+            ..TimingRow::default()
+        }
+    }
+
+    fn add(&mut self, t: Timing) {
+        self.boundaries += 1;
+        match t {
+            Timing::Exact => self.exact += 1,
+            Timing::WithinOne => self.within_one += 1,
+            Timing::Early => self.early += 1,
+            Timing::Late => self.late += 1,
+            Timing::Never => self.never += 1,
+        }
+    }
+
+    fn merge(&mut self, o: &TimingRow) {
+        self.boundaries += o.boundaries;
+        self.exact += o.exact;
+        self.within_one += o.within_one;
+        self.early += o.early;
+        self.late += o.late;
+        self.never += o.never;
+        self.viewpoints += o.viewpoints;
+        self.stage_correct += o.stage_correct;
+    }
+}
+
+/// A segmentation of the instruction into stages (word ranges) with the
+/// path index at which each stage after the first began.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segmentation {
+    /// Word index where each stage starts (the first at 0).
+    pub starts: Vec<usize>,
+    /// For stage j ≥ 1: the first path index at which it (or a later one)
+    /// was active.
+    pub promoted: Vec<Option<usize>>,
+    /// The active stage at each path index visited.
+    pub stage_at: Vec<usize>,
+}
+
+/// The layer on the reference path, teacher-forced.
+pub fn teacher_forced(
+    engine: &Engine,
+    data: &R2rData,
+    e: &GraphEpisode,
+) -> Result<Segmentation, String> {
+    let world = data.world(e);
+    let profile = graph_profile();
+    let wf = instantiate(engine, &e.episode.instruction, profile.reach)?;
+    let ws = words(&e.episode.instruction);
+    let starts: Vec<usize> = wf
+        .stages
+        .iter()
+        .enumerate()
+        .map(|(j, s)| match (j, s.span) {
+            (0, _) => 0,
+            (_, Some((a, _))) => ws.iter().position(|t| t.end > a).unwrap_or(ws.len()),
+            (_, None) => ws.len(),
+        })
+        .collect();
+    let n_stages = wf.stages.len();
+    let mut g = GraphEmbodied::new(engine, world, e.start, e.episode.heading, e.seed())?;
+    let cfg = SessionConfig {
+        monitor: profile.monitor.clone(),
+        threaded: false,
+    };
+    let mut s = Session::new(engine, wf, &mut g, cfg).map_err(|e| e.to_string())?;
+    let mut promoted: Vec<Option<usize>> = vec![None; n_stages];
+    let mut stage_at = vec![];
+    let mut t = 0u32;
+    let mut ended = false;
+    let building = &world.building;
+    'path: for (i, &v) in e.reference.iter().enumerate() {
+        if i > 0 {
+            // The teacher moves the body; the executor's own choice is ignored.
+            s.port.body.move_to(building, v);
+        }
+        let mut active = 0;
+        for _ in 0..SETTLE_STEPS {
+            s.port.perceive();
+            let obs = s.port.observation(engine);
+            let o = s.step(t, Some(obs)).map_err(|e| e.to_string())?;
+            t += 1;
+            active = s.planner.workflow.active().unwrap_or(n_stages - 1);
+            let reached = if o.stop { n_stages - 1 } else { active };
+            for p in promoted.iter_mut().take(reached + 1).skip(1) {
+                p.get_or_insert(i);
+            }
+            if o.stop {
+                stage_at.push(n_stages - 1);
+                break 'path;
+            }
+            if s.port.executor_step().is_some() {
+                ended = false;
+                break;
+            }
+            if ended {
+                s.port.restart();
+            }
+            ended = !ended;
+        }
+        stage_at.push(active);
+    }
+    promoted.remove(0);
+    Ok(Segmentation {
+        starts,
+        promoted,
+        stage_at,
+    })
+}
+
+/// FGR2R's gold: word starts of sub-instructions and the path index where
+/// each ends (its `chunk_view` last, 0-based).
+struct Gold {
+    starts: Vec<usize>,
+    ends: Vec<usize>,
+    /// Per path index, the sub-instructions covering it.
+    covering: Vec<Vec<usize>>,
+    words: usize,
+}
+
+fn gold(e: &GraphEpisode) -> Option<Gold> {
+    let subs = e.episode.sub_instructions.as_ref()?;
+    let chunks: Vec<Vec<String>> = subs.iter().map(|(t, _)| t.clone()).collect();
+    let mut starts = vec![0];
+    starts.extend(chunk_boundaries(&e.episode.instruction, &chunks));
+    let n = e.reference.len();
+    let mut covering = vec![vec![]; n];
+    for (k, (_, [a, b])) in subs.iter().enumerate() {
+        for c in covering.iter_mut().take(*b).skip(a - 1) {
+            c.push(k);
+        }
+    }
+    Some(Gold {
+        starts,
+        ends: subs.iter().map(|(_, [_, b])| b - 1).collect(),
+        covering,
+        words: words(&e.episode.instruction).len(),
+    })
+}
+
+/// The gold sub-instruction a stage (word range) overlaps most.
+fn sub_of(stage_starts: &[usize], j: usize, g: &Gold) -> usize {
+    let (a, b) = (
+        stage_starts[j],
+        stage_starts.get(j + 1).copied().unwrap_or(g.words),
+    );
+    let mut best = (0usize, 0usize);
+    for k in 0..g.starts.len() {
+        let (c, d) = (g.starts[k], g.starts.get(k + 1).copied().unwrap_or(g.words));
+        let overlap = b.min(d).saturating_sub(a.max(c));
+        if overlap > best.0 {
+            best = (overlap, k);
+        }
+    }
+    if best.0 == 0 {
+        // An empty stage range: the sub-instruction its start falls in.
+        return g.starts.iter().rposition(|&c| c <= a).unwrap_or(0);
+    }
+    best.1
+}
+
+/// Scores a segmentation against FGR2R's gold.
+fn score(seg: &Segmentation, g: &Gold, row: &mut TimingRow) {
+    // Gold boundary k sits between sub k and k + 1, at word g.starts[k + 1].
+    let mut used = vec![false; seg.starts.len()];
+    for k in 0..g.ends.len().saturating_sub(1) {
+        let w = g.starts[k + 1];
+        let m = (1..seg.starts.len())
+            .filter(|&j| !used[j] && seg.starts[j].abs_diff(w) <= 1)
+            .min_by_key(|&j| seg.starts[j].abs_diff(w));
+        let t = match m {
+            Some(j) => {
+                used[j] = true;
+                classify(seg.promoted[j - 1], g.ends[k])
+            }
+            None => Timing::Never,
+        };
+        row.add(t);
+    }
+    for (i, &j) in seg.stage_at.iter().enumerate() {
+        row.viewpoints += 1;
+        if g.covering
+            .get(i)
+            .is_some_and(|c| c.contains(&sub_of(&seg.starts, j, g)))
+        {
+            row.stage_correct += 1;
+        }
+    }
+}
+
+/// A reference timing over the gold sub-instructions: `end_of(k)` is the
+/// path index where sub-instruction k is taken to end.
+fn reference(g: &Gold, n: usize, end_of: impl Fn(usize) -> usize) -> Segmentation {
+    let k = g.starts.len();
+    let promoted: Vec<Option<usize>> = (0..k.saturating_sub(1))
+        .map(|j| Some(end_of(j).min(n - 1)))
+        .collect();
+    let stage_at = (0..n)
+        .map(|i| {
+            promoted
+                .iter()
+                .filter(|p| p.is_some_and(|p| p <= i))
+                .count()
+        })
+        .collect();
+    Segmentation {
+        starts: g.starts.clone(),
+        promoted,
+        stage_at,
+    }
+}
+
+fn proportional(g: &Gold, n: usize) -> Segmentation {
+    reference(g, n, |k| {
+        let upto = g.starts.get(k + 1).copied().unwrap_or(g.words);
+        ((upto as f64 / g.words.max(1) as f64) * (n - 1) as f64).round() as usize
+    })
+}
+
+fn per_step(g: &Gold, n: usize) -> Segmentation {
+    reference(g, n, |k| k + 1)
+}
+
+/// LAR2R's tokens: `re.findall(r"\w+|[^\w\s]", text.lower())`, with their
+/// character offsets.
+fn lar2r_tokens(text: &str) -> Vec<usize> {
+    let lower = text.to_lowercase();
+    let mut out = vec![];
+    let mut in_word = false;
+    for (i, c) in lower.char_indices() {
+        let w = c.is_alphanumeric() || c == '_';
+        if w {
+            if !in_word {
+                out.push(i);
+            }
+            in_word = true;
+        } else {
+            in_word = false;
+            if !c.is_whitespace() {
+                out.push(i);
+            }
+        }
+    }
+    out
+}
+
+/// Scores a segmentation's boundaries against LAR2R: stage j ends at the last
+/// path index annotators tied one of its words to (stages with no tied word
+/// are not scored).
+fn score_lar2r(
+    seg: &Segmentation,
+    e: &GraphEpisode,
+    data: &R2rData,
+    lar: &LandmarkAlignment,
+    row: &mut TimingRow,
+) {
+    let Some(per_vp) = lar.get(&e.episode.path_id) else {
+        return;
+    };
+    let b = &data.world(e).building;
+    let ws = words(&e.episode.instruction);
+    let char_of = |w: usize| {
+        ws.get(w)
+            .map(|t| t.start)
+            .unwrap_or(e.episode.instruction.len())
+    };
+    let toks = lar2r_tokens(&e.episode.instruction);
+    // Path index of the last viewpoint tied to each LAR2R token.
+    let mut last_vp: Vec<Option<usize>> = vec![None; toks.len()];
+    for (i, &v) in e.reference.iter().enumerate() {
+        let id = &b.viewpoints[v].id;
+        if let Some(idx) = per_vp
+            .get(id)
+            .and_then(|m| m.get(&e.episode.instruction_index))
+        {
+            for &w in idx {
+                if let Some(slot) = last_vp.get_mut(w) {
+                    *slot = Some(slot.map_or(i, |x: usize| x.max(i)));
+                }
+            }
+        }
+    }
+    for j in 0..seg.starts.len().saturating_sub(1) {
+        let (a, z) = (char_of(seg.starts[j]), char_of(seg.starts[j + 1]));
+        let end = toks
+            .iter()
+            .enumerate()
+            .filter(|(_, &c)| c >= a && c < z)
+            .filter_map(|(k, _)| last_vp[k])
+            .max();
+        if let Some(end) = end {
+            row.add(classify(seg.promoted[j], end));
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AlignReport {
+    pub split: String,
+    pub instructions: usize,
+    pub fgr2r: Vec<TimingRow>,
+    pub lar2r: Vec<TimingRow>,
+}
+
+/// Teacher-forced timing of the layer and the two references on every
+/// instruction of the split that FGR2R annotated.
+pub fn align(engine: &Engine, data: &R2rData, dir: &DataDir) -> Result<AlignReport, String> {
+    let lar = match dir.landmark_alignment(&data.split) {
+        Some(p) => Some(load_landmark_alignment(&p).map_err(|e| e.to_string())?),
+        None => None,
+    };
+    let names = ["contextflow", "proportional", "one per step"];
+    let per: Vec<([TimingRow; 3], [TimingRow; 3])> = data
+        .episodes
+        .par_iter()
+        .filter_map(|e| gold(e).map(|g| (e, g)))
+        .map(|(e, g)| {
+            let n = e.reference.len();
+            let segs = [
+                teacher_forced(engine, data, e)?,
+                proportional(&g, n),
+                per_step(&g, n),
+            ];
+            let mut fg = names.map(TimingRow::named);
+            let mut la = names.map(TimingRow::named);
+            for (k, seg) in segs.iter().enumerate() {
+                score(seg, &g, &mut fg[k]);
+                if let Some(l) = &lar {
+                    score_lar2r(seg, e, data, l, &mut la[k]);
+                }
+            }
+            Ok((fg, la))
+        })
+        .collect::<Result<_, String>>()?;
+    let mut fgr2r = names.map(TimingRow::named).to_vec();
+    let mut lar2r = names.map(TimingRow::named).to_vec();
+    for (fg, la) in &per {
+        for k in 0..3 {
+            fgr2r[k].merge(&fg[k]);
+            lar2r[k].merge(&la[k]);
+        }
+    }
+    if lar.is_none() {
+        lar2r.clear();
+    }
+    Ok(AlignReport {
+        split: data.split.clone(),
+        instructions: per.len(),
+        fgr2r,
+        lar2r,
+    })
+}
+
+fn share(x: usize, n: usize) -> String {
+    if n == 0 {
+        return "–".into();
+    }
+    format!("{:.1}%", 100.0 * x as f64 / n as f64)
+}
+
+impl AlignReport {
+    pub fn markdown(&self) -> String {
+        let mut s = format!(
+            "### Handoff timing on R2R {} ({} instructions with FGR2R alignment; teacher-forced)\n\n",
+            self.split, self.instructions
+        );
+        let table = |rows: &[TimingRow], title: &str, acc: bool| {
+            let mut t = format!(
+                "#### {title}\n\n| Timing | Boundaries | Exact ↑ | Within one | Early ↓ | Late | Never |{}\n|---|---|---|---|---|---|---|{}\n",
+                if acc { " Stage acc. ↑ |" } else { "" },
+                if acc { "---|" } else { "" }
+            );
+            for r in rows {
+                t.push_str(&format!(
+                    "| {} | {} | {} | {} | {} | {} | {} |",
+                    r.name,
+                    r.boundaries,
+                    share(r.exact, r.boundaries),
+                    share(r.within_one, r.boundaries),
+                    share(r.early, r.boundaries),
+                    share(r.late, r.boundaries),
+                    share(r.never, r.boundaries),
+                ));
+                if acc {
+                    t.push_str(&format!(" {} |", share(r.stage_correct, r.viewpoints)));
+                }
+                t.push('\n');
+            }
+            t.push('\n');
+            t
+        };
+        s.push_str(&table(
+            &self.fgr2r,
+            "Against FGR2R sub-instruction boundaries (chunk_view)",
+            true,
+        ));
+        if !self.lar2r.is_empty() {
+            s.push_str(&table(
+                &self.lar2r,
+                "Against LAR2R (last viewpoint tied to a stage's words)",
+                false,
+            ));
+        }
+        s
+    }
+}
