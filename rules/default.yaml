@@ -51,6 +51,9 @@ factors:
   grounding_uncertain:
     expr: uncertainty
     doc: Ambiguity of the current grounding.
+  endpoint_failures:
+    expr: memory.stage_failures
+    doc: Failures recorded for the active stage (its carriers ending short).
   target_unseen:
     expr: active.target_unseen
     doc: Perception has nothing on the active stage's target (no tracked anchor, not the current region), so its handoff can be neither supported nor contradicted.
@@ -65,6 +68,11 @@ rows:
     when: { terminal: false, handoff_met: true }
     update: { promote: next }
     explain: "handoff of {active} holds; advance to {target}"
+
+  - id: unobservable_endpoint
+    when: { terminal: true, handoff_met: false, executor_stopped: true, target_unseen: true, endpoint_failures: ">= 2" }
+    update: complete
+    explain: "{executor} ended at {active} and the stage has failed twice without perception ever reporting its target: the search is exhausted, there is no evidence to wait for, and the completed route is the best support for stopping here"
 
   - id: suffix_repair
     when: { suffix_contradicted: true, prefix_valid: true }
@@ -90,11 +98,6 @@ rows:
     when: { executor_fitness: "< 0.35", alternative_carrier: true, executor_settled: true, already_transferred: false }
     update: transfer
     explain: "{executor} fits {active} poorly (fitness {executor_fitness}); keep the goal, transfer to {target}"
-
-  - id: unobservable_endpoint
-    when: { terminal: true, handoff_met: false, executor_stopped: true, target_unseen: true }
-    update: complete
-    explain: "{executor} ended at {active}, whose target perception has not reported at all: there is no evidence to wait for, and the completed route is the best support for stopping here"
 
   - id: unobservable_handoff
     when: { terminal: false, handoff_met: false, executor_stopped: true, target_unseen: true }

@@ -283,21 +283,28 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
     Ok(ExitCode::SUCCESS)
 }
 
-pub fn cmd_align(
-    project: &Project,
-    data: &Path,
-    split: &str,
-    limit: Option<usize>,
-    rules: Option<&Path>,
-    json: bool,
-) -> CmdResult {
-    let engines = Engines::load(project, rules, &[Agent::ContextFlow])?;
+pub struct AlignArgs {
+    pub data: PathBuf,
+    pub split: String,
+    pub limit: Option<usize>,
+    pub rules: Option<PathBuf>,
+    pub traces: Option<PathBuf>,
+    pub json: bool,
+}
+
+pub fn cmd_align(project: &Project, a: AlignArgs) -> CmdResult {
+    let engines = Engines::load(project, a.rules.as_deref(), &[Agent::ContextFlow])?;
     let t0 = Instant::now();
-    let set =
-        R2rData::load(data, split, limit, &project.ontology()?).map_err(|e| fail("data", e))?;
-    let dir = DataDir::open(data).map_err(|e| fail("data", e.to_string()))?;
-    let report =
-        align::align(engines.get(Agent::ContextFlow), &set, &dir).map_err(|e| fail("align", e))?;
+    let set = R2rData::load(&a.data, &a.split, a.limit, &project.ontology()?)
+        .map_err(|e| fail("data", e))?;
+    let dir = DataDir::open(&a.data).map_err(|e| fail("data", e.to_string()))?;
+    if let Some(t) = &a.traces {
+        std::fs::create_dir_all(t)
+            .map_err(|e| fail("io", format!("cannot create {}: {e}", t.display())))?;
+    }
+    let report = align::align(engines.get(Agent::ContextFlow), &set, &dir, a.traces.as_deref())
+        .map_err(|e| fail("align", e))?;
+    let json = a.json;
     if json {
         out(
             &(serde_json::to_string_pretty(&report).map_err(|e| fail("io", e.to_string()))? + "\n"),

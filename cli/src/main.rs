@@ -242,6 +242,9 @@ enum Command {
         limit: Option<usize>,
         #[arg(long)]
         rules: Option<PathBuf>,
+        /// Write each teacher-forced run's decision trace into this folder.
+        #[arg(long)]
+        traces: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -358,8 +361,19 @@ fn main() -> ExitCode {
             split,
             limit,
             rules,
+            traces,
             json,
-        } => bench::cmd_align(&project, &data, &split, limit, rules.as_deref(), json),
+        } => bench::cmd_align(
+            &project,
+            bench::AlignArgs {
+                data,
+                split,
+                limit,
+                rules,
+                traces,
+                json,
+            },
+        ),
         Command::Instantiate {
             instruction,
             llm,

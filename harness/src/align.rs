@@ -15,7 +15,9 @@
 //! present, is a second ground truth: a stage ends at the last viewpoint
 //! annotators tied any of its words to.
 
-use crate::episode::instantiate;
+use crate::episode::{instantiate, trace_header};
+use contextflow::runtime::session::BoxedTrace;
+use std::path::Path;
 use crate::graph::{graph_profile, GraphEmbodied};
 use crate::r2r::{GraphEpisode, R2rData};
 use contextflow::decide::Engine;
@@ -116,6 +118,7 @@ pub fn teacher_forced(
     engine: &Engine,
     data: &R2rData,
     e: &GraphEpisode,
+    trace: Option<BoxedTrace>,
 ) -> Result<Segmentation, String> {
     let world = data.world(e);
     let profile = graph_profile();
@@ -138,6 +141,9 @@ pub fn teacher_forced(
         threaded: false,
     };
     let mut s = Session::new(engine, wf, &mut g, cfg).map_err(|e| e.to_string())?;
+    if let Some(t) = trace {
+        s.set_trace(t);
+    }
     let mut promoted: Vec<Option<usize>> = vec![None; n_stages];
     let mut stage_at = vec![];
     let mut t = 0u32;
@@ -151,6 +157,7 @@ pub fn teacher_forced(
         let mut active = 0;
         for _ in 0..SETTLE_STEPS {
             s.port.perceive();
+            s.annotate(s.port.annotation());
             let obs = s.port.observation(engine);
             let o = s.step(t, Some(obs)).map_err(|e| e.to_string())?;
             t += 1;
@@ -378,7 +385,14 @@ pub struct AlignReport {
 
 /// Teacher-forced timing of the layer and the two references on every
 /// instruction of the split that FGR2R annotated.
-pub fn align(engine: &Engine, data: &R2rData, dir: &DataDir) -> Result<AlignReport, String> {
+/// `traces`: a folder to write each teacher-forced run's decision trace in
+/// (`<dir>/<episode>.jsonl`).
+pub fn align(
+    engine: &Engine,
+    data: &R2rData,
+    dir: &DataDir,
+    traces: Option<&Path>,
+) -> Result<AlignReport, String> {
     let lar = match dir.landmark_alignment(&data.split) {
         Some(p) => Some(load_landmark_alignment(&p).map_err(|e| e.to_string())?),
         None => None,
@@ -390,8 +404,26 @@ pub fn align(engine: &Engine, data: &R2rData, dir: &DataDir) -> Result<AlignRepo
         .filter_map(|e| gold(e).map(|g| (e, g)))
         .map(|(e, g)| {
             let n = e.reference.len();
+            let trace = match traces {
+                Some(d) => {
+                    let path = d.join(format!("{}.jsonl", e.episode.id));
+                    let meta = serde_json::json!({
+                        "env": "r2r-teacher-forced",
+                        "split": data.split,
+                        "episode": e.episode.id,
+                        "scan": e.episode.scan,
+                    });
+                    let header =
+                        trace_header(engine, &e.episode.instruction, &graph_profile(), meta)?;
+                    Some(
+                        contextflow::runtime::trace::create_file(&path, &header)
+                            .map_err(|err| format!("cannot write {}: {err}", path.display()))?,
+                    )
+                }
+                None => None,
+            };
             let segs = [
-                teacher_forced(engine, data, e)?,
+                teacher_forced(engine, data, e, trace)?,
                 proportional(&g, n),
                 per_step(&g, n),
             ];

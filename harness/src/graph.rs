@@ -40,6 +40,7 @@ pub fn graph_profile() -> WorldProfile {
             fitness_warmup: 2,
             stall_failure_steps: 8,
             success_radius: APPROACH_NEAR_M as f64,
+            confidence_gain: 0.8,
             ..MonitorConfig::default()
         },
         reach: Reach {

@@ -1,0 +1,127 @@
+//! The agents on R2R's navigation graphs, through the same loop as in the
+//! houses; the teacher-forced timing. Reads `../shared/data`.
+
+use contextflow::project::Project;
+use contextflow::runtime::replay::replay_stream;
+use contextflow_harness::agents::{Agent, Engines};
+use contextflow_harness::align::{align, classify, Timing};
+use contextflow_harness::r2r::{aggregate, run, R2rData, R2rOptions};
+use contextflow_sim::graph::data::DataDir;
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn data_dir() -> PathBuf {
+    root().join("../shared/data")
+}
+
+fn setup(agents: &[Agent], limit: usize) -> (Engines, R2rData) {
+    let project = Project::locate(Some(&root()));
+    let engines = Engines::load(&project, None, agents).expect("engines");
+    let data = R2rData::load(&data_dir(), "val_seen", Some(limit), &project.ontology().unwrap())
+        .expect("val_seen reads");
+    (engines, data)
+}
+
+fn opts(out: Option<PathBuf>) -> R2rOptions {
+    R2rOptions {
+        threads: 2,
+        out,
+        traces: true,
+        progress: false,
+    }
+}
+
+#[test]
+fn every_agent_runs_on_the_graph_and_the_references_bracket_them() {
+    let agents = [
+        Agent::ContextFlow,
+        Agent::ExecDriven,
+        Agent::FullReplan,
+        Agent::NoPromote,
+        Agent::Random,
+        Agent::Oracle,
+    ];
+    let (engines, data) = setup(&agents, 24);
+    let results = run(&data, &agents, &engines, &opts(None)).unwrap();
+    assert_eq!(results.len(), 24 * agents.len());
+    let report = aggregate(&data, results.clone());
+    let row = |a: Agent| report.rows.iter().find(|r| r.agent == a).unwrap().summary;
+    let oracle = row(Agent::Oracle);
+    assert_eq!(oracle.sr, 1.0, "the shortest path always arrives");
+    assert!((oracle.spl - 1.0).abs() < 1e-6);
+    for a in agents {
+        let s = row(a);
+        assert!(s.sr <= oracle.sr && s.spl <= oracle.spl + 1e-9, "{}", a.name());
+        assert_eq!(s.episodes, 24);
+    }
+    for r in &results {
+        // Paths walk navigable edges from the episode's start.
+        let e = &data.episodes[r.index];
+        let b = &data.world(e).building;
+        assert_eq!(r.path[0], e.episode.path[0]);
+        for w in r.path.windows(2) {
+            let (a, c) = (b.viewpoint(&w[0]).unwrap(), b.viewpoint(&w[1]).unwrap());
+            assert!(b.viewpoints[a].neighbours.contains(&c), "{} walks a non-edge", r.episode);
+        }
+        assert!(r.metrics.steps <= 40, "the budget holds");
+    }
+    // Same inputs, same results, byte for byte.
+    let again = run(&data, &agents, &engines, &opts(None)).unwrap();
+    assert_eq!(
+        serde_json::to_string(&results).unwrap(),
+        serde_json::to_string(&again).unwrap()
+    );
+}
+
+#[test]
+fn a_graph_trace_replays_with_no_changed_decision() {
+    let (engines, data) = setup(&[Agent::ContextFlow], 6);
+    let out = std::env::temp_dir().join(format!("cf-r2r-trace-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let results = run(&data, &[Agent::ContextFlow], &engines, &opts(Some(out.clone()))).unwrap();
+    let engine = engines.get(Agent::ContextFlow);
+    let mut records = 0;
+    for r in &results {
+        let rel = r.trace.as_ref().expect("the layer's runs are traced");
+        let path = out.join(rel);
+        let stream = contextflow::runtime::trace::open(&path).unwrap();
+        let report = replay_stream(engine, stream, rel).unwrap();
+        assert_eq!(report.changed, 0, "{rel}: the rules replay their own decisions");
+        records += report.records;
+    }
+    assert!(records > 6, "the traces hold decisions ({records})");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn teacher_forced_timing_scores_every_gold_boundary() {
+    assert_eq!(classify(Some(3), 3), Timing::Exact);
+    assert_eq!(classify(Some(2), 3), Timing::WithinOne);
+    assert_eq!(classify(Some(4), 3), Timing::WithinOne);
+    assert_eq!(classify(Some(0), 3), Timing::Early);
+    assert_eq!(classify(Some(6), 3), Timing::Late);
+    assert_eq!(classify(None, 3), Timing::Never);
+    let (engines, data) = setup(&[Agent::ContextFlow], 30);
+    let dir = DataDir::open(&data_dir()).unwrap();
+    let report = align(engines.get(Agent::ContextFlow), &data, &dir, None).unwrap();
+    assert_eq!(report.instructions, 30);
+    let gold_boundaries: usize = data
+        .episodes
+        .iter()
+        .filter_map(|e| e.episode.sub_instructions.as_ref())
+        .map(|s| s.len() - 1)
+        .sum();
+    for r in &report.fgr2r {
+        assert_eq!(r.boundaries, gold_boundaries, "{}: every gold boundary is scored", r.name);
+        assert_eq!(r.exact + r.within_one + r.early + r.late + r.never, r.boundaries);
+        assert!(r.stage_correct <= r.viewpoints);
+    }
+    let proportional = &report.fgr2r[1];
+    assert_eq!(proportional.never, 0, "a reference timing promotes every boundary");
+    assert!(!report.lar2r.is_empty(), "val_seen has LAR2R");
+    // Same inputs, same report.
+    assert_eq!(report, align(engines.get(Agent::ContextFlow), &data, &dir, None).unwrap());
+}
