@@ -51,7 +51,7 @@ factors:
   grounding_uncertain:
     expr: uncertainty
     doc: Ambiguity of the current grounding.
-  endpoint_failures:
+  stage_failures:
     expr: memory.stage_failures
     doc: Failures recorded for the active stage (its carriers ending short).
   target_unseen:
@@ -70,7 +70,7 @@ rows:
     explain: "handoff of {active} holds; advance to {target}"
 
   - id: unobservable_endpoint
-    when: { terminal: true, handoff_met: false, executor_stopped: true, target_unseen: true, endpoint_failures: ">= 2" }
+    when: { terminal: true, handoff_met: false, executor_stopped: true, target_unseen: true, stage_failures: ">= 2" }
     update: complete
     explain: "{executor} ended at {active} and the stage has failed twice without perception ever reporting its target: the search is exhausted, there is no evidence to wait for, and the completed route is the best support for stopping here"
 

@@ -158,12 +158,15 @@ impl Engine {
 
     /// Whether perception has nothing on `label`: no tracked anchor and not
     /// the current region. A handoff on such a target can be neither
-    /// supported nor contradicted by what the agent perceives.
+    /// supported nor contradicted by what the agent perceives (the monitor's
+    /// `contradicted` set is no perception: it names the target of a stage
+    /// that failed twice).
     pub fn unseen(&self, label: LabelId, ev: &Evidence) -> bool {
         let tracked = match self.anchors_slot.and_then(|i| ev.slots.get(i)) {
             Some(Val::Map(entries)) => entries.iter().any(|e| e.label == label),
             _ => false,
         };
+
         let here = matches!(
             self.region_slot.and_then(|i| ev.slots.get(i)),
             Some(Val::Sym(r)) if *r == label

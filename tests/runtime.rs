@@ -680,7 +680,10 @@ fn suffix_repair_reaches_back_to_the_room_the_failing_stage_expects() {
     .expect("workflow checks");
     let packet = |region: &str| {
         let text = format!(
-            r#"{{"observation": "", "anchors": {{}}, "progress": 0.1, "stalled_steps": 70, "recovery": "none",
+            // A sink glimpsed far away earlier: the target is perceived, so
+            // two failures are a contradiction to repair, not an exhausted
+            // search for something never seen (`unobservable_endpoint`).
+            r#"{{"observation": "", "anchors": {{"sink": {{"visible": false, "distance": 7.0, "bearing": 60, "confidence": 0.2}}}}, "progress": 0.1, "stalled_steps": 70, "recovery": "none",
  "discoveries": [], "uncertainty": 0.0, "contradiction": true, "contradicted": ["sink"], "fitness": 0.1,
  "executor": {{"kind": "local_search", "status": "failed", "confidence": 0.2, "steps": 80}},
  "region": "{region}", "memory": {{"remembered": [], "prefix_valid": true, "stage_failures": 2, "stage_steps": 80}}}}"#
@@ -802,4 +805,68 @@ fn evidence_in_the_room_to_leave_does_not_promote_past_the_exit() {
     )
     .expect("packet checks");
     assert_eq!(engine.decide(&wf, &ev).update, Update::Continue);
+}
+
+/// A stop stage whose target perception has never reported, after its
+/// carriers failed twice: the search is exhausted, the layer stops where the
+/// route ended. The same packet with the target tracked far away, or after
+/// one failure only, does not stop.
+#[test]
+fn an_exhausted_search_for_a_never_seen_target_commits_and_nothing_less_does() {
+    let engine = engine();
+    let wf = Workflow::from_source(
+        &SourceFile::new(
+            "endpoint.cf",
+            r#"workflow endpoint {
+  stage S1 {
+    goal "walk down the hall"
+    action go_to
+    target hallway
+    handoff region == hallway;
+    carriers route_nav
+    status done
+  }
+  terminal stage S2 {
+    goal "stop at the rug"
+    action stop
+    target rug
+    expected seen(rug);
+    handoff near(rug, 1.0m) and confidence(rug) >= 0.6;
+    carriers endpoint_approach, local_search
+    status active
+  }
+}
+"#,
+        ),
+        &engine.schema,
+        &engine.ontology,
+    )
+    .expect("workflow checks");
+    let packet = |anchors: &str, failures: u32| {
+        let text = format!(
+            r#"{{"observation": "", "anchors": {{{anchors}}}, "progress": 0.2, "stalled_steps": 0, "recovery": "none",
+ "discoveries": [], "uncertainty": 0.0, "contradiction": false, "contradicted": [], "fitness": 0.6,
+ "executor": {{"kind": "local_search", "status": "failed", "confidence": 0.3, "steps": 12}},
+ "region": "hallway", "memory": {{"remembered": [], "prefix_valid": true, "stage_failures": {failures}, "stage_steps": 30}}}}"#
+        );
+        contextflow::evidence::from_source(
+            &SourceFile::new("p.json", text),
+            &engine.schema,
+            &engine.ontology,
+        )
+        .expect("packet checks")
+    };
+    let never_seen = engine.decide(&wf, &packet("", 2));
+    assert_eq!(never_seen.update, Update::Complete { stage: 1 });
+    let row = never_seen.row.map(|r| engine.table.rows[r].id.as_str());
+    assert_eq!(row, Some("unobservable_endpoint"));
+    let far = r#""rug": {"visible": true, "distance": 6.0, "bearing": 10, "confidence": 0.5}"#;
+    for (label, p) in [
+        ("tracked far away", packet(far, 2)),
+        ("after one failure", packet("", 1)),
+    ] {
+        let d = engine.decide(&wf, &p);
+        let row = d.row.map(|r| engine.table.rows[r].id.clone());
+        assert_ne!(d.update, Update::Complete { stage: 1 }, "{label}: {row:?}");
+    }
 }

@@ -302,8 +302,13 @@ pub fn cmd_align(project: &Project, a: AlignArgs) -> CmdResult {
         std::fs::create_dir_all(t)
             .map_err(|e| fail("io", format!("cannot create {}: {e}", t.display())))?;
     }
-    let report = align::align(engines.get(Agent::ContextFlow), &set, &dir, a.traces.as_deref())
-        .map_err(|e| fail("align", e))?;
+    let report = align::align(
+        engines.get(Agent::ContextFlow),
+        &set,
+        &dir,
+        a.traces.as_deref(),
+    )
+    .map_err(|e| fail("align", e))?;
     let json = a.json;
     if json {
         out(

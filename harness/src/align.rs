@@ -16,17 +16,17 @@
 //! annotators tied any of its words to.
 
 use crate::episode::{instantiate, trace_header};
-use contextflow::runtime::session::BoxedTrace;
-use std::path::Path;
 use crate::graph::{graph_profile, GraphEmbodied};
 use crate::r2r::{GraphEpisode, R2rData};
 use contextflow::decide::Engine;
 use contextflow::instantiate::eval::chunk_boundaries;
 use contextflow::instantiate::text::words;
+use contextflow::runtime::session::BoxedTrace;
 use contextflow::runtime::session::{Session, SessionConfig};
 use contextflow_sim::graph::data::{load_landmark_alignment, DataDir, LandmarkAlignment};
 use rayon::prelude::*;
 use serde::Serialize;
+use std::path::Path;
 
 use crate::episode::Embodiment;
 
@@ -137,7 +137,7 @@ pub fn teacher_forced(
     let n_stages = wf.stages.len();
     let mut g = GraphEmbodied::new(engine, world, e.start, e.episode.heading, e.seed())?;
     let cfg = SessionConfig {
-        monitor: profile.monitor.clone(),
+        monitor: profile.monitor,
         threaded: false,
     };
     let mut s = Session::new(engine, wf, &mut g, cfg).map_err(|e| e.to_string())?;

@@ -303,7 +303,7 @@ fn run_aligned<E: Embodiment>(
     trace: Option<BoxedTrace>,
 ) -> Result<Drive, String> {
     let cfg = SessionConfig {
-        monitor: profile.monitor.clone(),
+        monitor: profile.monitor,
         threaded: false,
     };
     let mut s = Session::new(engine, wf, body, cfg).map_err(|e| e.to_string())?;

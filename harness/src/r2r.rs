@@ -365,8 +365,8 @@ pub const SUB_BUCKETS: [(&str, usize, usize); 4] = [
     ("≥ 5", 5, usize::MAX),
 ];
 
-fn bucket_sr<'a>(
-    of: &[&'a R2rResult],
+fn bucket_sr(
+    of: &[&R2rResult],
     buckets: &[(&str, usize, usize)],
     key: impl Fn(&R2rResult) -> Option<usize>,
 ) -> BTreeMap<String, (usize, f64)> {

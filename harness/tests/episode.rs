@@ -40,6 +40,7 @@ fn sink_episode_is_deterministic_and_traced() {
     let header = contextflow_harness::trace_header(
         &engine,
         &spec(2).instruction,
+        &contextflow_harness::episode::WorldProfile::house(contextflow_sim::agent::DEFAULT_BUDGET),
         serde_json::json!({"scene": "sink_demo", "seed": 2}),
     )
     .expect("header");

@@ -20,8 +20,13 @@ fn data_dir() -> PathBuf {
 fn setup(agents: &[Agent], limit: usize) -> (Engines, R2rData) {
     let project = Project::locate(Some(&root()));
     let engines = Engines::load(&project, None, agents).expect("engines");
-    let data = R2rData::load(&data_dir(), "val_seen", Some(limit), &project.ontology().unwrap())
-        .expect("val_seen reads");
+    let data = R2rData::load(
+        &data_dir(),
+        "val_seen",
+        Some(limit),
+        &project.ontology().unwrap(),
+    )
+    .expect("val_seen reads");
     (engines, data)
 }
 
@@ -54,7 +59,11 @@ fn every_agent_runs_on_the_graph_and_the_references_bracket_them() {
     assert!((oracle.spl - 1.0).abs() < 1e-6);
     for a in agents {
         let s = row(a);
-        assert!(s.sr <= oracle.sr && s.spl <= oracle.spl + 1e-9, "{}", a.name());
+        assert!(
+            s.sr <= oracle.sr && s.spl <= oracle.spl + 1e-9,
+            "{}",
+            a.name()
+        );
         assert_eq!(s.episodes, 24);
     }
     for r in &results {
@@ -64,7 +73,11 @@ fn every_agent_runs_on_the_graph_and_the_references_bracket_them() {
         assert_eq!(r.path[0], e.episode.path[0]);
         for w in r.path.windows(2) {
             let (a, c) = (b.viewpoint(&w[0]).unwrap(), b.viewpoint(&w[1]).unwrap());
-            assert!(b.viewpoints[a].neighbours.contains(&c), "{} walks a non-edge", r.episode);
+            assert!(
+                b.viewpoints[a].neighbours.contains(&c),
+                "{} walks a non-edge",
+                r.episode
+            );
         }
         assert!(r.metrics.steps <= 40, "the budget holds");
     }
@@ -81,7 +94,13 @@ fn a_graph_trace_replays_with_no_changed_decision() {
     let (engines, data) = setup(&[Agent::ContextFlow], 6);
     let out = std::env::temp_dir().join(format!("cf-r2r-trace-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let results = run(&data, &[Agent::ContextFlow], &engines, &opts(Some(out.clone()))).unwrap();
+    let results = run(
+        &data,
+        &[Agent::ContextFlow],
+        &engines,
+        &opts(Some(out.clone())),
+    )
+    .unwrap();
     let engine = engines.get(Agent::ContextFlow);
     let mut records = 0;
     for r in &results {
@@ -89,7 +108,10 @@ fn a_graph_trace_replays_with_no_changed_decision() {
         let path = out.join(rel);
         let stream = contextflow::runtime::trace::open(&path).unwrap();
         let report = replay_stream(engine, stream, rel).unwrap();
-        assert_eq!(report.changed, 0, "{rel}: the rules replay their own decisions");
+        assert_eq!(
+            report.changed, 0,
+            "{rel}: the rules replay their own decisions"
+        );
         records += report.records;
     }
     assert!(records > 6, "the traces hold decisions ({records})");
@@ -115,13 +137,26 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
         .map(|s| s.len() - 1)
         .sum();
     for r in &report.fgr2r {
-        assert_eq!(r.boundaries, gold_boundaries, "{}: every gold boundary is scored", r.name);
-        assert_eq!(r.exact + r.within_one + r.early + r.late + r.never, r.boundaries);
+        assert_eq!(
+            r.boundaries, gold_boundaries,
+            "{}: every gold boundary is scored",
+            r.name
+        );
+        assert_eq!(
+            r.exact + r.within_one + r.early + r.late + r.never,
+            r.boundaries
+        );
         assert!(r.stage_correct <= r.viewpoints);
     }
     let proportional = &report.fgr2r[1];
-    assert_eq!(proportional.never, 0, "a reference timing promotes every boundary");
+    assert_eq!(
+        proportional.never, 0,
+        "a reference timing promotes every boundary"
+    );
     assert!(!report.lar2r.is_empty(), "val_seen has LAR2R");
     // Same inputs, same report.
-    assert_eq!(report, align(engines.get(Agent::ContextFlow), &data, &dir, None).unwrap());
+    assert_eq!(
+        report,
+        align(engines.get(Agent::ContextFlow), &data, &dir, None).unwrap()
+    );
 }

@@ -29,9 +29,11 @@ fn building(scan: &str) -> Building {
 
 /// Names as the simulator's annotations give them, resolved to themselves.
 fn world(scan: &str) -> GraphWorld {
-    GraphWorld::new(building(scan), &RegionNames::embedded(), &|names: &[String]| {
-        names.first().cloned()
-    })
+    GraphWorld::new(
+        building(scan),
+        &RegionNames::embedded(),
+        &|names: &[String]| names.first().cloned(),
+    )
 }
 
 #[test]
@@ -44,14 +46,25 @@ fn geodesic_distance_is_a_metric_over_navigable_edges() {
         for c in (0..n).step_by(7) {
             let d = b.geodesic(a, c);
             assert!((d - b.geodesic(c, a)).abs() < 1e-3, "symmetric");
-            assert!(d + 1e-3 >= b.euclidean(a, c), "never shorter than the straight line");
+            assert!(
+                d + 1e-3 >= b.euclidean(a, c),
+                "never shorter than the straight line"
+            );
             for m in (0..n).step_by(11) {
-                assert!(d <= b.geodesic(a, m) + b.geodesic(m, c) + 1e-3, "triangle inequality");
+                assert!(
+                    d <= b.geodesic(a, m) + b.geodesic(m, c) + 1e-3,
+                    "triangle inequality"
+                );
             }
             if d.is_finite() {
-                let p = b.shortest_path(a, c).expect("a path where the distance is finite");
+                let p = b
+                    .shortest_path(a, c)
+                    .expect("a path where the distance is finite");
                 let len: f32 = p.windows(2).map(|w| b.euclidean(w[0], w[1])).sum();
-                assert!((len - d).abs() < 1e-2, "the path walks the distance: {len} vs {d}");
+                assert!(
+                    (len - d).abs() < 1e-2,
+                    "the path walks the distance: {len} vs {d}"
+                );
                 for w in p.windows(2) {
                     assert!(b.viewpoints[w[0]].neighbours.contains(&w[1]));
                 }
@@ -64,7 +77,9 @@ fn geodesic_distance_is_a_metric_over_navigable_edges() {
 fn r2r_metrics_follow_their_definitions() {
     let b = building("17DRP5sb8fy");
     let (s, g) = (0, b.viewpoints.len() - 1);
-    let reference = b.shortest_path(s, g).expect("the first and last viewpoint connect");
+    let reference = b
+        .shortest_path(s, g)
+        .expect("the first and last viewpoint connect");
     assert!(reference.len() >= 3);
     // Walking the reference and stopping: success, SPL 1, nDTW 1.
     let m = evaluate(&b, &reference, &reference, Termination::Arrived, 9);
@@ -88,8 +103,14 @@ fn r2r_metrics_follow_their_definitions() {
         // Every reference point is matched to the nearer of s and g, in order.
         let mut best = f32::INFINITY;
         for cut in 1..reference.len() {
-            let cost: f32 = reference[..cut].iter().map(|&r| b.geodesic(r, s)).sum::<f32>()
-                + reference[cut..].iter().map(|&r| b.geodesic(r, g)).sum::<f32>();
+            let cost: f32 = reference[..cut]
+                .iter()
+                .map(|&r| b.geodesic(r, s))
+                .sum::<f32>()
+                + reference[cut..]
+                    .iter()
+                    .map(|&r| b.geodesic(r, g))
+                    .sum::<f32>();
             best = best.min(cost);
         }
         best
@@ -138,7 +159,11 @@ fn the_public_split_reads_with_fgr2r_alignment() {
     assert_eq!(aligned, 1020, "FGR2R annotates all but one");
     let e = &eps[0];
     let subs = e.sub_instructions.as_ref().unwrap();
-    assert_eq!(subs.last().unwrap().1[1], e.path.len(), "the last chunk ends at the goal");
+    assert_eq!(
+        subs.last().unwrap().1[1],
+        e.path.len(),
+        "the last chunk ends at the goal"
+    );
 }
 
 #[test]
@@ -154,7 +179,11 @@ fn python_literal_sub_instructions_parse_and_bad_ones_say_where() {
 
 /// A copy of the layout in a temporary folder with one file replaced.
 fn broken(file: &str, text: &str) -> PathBuf {
-    let root = std::env::temp_dir().join(format!("cf-graph-{}-{}", std::process::id(), file.replace('/', "_")));
+    let root = std::env::temp_dir().join(format!(
+        "cf-graph-{}-{}",
+        std::process::id(),
+        file.replace('/', "_")
+    ));
     let _ = std::fs::remove_dir_all(&root);
     for sub in ["mp3d/connectivity", "mp3d/objects", "r2r"] {
         std::fs::create_dir_all(root.join(sub)).unwrap();
@@ -169,7 +198,10 @@ fn broken(file: &str, text: &str) -> PathBuf {
 
 #[test]
 fn bad_data_files_are_named_with_line_column_and_entry() {
-    let root = broken("mp3d/connectivity/X_connectivity.json", "[{\"image_id\": \"a\",\n \"pose\": [1, 2]}]");
+    let root = broken(
+        "mp3d/connectivity/X_connectivity.json",
+        "[{\"image_id\": \"a\",\n \"pose\": [1, 2]}]",
+    );
     let dir = DataDir::open(&root).unwrap();
     let regions = Regions::load(&dir.regions()).unwrap();
     let cats = CategoryMap::load(&dir.category_mapping()).unwrap();
@@ -192,7 +224,11 @@ fn bad_data_files_are_named_with_line_column_and_entry() {
     let e = load_split(&dir.split("tiny").unwrap()).unwrap_err();
     assert_eq!(e.entry.as_deref(), Some("path_id 7"));
     let e = dir.split("val_unseen").unwrap_err();
-    assert!(e.to_string().contains("one of the splits in the folder: tiny"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("one of the splits in the folder: tiny"),
+        "{e}"
+    );
 
     let e = DataDir::open(&root.join("nowhere")).unwrap_err();
     assert!(e.to_string().contains("missing"), "{e}");
