@@ -233,3 +233,30 @@ fn bad_data_files_are_named_with_line_column_and_entry() {
     let e = DataDir::open(&root.join("nowhere")).unwrap_err();
     assert!(e.to_string().contains("missing"), "{e}");
 }
+
+/// Two viewpoints at one position (some Matterport buildings have them): the
+/// shortest path still ends, and walks the zero-length edge at most once.
+#[test]
+fn shortest_paths_end_across_zero_length_edges() {
+    let vp = |id: &str, x: f64, links: [bool; 3]| {
+        format!(
+            r#"{{"image_id": "{id}", "pose": [1,0,0,{x}, 0,1,0,0, 0,0,1,1.5, 0,0,0,1], "included": true, "visible": {links:?}, "unobstructed": {links:?}, "height": 1.5}}"#
+        )
+    };
+    let text = format!(
+        "[{}, {}, {}]",
+        vp("a", 0.0, [false, true, false]),
+        vp("b", 0.0, [true, false, true]),
+        vp("c", 2.0, [false, true, false])
+    );
+    let root = broken("mp3d/connectivity/Z_connectivity.json", &text);
+    let dir = DataDir::open(&root).unwrap();
+    let regions = Regions::load(&dir.regions()).unwrap();
+    let cats = CategoryMap::load(&dir.category_mapping()).unwrap();
+    let b = Building::load(&dir, "Z", &regions, &cats).unwrap();
+    let (a, c) = (b.viewpoint("a").unwrap(), b.viewpoint("c").unwrap());
+    assert_eq!(b.geodesic(a, b.viewpoint("b").unwrap()), 0.0);
+    assert_eq!(b.shortest_path(a, c).unwrap().len(), 3);
+    assert_eq!(b.shortest_path(c, a).unwrap().len(), 3);
+    assert!((b.geodesic(a, c) - 2.0).abs() < 1e-5);
+}

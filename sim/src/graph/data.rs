@@ -479,23 +479,46 @@ impl Building {
     }
 
     /// A shortest path from `a` to `b` (both ends included); `None` when
-    /// unreachable.
+    /// unreachable. Dijkstra with predecessors, not a walk down the distance
+    /// table: some buildings have two viewpoints at one position, and a zero-
+    /// length edge would let such a walk go back and forth forever.
     pub fn shortest_path(&self, a: usize, b: usize) -> Option<Vec<usize>> {
+        use std::cmp::Reverse;
+        use std::collections::BinaryHeap;
         if !self.geodesic(a, b).is_finite() {
             return None;
         }
-        let mut path = vec![a];
-        let mut at = a;
-        while at != b {
-            // Each step takes a neighbour on a shortest path (lowest index on
-            // ties, so the path is deterministic).
-            let d = self.geodesic(at, b);
-            at = *self.viewpoints[at]
-                .neighbours
-                .iter()
-                .find(|&&n| (self.euclidean(at, n) + self.geodesic(n, b) - d).abs() < 1e-3)?;
-            path.push(at);
+        let n = self.viewpoints.len();
+        let mut dist = vec![f32::INFINITY; n];
+        let mut prev = vec![usize::MAX; n];
+        let mut heap = BinaryHeap::new();
+        dist[a] = 0.0;
+        heap.push(Reverse((0f32.to_bits(), a)));
+        while let Some(Reverse((d, u))) = heap.pop() {
+            if f32::from_bits(d) > dist[u] {
+                continue;
+            }
+            if u == b {
+                break;
+            }
+            for &v in &self.viewpoints[u].neighbours {
+                let nd = dist[u] + self.euclidean(u, v);
+                if nd < dist[v] {
+                    dist[v] = nd;
+                    prev[v] = u;
+                    heap.push(Reverse((nd.to_bits(), v)));
+                }
+            }
         }
+        let mut path = vec![b];
+        while *path.last()? != a {
+            let p = prev[*path.last()?];
+            if p == usize::MAX || path.len() > n {
+                return None;
+            }
+            path.push(p);
+        }
+        path.reverse();
         Some(path)
     }
 }
