@@ -229,18 +229,7 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
     if a.generate.is_some() || a.shard.is_some() {
         return Err(fail("usage", "--generate and --shard go with --env houses"));
     }
-    let traces = match a.traces.as_str() {
-        "none" => false,
-        "contextflow" => true,
-        other => {
-            return Err(fail(
-                "usage",
-                format!(
-                    "unknown trace choice `{other}` for --env r2r; expected none or contextflow"
-                ),
-            ))
-        }
-    };
+    let traces = Traces::parse(&a.traces).map_err(|e| fail("usage", e))?;
     let split = a.split.as_deref().unwrap_or("val_seen");
     let agents = Agent::parse_list(
         a.agents
@@ -342,7 +331,9 @@ pub fn cmd_merge(dirs: &[PathBuf], out_dir: &Path) -> CmdResult {
 }
 
 pub struct RunArgs {
-    pub split: String,
+    pub env: String,
+    pub data: Option<PathBuf>,
+    pub split: Option<String>,
     pub episode: Option<String>,
     pub demo: bool,
     pub agent: String,
@@ -387,8 +378,121 @@ pub fn find_episode(
         })
 }
 
+/// `run --env r2r`: one R2R instruction for one agent.
+fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
+    let Some(data) = a.data.as_deref() else {
+        return Err(fail(
+            "usage",
+            "--env r2r needs --data DIR (a folder with mp3d/ and r2r/, e.g. ../shared/data)",
+        ));
+    };
+    if a.board || a.demo {
+        return Err(fail(
+            "usage",
+            "--board and --demo go with --env houses; on r2r write --trace FILE and open it with `contextflow board FILE` or `contextflow report FILE -o page.html`",
+        ));
+    }
+    let Some(want) = a.episode.as_deref() else {
+        return Err(fail(
+            "usage",
+            "give --episode ID (an R2R instruction id such as 5593_0) or an index",
+        ));
+    };
+    let split = a.split.as_deref().unwrap_or("val_seen");
+    let set =
+        R2rData::load(data, split, None, &project.ontology()?).map_err(|e| fail("data", e))?;
+    let index = set
+        .episodes
+        .iter()
+        .position(|e| e.episode.id == want)
+        .or_else(|| want.parse::<usize>().ok().filter(|&i| i < set.episodes.len()))
+        .ok_or_else(|| {
+            fail(
+                "usage",
+                format!(
+                    "no episode `{want}` in {} ({} instructions: ids PATHID_K such as {}, or an index below {})",
+                    set.file.display(),
+                    set.episodes.len(),
+                    set.episodes.first().map(|e| e.episode.id.as_str()).unwrap_or("-"),
+                    set.episodes.len()
+                ),
+            )
+        })?;
+    if a.trace.is_some() && !agent.aligned() {
+        return Err(fail(
+            "usage",
+            format!(
+                "{} has no alignment layer: it writes no decision trace",
+                agent.name()
+            ),
+        ));
+    }
+    let engines = Engines::load(project, a.rules.as_deref(), &[agent])?;
+    let (trace, dir) = match &a.trace {
+        Some(p) => {
+            let dir = std::env::temp_dir().join(format!("contextflow-run-{}", std::process::id()));
+            (Some(p.clone()), Some(dir))
+        }
+        None => (None, None),
+    };
+    let opts = R2rOptions {
+        threads: 1,
+        out: dir.clone(),
+        traces: if trace.is_some() {
+            Traces::Aligned
+        } else {
+            Traces::None
+        },
+        progress: false,
+    };
+    let r = r2r::run_one(&set, index, agent, &engines, &opts).map_err(|e| fail("run", e))?;
+    if let (Some(p), Some(d), Some(rel)) = (&trace, &dir, &r.trace) {
+        std::fs::rename(d.join(rel), p)
+            .or_else(|_| std::fs::copy(d.join(rel), p).map(|_| ()))
+            .map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))?;
+        let _ = std::fs::remove_dir_all(d);
+        eprintln!("wrote {}", p.display());
+    }
+    if a.json {
+        out(&(serde_json::to_string_pretty(&r).map_err(|e| fail("io", e.to_string()))? + "\n"));
+    } else {
+        let m = &r.metrics;
+        out(&format!(
+            "{} ({}, {}) {}: {:?}, NE {:.2} m, SPL {:.3}, nDTW {:.3}, {} moves in {} steps\n",
+            r.episode,
+            r.scan,
+            split,
+            agent.name(),
+            m.outcome,
+            m.ne,
+            m.spl,
+            m.ndtw,
+            m.moves,
+            m.steps
+        ));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
     let agent = Agent::parse(&a.agent).map_err(|e| fail("usage", e))?;
+    match a.env.as_str() {
+        "houses" => {}
+        "r2r" => return cmd_run_r2r(project, a, agent),
+        other => {
+            return Err(fail(
+                "usage",
+                format!("unknown --env `{other}`; expected houses or r2r"),
+            ))
+        }
+    }
+    if agent.reference() {
+        return Err(fail(
+            "usage",
+            format!("`{}` is a reference agent of --env r2r only", agent.name()),
+        ));
+    }
+    let split = a.split.clone().unwrap_or_else(|| "native".into());
     let classes = ClassTable::embedded();
     let engines = Engines::load(project, a.rules.as_deref(), &[agent])?;
     let engine = engines.get(agent);
@@ -411,12 +515,12 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
                 "give --episode ID (or --demo for the sink demonstration)",
             ));
         };
-        let e = find_episode(project, &a.split, want)?;
+        let e = find_episode(project, &split, want)?;
         let spec = EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?;
-        let meta = bench::episode_meta(&a.split, "shipped", &e, agent);
+        let meta = bench::episode_meta(&split, "shipped", &e, agent);
         (
             e.id.clone(),
-            e.diagnostic.clone().unwrap_or_else(|| a.split.clone()),
+            e.diagnostic.clone().unwrap_or_else(|| split.clone()),
             spec,
             meta,
         )
@@ -559,13 +663,13 @@ pub fn cmd_report(
     let page_for = |trace: &Path| -> Result<String, Vec<Diagnostic>> {
         let t = load_trace(trace)?;
         let view = contextflow::runtime::view::board(&engine, &t, &trace.display().to_string())?;
-        let world = crate::report::world_of(&view.meta, project.root.as_deref())?;
+        let scene = crate::report::scene_of(&view.meta, project.root.as_deref(), &engine.ontology)?;
         let title = format!(
             "{} · {}",
             view.meta["episode"].as_str().unwrap_or("episode"),
             view.meta["agent"].as_str().unwrap_or("contextflow")
         );
-        Ok(crate::report::trace_page(&view, world.as_ref(), &title))
+        Ok(crate::report::trace_page(&view, scene.as_ref(), &title))
     };
     match (trace, bench_dir) {
         (Some(t), None) => {
@@ -573,6 +677,21 @@ pub fn cmd_report(
             eprintln!("wrote {}", output.display());
         }
         (None, Some(dir)) => {
+            let format = std::fs::read_to_string(dir.join("bench.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .and_then(|v| v["format"].as_str().map(str::to_string));
+            if format.as_deref() == Some("contextflow-r2r-bench/1") {
+                return Err(fail(
+                    "usage",
+                    format!(
+                        "{} is an R2R run (bench --env r2r): report --bench draws the house benchmark only; its tables are in {}/tables.md, and each trace has a page: contextflow report {}/traces/r2r-SPLIT/EPISODE/contextflow.jsonl -o page.html",
+                        dir.display(),
+                        dir.display(),
+                        dir.display()
+                    ),
+                ));
+            }
             let report = bench::merge(std::slice::from_ref(&dir)).map_err(|e| fail("report", e))?;
             let stem = output
                 .file_stem()

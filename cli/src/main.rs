@@ -177,11 +177,19 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
-    /// Run one episode of a shipped split (or the sink demonstration) for one agent.
+    /// Run one episode of a shipped split (or the sink demonstration, or an
+    /// R2R instruction with --env r2r) for one agent.
     Run {
-        #[arg(long, default_value = "native")]
-        split: String,
-        /// Episode id (native-0003) or index (3).
+        /// houses, or r2r (needs --data; episodes are R2R instruction ids, 5593_0).
+        #[arg(long, default_value = "houses")]
+        env: String,
+        /// With --env r2r: the data folder (mp3d/ and r2r/ in the public layout).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// houses: native or stress (default native); r2r: the split (default val_seen).
+        #[arg(long)]
+        split: Option<String>,
+        /// Episode id (native-0003, 5593_0) or index (3).
         #[arg(long)]
         episode: Option<String>,
         /// The paper's sink demonstration in sim/scenes/sink_demo.yaml.
@@ -324,6 +332,8 @@ fn main() -> ExitCode {
             },
         ),
         Command::Run {
+            env,
+            data,
             split,
             episode,
             demo,
@@ -337,6 +347,8 @@ fn main() -> ExitCode {
         } => bench::cmd_run(
             &project,
             bench::RunArgs {
+                env,
+                data,
                 split,
                 episode,
                 demo,

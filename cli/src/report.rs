@@ -5,16 +5,51 @@
 
 use crate::bench::fail;
 use contextflow::diag::Diagnostic;
+use contextflow::ontology::Ontology;
 use contextflow::runtime::view::BoardView;
 use contextflow_harness::bench::{Report, SetTable};
+use contextflow_sim::graph::data::{Building, CategoryMap, DataDir, Regions};
+use contextflow_sim::graph::render::{svg as floor_svg, FloorPicture};
 use contextflow_sim::render::{svg, PX};
 use contextflow_sim::scene::ClassTable;
 use contextflow_sim::world::World;
 use std::path::Path;
 
-/// The world a trace's header points at: a generated house (checked against
-/// its digest) or a scene file under the project root.
-pub fn world_of(
+/// What a trace ran in, ready to draw.
+pub enum Scene {
+    House(Box<World>),
+    /// A floor of an R2R building (the floor the episode started on).
+    Graph(FloorPicture),
+}
+
+/// The scene a trace's header points at: a generated house (checked against
+/// its digest), a scene file under the project root, or an R2R building in
+/// the data folder the run read.
+pub fn scene_of(
+    meta: &serde_json::Value,
+    root: Option<&Path>,
+    ontology: &Ontology,
+) -> Result<Option<Scene>, Vec<Diagnostic>> {
+    if let (Some(data), Some(scan)) = (meta["data"].as_str(), meta["scan"].as_str()) {
+        let bad = |m: String| fail("trace", m);
+        let dir = DataDir::open(Path::new(data)).map_err(|e| bad(e.to_string()))?;
+        let regions = Regions::load(&dir.regions()).map_err(|e| bad(e.to_string()))?;
+        let cats = CategoryMap::load(&dir.category_mapping()).map_err(|e| bad(e.to_string()))?;
+        let b = Building::load(&dir, scan, &regions, &cats).map_err(|e| bad(e.to_string()))?;
+        let find = |k: &str| meta[k].as_str().and_then(|id| b.viewpoint(id));
+        let (start, goal) = (find("start"), find("goal"));
+        let Some(s) = start else {
+            return Err(bad(format!(
+                "trace header meta.start is not a viewpoint of {scan} in {data}"
+            )));
+        };
+        let world = contextflow_harness::graph::graph_world(b, ontology);
+        return Ok(Some(Scene::Graph(floor_svg(&world, s, Some(s), goal))));
+    }
+    Ok(world_of(meta, root)?.map(|w| Scene::House(Box::new(w))))
+}
+
+fn world_of(
     meta: &serde_json::Value,
     root: Option<&Path>,
 ) -> Result<Option<World>, Vec<Diagnostic>> {
@@ -133,7 +168,7 @@ render(0);
 "#;
 
 /// One trace as a self-contained HTML page.
-pub fn trace_page(view: &BoardView, world: Option<&World>, title: &str) -> String {
+pub fn trace_page(view: &BoardView, scene: Option<&Scene>, title: &str) -> String {
     let n = view.steps.len().max(1);
     let mut timeline = String::new();
     for (k, s) in view.steps.iter().enumerate() {
@@ -156,20 +191,23 @@ pub fn trace_page(view: &BoardView, world: Option<&World>, title: &str) -> Strin
             ));
         }
     }
-    let (map, frame) = match world {
-        Some(w) => {
+    let overlay = r##"<polyline id="traj" points="" fill="none" stroke="#2c3e50" stroke-width="3" stroke-linejoin="round"/><circle id="agent" r="7" fill="#e74c3c" stroke="#fff" stroke-width="2"/></svg>"##;
+    let with_overlay = |pic: String| match pic.rfind("</svg>") {
+        Some(i) => format!("{}{overlay}{}", &pic[..i], &pic[i + 6..]),
+        None => pic,
+    };
+    let (map, frame) = match scene {
+        Some(Scene::House(w)) => {
             let goal = view.meta["goal"]
                 .as_array()
                 .and_then(|g| Some((g.first()?.as_f64()? as f32, g.get(1)?.as_f64()? as f32)));
-            let pic = svg(w, &[], goal);
             let (lo, hi) = w.bounds();
-            let overlay = r##"<polyline id="traj" points="" fill="none" stroke="#2c3e50" stroke-width="3" stroke-linejoin="round"/><circle id="agent" r="7" fill="#e74c3c" stroke="#fff" stroke-width="2"/></svg>"##;
-            let pic = match pic.rfind("</svg>") {
-                Some(i) => format!("{}{overlay}{}", &pic[..i], &pic[i + 6..]),
-                None => pic,
-            };
-            (pic, [lo.x as f64, hi.y as f64, PX as f64])
+            (
+                with_overlay(svg(w, &[], goal)),
+                [lo.x as f64, hi.y as f64, PX as f64],
+            )
         }
+        Some(Scene::Graph(p)) => (with_overlay(p.svg.clone()), p.frame),
         None => (
             "<p>(no scene recorded in this trace)</p>".to_string(),
             [0.0, 0.0, PX as f64],

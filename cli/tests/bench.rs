@@ -183,3 +183,129 @@ fn usage_errors_say_what_was_expected() {
     assert_eq!(code, 2);
     assert!(err.contains("episodes.jsonl"), "{err}");
 }
+
+/// `bench --env r2r`, `run --env r2r`, `align` and a report page of a graph
+/// trace, on the real data in `../shared/data` (read-only).
+#[test]
+fn the_r2r_commands_run_on_the_public_files() {
+    let out = tmp("r2r");
+    let o = out.to_str().unwrap();
+    let (code, stdout, stderr) = run(&[
+        "bench",
+        "--env",
+        "r2r",
+        "--data",
+        "../shared/data",
+        "--split",
+        "val_seen",
+        "--limit",
+        "9",
+        "--agents",
+        "contextflow,exec-driven,reference",
+        "--out",
+        o,
+        "-q",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        stdout.contains("### R2R val_seen (9 instructions"),
+        "{stdout}"
+    );
+    for agent in ["contextflow", "exec-driven", "random", "oracle"] {
+        assert!(
+            stdout.contains(&format!("| {agent} |")),
+            "{agent}: {stdout}"
+        );
+    }
+    assert!(stdout.contains("| oracle | 100.0% ± 0.0 |"), "{stdout}");
+    assert_eq!(read(&out.join("episodes.jsonl")).lines().count(), 36);
+    let trace = out.join("traces/r2r-val_seen/5593_0/contextflow.jsonl");
+    assert!(trace.exists(), "the layer's runs are traced");
+    let page = out.join("page.html");
+    let (code, _, stderr) = run(&[
+        "report",
+        trace.to_str().unwrap(),
+        "-o",
+        page.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let html = read(&page);
+    assert!(
+        html.contains("<circle") && html.contains("id=\"traj\""),
+        "the floor is drawn with the trajectory overlay"
+    );
+    let (code, _, stderr) = run(&["report", "--bench", o, "-o", page.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("is an R2R run"), "{stderr}");
+
+    let (code, stdout, stderr) = run(&[
+        "run",
+        "--env",
+        "r2r",
+        "--data",
+        "../shared/data",
+        "--episode",
+        "5593_2",
+        "--agent",
+        "oracle",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        stdout.contains("oracle: Success, NE 0.00 m, SPL 1.000"),
+        "{stdout}"
+    );
+    let (code, stdout, stderr) = run(&[
+        "align",
+        "--data",
+        "../shared/data",
+        "--limit",
+        "12",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("json");
+    assert_eq!(v["instructions"], 12);
+    assert_eq!(v["fgr2r"].as_array().unwrap().len(), 3);
+
+    for (args, says) in [
+        (vec!["bench", "--env", "r2r"], "needs --data DIR"),
+        (vec!["bench", "--env", "mars"], "unknown --env `mars`"),
+        (
+            vec!["bench", "--agents", "oracle"],
+            "reference agent of --env r2r only",
+        ),
+        (
+            vec![
+                "run",
+                "--env",
+                "r2r",
+                "--data",
+                "../shared/data",
+                "--episode",
+                "nope",
+            ],
+            "no episode `nope`",
+        ),
+        (
+            vec![
+                "bench",
+                "--env",
+                "r2r",
+                "--data",
+                "../shared/data",
+                "--split",
+                "val_unseen",
+            ],
+            "no split `val_unseen`",
+        ),
+        (
+            vec!["bench", "--env", "r2r", "--data", "/nonexistent"],
+            "missing",
+        ),
+    ] {
+        let (code, _, stderr) = run(&args);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -412,6 +412,9 @@ pub fn align(
                         "split": data.split,
                         "episode": e.episode.id,
                         "scan": e.episode.scan,
+                        "start": e.episode.path.first(),
+                        "goal": e.episode.path.last(),
+                        "data": data.root.display().to_string(),
                     });
                     let header =
                         trace_header(engine, &e.episode.instruction, &graph_profile(), meta)?;

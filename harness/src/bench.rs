@@ -52,7 +52,8 @@ impl Traces {
         }
     }
 
-    fn wants(self, a: Agent) -> bool {
+    /// Whether a run of `a` writes a trace.
+    pub fn wants(self, a: Agent) -> bool {
         match self {
             Traces::None => false,
             Traces::ContextFlow => a == Agent::ContextFlow,

@@ -7,7 +7,7 @@
 //! (a random walk and the shortest-path oracle) bracket them.
 
 use crate::agents::{Agent, Engines};
-use crate::bench::progress;
+use crate::bench::{progress, Traces};
 use crate::episode::{drive, trace_header};
 use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
 use contextflow::ontology::Ontology;
@@ -50,6 +50,8 @@ impl GraphEpisode {
 
 /// A split of R2R with the buildings it needs.
 pub struct R2rData {
+    /// The data folder it was read from.
+    pub root: PathBuf,
     pub split: String,
     pub file: PathBuf,
     pub episodes: Vec<GraphEpisode>,
@@ -116,6 +118,7 @@ impl R2rData {
             });
         }
         Ok(R2rData {
+            root: data.to_path_buf(),
             split: split.to_string(),
             file,
             episodes,
@@ -225,8 +228,8 @@ pub struct R2rResult {
 pub struct R2rOptions {
     pub threads: usize,
     pub out: Option<PathBuf>,
-    /// Write decision traces of the full layer's runs.
-    pub traces: bool,
+    /// Which runs write a decision trace (under `out`).
+    pub traces: Traces,
     pub progress: bool,
 }
 
@@ -269,6 +272,17 @@ pub fn run(
     })
 }
 
+/// One (episode, agent) run, as [`run`] does it.
+pub fn run_one(
+    data: &R2rData,
+    index: usize,
+    agent: Agent,
+    engines: &Engines,
+    opts: &R2rOptions,
+) -> Result<R2rResult, String> {
+    run_job(data, index, agent, engines, opts)
+}
+
 fn run_job(
     data: &R2rData,
     index: usize,
@@ -280,7 +294,7 @@ fn run_job(
     let world = data.world(e);
     let mut trace_path = None;
     let trace = match &opts.out {
-        Some(out) if opts.traces && agent == Agent::ContextFlow => {
+        Some(out) if opts.traces.wants(agent) => {
             let rel = trace_rel(&data.split, &e.episode.id, agent);
             let path = out.join(&rel);
             let b = &world.building;
@@ -291,6 +305,9 @@ fn run_job(
                 "agent": agent.name(),
                 "scan": e.episode.scan,
                 "start": b.viewpoints[e.start].id,
+                "goal": e.episode.path.last(),
+                // Viewers redraw the building from here (never copied).
+                "data": data.root.display().to_string(),
             });
             let engine = engines.get(agent);
             let header = trace_header(engine, &e.episode.instruction, &graph_profile(), meta)?;

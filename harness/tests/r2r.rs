@@ -5,6 +5,7 @@ use contextflow::project::Project;
 use contextflow::runtime::replay::replay_stream;
 use contextflow_harness::agents::{Agent, Engines};
 use contextflow_harness::align::{align, classify, Timing};
+use contextflow_harness::bench::Traces;
 use contextflow_harness::r2r::{aggregate, run, R2rData, R2rOptions};
 use contextflow_sim::graph::data::DataDir;
 use std::path::{Path, PathBuf};
@@ -34,7 +35,7 @@ fn opts(out: Option<PathBuf>) -> R2rOptions {
     R2rOptions {
         threads: 2,
         out,
-        traces: true,
+        traces: Traces::ContextFlow,
         progress: false,
     }
 }

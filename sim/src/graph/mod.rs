@@ -15,6 +15,7 @@
 pub mod data;
 pub mod executors;
 pub mod metrics;
+pub mod render;
 
 use crate::perception::Detection;
 use crate::rng::Rng;
