@@ -632,22 +632,32 @@ impl Report {
 
     /// Writes `tables.md`, `bench.json` and `episodes.jsonl` under `out`.
     pub fn write(&self, out: &Path) -> Result<(), String> {
-        std::fs::create_dir_all(out)
-            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-        let write = |name: &str, text: String| {
-            let p = out.join(name);
-            std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))
-        };
-        write("tables.md", self.markdown())?;
-        let json = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
-        write("bench.json", json + "\n")?;
-        let mut lines = String::new();
-        for r in &self.episodes {
-            lines.push_str(&serde_json::to_string(r).map_err(|e| e.to_string())?);
-            lines.push('\n');
-        }
-        write("episodes.jsonl", lines)
+        write_outputs(out, &self.markdown(), self, &self.episodes)
     }
+}
+
+/// A benchmark's three files: `tables.md`, `bench.json` (the whole report)
+/// and `episodes.jsonl` (one result per line).
+pub(crate) fn write_outputs<R: Serialize, E: Serialize>(
+    out: &Path,
+    markdown: &str,
+    report: &R,
+    episodes: &[E],
+) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let write = |name: &str, text: String| {
+        let p = out.join(name);
+        std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))
+    };
+    write("tables.md", markdown.to_string())?;
+    let json = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
+    write("bench.json", json + "\n")?;
+    let mut lines = String::new();
+    for r in episodes {
+        lines.push_str(&serde_json::to_string(r).map_err(|e| e.to_string())?);
+        lines.push('\n');
+    }
+    write("episodes.jsonl", lines)
 }
 
 /// Reads the `episodes.jsonl` of each shard directory.

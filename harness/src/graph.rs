@@ -2,14 +2,15 @@
 //! executors behind the engine's port, annotations resolved to the ontology.
 
 use crate::episode::{Embodiment, WorldProfile};
+use crate::port::engine_report;
 use contextflow::decide::Engine;
 use contextflow::instantiate::offline::Reach;
 use contextflow::ontology::{LabelKind, Ontology};
 use contextflow::runtime::monitor::{
     Detection as EngineDetection, MonitorConfig, Observation as EngineObservation,
 };
-use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
-use contextflow_sim::executors::{Goal, Status};
+use contextflow::runtime::port::{ExecutorPort, ExecutorReport, StageGoal};
+use contextflow_sim::executors::Goal;
 use contextflow_sim::graph::data::Building;
 use contextflow_sim::graph::executors::{make, GraphExecutor};
 use contextflow_sim::graph::executors::{ANNOTATION_RADIUS_M, APPROACH_NEAR_M};
@@ -152,30 +153,10 @@ impl ExecutorPort for GraphEmbodied<'_> {
     }
 
     fn report(&self) -> ExecutorReport {
-        let Some(k) = self.current else {
-            return ExecutorReport::default();
-        };
-        if self.pending {
-            return ExecutorReport {
-                status: ExecStatus::Running,
-                progress: 0.0,
-                confidence: 0.5,
-                recovering: false,
-            };
-        }
-        let r = self.execs[k as usize].report();
-        ExecutorReport {
-            status: match r.status {
-                Status::Idle => ExecStatus::Idle,
-                Status::Running => ExecStatus::Running,
-                Status::Succeeded => ExecStatus::Succeeded,
-                Status::Failed => ExecStatus::Failed,
-                Status::Blocked => ExecStatus::Blocked,
-            },
-            progress: r.progress as f64,
-            confidence: r.confidence as f64,
-            recovering: r.recovering,
-        }
+        engine_report(
+            self.current.map(|k| self.execs[k as usize].report()),
+            self.pending,
+        )
     }
 
     fn current(&self) -> Option<u32> {

@@ -7,7 +7,7 @@ use contextflow::runtime::monitor::{
 };
 use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
 use contextflow_sim::agent::{Action, Pose};
-use contextflow_sim::executors::{make, Executor, Goal, Status};
+use contextflow_sim::executors::{make, Executor, Goal, Report, Status};
 use contextflow_sim::perception::Observation;
 use contextflow_sim::scene::ClassTable;
 use contextflow_sim::world::World;
@@ -101,34 +101,43 @@ impl ExecutorPort for SimPort {
     }
 
     fn report(&self) -> ExecutorReport {
-        let Some(k) = self.current else {
-            return ExecutorReport::default();
-        };
-        if self.pending {
-            return ExecutorReport {
-                status: ExecStatus::Running,
-                progress: 0.0,
-                confidence: 0.5,
-                recovering: false,
-            };
-        }
-        let r = self.execs[k as usize].report();
-        ExecutorReport {
-            status: match r.status {
-                Status::Idle => ExecStatus::Idle,
-                Status::Running => ExecStatus::Running,
-                Status::Succeeded => ExecStatus::Succeeded,
-                Status::Failed => ExecStatus::Failed,
-                Status::Blocked => ExecStatus::Blocked,
-            },
-            progress: r.progress as f64,
-            confidence: r.confidence as f64,
-            recovering: r.recovering,
-        }
+        engine_report(
+            self.current.map(|k| self.execs[k as usize].report()),
+            self.pending,
+        )
     }
 
     fn current(&self) -> Option<u32> {
         self.current
+    }
+}
+
+/// A simulator executor's report in the engine's terms: `None` when no
+/// executor is assigned; a start that waits for the next action reports
+/// running, with no progress yet.
+pub fn engine_report(r: Option<Report>, pending: bool) -> ExecutorReport {
+    let Some(r) = r else {
+        return ExecutorReport::default();
+    };
+    if pending {
+        return ExecutorReport {
+            status: ExecStatus::Running,
+            progress: 0.0,
+            confidence: 0.5,
+            recovering: false,
+        };
+    }
+    ExecutorReport {
+        status: match r.status {
+            Status::Idle => ExecStatus::Idle,
+            Status::Running => ExecStatus::Running,
+            Status::Succeeded => ExecStatus::Succeeded,
+            Status::Failed => ExecStatus::Failed,
+            Status::Blocked => ExecStatus::Blocked,
+        },
+        progress: r.progress as f64,
+        confidence: r.confidence as f64,
+        recovering: r.recovering,
     }
 }
 

@@ -7,7 +7,7 @@
 //! (a random walk and the shortest-path oracle) bracket them.
 
 use crate::agents::{Agent, Engines};
-use crate::bench::{progress, Traces};
+use crate::bench::{progress, write_outputs, Traces};
 use crate::episode::{drive, trace_header};
 use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
 use contextflow::ontology::Ontology;
@@ -528,21 +528,8 @@ impl R2rReport {
         s
     }
 
+    /// Writes `tables.md`, `bench.json` and `episodes.jsonl` under `out`.
     pub fn write(&self, out: &Path) -> Result<(), String> {
-        std::fs::create_dir_all(out)
-            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-        let write = |name: &str, text: String| {
-            let p = out.join(name);
-            std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))
-        };
-        write("tables.md", self.markdown())?;
-        let json = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
-        write("bench.json", json + "\n")?;
-        let mut lines = String::new();
-        for r in &self.episodes {
-            lines.push_str(&serde_json::to_string(r).map_err(|e| e.to_string())?);
-            lines.push('\n');
-        }
-        write("episodes.jsonl", lines)
+        write_outputs(out, &self.markdown(), self, &self.episodes)
     }
 }
