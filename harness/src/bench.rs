@@ -140,22 +140,34 @@ pub fn run(
             }
         }
     }
+    run_parallel(&jobs, opts.threads, opts.progress, |j| {
+        run_job(j, engines, classes, opts)
+    })
+}
+
+/// Runs `f` on every job on `threads` workers, with a progress line on
+/// stderr when asked; results come back in job order.
+pub(crate) fn run_parallel<J: Sync, R: Send>(
+    jobs: &[J],
+    threads: usize,
+    show_progress: bool,
+    f: impl Fn(&J) -> Result<R, String> + Sync,
+) -> Result<Vec<R>, String> {
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads.max(1))
+        .num_threads(threads.max(1))
         .build()
-        .map_err(|e| format!("cannot start {} worker threads: {e}", opts.threads))?;
+        .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
     let done = AtomicUsize::new(0);
     let finished = AtomicBool::new(false);
-    let total = jobs.len();
     let started = Instant::now();
-    let results = std::thread::scope(|scope| {
-        if opts.progress {
-            scope.spawn(|| progress(&done, &finished, total, started));
+    std::thread::scope(|scope| {
+        if show_progress {
+            scope.spawn(|| progress(&done, &finished, jobs.len(), started));
         }
         let r = pool.install(|| {
             jobs.par_iter()
                 .map(|j| {
-                    let r = run_job(j, engines, classes, opts);
+                    let r = f(j);
                     done.fetch_add(1, Ordering::Relaxed);
                     r
                 })
@@ -163,8 +175,7 @@ pub fn run(
         });
         finished.store(true, Ordering::Relaxed);
         r
-    })?;
-    Ok(results)
+    })
 }
 
 fn run_job(
@@ -228,7 +239,7 @@ pub fn episode_meta(split: &str, set: &str, e: &Episode, agent: Agent) -> serde_
     })
 }
 
-pub(crate) fn progress(done: &AtomicUsize, finished: &AtomicBool, total: usize, started: Instant) {
+fn progress(done: &AtomicUsize, finished: &AtomicBool, total: usize, started: Instant) {
     let tty = std::io::stderr().is_terminal();
     let mut last_logged = 0usize;
     loop {

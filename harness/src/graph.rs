@@ -2,13 +2,11 @@
 //! executors behind the engine's port, annotations resolved to the ontology.
 
 use crate::episode::{Embodiment, WorldProfile};
-use crate::port::engine_report;
+use crate::port::{detections_to_engine, engine_report};
 use contextflow::decide::Engine;
 use contextflow::instantiate::offline::Reach;
 use contextflow::ontology::{LabelKind, Ontology};
-use contextflow::runtime::monitor::{
-    Detection as EngineDetection, MonitorConfig, Observation as EngineObservation,
-};
+use contextflow::runtime::monitor::{MonitorConfig, Observation as EngineObservation};
 use contextflow::runtime::port::{ExecutorPort, ExecutorReport, StageGoal};
 use contextflow_sim::executors::Goal;
 use contextflow_sim::graph::data::Building;
@@ -216,26 +214,5 @@ fn round3(x: f32) -> f64 {
 /// Graph perception in the engine's terms (its classes are already the
 /// ontology's names).
 pub fn graph_to_engine(obs: &GraphObservation, engine: &Engine) -> EngineObservation {
-    EngineObservation {
-        detections: obs
-            .detections
-            .iter()
-            .filter_map(|d| {
-                engine
-                    .ontology
-                    .lookup(&d.class)
-                    .map(|label| EngineDetection {
-                        label,
-                        distance: d.distance as f64,
-                        bearing: d.bearing as f64,
-                        confidence: d.confidence as f64,
-                    })
-            })
-            .collect(),
-        region: obs
-            .region
-            .as_deref()
-            .and_then(|r| engine.ontology.lookup(r)),
-        summary: String::new(),
-    }
+    detections_to_engine(&obs.detections, obs.region.as_deref(), engine)
 }

@@ -8,7 +8,7 @@ use contextflow::runtime::monitor::{
 use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
 use contextflow_sim::agent::{Action, Pose};
 use contextflow_sim::executors::{make, Executor, Goal, Report, Status};
-use contextflow_sim::perception::Observation;
+use contextflow_sim::perception::{Detection, Observation};
 use contextflow_sim::scene::ClassTable;
 use contextflow_sim::world::World;
 
@@ -143,9 +143,18 @@ pub fn engine_report(r: Option<Report>, pending: bool) -> ExecutorReport {
 
 /// Perception output in the engine's terms (classes the ontology lacks are dropped).
 pub fn to_engine(obs: &Observation, engine: &Engine) -> EngineObservation {
+    detections_to_engine(&obs.detections, obs.region.as_deref(), engine)
+}
+
+/// Detections and a region estimate, named as the simulator names them, in
+/// the engine's terms: the one mapping both worlds' perception goes through.
+pub fn detections_to_engine(
+    detections: &[Detection],
+    region: Option<&str>,
+    engine: &Engine,
+) -> EngineObservation {
     EngineObservation {
-        detections: obs
-            .detections
+        detections: detections
             .iter()
             .filter_map(|d| {
                 engine
@@ -159,10 +168,7 @@ pub fn to_engine(obs: &Observation, engine: &Engine) -> EngineObservation {
                     })
             })
             .collect(),
-        region: obs
-            .region
-            .as_deref()
-            .and_then(|r| engine.ontology.lookup(r)),
+        region: region.and_then(|r| engine.ontology.lookup(r)),
         summary: String::new(),
     }
 }

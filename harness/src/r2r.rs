@@ -7,7 +7,7 @@
 //! (a random walk and the shortest-path oracle) bracket them.
 
 use crate::agents::{Agent, Engines};
-use crate::bench::{progress, write_outputs, Traces};
+use crate::bench::{run_parallel, write_outputs, Traces};
 use crate::episode::{drive, trace_header};
 use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
 use contextflow::ontology::Ontology;
@@ -23,8 +23,6 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::time::Instant;
 
 /// R2R's paths have 4–6 edges (mean 5); the random walk takes 5, then stops.
 pub const RANDOM_MOVES: u32 = 5;
@@ -247,28 +245,8 @@ pub fn run(
     let jobs: Vec<(usize, Agent)> = (0..data.episodes.len())
         .flat_map(|i| agents.iter().map(move |&a| (i, a)))
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads.max(1))
-        .build()
-        .map_err(|e| format!("cannot start {} worker threads: {e}", opts.threads))?;
-    let done = AtomicUsize::new(0);
-    let finished = AtomicBool::new(false);
-    let started = Instant::now();
-    std::thread::scope(|scope| {
-        if opts.progress {
-            scope.spawn(|| progress(&done, &finished, jobs.len(), started));
-        }
-        let r = pool.install(|| {
-            jobs.par_iter()
-                .map(|&(i, agent)| {
-                    let r = run_job(data, i, agent, engines, opts);
-                    done.fetch_add(1, Ordering::Relaxed);
-                    r
-                })
-                .collect::<Result<Vec<_>, String>>()
-        });
-        finished.store(true, Ordering::Relaxed);
-        r
+    run_parallel(&jobs, opts.threads, opts.progress, |&(i, agent)| {
+        run_job(data, i, agent, engines, opts)
     })
 }
 
