@@ -10,6 +10,7 @@ use contextflow_harness::r2r::{self, R2rData, R2rOptions};
 use contextflow_harness::{run_episode, trace_header, Agent, Engines, EpisodeSpec};
 use contextflow_sim::episodes::{draw, Split, SplitKind};
 use contextflow_sim::graph::data::DataDir;
+use contextflow_sim::mapping::{MapSource, OdometryNoise, Sensing};
 use contextflow_sim::scene::ClassTable;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -121,6 +122,46 @@ pub struct BenchArgs {
     pub traces: String,
     pub rules: Option<PathBuf>,
     pub quiet: bool,
+    pub sensing: SensingArgs,
+}
+
+/// How the houses' executors sense: their map and their pose.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SensingArgs {
+    /// Houses: the executors' map. `observed` is built from what the depth
+    /// sensor has seen, placed by odometry; `true` is the house's own grid
+    /// and the exact pose (privileged; to measure what the observed map costs).
+    #[arg(long, default_value = "observed")]
+    pub map: String,
+    /// Houses, with the observed map: odometry noise as a multiple of the
+    /// default (1% of distance, 0.3° per 15° turn, 0.1° per step); 0 is exact.
+    #[arg(long, default_value_t = 1.0)]
+    pub odometry_noise: f32,
+}
+
+impl SensingArgs {
+    pub fn sensing(&self) -> Result<Sensing, Vec<Diagnostic>> {
+        let map = MapSource::parse(&self.map).map_err(|e| fail("usage", e))?;
+        if !(self.odometry_noise.is_finite() && self.odometry_noise >= 0.0) {
+            return Err(fail(
+                "usage",
+                format!(
+                    "--odometry-noise {} is not a non-negative number (1 is the default noise, 0 exact odometry)",
+                    self.odometry_noise
+                ),
+            ));
+        }
+        Ok(Sensing {
+            map,
+            odometry: OdometryNoise::scaled(self.odometry_noise),
+            ..Sensing::default()
+        })
+    }
+
+    /// Whether either was given away from its default (they mean nothing on R2R's graph).
+    fn changed(&self) -> bool {
+        self.map != "observed" || self.odometry_noise != 1.0
+    }
 }
 
 fn threads(n: Option<usize>) -> usize {
@@ -145,6 +186,7 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
     if a.data.is_some() || a.limit.is_some() {
         return Err(fail("usage", "--data and --limit go with --env r2r"));
     }
+    let sensing = a.sensing.sensing()?;
     let kinds = split_kinds(a.split.as_deref().unwrap_or("all"))?;
     let agents =
         Agent::parse_list(a.agents.as_deref().unwrap_or("all")).map_err(|e| fail("usage", e))?;
@@ -191,6 +233,7 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
         traces,
         out: Some(a.out.clone()),
         progress: !a.quiet,
+        sensing,
     };
     let episodes: usize = sets.iter().map(|s| s.episodes.len()).sum();
     eprintln!(
@@ -226,8 +269,11 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
             "--env r2r needs --data DIR (a folder with mp3d/ and r2r/, e.g. ../shared/data)",
         ));
     };
-    if a.generate.is_some() || a.shard.is_some() {
-        return Err(fail("usage", "--generate and --shard go with --env houses"));
+    if a.generate.is_some() || a.shard.is_some() || a.sensing.changed() {
+        return Err(fail(
+            "usage",
+            "--generate, --shard, --map and --odometry-noise go with --env houses",
+        ));
     }
     let traces = Traces::parse(&a.traces).map_err(|e| fail("usage", e))?;
     let split = a.split.as_deref().unwrap_or("val_seen");
@@ -343,6 +389,7 @@ pub struct RunArgs {
     pub board: bool,
     pub delay_ms: u64,
     pub seed: u64,
+    pub sensing: SensingArgs,
 }
 
 /// Finds one episode by id (`native-0003`) or index (`3`) in a shipped split.
@@ -386,6 +433,12 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
             "--env r2r needs --data DIR (a folder with mp3d/ and r2r/, e.g. ../shared/data)",
         ));
     };
+    if a.sensing.changed() {
+        return Err(fail(
+            "usage",
+            "--map and --odometry-noise go with --env houses (R2R's graph has no metric map)",
+        ));
+    }
     if a.board || a.demo {
         return Err(fail(
             "usage",
@@ -493,6 +546,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         ));
     }
     let split = a.split.clone().unwrap_or_else(|| "native".into());
+    let sensing = a.sensing.sensing()?;
     let classes = ClassTable::embedded();
     let engines = Engines::load(project, a.rules.as_deref(), &[agent])?;
     let engine = engines.get(agent);
@@ -501,11 +555,15 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
             .root
             .clone()
             .ok_or_else(|| fail("usage", "--demo needs the project's sim/scenes/sink_demo.yaml (run inside the project or pass --root)"))?;
-        let spec = contextflow_harness::sink_demo_spec(&root, &classes, a.seed)
-            .map_err(|m| fail("scene", m))?;
+        let spec = EpisodeSpec {
+            sensing,
+            ..contextflow_harness::sink_demo_spec(&root, &classes, a.seed)
+                .map_err(|m| fail("scene", m))?
+        };
         let meta = serde_json::json!({
             "episode": "sink-demo", "agent": agent.name(), "scene": "sim/scenes/sink_demo.yaml", "seed": a.seed,
             "start": [spec.start.x, spec.start.y, spec.start.heading.to_degrees()], "goal": [spec.goal.x, spec.goal.y],
+            "sensing": sensing,
         });
         ("sink-demo".to_string(), "demo".to_string(), spec, meta)
     } else {
@@ -516,8 +574,11 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
             ));
         };
         let e = find_episode(project, &split, want)?;
-        let spec = EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?;
-        let meta = bench::episode_meta(&split, "shipped", &e, agent);
+        let spec = EpisodeSpec {
+            sensing,
+            ..EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?
+        };
+        let meta = bench::episode_meta(&split, "shipped", &e, agent, &sensing);
         (
             e.id.clone(),
             e.diagnostic.clone().unwrap_or_else(|| split.clone()),

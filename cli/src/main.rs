@@ -176,6 +176,8 @@ enum Command {
         /// No progress bar.
         #[arg(short, long)]
         quiet: bool,
+        #[command(flatten)]
+        sensing: bench::SensingArgs,
     },
     /// Run one episode of a shipped split (or the sink demonstration, or an
     /// R2R instruction with --env r2r) for one agent.
@@ -213,6 +215,8 @@ enum Command {
         rules: Option<PathBuf>,
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        sensing: bench::SensingArgs,
     },
     /// Step through a recorded trace on the alignment board (keys: n next,
     /// p previous, u next update, q quit); plain text when not on a terminal.
@@ -313,6 +317,7 @@ fn main() -> ExitCode {
             traces,
             rules,
             quiet,
+            sensing,
         } => bench::cmd_bench(
             &project,
             bench::BenchArgs {
@@ -329,6 +334,7 @@ fn main() -> ExitCode {
                 traces,
                 rules,
                 quiet,
+                sensing,
             },
         ),
         Command::Run {
@@ -344,6 +350,7 @@ fn main() -> ExitCode {
             trace,
             rules,
             json,
+            sensing,
         } => bench::cmd_run(
             &project,
             bench::RunArgs {
@@ -359,6 +366,7 @@ fn main() -> ExitCode {
                 board,
                 delay_ms: delay,
                 seed,
+                sensing,
             },
         ),
         Command::Board { trace, plain, step } => bench::cmd_board(&project, &trace, plain, step),

@@ -11,6 +11,7 @@ use crate::agents::{Agent, Engines};
 use crate::episode::{run_episode, trace_header, EpisodeSpec, WorldProfile};
 use contextflow_sim::agent::DEFAULT_BUDGET;
 use contextflow_sim::episodes::{Episode, DIAGNOSTIC_TYPES};
+use contextflow_sim::mapping::Sensing;
 use contextflow_sim::metrics::{summarise, EpisodeMetrics, Summary};
 use contextflow_sim::scene::ClassTable;
 use rayon::prelude::*;
@@ -70,6 +71,8 @@ pub struct RunOptions {
     /// Where traces go (`<out>/traces/...`); no traces without it.
     pub out: Option<PathBuf>,
     pub progress: bool,
+    /// The executors' map and pose, the same for every agent.
+    pub sensing: Sensing,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -186,13 +189,16 @@ fn run_job(
 ) -> Result<EpisodeResult, String> {
     let e = j.episode;
     let engine = engines.get(j.agent);
-    let spec = EpisodeSpec::from_episode(e, classes)?;
+    let spec = EpisodeSpec {
+        sensing: opts.sensing,
+        ..EpisodeSpec::from_episode(e, classes)?
+    };
     let mut trace_path = None;
     let trace = match &opts.out {
         Some(out) if opts.traces.wants(j.agent) => {
             let rel = trace_rel(&j.set.split, &j.set.set, &e.id, j.agent);
             let path = out.join(&rel);
-            let meta = episode_meta(&j.set.split, &j.set.set, e, j.agent);
+            let meta = episode_meta(&j.set.split, &j.set.set, e, j.agent, &opts.sensing);
             let header = trace_header(
                 engine,
                 &e.instruction,
@@ -227,7 +233,13 @@ fn run_job(
 
 /// A trace header's meta for a split episode: what a board or report needs
 /// to redraw the episode's house.
-pub fn episode_meta(split: &str, set: &str, e: &Episode, agent: Agent) -> serde_json::Value {
+pub fn episode_meta(
+    split: &str,
+    set: &str,
+    e: &Episode,
+    agent: Agent,
+    sensing: &Sensing,
+) -> serde_json::Value {
     serde_json::json!({
         "split": split,
         "set": set,
@@ -236,6 +248,7 @@ pub fn episode_meta(split: &str, set: &str, e: &Episode, agent: Agent) -> serde_
         "house": { "seed": e.house.seed, "rooms": e.house.rooms, "digest": e.digest },
         "start": e.start,
         "goal": e.goal,
+        "sensing": sensing,
     })
 }
 

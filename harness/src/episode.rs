@@ -11,6 +11,7 @@ use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, Stage
 use contextflow::runtime::session::{BoxedTrace, Session, SessionConfig};
 use contextflow_sim::agent::{Action, Agent as Body, Pose, DEFAULT_BUDGET};
 use contextflow_sim::episodes::Episode;
+use contextflow_sim::mapping::{Senses, Sensing};
 use contextflow_sim::metrics::{EpisodeMetrics, Evaluator, Termination};
 use contextflow_sim::perception::{Observation, Perception, PerceptionConfig};
 use contextflow_sim::rng::Rng;
@@ -26,6 +27,8 @@ pub struct EpisodeSpec {
     pub instruction: String,
     pub seed: u64,
     pub budget: u32,
+    /// The executors' map and pose (the same for every agent).
+    pub sensing: Sensing,
 }
 
 impl EpisodeSpec {
@@ -39,6 +42,7 @@ impl EpisodeSpec {
             instruction: e.instruction.clone(),
             seed: e.house.seed,
             budget: DEFAULT_BUDGET,
+            sensing: Sensing::default(),
         })
     }
 }
@@ -76,6 +80,7 @@ pub fn sink_demo_spec(
         instruction: "exit the closet, go straight to the double doors, turn right, and find the nearest sink".into(),
         seed,
         budget: DEFAULT_BUDGET,
+        sensing: Sensing::default(),
     })
 }
 
@@ -161,6 +166,8 @@ pub struct HouseBody<'w> {
     perception: Perception<'w>,
     rng: Rng,
     pub body: Body,
+    /// The map and pose the executors get.
+    pub senses: Senses,
     port: SimPort,
     obs: Observation,
 }
@@ -171,11 +178,19 @@ impl<'w> HouseBody<'w> {
         classes: &'w ClassTable,
         spec: &'w EpisodeSpec,
     ) -> Result<HouseBody<'w>, String> {
+        let perception = PerceptionConfig::default();
         Ok(HouseBody {
             world: &spec.world,
-            perception: Perception::new(&spec.world, classes, PerceptionConfig::default()),
+            perception: Perception::new(&spec.world, classes, perception),
             rng: Rng::fork(spec.seed, "perception"),
             body: Body::new(spec.start),
+            senses: Senses::new(
+                &spec.world,
+                spec.start,
+                spec.sensing,
+                perception.fov_deg,
+                Rng::fork(spec.seed, "odometry"),
+            ),
             port: SimPort::new(engine, classes)?,
             obs: Observation::default(),
         })
@@ -202,6 +217,7 @@ impl Embodiment for HouseBody<'_> {
         self.obs = self
             .perception
             .observe(&self.body.pose, self.body.collided, &mut self.rng);
+        self.senses.update(self.world, &self.body.pose);
     }
     fn observation(&self, engine: &Engine) -> EngineObservation {
         to_engine(&self.obs, engine)
@@ -213,7 +229,8 @@ impl Embodiment for HouseBody<'_> {
         })
     }
     fn advance(&mut self) -> bool {
-        match self.port.act(&self.obs, &self.body.pose, self.world) {
+        let pose = self.senses.pose(&self.body.pose);
+        match self.port.act(&self.obs, &pose, self.senses.map(self.world)) {
             Some(a) => {
                 self.body.act(self.world, a);
                 true

@@ -10,7 +10,7 @@ use contextflow_sim::agent::{Action, Pose};
 use contextflow_sim::executors::{make, Executor, Goal, Report, Status};
 use contextflow_sim::perception::{Detection, Observation};
 use contextflow_sim::scene::ClassTable;
-use contextflow_sim::world::World;
+use contextflow_sim::world::Grid;
 
 /// The simulator's executors behind the engine's port.
 pub struct SimPort {
@@ -64,14 +64,14 @@ impl SimPort {
     }
 
     /// The current executor's next action; `None` once it has terminated.
-    pub fn act(&mut self, obs: &Observation, pose: &Pose, world: &World) -> Option<Action> {
+    pub fn act(&mut self, obs: &Observation, pose: &Pose, map: &Grid) -> Option<Action> {
         let k = self.current? as usize;
         if self.pending {
             self.pending = false;
             let g = self.goal.clone()?;
             self.execs[k].start(g, pose);
         }
-        self.execs[k].act(obs, pose, &world.grid)
+        self.execs[k].act(obs, pose, map)
     }
 
     /// Runs the same goal again (the stage continues).

@@ -28,6 +28,7 @@ fn corridor(instruction: &str, start_x: f32, goal: P2, budget: u32) -> EpisodeSp
         instruction: instruction.into(),
         seed: 7,
         budget,
+        sensing: Default::default(),
     }
 }
 

@@ -1,10 +1,12 @@
 //! `cargo bench -p contextflow-sim --bench step_loop`: the simulator's step
 //! loop (move, collide, perceive) on generated houses — agent steps per
 //! second on one core — and whole 500-step episodes per second on two cores
-//! (route navigation driving the agent).
+//! (route navigation driving the agent, on the observed map and, for
+//! comparison, on the house's true grid).
 
 use contextflow_sim::agent::{Action, Agent, Pose};
 use contextflow_sim::executors::{make, Goal};
+use contextflow_sim::mapping::{MapSource, Senses, Sensing};
 use contextflow_sim::perception::{Perception, PerceptionConfig};
 use contextflow_sim::rng::Rng;
 use contextflow_sim::scene::ClassTable;
@@ -27,12 +29,21 @@ fn start_pose(world: &contextflow_sim::world::World, k: usize) -> Pose {
     Pose::new(c.x, c.y, (k * 37 % 360) as f32)
 }
 
-/// One 500-step episode of route navigation to a class, start to finish.
-fn episode(classes: &ClassTable, seed: u64) -> u32 {
+/// One 500-step episode of route navigation to a class, start to finish,
+/// the executor planning on the map `sensing` gives it.
+fn episode(classes: &ClassTable, seed: u64, sensing: Sensing) -> u32 {
     let world = contextflow_sim::generate::house(seed, 4 + (seed % 9) as usize, classes);
-    let perception = Perception::new(&world, classes, PerceptionConfig::default());
+    let cfg = PerceptionConfig::default();
+    let perception = Perception::new(&world, classes, cfg);
     let mut rng = Rng::fork(seed, "perception");
     let mut agent = Agent::new(start_pose(&world, seed as usize));
+    let mut senses = Senses::new(
+        &world,
+        agent.pose,
+        sensing,
+        cfg.fov_deg,
+        Rng::fork(seed, "odometry"),
+    );
     let mut e = make("route_nav").expect("executor");
     e.start(
         Goal::new("go_to", Some("fridge".into()), "go to the fridge", classes),
@@ -41,13 +52,37 @@ fn episode(classes: &ClassTable, seed: u64) -> u32 {
     let mut collided = false;
     for _ in 0..500 {
         let obs = perception.observe(&agent.pose, collided, &mut rng);
+        senses.update(&world, &agent.pose);
+        let pose = senses.pose(&agent.pose);
         let a = e
-            .act(&obs, &agent.pose, &world.grid)
+            .act(&obs, &pose, senses.map(&world))
             .unwrap_or(Action::TurnLeft);
         agent.act(&world, a);
         collided = agent.collided;
     }
     agent.steps
+}
+
+/// Whole episodes on two threads (house generation and the executor included):
+/// (episodes per second, steps per second).
+fn episodes_per_second(classes: &ClassTable, sensing: Sensing) -> (f64, f64) {
+    let episodes = 120u64;
+    let t = Instant::now();
+    let steps: u64 = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..2u64)
+            .map(|w| {
+                s.spawn(move || {
+                    (0..episodes)
+                        .filter(|e| e % 2 == w)
+                        .map(|e| episode(classes, 1000 + e, sensing) as u64)
+                        .sum::<u64>()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().expect("worker")).sum()
+    });
+    let secs = t.elapsed().as_secs_f64();
+    (episodes as f64 / secs, steps as f64 / secs)
 }
 
 fn main() {
@@ -83,24 +118,14 @@ fn main() {
     }
     let per_core = median(rates.clone());
 
-    // Whole episodes on two threads (house generation and the executor included).
-    let episodes = 120u64;
-    let t = Instant::now();
-    let steps: u64 = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..2u64)
-            .map(|w| {
-                let classes = &classes;
-                s.spawn(move || {
-                    (0..episodes)
-                        .filter(|e| e % 2 == w)
-                        .map(|e| episode(classes, 1000 + e) as u64)
-                        .sum::<u64>()
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().expect("worker")).sum()
-    });
-    let secs = t.elapsed().as_secs_f64();
+    let observed = episodes_per_second(&classes, Sensing::default());
+    let privileged = episodes_per_second(
+        &classes,
+        Sensing {
+            map: MapSource::True,
+            ..Sensing::default()
+        },
+    );
 
     println!("step_loop: generated houses of 5-13 rooms, perception every step");
     println!("| measure | value |");
@@ -112,12 +137,16 @@ fn main() {
         rates.iter().cloned().fold(0.0, f64::max)
     );
     println!(
-        "| 500-step route-navigation episodes per second, two threads | {:.1} |",
-        episodes as f64 / secs
+        "| 500-step route-navigation episodes per second, two threads, observed map + odometry | {:.1} |",
+        observed.0
     );
     println!(
-        "| (their steps per second, executor and planning included) | {:.0} |",
-        steps as f64 / secs
+        "| (their steps per second, mapping, executor and planning included) | {:.0} |",
+        observed.1
+    );
+    println!(
+        "| the same on the house's true grid (privileged, for comparison) | {:.1} ({:.0} steps/s) |",
+        privileged.0, privileged.1
     );
     black_box(total_steps);
 }

@@ -1,7 +1,8 @@
 //! Executors: closed-loop controllers with their own grounding and
 //! termination logic, behind one trait. They see what a robot would: their
-//! own detections, the agent's pose, and the free-space map (a pre-built
-//! occupancy grid, no semantics). Each has the kind of flaw a real one has;
+//! own detections, the pose odometry gives, and a free-space map built from
+//! what the depth sensor has seen ([`crate::mapping`]; no semantics, unknown
+//! space is explored, not known). Each has the kind of flaw a real one has;
 //! the flaws are properties of the executor, the same in every episode.
 //!
 //! * [`RouteNav`] (AO-Planner's role) — plans over free space to a door, room
@@ -21,6 +22,7 @@
 
 use crate::agent::{Action, Pose};
 use crate::perception::Observation;
+use crate::planning::{Plan, Planner};
 use crate::world::{Grid, P2};
 use serde::Serialize;
 
@@ -104,6 +106,8 @@ pub trait Executor: Send {
     /// The next action, or `None` once it has terminated.
     fn act(&mut self, obs: &Observation, pose: &Pose, map: &Grid) -> Option<Action>;
     fn report(&self) -> Report;
+    /// The map cells its current plan goes through (empty without one).
+    fn planned(&self) -> &[usize];
 }
 
 /// Builds one of the three executors by name.
@@ -191,65 +195,134 @@ impl Beliefs {
     }
 }
 
-/// Follows the free-space distance field towards a goal point.
+/// Follows a planned path towards a goal point, replanning as the map
+/// changes: at once when the plan's next cells are no longer free or the
+/// agent has left the path, otherwise every [`REPLAN_EVERY`] steps while the
+/// map keeps growing (new free space may open a shorter way).
 #[derive(Debug, Clone, Default)]
 struct Nav {
     goal: Option<P2>,
-    field: Vec<f32>,
+    plan: Plan,
+    /// The agent's index on `plan.cells`.
+    cursor: usize,
+    planned_revision: u64,
+    since_plan: u32,
+    replan: bool,
     initial: f32,
+    planner: Planner,
 }
 
+/// Steps between replans while the map changes under a plan that still works.
+const REPLAN_EVERY: u32 = 4;
+
 impl Nav {
-    /// Returns whether the goal changed (and the field was recomputed).
-    fn set_goal(&mut self, map: &Grid, p: P2) -> bool {
+    /// Returns whether the goal changed (and the plan was dropped).
+    fn set_goal(&mut self, _map: &Grid, p: P2) -> bool {
         if self.goal.is_some_and(|g| (g - p).norm() < 0.4) {
             return false;
         }
         self.goal = Some(p);
-        self.field = map.distance_field(p);
+        self.plan = Plan::default();
         self.initial = f32::NAN;
         true
     }
 
     fn clear(&mut self) {
         self.goal = None;
-        self.field.clear();
+        self.plan = Plan::default();
     }
 
-    fn remaining(&self, map: &Grid, pose: &Pose) -> f32 {
-        match map.nearest_free(pose.position()) {
-            Some(i) if !self.field.is_empty() => self.field[i],
-            _ => f32::INFINITY,
-        }
-    }
-
-    /// One action towards the goal along the field.
-    fn step(&mut self, map: &Grid, pose: &Pose) -> Action {
-        let Some(mut cur) = map.nearest_free(pose.position()) else {
-            return Action::TurnLeft;
+    /// Brings the plan up to date with the map and the agent's cell.
+    fn refresh(&mut self, map: &Grid, pose: &Pose) -> Option<usize> {
+        let goal = self.goal?;
+        let here = map.nearest_free(pose.position())?;
+        let at_end = self.cursor + 1 >= self.plan.cells.len();
+        let stale = self.replan
+            || (map.revision != self.planned_revision
+                && (self.since_plan >= REPLAN_EVERY || (at_end && !self.plan.reaches_goal)));
+        let located = if self.plan.is_empty() || stale {
+            None
+        } else {
+            self.locate(map, here)
         };
-        // No goal (cleared, or one the map cannot reach): look around instead.
-        if self.field.len() <= cur {
-            return Action::TurnLeft;
-        }
-        if self.initial.is_nan() {
-            self.initial = self.field[cur];
-        }
-        // Look ahead downhill ~0.6 m for a waypoint.
-        for _ in 0..6 {
-            let next = map
-                .neighbours(cur)
-                .min_by(|a, b| self.field[a.0].total_cmp(&self.field[b.0]));
-            match next {
-                Some((j, _)) if self.field[j] < self.field[cur] => cur = j,
-                _ => break,
+        match located {
+            Some(k) => self.cursor = k,
+            None => {
+                self.plan = self.planner.plan(map, here, goal);
+                self.planned_revision = map.revision;
+                self.since_plan = 0;
+                self.cursor = 0;
+                self.replan = false;
             }
         }
-        let w = map.center(cur);
-        let target = if (w - pose.position()).norm() < 0.15 {
-            self.goal.unwrap_or(w)
+        if self.initial.is_nan() {
+            self.initial = self.remaining_at(map, pose);
+        }
+        Some(self.cursor)
+    }
+
+    /// The agent's place on the path: the path cell nearest its cell, from
+    /// the cursor on, if one is within 0.3 m.
+    fn locate(&self, map: &Grid, here: usize) -> Option<usize> {
+        let p = map.center(here);
+        let end = (self.cursor + 12).min(self.plan.cells.len());
+        (self.cursor..end)
+            .map(|k| (k, (map.center(self.plan.cells[k]) - p).norm()))
+            .filter(|(_, d)| *d <= 0.3)
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+            .map(|(k, _)| k)
+    }
+
+    fn remaining_at(&self, map: &Grid, pose: &Pose) -> f32 {
+        let (Some(goal), Some(&c)) = (self.goal, self.plan.cells.get(self.cursor)) else {
+            return f32::INFINITY;
+        };
+        let last = self.plan.cells[self.plan.cells.len() - 1];
+        (map.center(c) - pose.position()).norm()
+            + self.plan.to_end[self.cursor]
+            + (map.center(last) - goal).norm()
+    }
+
+    /// Path length left to the goal (through the reachable cell nearest it
+    /// when the map does not reach it yet).
+    fn remaining(&mut self, map: &Grid, pose: &Pose) -> f32 {
+        match self.refresh(map, pose) {
+            Some(_) => self.remaining_at(map, pose),
+            None => f32::INFINITY,
+        }
+    }
+
+    /// The cells the current plan goes through.
+    fn planned(&self) -> &[usize] {
+        &self.plan.cells
+    }
+
+    /// One action towards the goal along the plan.
+    fn step(&mut self, map: &Grid, pose: &Pose) -> Action {
+        let Some(k) = self.refresh(map, pose) else {
+            // No goal, or the map holds no free cell here: look around.
+            return Action::TurnLeft;
+        };
+        self.since_plan += 1;
+        let cells = &self.plan.cells;
+        // Look ahead ~0.6 m along the plan for a waypoint.
+        let mut w = k;
+        while w < k + 6 && w + 1 < cells.len() && map.free[cells[w + 1]] {
+            w += 1;
+        }
+        if w + 1 < cells.len() && w < k + 6 {
+            // The map no longer holds the plan's next cell free.
+            self.replan = true;
+        }
+        let waypoint = map.center(cells[w]);
+        let target = if (waypoint - pose.position()).norm() < 0.15 {
+            match (w + 1 == cells.len(), self.plan.reaches_goal) {
+                (true, true) | (false, _) => self.goal.unwrap_or(waypoint),
+                // As near the goal as the map reaches: look around, the map grows.
+                (true, false) => return Action::TurnLeft,
+            }
         } else {
-            w
+            waypoint
         };
         turn_or_forward(pose, target, 10.0)
     }
@@ -273,6 +346,9 @@ struct Explored {
     frontier: Option<(P2, usize)>,
     age: u32,
     scratch: Vec<usize>,
+    planner: Planner,
+    /// Turns made in place for want of a frontier.
+    looked: u32,
 }
 
 impl Explored {
@@ -309,17 +385,26 @@ impl Explored {
             }
         }
         self.age = 0;
-        let field = map.distance_field(pose.position());
-        let pick = (0..map.free.len())
-            .filter(|&i| {
-                map.free[i]
-                    && !self.seen.get(i).copied().unwrap_or(false)
-                    && field[i].is_finite()
-                    && field[i] > 1.5
-            })
-            .min_by(|&a, &b| field[a].total_cmp(&field[b]).then(a.cmp(&b)));
+        // A free cell not yet seen by the camera, or at the edge of what the
+        // map knows (only on an observed map), at least 1.5 m of path away.
+        let seen = &self.seen;
+        let pick = self
+            .planner
+            .nearest_reachable(map, pose.position(), 1.5, |i| {
+                map.free[i] && (!seen.get(i).copied().unwrap_or(false) || map.borders_unknown(i))
+            });
         self.frontier = pick.map(|i| (map.center(i), i));
+        if pick.is_some() {
+            self.looked = 0;
+        }
         self.frontier.map(|(p, _)| p)
+    }
+
+    /// Whether to turn in place once more before giving up exploring: up to
+    /// a full turn while the map still has unknown cells.
+    fn look_around(&mut self, map: &Grid) -> bool {
+        self.looked += 1;
+        self.looked <= 24 && map.known.iter().any(|k| !k)
     }
 
     fn fraction(&self, map: &Grid) -> f32 {
@@ -541,6 +626,9 @@ impl Executor for RouteNav {
                     self.report.recovering = false;
                     Some(self.nav.step(map, pose))
                 }
+                // Nothing left to explore on what the map knows; on a map
+                // that is still partly unknown, look all around first.
+                None if self.explored.look_around(map) => Some(Action::TurnLeft),
                 None => self.finish(Status::Failed, 0.1),
             };
         };
@@ -586,6 +674,10 @@ impl Executor for RouteNav {
     fn report(&self) -> Report {
         self.report
     }
+
+    fn planned(&self) -> &[usize] {
+        self.nav.planned()
+    }
 }
 
 // ---------------------------------------------------------------- local search
@@ -595,6 +687,7 @@ pub struct LocalSearch {
     goal: Option<Goal>,
     scan_left: u32,
     waypoints: Vec<P2>,
+    placed_after_scan: bool,
     next: usize,
     nav: Nav,
     stuck: Stuck,
@@ -627,8 +720,12 @@ impl Executor for LocalSearch {
         }
         let goal = self.goal.clone()?;
         self.steps += 1;
-        if self.waypoints.is_empty() {
-            self.waypoints = coverage_waypoints(map, pose.position(), SEARCH_REACH, 5);
+        // Waypoints are placed on the map as it is at the start, and again
+        // once the scan has shown the room (an observed map knows more then).
+        if self.waypoints.is_empty() || (self.scan_left == 0 && !self.placed_after_scan) {
+            self.placed_after_scan = self.scan_left == 0;
+            self.waypoints =
+                coverage_waypoints(&mut self.nav.planner, map, pose.position(), SEARCH_REACH, 5);
         }
         if let Some(t) = goal.target.as_deref() {
             if goal.target_is_room {
@@ -693,12 +790,21 @@ impl Executor for LocalSearch {
     fn report(&self) -> Report {
         self.report
     }
+
+    fn planned(&self) -> &[usize] {
+        self.nav.planned()
+    }
 }
 
 /// Farthest-point samples among cells within `reach` metres of path from `from`.
-pub fn coverage_waypoints(map: &Grid, from: P2, reach: f32, n: usize) -> Vec<P2> {
-    let field = map.distance_field(from);
-    let cells: Vec<usize> = (0..field.len()).filter(|&i| field[i] <= reach).collect();
+pub fn coverage_waypoints(
+    planner: &mut Planner,
+    map: &Grid,
+    from: P2,
+    reach: f32,
+    n: usize,
+) -> Vec<P2> {
+    let cells = planner.within(map, from, reach);
     if cells.is_empty() {
         return vec![];
     }
@@ -873,5 +979,9 @@ impl Executor for EndpointApproach {
 
     fn report(&self) -> Report {
         self.report
+    }
+
+    fn planned(&self) -> &[usize] {
+        self.nav.planned()
     }
 }

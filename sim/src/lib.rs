@@ -7,6 +7,8 @@
 //! * [`episodes`] — routes, instructions (native and stress) and split files
 //! * [`agent`] — R2R-CE actions on a colliding disk
 //! * [`perception`] — noisy field-of-view detector and room estimate
+//! * [`mapping`] — the executors' map, built from what was seen, and odometry
+//! * [`planning`] — A* and early-stopping Dijkstra on a grid
 //! * [`executors`] — route navigation, local search, endpoint approach
 //! * [`metrics`] — geodesic distances and the R2R-CE metrics
 //! * [`render`] — SVG pictures
@@ -18,8 +20,10 @@ pub mod episodes;
 pub mod executors;
 pub mod generate;
 pub mod graph;
+pub mod mapping;
 pub mod metrics;
 pub mod perception;
+pub mod planning;
 pub mod render;
 pub mod rng;
 pub mod scene;

@@ -78,6 +78,11 @@ pub struct Grid {
     pub free: Vec<bool>,
     /// Cells a wall passes through: they block sight on the map.
     pub opaque: Vec<bool>,
+    /// Cells the map has knowledge of (all of them on the house's true grid;
+    /// the ones seen so far on an observed map, see [`crate::mapping`]).
+    pub known: Vec<bool>,
+    /// Bumped whenever the map's contents change, so planners know to replan.
+    pub revision: u64,
 }
 
 impl Grid {
@@ -155,6 +160,19 @@ impl Grid {
             p = P2::new(p.x + dx, p.y + dy);
             t += step;
         }
+    }
+
+    /// Whether a known cell borders one the map knows nothing about.
+    pub fn borders_unknown(&self, i: usize) -> bool {
+        let (x, y) = ((i % self.w) as i64, (i / self.w) as i64);
+        [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().any(|&(dx, dy)| {
+            let (nx, ny) = (x + dx, y + dy);
+            nx >= 0
+                && ny >= 0
+                && (nx as usize) < self.w
+                && (ny as usize) < self.h
+                && !self.known[ny as usize * self.w + nx as usize]
+        })
     }
 
     /// 8-connected neighbours with their step lengths.
@@ -290,6 +308,8 @@ impl World {
                 h,
                 free: vec![],
                 opaque: vec![],
+                known: vec![true; w * h],
+                revision: 0,
             },
             agent_radius: AGENT_RADIUS,
         };

@@ -1,0 +1,232 @@
+//! The executors' observed map and odometry: the map holds only what the
+//! depth sensor saw, odometry drifts only when noise is asked for, and no
+//! executor ever plans through a cell its map has not observed.
+
+use contextflow_sim::agent::{Action, Agent, Pose};
+use contextflow_sim::executors::{make, Goal, Status};
+use contextflow_sim::mapping::{MapSource, ObservedMap, Odometry, OdometryNoise, Senses, Sensing};
+use contextflow_sim::perception::{Perception, PerceptionConfig};
+use contextflow_sim::rng::Rng;
+use contextflow_sim::scene::{self, ClassTable, Scene};
+use contextflow_sim::world::{World, P2};
+use proptest::prelude::*;
+
+fn sink_demo() -> Scene {
+    let classes = ClassTable::embedded();
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/sink_demo.yaml");
+    scene::load(&p, &classes).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn exact() -> Sensing {
+    Sensing {
+        odometry: OdometryNoise::scaled(0.0),
+        ..Sensing::default()
+    }
+}
+
+#[test]
+fn the_observed_map_holds_only_what_the_sensor_saw() {
+    let s = sink_demo();
+    let w = &s.world;
+    let mut map = ObservedMap::new(w, 90.0, 5.0);
+    assert_eq!(map.known_cells(), 0, "an observed map starts empty");
+    // In the closet (0..2.5 square), facing +x towards its door at (2.5, 1.2).
+    let pose = Pose::new(1.2, 1.2, 0.0);
+    map.observe(w, &pose, &pose);
+    let g = map.grid();
+    let known = |x: f32, y: f32| g.index(P2::new(x, y)).is_some_and(|i| g.known[i]);
+    assert!(known(2.0, 1.2), "in view, in front");
+    assert!(known(4.0, 1.2), "in view through the open door");
+    assert!(!known(4.0, 3.5), "the bedroom behind the closet's wall");
+    assert!(
+        !known(0.2, 1.2),
+        "behind the agent, beyond its own surroundings"
+    );
+    assert!(!known(8.0, 1.2), "beyond the depth range");
+    // What it knows, it knows truly (exact pose): free where the house is free.
+    for i in 0..g.free.len() {
+        if g.known[i] {
+            assert_eq!(g.free[i], w.grid.free[i], "cell {i}");
+        } else {
+            assert!(!g.free[i], "an unknown cell is never free");
+        }
+    }
+    // Turning shows more; looking again from the same pose changes nothing.
+    let before = map.known_cells();
+    let r0 = map.grid().revision;
+    map.observe(w, &pose, &pose);
+    assert_eq!(map.grid().revision, r0);
+    let turned = Pose::new(1.2, 1.2, 180.0);
+    map.observe(w, &turned, &turned);
+    assert!(map.known_cells() > before);
+    assert!(map.grid().revision > r0);
+}
+
+fn drive(world: &World, noise: OdometryNoise, seed: u64) -> (Agent, Odometry) {
+    let start = Pose::new(1.2, 1.2, 0.0);
+    let mut agent = Agent::new(start);
+    let mut odo = Odometry::new(start, noise, Rng::new(seed));
+    let mut rng = Rng::new(99);
+    for _ in 0..300 {
+        let a = match rng.below(4) {
+            0 => Action::TurnLeft,
+            1 => Action::TurnRight,
+            _ => Action::Forward,
+        };
+        agent.act(world, a);
+        odo.update(&agent.pose);
+    }
+    (agent, odo)
+}
+
+#[test]
+fn exact_odometry_follows_the_body_and_noisy_odometry_drifts_the_same_way_per_seed() {
+    let s = sink_demo();
+    let (agent, odo) = drive(&s.world, OdometryNoise::scaled(0.0), 1);
+    let err = (odo.pose().position() - agent.pose.position()).norm();
+    assert!(err < 1e-3, "exact odometry off by {err} m");
+    assert!(agent.path.len() > 100);
+
+    let (agent, a) = drive(&s.world, OdometryNoise::scaled(4.0), 1);
+    let (_, b) = drive(&s.world, OdometryNoise::scaled(4.0), 1);
+    let (_, c) = drive(&s.world, OdometryNoise::scaled(4.0), 2);
+    assert_eq!(a.pose(), b.pose(), "same seed, same drift");
+    assert_ne!(a.pose(), c.pose(), "another seed, another drift");
+    let err = (a.pose().position() - agent.pose.position()).norm();
+    assert!(err > 1e-3, "noisy odometry did not drift");
+}
+
+#[test]
+fn a_blocked_step_measures_no_motion() {
+    let s = sink_demo();
+    // Facing the closet's west wall from close by: forward is blocked.
+    let start = Pose::new(0.3, 0.6, 180.0);
+    let mut agent = Agent::new(start);
+    let mut odo = Odometry::new(start, OdometryNoise::scaled(10.0), Rng::new(3));
+    for _ in 0..5 {
+        agent.act(&s.world, Action::Forward);
+    }
+    assert!(agent.collided);
+    let moved_to = agent.pose;
+    odo.update(&moved_to);
+    let after_first = odo.pose();
+    for _ in 0..5 {
+        agent.act(&s.world, Action::Forward);
+        odo.update(&agent.pose);
+    }
+    assert_eq!(agent.pose, moved_to, "the wall holds");
+    assert_eq!(odo.pose(), after_first, "no motion, no noise");
+}
+
+#[test]
+fn route_nav_on_the_observed_map_explores_into_rooms_it_has_never_seen() {
+    let s = sink_demo();
+    let classes = ClassTable::embedded();
+    let cfg = PerceptionConfig::default();
+    let perception = Perception::new(&s.world, &classes, cfg);
+    let mut rng = Rng::new(5);
+    let mut agent = Agent::new(Pose::new(1.2, 1.2, 0.0));
+    let mut senses = Senses::new(&s.world, agent.pose, Sensing::default(), 90.0, Rng::new(6));
+    let mut e = make("route_nav").expect("executor");
+    e.start(
+        Goal::new(
+            "enter",
+            Some("bathroom".into()),
+            "enter the bathroom",
+            &classes,
+        ),
+        &agent.pose,
+    );
+    for _ in 0..500 {
+        let obs = perception.observe(&agent.pose, agent.collided, &mut rng);
+        senses.update(&s.world, &agent.pose);
+        match e.act(&obs, &senses.pose(&agent.pose), senses.map(&s.world)) {
+            Some(a) => agent.act(&s.world, a),
+            None => break,
+        }
+    }
+    assert_eq!(e.report().status, Status::Succeeded, "{:?}", agent.pose);
+    let map = senses.observed().expect("an observed map");
+    assert!(
+        map.known_cells() < s.world.grid.free.len(),
+        "it did not need the whole house"
+    );
+}
+
+/// Runs one executor on a generated house with the observed map, checking at
+/// every step that its plan goes only through cells the map has observed
+/// (and, with exact odometry, observed free).
+fn plans_only_through_observed_cells(seed: u64, exec: &str, target: &str, noise: f32) {
+    let classes = ClassTable::embedded();
+    let world = contextflow_sim::generate::house(seed, 4 + (seed % 6) as usize, &classes);
+    let cfg = PerceptionConfig::default();
+    let perception = Perception::new(&world, &classes, cfg);
+    let mut rng = Rng::fork(seed, "perception");
+    let c = world.room_center((seed as usize) % world.rooms.len());
+    let c = world
+        .grid
+        .nearest_free(c)
+        .map(|i| world.grid.center(i))
+        .unwrap_or(c);
+    let mut agent = Agent::new(Pose::new(c.x, c.y, (seed * 47 % 360) as f32));
+    let sensing = Sensing {
+        map: MapSource::Observed,
+        odometry: OdometryNoise::scaled(noise),
+        ..exact()
+    };
+    let mut senses = Senses::new(&world, agent.pose, sensing, cfg.fov_deg, Rng::new(seed));
+    let mut e = make(exec).expect("executor");
+    let action = match exec {
+        "local_search" => "search",
+        "endpoint_approach" => "approach",
+        _ => "go_to",
+    };
+    e.start(
+        Goal::new(action, Some(target.into()), target, &classes),
+        &agent.pose,
+    );
+    let mut planned = 0;
+    for step in 0..250 {
+        let obs = perception.observe(&agent.pose, agent.collided, &mut rng);
+        senses.update(&world, &agent.pose);
+        let map = senses.map(&world);
+        let a = e.act(&obs, &senses.pose(&agent.pose), map);
+        planned += e.planned().len();
+        for &cell in e.planned() {
+            assert!(
+                map.known[cell],
+                "step {step}: plans through unobserved cell {cell}"
+            );
+            if noise == 0.0 {
+                assert!(
+                    map.free[cell],
+                    "step {step}: plans through blocked cell {cell}"
+                );
+            }
+        }
+        match a {
+            Some(a) => agent.act(&world, a),
+            None => break,
+        }
+    }
+    // Route navigation always moves (to its target or to explore): it planned.
+    assert!(
+        exec != "route_nav" || planned > 0 || e.report().status == Status::Succeeded,
+        "route_nav never planned: {:?}",
+        e.report()
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn the_observed_map_planner_never_plans_through_a_cell_it_has_not_observed(
+        seed in 0u64..10_000,
+        exec in prop::sample::select(vec!["route_nav", "local_search", "endpoint_approach"]),
+        target in prop::sample::select(vec!["bathroom", "sink", "bed", "door", "kitchen", "sofa"]),
+        noisy in any::<bool>(),
+    ) {
+        plans_only_through_observed_cells(seed, exec, target, if noisy { 1.0 } else { 0.0 });
+    }
+}
