@@ -158,6 +158,9 @@ pub trait Embodiment: ExecutorPort {
     fn idle(&mut self);
     /// STOP.
     fn halt(&mut self);
+    /// The landmark instance the current executor committed to is not used
+    /// again by any executor this episode (a stage failed on it).
+    fn exclude_committed(&mut self);
 }
 
 /// The house world as an [`Embodiment`].
@@ -246,6 +249,9 @@ impl Embodiment for HouseBody<'_> {
     }
     fn halt(&mut self) {
         self.body.act(self.world, Action::Stop)
+    }
+    fn exclude_committed(&mut self) {
+        self.port.exclude_committed()
     }
 }
 
@@ -527,6 +533,8 @@ fn run_baseline<E: Embodiment>(
             Baseline::Replan => {
                 replans += 1;
                 updates.push((t, "replan".into()));
+                // What it learned: the instance the failed stage went for is not it.
+                port.exclude_committed();
                 let done: Vec<StageStatus> = wf.stages.iter().map(|s| s.status).collect();
                 wf = instantiate(engine, instruction, profile.reach)?;
                 for (s, st) in wf.stages.iter_mut().zip(done) {

@@ -122,6 +122,7 @@ impl<'w> GraphEmbodied<'w> {
             text: g.goal.clone(),
             target_is_room: kind == Some(LabelKind::Room),
             target_is_door: kind == Some(LabelKind::Door),
+            avoid: vec![],
         }
     }
 
@@ -205,6 +206,9 @@ impl Embodiment for GraphEmbodied<'_> {
     fn halt(&mut self) {
         self.body.stop();
     }
+    /// The graph's executors hold no landmark instances (they score
+    /// neighbours by what is sighted towards them): nothing to exclude.
+    fn exclude_committed(&mut self) {}
 }
 
 fn round3(x: f32) -> f64 {

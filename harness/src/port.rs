@@ -7,10 +7,10 @@ use contextflow::runtime::monitor::{
 };
 use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
 use contextflow_sim::agent::{Action, Pose};
-use contextflow_sim::executors::{make, Executor, Goal, Report, Status};
+use contextflow_sim::executors::{make, Executor, Goal, Report, Status, AVOID_RADIUS_M};
 use contextflow_sim::perception::{Detection, Observation};
 use contextflow_sim::scene::ClassTable;
-use contextflow_sim::world::Grid;
+use contextflow_sim::world::{Grid, P2};
 
 /// The simulator's executors behind the engine's port.
 pub struct SimPort {
@@ -22,6 +22,8 @@ pub struct SimPort {
     goal: Option<Goal>,
     /// A start waits for the next action, which knows the agent's pose.
     pending: bool,
+    /// Landmark instances excluded for the rest of the episode.
+    avoid: Vec<P2>,
 }
 
 impl SimPort {
@@ -50,17 +52,34 @@ impl SimPort {
             current: None,
             goal: None,
             pending: false,
+            avoid: vec![],
         })
     }
 
     fn sim_goal(&self, g: &StageGoal) -> Goal {
         let target = g.target.and_then(|l| self.labels.get(l as usize).cloned());
-        Goal::new(
-            g.action.as_deref().unwrap_or("go_to"),
-            target,
-            &g.goal,
-            &self.classes,
-        )
+        Goal {
+            avoid: self.avoid.clone(),
+            ..Goal::new(
+                g.action.as_deref().unwrap_or("go_to"),
+                target,
+                &g.goal,
+                &self.classes,
+            )
+        }
+    }
+
+    /// Excludes the instance the current executor committed to from every
+    /// goal started from now on.
+    pub fn exclude_committed(&mut self) {
+        let committed = self
+            .current
+            .and_then(|k| self.execs[k as usize].committed());
+        if let Some(p) = committed {
+            if !self.avoid.iter().any(|a| (*a - p).norm() < AVOID_RADIUS_M) {
+                self.avoid.push(p);
+            }
+        }
     }
 
     /// The current executor's next action; `None` once it has terminated.

@@ -67,6 +67,10 @@ pub struct Goal {
     pub target_is_room: bool,
     /// Whether the target is a door kind.
     pub target_is_door: bool,
+    /// Landmark instances (believed positions) not to use: a stage failed on
+    /// them before. Empty unless the caller says otherwise.
+    #[serde(skip)]
+    pub avoid: Vec<P2>,
 }
 
 impl Goal {
@@ -83,7 +87,13 @@ impl Goal {
             target_is_door: target.as_ref().is_some_and(|t| classes.is_door(t)),
             target,
             text: text.to_string(),
+            avoid: vec![],
         }
+    }
+
+    /// Whether a believed landmark position is one of the instances to avoid.
+    pub fn avoids(&self, p: P2) -> bool {
+        self.avoid.iter().any(|a| (*a - p).norm() < AVOID_RADIUS_M)
     }
 
     pub fn direction(&self) -> Option<f32> {
@@ -100,6 +110,9 @@ impl Goal {
     }
 }
 
+/// Two believed positions this close are taken for one landmark instance.
+pub const AVOID_RADIUS_M: f32 = 1.0;
+
 pub trait Executor: Send {
     fn name(&self) -> &'static str;
     fn start(&mut self, goal: Goal, pose: &Pose);
@@ -108,6 +121,9 @@ pub trait Executor: Send {
     fn report(&self) -> Report;
     /// The map cells its current plan goes through (empty without one).
     fn planned(&self) -> &[usize];
+    /// The landmark instance (believed position) it is heading for or ended
+    /// on, if any: what a caller excludes when the stage failed on it.
+    fn committed(&self) -> Option<P2>;
 }
 
 /// Builds one of the three executors by name.
@@ -166,11 +182,12 @@ impl Beliefs {
         }
     }
 
-    /// The first instance of the class ever seen (not the nearest).
-    fn first(&self, class: &str) -> Option<&Belief> {
+    /// The first instance of the class ever seen (not the nearest), among
+    /// those the goal does not avoid.
+    fn first(&self, class: &str, goal: &Goal) -> Option<&Belief> {
         self.items
             .iter()
-            .filter(|b| b.class == class)
+            .filter(|b| b.class == class && !goal.avoids(b.position))
             .min_by_key(|b| b.first_seen)
     }
 
@@ -482,6 +499,10 @@ pub struct RouteNav {
     pass_close: bool,
     start_pos: Option<P2>,
     steps: u32,
+    /// The landmark instance it heads for (see [`Executor::committed`]).
+    committed: Option<P2>,
+    /// The door an exit goes through.
+    exit_door: Option<P2>,
 }
 
 impl RouteNav {
@@ -560,13 +581,15 @@ impl Executor for RouteNav {
         let room_seen = if goal.target_is_room {
             target
                 .as_deref()
-                .and_then(|t| self.beliefs.first(t))
+                .and_then(|t| self.beliefs.first(t, &goal))
                 .map(|b| b.position)
         } else {
             None
         };
+        self.committed = None;
         let goal_point: Option<P2> = if let Some(p) = room_seen {
             // A sighting of the room through its door: head for it.
+            self.committed = Some(p);
             Some(p)
         } else if goal.target_is_room && action != "exit" {
             // Not sighted yet: explore until it is.
@@ -579,12 +602,19 @@ impl Executor for RouteNav {
                 }
             }
             if self.through.is_none() {
-                if let Some(d) = self.beliefs.any_door(pose, &self.passed_doors).cloned() {
+                let exclude: Vec<P2> = self
+                    .passed_doors
+                    .iter()
+                    .chain(&goal.avoid)
+                    .copied()
+                    .collect();
+                if let Some(d) = self.beliefs.any_door(pose, &exclude).cloned() {
                     let dir = (d.position - pose.position())
                         .try_normalize(1e-6)
                         .unwrap_or(pose.forward());
                     let beyond = d.position + dir * 1.2;
                     self.passed_doors.push(d.position);
+                    self.exit_door = Some(d.position);
                     self.through = Some(if map.is_free(beyond) {
                         beyond
                     } else {
@@ -592,11 +622,13 @@ impl Executor for RouteNav {
                     });
                 }
             }
+            self.committed = self.exit_door;
             self.through
         } else if let Some(t) = target.as_deref() {
-            match self.beliefs.first(t) {
+            match self.beliefs.first(t, &goal) {
                 Some(b) => {
                     conf = b.confidence;
+                    self.committed = Some(b.position);
                     Some(b.position)
                 }
                 None => None,
@@ -678,6 +710,10 @@ impl Executor for RouteNav {
     fn planned(&self) -> &[usize] {
         self.nav.planned()
     }
+
+    fn committed(&self) -> Option<P2> {
+        self.committed
+    }
 }
 
 // ---------------------------------------------------------------- local search
@@ -694,6 +730,8 @@ pub struct LocalSearch {
     best: f32,
     report: Report,
     steps: u32,
+    /// The instance it ended on.
+    found: Option<P2>,
 }
 
 /// Room-scale reach of the search, metres of path from where it starts.
@@ -736,9 +774,14 @@ impl Executor for LocalSearch {
                 }
             } else {
                 for d in obs.detections.iter().filter(|d| d.class == t) {
+                    let at = pose.project(d.distance, d.bearing);
+                    if goal.avoids(at) {
+                        continue;
+                    }
                     self.best = self.best.max(d.confidence);
                     // Its own termination: a close, confident detection.
                     if d.confidence >= 0.75 && d.distance <= 1.5 {
+                        self.found = Some(at);
                         self.report.status = Status::Succeeded;
                         self.report.confidence = d.confidence;
                         self.report.progress = 1.0;
@@ -793,6 +836,10 @@ impl Executor for LocalSearch {
 
     fn planned(&self) -> &[usize] {
         self.nav.planned()
+    }
+
+    fn committed(&self) -> Option<P2> {
+        self.found
     }
 }
 
@@ -888,7 +935,7 @@ impl Executor for EndpointApproach {
         let seen = obs
             .detections
             .iter()
-            .filter(|d| d.class == t)
+            .filter(|d| d.class == t && !goal.avoids(pose.project(d.distance, d.bearing)))
             .min_by(|a, b| a.distance.total_cmp(&b.distance));
         match seen {
             Some(d) => {
@@ -983,5 +1030,9 @@ impl Executor for EndpointApproach {
 
     fn planned(&self) -> &[usize] {
         self.nav.planned()
+    }
+
+    fn committed(&self) -> Option<P2> {
+        self.target
     }
 }

@@ -1,6 +1,7 @@
 //! The executors' observed map and odometry: the map holds only what the
-//! depth sensor saw, odometry drifts only when noise is asked for, and no
-//! executor ever plans through a cell its map has not observed.
+//! depth sensor saw, odometry drifts only when noise is asked for, no
+//! executor ever plans through a cell its map has not observed, and one told
+//! to avoid a landmark instance (a stage failed on it) passes it over.
 
 use contextflow_sim::agent::{Action, Agent, Pose};
 use contextflow_sim::executors::{make, Goal, Status};
@@ -229,4 +230,52 @@ proptest! {
     ) {
         plans_only_through_observed_cells(seed, exec, target, if noisy { 1.0 } else { 0.0 });
     }
+}
+
+/// Runs route navigation to the first sink it sees in a room with two.
+fn go_to_a_sink(avoid: Vec<P2>) -> (Agent, Option<P2>, Status) {
+    let classes = ClassTable::embedded();
+    let s = scene::parse(
+        "two_sinks.yaml",
+        "name: two_sinks\nrooms:\n  - { id: kitchen, kind: kitchen, rect: [0, 0, 8, 4] }\n\
+         objects:\n  - { class: sink, position: [6.5, 1.0] }\n  - { class: sink, position: [1.0, 3.2] }\n\
+         start: { position: [3.0, 1.0], heading_deg: 0 }\n",
+        &classes,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let perception = Perception::new(&s.world, &classes, PerceptionConfig::default());
+    let mut rng = Rng::new(4);
+    let mut agent = Agent::new(Pose::new(3.0, 1.0, 0.0));
+    let mut senses = Senses::new(&s.world, agent.pose, exact(), 90.0, Rng::new(4));
+    let mut e = make("route_nav").expect("executor");
+    let goal = Goal {
+        avoid,
+        ..Goal::new("go_to", Some("sink".into()), "go to the sink", &classes)
+    };
+    e.start(goal, &agent.pose);
+    for _ in 0..300 {
+        let obs = perception.observe(&agent.pose, agent.collided, &mut rng);
+        senses.update(&s.world, &agent.pose);
+        match e.act(&obs, &senses.pose(&agent.pose), senses.map(&s.world)) {
+            Some(a) => agent.act(&s.world, a),
+            None => break,
+        }
+    }
+    (agent, e.committed(), e.report().status)
+}
+
+#[test]
+fn an_avoided_landmark_instance_is_passed_over_for_another() {
+    // Facing the sink at (6.5, 1): route navigation commits to it and ends there.
+    let (agent, committed, status) = go_to_a_sink(vec![]);
+    assert_eq!(status, Status::Succeeded);
+    let first = committed.expect("it committed to a sink");
+    assert!((first - P2::new(6.5, 1.0)).norm() < 1.0, "{first:?}");
+    assert!((agent.pose.position() - P2::new(6.5, 1.0)).norm() < 1.6);
+    // Told that instance failed, it looks on and ends at the other one.
+    let (agent, committed, status) = go_to_a_sink(vec![first]);
+    assert_eq!(status, Status::Succeeded, "{:?}", agent.pose);
+    let second = committed.expect("it committed to a sink");
+    assert!((second - P2::new(1.0, 3.2)).norm() < 1.0, "{second:?}");
+    assert!((agent.pose.position() - P2::new(1.0, 3.2)).norm() < 1.6);
 }
