@@ -9,7 +9,6 @@ use crate::ontology::{LabelId, Ontology};
 use crate::rules::compile::{compile, DecisionTable, FactorKind, FactorValues};
 use crate::rules::{PromoteTarget, RepairScope, RuleSet, UpdateSpec};
 use serde::Serialize;
-use std::path::Path;
 
 /// Schema, ontology and compiled table: everything a decision needs.
 #[derive(Debug, Clone)]
@@ -135,17 +134,6 @@ impl Engine {
             }
             None => Err(compiled.diagnostics),
         }
-    }
-
-    /// Loads the schema, ontology and rules from the usual places under `root`.
-    pub fn load_defaults(root: &Path, rules: Option<&Path>) -> Result<Engine, Vec<Diagnostic>> {
-        let schema = Schema::load(&root.join("grammar/evidence.cfs"))?;
-        let onto = Ontology::load(&root.join("contracts/ontology.yaml"))?;
-        let rules_path = rules
-            .map(Path::to_path_buf)
-            .unwrap_or_else(|| root.join("rules/default.yaml"));
-        let rs = RuleSet::load(&rules_path)?;
-        Engine::new(schema, onto, &rs)
     }
 
     /// The executor the packet says carries the active stage.

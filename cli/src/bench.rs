@@ -205,24 +205,42 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
     let traces = Traces::parse(&a.traces).map_err(|e| fail("usage", e))?;
     let classes = ClassTable::embedded();
     let mut sets = vec![];
-    for &k in &kinds {
-        match a.generate {
-            None => {
-                let s = shipped(project, k)?;
+    match a.generate {
+        None => {
+            for &k in &kinds {
                 sets.push(EpisodeSet {
                     split: k.name().into(),
                     set: "shipped".into(),
-                    episodes: s.episodes,
+                    episodes: shipped(project, k)?.episodes,
                 });
             }
-            Some(n) => {
-                for seed in parse_seeds(&a.seeds)? {
-                    sets.push(EpisodeSet {
-                        split: k.name().into(),
-                        set: format!("seed-{seed}"),
-                        episodes: draw(k, n, seed, &classes).episodes,
-                    });
-                }
+        }
+        Some(n) => {
+            // Each (split, seed) set is drawn on its own thread (5,000
+            // episodes take about a minute to draw); the sets keep their order.
+            let seeds = parse_seeds(&a.seeds)?;
+            let wanted: Vec<(SplitKind, u64)> = kinds
+                .iter()
+                .flat_map(|&k| seeds.iter().map(move |&seed| (k, seed)))
+                .collect();
+            let drawn: Vec<Split> = std::thread::scope(|scope| {
+                let handles: Vec<_> = wanted
+                    .iter()
+                    .map(|&(k, seed)| {
+                        scope.spawn(move || draw(k, n, seed, &ClassTable::embedded()))
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().expect("drawing episodes does not panic"))
+                    .collect()
+            });
+            for ((k, seed), split) in wanted.iter().zip(drawn) {
+                sets.push(EpisodeSet {
+                    split: k.name().into(),
+                    set: format!("seed-{seed}"),
+                    episodes: split.episodes,
+                });
             }
         }
     }

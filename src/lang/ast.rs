@@ -19,9 +19,6 @@ impl Span {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
-    pub fn shift(self, by: usize) -> Self {
-        Span::new(self.start + by, self.end + by)
-    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

@@ -84,16 +84,6 @@ pub struct Compiled {
 }
 
 impl DecisionTable {
-    /// Evaluates every factor on the packet and context.
-    pub fn factor_values(&self, ev: &Evidence, cx: &Context) -> FactorValues {
-        let mut fv = FactorValues {
-            bools: vec![false; self.factors.len()],
-            nums: vec![f64::NAN; self.factors.len()],
-        };
-        self.factor_values_into(ev, cx, &mut fv);
-        fv
-    }
-
     /// Allocation-free variant for the per-step path.
     pub fn factor_values_into(&self, ev: &Evidence, cx: &Context, fv: &mut FactorValues) {
         fv.bools.resize(self.factors.len(), false);

@@ -160,16 +160,8 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         self.annotation = note;
     }
 
-    pub fn take_trace(&mut self) -> Option<BoxedTrace> {
-        self.trace.take()
-    }
-
     pub fn engine(&self) -> &'e Engine {
         self.engine
-    }
-
-    pub fn is_finished(&self) -> bool {
-        self.finished
     }
 
     /// One step: feed this step's observation, decide on the delivered packet.
