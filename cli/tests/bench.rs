@@ -182,6 +182,18 @@ fn usage_errors_say_what_was_expected() {
     let (code, _, err) = run(&["merge", "/nonexistent-dir"]);
     assert_eq!(code, 2);
     assert!(err.contains("episodes.jsonl"), "{err}");
+    let (code, _, err) = run(&["bench", "--map", "ground-truth"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("unknown map `ground-truth`: expected `observed`"),
+        "{err}"
+    );
+    let (code, _, err) = run(&["run", "--episode", "0", "--odometry-noise=-1"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("not a non-negative number"), "{err}");
+    let (code, _, err) = run(&["bench", "--env", "r2r", "--data", "x", "--map", "true"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("go with --env houses"), "{err}");
 }
 
 /// `bench --env r2r`, `run --env r2r`, `align` and a report page of a graph
