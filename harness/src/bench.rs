@@ -8,6 +8,7 @@
 //! run exactly once and [`merge`] rebuilds the same tables from them.
 
 use crate::agents::{Agent, Engines};
+use crate::audit::Support;
 use crate::episode::{run_episode, trace_header, EpisodeSpec, WorldProfile};
 use contextflow_sim::agent::DEFAULT_BUDGET;
 use contextflow_sim::episodes::{Episode, DIAGNOSTIC_TYPES};
@@ -87,6 +88,9 @@ pub struct EpisodeResult {
     pub metrics: EpisodeMetrics,
     /// How many updates of each kind that were not `continue`.
     pub updates: BTreeMap<String, u32>,
+    /// Its handoffs judged against the truth (absent in older outputs).
+    #[serde(default)]
+    pub support: Support,
     /// The decision trace, relative to the output directory.
     pub trace: Option<String>,
 }
@@ -227,6 +231,7 @@ fn run_job(
         agent: j.agent,
         metrics: o.metrics,
         updates,
+        support: o.support,
         trace: trace_path,
     })
 }
@@ -293,6 +298,8 @@ fn progress(done: &AtomicUsize, finished: &AtomicBool, total: usize, started: In
 pub struct AgentRow {
     pub agent: Agent,
     pub summary: Summary,
+    /// Handoffs judged against the truth, over the set.
+    pub support: Support,
     /// Within-type SR, stress sets only.
     pub within_type: BTreeMap<String, f64>,
 }
@@ -377,8 +384,13 @@ pub fn canonical(mut results: Vec<EpisodeResult>) -> Result<Vec<EpisodeResult>, 
     Ok(out)
 }
 
-fn figures(s: &Summary, within: &BTreeMap<String, f64>) -> BTreeMap<String, f64> {
+fn figures(
+    s: &Summary,
+    support: &Support,
+    within: &BTreeMap<String, f64>,
+) -> BTreeMap<String, f64> {
     let mut f = BTreeMap::from([
+        ("unsupported_handoff".to_string(), support.rate()),
         ("sr".to_string(), s.sr),
         ("osr".to_string(), s.osr),
         ("spl".to_string(), s.spl),
@@ -431,9 +443,14 @@ pub fn aggregate(results: Vec<EpisodeResult>) -> Result<Report, String> {
                     within.insert(t.to_string(), sr);
                 }
             }
+            let mut support = Support::default();
+            for r in &of {
+                support.add(r.support);
+            }
             rows.push(AgentRow {
                 agent,
                 summary: summarise(&ms),
+                support,
                 within_type: within,
             });
         }
@@ -452,7 +469,12 @@ pub fn aggregate(results: Vec<EpisodeResult>) -> Result<Report, String> {
             let per_set: Vec<(BTreeMap<String, f64>, usize)> = of
                 .iter()
                 .filter_map(|t| t.rows.iter().find(|r| r.agent == agent))
-                .map(|r| (figures(&r.summary, &r.within_type), r.summary.episodes))
+                .map(|r| {
+                    (
+                        figures(&r.summary, &r.support, &r.within_type),
+                        r.summary.episodes,
+                    )
+                })
                 .collect();
             if per_set.is_empty() {
                 continue;
@@ -515,6 +537,7 @@ pub fn columns(split: &str) -> &'static [&'static str] {
             "OSR ↑",
             "NE ↓",
             "Progress ↑",
+            "Unsupp. handoff ↓",
             "Handoff ↑",
             "Promotion ↑",
             "Repair ↑",
@@ -531,6 +554,7 @@ pub fn columns(split: &str) -> &'static [&'static str] {
             "Early stop",
             "Budget",
             "End SR (no STOP)",
+            "Unsupp. handoff ↓",
         ]
     }
 }
@@ -549,6 +573,7 @@ impl SetTable {
                 pct(m.osr),
                 format!("{:.2}", m.ne),
                 pct(m.progress),
+                pct(r.support.rate()),
             ];
             c.extend(TYPE_COLUMNS.iter().map(|k| {
                 r.within_type
@@ -568,6 +593,7 @@ impl SetTable {
                 pct(m.early_stop),
                 pct(m.budget),
                 pct(m.end_sr),
+                pct(r.support.rate()),
             ]
         }
     }
@@ -584,6 +610,7 @@ impl SpreadRow {
                 pct_spread(f("osr")),
                 num_spread(f("ne")),
                 pct_spread(f("progress")),
+                pct_spread(f("unsupported_handoff")),
             ];
             c.extend(
                 TYPE_COLUMNS
@@ -602,6 +629,7 @@ impl SpreadRow {
                 pct_spread(f("early_stop")),
                 pct_spread(f("budget")),
                 pct_spread(f("end_sr")),
+                pct_spread(f("unsupported_handoff")),
             ]
         }
     }

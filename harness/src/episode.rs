@@ -2,6 +2,7 @@
 //! R2R-CE metrics at the end, an optional decision trace on the way.
 
 use crate::agents::Agent;
+use crate::audit::{StageAudit, Support, Truth};
 use crate::port::{to_engine, SimPort};
 use contextflow::contract::{StageStatus, Workflow};
 use contextflow::decide::Engine;
@@ -16,7 +17,7 @@ use contextflow_sim::metrics::{EpisodeMetrics, Evaluator, Termination};
 use contextflow_sim::perception::{Observation, Perception, PerceptionConfig};
 use contextflow_sim::rng::Rng;
 use contextflow_sim::scene::ClassTable;
-use contextflow_sim::world::{World, P2};
+use contextflow_sim::world::{Landmark, World, P2};
 use serde::Serialize;
 
 #[derive(Debug, Clone)]
@@ -57,6 +58,8 @@ pub struct EpisodeOutcome {
     /// (step, update kind) of every update that was not `continue`; for the
     /// baselines, their own stage events (`handoff`, `retry`, `replan`).
     pub updates: Vec<(u32, String)>,
+    /// Its handoffs, judged against the truth.
+    pub support: Support,
 }
 
 /// Retries of a failed stage before the executor-driven agent moves on.
@@ -161,6 +164,9 @@ pub trait Embodiment: ExecutorPort {
     /// The landmark instance the current executor committed to is not used
     /// again by any executor this episode (a stage failed on it).
     fn exclude_committed(&mut self);
+    /// The truth where the body is, for judging handoffs ([`StageAudit`]);
+    /// the engine never reads it.
+    fn truth(&self) -> Truth;
 }
 
 /// The house world as an [`Embodiment`].
@@ -173,6 +179,7 @@ pub struct HouseBody<'w> {
     pub senses: Senses,
     port: SimPort,
     obs: Observation,
+    landmarks: Vec<Landmark>,
 }
 
 impl<'w> HouseBody<'w> {
@@ -196,6 +203,7 @@ impl<'w> HouseBody<'w> {
             ),
             port: SimPort::new(engine, classes)?,
             obs: Observation::default(),
+            landmarks: spec.world.landmarks(),
         })
     }
 }
@@ -253,7 +261,30 @@ impl Embodiment for HouseBody<'_> {
     fn exclude_committed(&mut self) {
         self.port.exclude_committed()
     }
+    fn truth(&self) -> Truth {
+        let here = self.body.pose.position();
+        let room = self.world.room_at(here).map(|i| &self.world.rooms[i]);
+        let mut reached: Vec<String> = self
+            .landmarks
+            .iter()
+            .filter(|l| {
+                (l.position - here).norm() <= TRUTH_REACH_M
+                    && self.world.line_of_sight(here, l.position)
+            })
+            .map(|l| l.class.clone())
+            .collect();
+        reached.sort();
+        reached.dedup();
+        Truth {
+            place: room.map(|r| r.id.clone()),
+            room: room.map(|r| r.kind.clone()),
+            reached,
+        }
+    }
 }
+
+/// How near a landmark must truly be for a stage about it to count as done.
+const TRUTH_REACH_M: f32 = 2.0;
 
 /// How one agent's run went, whatever the world.
 #[derive(Debug, Clone)]
@@ -261,6 +292,8 @@ pub struct Drive {
     pub termination: Termination,
     /// (step, update kind) of every update that was not `continue`.
     pub updates: Vec<(u32, String)>,
+    /// Its handoffs, judged against the truth.
+    pub support: Support,
 }
 
 /// Runs one agent on an embodiment for at most the profile's budget.
@@ -313,6 +346,7 @@ pub fn run_episode(
         path: body.path,
         termination: d.termination,
         updates: d.updates,
+        support: d.support,
     })
 }
 
@@ -338,12 +372,22 @@ fn run_aligned<E: Embodiment>(
     // An executor that has ended keeps its report for one step, so the
     // session sees `succeeded` or `failed` before the stage is run again.
     let mut ended = false;
+    let mut audit = StageAudit::default();
     for t in 0..profile.budget {
         s.port.perceive();
         // Viewers draw the trajectory from this; the engine only carries it.
         s.annotate(s.port.annotation());
+        let truth = s.port.truth();
+        let before = s.planner.workflow.active();
+        audit.observe(before, &truth);
         let obs = s.port.observation(engine);
         let o = s.step(t, Some(obs)).map_err(|e| e.to_string())?;
+        if let Some(k) = before {
+            // A handoff: the active stage moved on (not back, as a repair does).
+            if s.planner.workflow.active().is_none_or(|a| a > k) && !o.stop {
+                audit.handed_off(&s.planner.workflow, k, &engine.ontology, &truth);
+            }
+        }
         if o.update.kind() != "continue" {
             updates.push((t, o.update.kind().to_string()));
         }
@@ -367,6 +411,7 @@ fn run_aligned<E: Embodiment>(
     Ok(Drive {
         termination,
         updates,
+        support: audit.support,
     })
 }
 
@@ -474,8 +519,11 @@ fn run_baseline<E: Embodiment>(
     // Executors that failed on the current stage, and the order left to try.
     let mut failed: Vec<u32> = vec![];
     let (mut queue, mut carrier) = begin_stage(engine, port, &wf, 0, &failed);
+    let mut audit = StageAudit::default();
     for t in 0..profile.budget {
         port.perceive();
+        let truth = port.truth();
+        audit.observe(Some(k), &truth);
         if port.advance() {
             continue;
         }
@@ -524,6 +572,7 @@ fn run_baseline<E: Embodiment>(
                 break;
             }
             Baseline::Handoff => {
+                audit.handed_off(&wf, k, &engine.ontology, &truth);
                 wf.stages[k].status = StageStatus::Done;
                 updates.push((t, "handoff".into()));
                 k += 1;
@@ -559,5 +608,6 @@ fn run_baseline<E: Embodiment>(
     Ok(Drive {
         termination,
         updates,
+        support: audit.support,
     })
 }

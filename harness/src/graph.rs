@@ -1,6 +1,7 @@
 //! The navigation-graph world as an [`Embodiment`]: the simulator's graph
 //! executors behind the engine's port, annotations resolved to the ontology.
 
+use crate::audit::Truth;
 use crate::episode::{Embodiment, WorldProfile};
 use crate::port::{detections_to_engine, engine_report};
 use contextflow::decide::Engine;
@@ -209,6 +210,19 @@ impl Embodiment for GraphEmbodied<'_> {
     /// The graph's executors hold no landmark instances (they score
     /// neighbours by what is sighted towards them): nothing to exclude.
     fn exclude_committed(&mut self) {}
+    fn truth(&self) -> Truth {
+        let v = self.body.at;
+        let region = self.world.region(v).map(str::to_string);
+        let mut reached: Vec<String> = self.world.classes_at(v).map(str::to_string).collect();
+        reached.sort();
+        reached.dedup();
+        Truth {
+            // R2R's regions carry a kind, not an instance: the kind stands for the place.
+            place: region.clone(),
+            room: region,
+            reached,
+        }
+    }
 }
 
 fn round3(x: f32) -> f64 {

@@ -12,6 +12,7 @@
 
 pub mod agents;
 pub mod align;
+pub mod audit;
 pub mod bench;
 pub mod episode;
 pub mod graph;

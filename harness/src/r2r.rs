@@ -7,6 +7,7 @@
 //! (a random walk and the shortest-path oracle) bracket them.
 
 use crate::agents::{Agent, Engines};
+use crate::audit::Support;
 use crate::bench::{run_parallel, write_outputs, Traces};
 use crate::episode::{drive, trace_header};
 use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
@@ -136,6 +137,8 @@ pub struct GraphOutcome {
     pub path: Vec<usize>,
     pub termination: Termination,
     pub updates: Vec<(u32, String)>,
+    /// Handoffs judged against the annotations (none for the references).
+    pub support: Support,
 }
 
 /// One agent on one episode.
@@ -147,7 +150,7 @@ pub fn run_graph_episode(
     trace: Option<BoxedTrace>,
 ) -> Result<GraphOutcome, String> {
     let b = &world.building;
-    let (body, termination, updates) = match agent {
+    let (body, termination, updates, support) = match agent {
         Agent::Random => {
             let mut rng = Rng::fork(e.seed(), "random-walk");
             let mut body = GraphBody::new(e.start, e.episode.heading);
@@ -167,7 +170,7 @@ pub fn run_graph_episode(
                 }
             }
             body.stop();
-            (body, Termination::Arrived, vec![])
+            (body, Termination::Arrived, vec![], Support::default())
         }
         Agent::Oracle => {
             let mut body = GraphBody::new(e.start, e.episode.heading);
@@ -181,7 +184,7 @@ pub fn run_graph_episode(
                 body.move_to(b, v);
             }
             body.stop();
-            (body, Termination::Arrived, vec![])
+            (body, Termination::Arrived, vec![], Support::default())
         }
         _ => {
             let engine = engines.get(agent);
@@ -194,7 +197,7 @@ pub fn run_graph_episode(
                 &graph_profile(),
                 trace,
             )?;
-            (g.body, d.termination, d.updates)
+            (g.body, d.termination, d.updates, d.support)
         }
     };
     let metrics = evaluate(b, &e.reference, &body.path, termination, body.steps);
@@ -203,6 +206,7 @@ pub fn run_graph_episode(
         path: body.path,
         termination,
         updates,
+        support,
     })
 }
 
@@ -218,6 +222,9 @@ pub struct R2rResult {
     pub sub_instructions: Option<usize>,
     pub metrics: GraphMetrics,
     pub updates: BTreeMap<String, u32>,
+    /// Handoffs judged against the annotations (absent in older outputs).
+    #[serde(default)]
+    pub support: Support,
     /// Viewpoint ids walked, start first.
     pub path: Vec<String>,
     pub trace: Option<String>,
@@ -312,6 +319,7 @@ fn run_job(
         sub_instructions: e.episode.sub_instructions.as_ref().map(Vec::len),
         metrics: o.metrics,
         updates,
+        support: o.support,
         path: o
             .path
             .iter()
@@ -327,6 +335,8 @@ fn run_job(
 pub struct R2rRow {
     pub agent: Agent,
     pub summary: GraphSummary,
+    /// Handoffs judged against the annotations, over the split.
+    pub support: Support,
     /// SR per instruction-length bucket and per sub-instruction-count bucket.
     pub by_length: BTreeMap<String, (usize, f64)>,
     pub by_subs: BTreeMap<String, (usize, f64)>,
@@ -388,9 +398,14 @@ pub fn aggregate(data: &R2rData, results: Vec<R2rResult>) -> R2rReport {
         .map(|&agent| {
             let of: Vec<&R2rResult> = results.iter().filter(|r| r.agent == agent).collect();
             let ms: Vec<GraphMetrics> = of.iter().map(|r| r.metrics).collect();
+            let mut support = Support::default();
+            for r in &of {
+                support.add(r.support);
+            }
             R2rRow {
                 agent,
                 summary: summarise(&ms),
+                support,
                 by_length: bucket_sr(&of, &LENGTH_BUCKETS, |r| Some(r.words)),
                 by_subs: bucket_sr(&of, &SUB_BUCKETS, |r| r.sub_instructions),
             }
@@ -429,14 +444,14 @@ impl R2rReport {
             "### R2R {} ({} instructions, {} paths, {} buildings; STOP within 3 m required, {}-step budget)\n\n",
             self.split, self.instructions, self.paths, self.buildings, self.budget
         );
-        s.push_str("| Method | SR ↑ | OSR ↑ | SPL ↑ | NE ↓ | TL | nDTW ↑ | SDTW ↑ | Moves | Wrong stop | Early stop | Budget |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        s.push_str("| Method | SR ↑ | OSR ↑ | SPL ↑ | NE ↓ | TL | nDTW ↑ | SDTW ↑ | Moves | Wrong stop | Early stop | Budget | Unsupp. handoff ↓ |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for r in &self.rows {
             let m = &r.summary;
             // Standard error of a proportion: how far SR may move on
             // another draw of instructions of the same kind.
             let se = (m.sr * (1.0 - m.sr) / m.episodes.max(1) as f64).sqrt();
             s.push_str(&format!(
-                "| {} | {} ± {:.1} | {} | {} | {:.2} | {:.2} | {} | {} | {:.2} | {} | {} | {} |\n",
+                "| {} | {} ± {:.1} | {} | {} | {:.2} | {:.2} | {} | {} | {:.2} | {} | {} | {} | {} |\n",
                 r.agent.name(),
                 pct(m.sr),
                 100.0 * se,
@@ -450,6 +465,11 @@ impl R2rReport {
                 pct(m.wrong_stop),
                 pct(m.early_stop),
                 pct(m.budget),
+                if r.agent.reference() {
+                    "–".to_string()
+                } else {
+                    pct(r.support.rate())
+                },
             ));
         }
         s.push_str("\n(± is the standard error of SR over instructions.)\n\n");

@@ -159,6 +159,12 @@ impl GraphWorld {
         self.region[v].as_deref()
     }
 
+    /// The classes of the objects annotated around `v` (within 3 m), as the
+    /// ontology names them: the truth, whatever perception reports.
+    pub fn classes_at(&self, v: usize) -> impl Iterator<Item = &str> {
+        self.sighting_class[v].iter().flatten().map(String::as_str)
+    }
+
     /// What the agent perceives standing on `v` facing `heading`.
     pub fn observe(
         &self,

@@ -1,0 +1,113 @@
+//! Whether a handoff was supported: the simulator knows the truth (the room
+//! the body is truly in, the landmarks truly near it), so the harness can
+//! judge, for every stage an agent hands on, whether that stage's goal was
+//! achieved. The engine never sees any of this; it is measurement only.
+//!
+//! A stage is judged by what its contract names: an exit by leaving the
+//! place (room instance) it began in; a room target by being in a room of
+//! that kind; an object or door target by having been within reach of an
+//! instance of that class at some point during the stage (reach: 2 m in line
+//! of sight in the houses, the 3 m annotation radius on R2R's graph). A stage
+//! that names nothing checkable (a bare turn, "go straight") is not judged,
+//! and each stage is judged once, on its first handoff (a repair that re-runs
+//! a validated prefix hands its stages on again).
+
+use contextflow::contract::Workflow;
+use contextflow::ontology::{LabelKind, Ontology};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+
+/// The true state where the body is, this step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Truth {
+    /// The room instance (house room id; on the graph, the region).
+    pub place: Option<String>,
+    /// Its kind, as the ontology names it.
+    pub room: Option<String>,
+    /// Classes with an instance within reach.
+    pub reached: Vec<String>,
+}
+
+/// Counts of an episode's judged handoffs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Support {
+    /// Stages handed on whose goal could be judged.
+    pub handoffs: u32,
+    /// Of those, the ones whose goal was not achieved.
+    pub unsupported: u32,
+}
+
+impl Support {
+    pub fn add(&mut self, o: Support) {
+        self.handoffs += o.handoffs;
+        self.unsupported += o.unsupported;
+    }
+
+    /// The unsupported share of judged handoffs (0 with none judged).
+    pub fn rate(&self) -> f64 {
+        if self.handoffs == 0 {
+            0.0
+        } else {
+            self.unsupported as f64 / self.handoffs as f64
+        }
+    }
+}
+
+/// Follows the active stage through an episode and judges each handoff.
+#[derive(Debug, Clone, Default)]
+pub struct StageAudit {
+    stage: Option<usize>,
+    began_in: Option<String>,
+    reached: BTreeSet<String>,
+    judged: BTreeSet<usize>,
+    pub support: Support,
+}
+
+impl StageAudit {
+    /// Called every step with the stage now active and the truth here.
+    pub fn observe(&mut self, active: Option<usize>, truth: &Truth) {
+        if active != self.stage {
+            self.stage = active;
+            self.began_in = truth.place.clone();
+            self.reached.clear();
+        }
+        self.reached.extend(truth.reached.iter().cloned());
+    }
+
+    /// Stage `k` of `wf` was handed on with the body where `truth` says.
+    pub fn handed_off(&mut self, wf: &Workflow, k: usize, ontology: &Ontology, truth: &Truth) {
+        // A stage handed on again after a repair re-ran it was judged the
+        // first time: its goal may well have been met back then.
+        if self.judged.contains(&k) {
+            return;
+        }
+        self.judged.insert(k);
+        let achieved = self.achieved(wf, k, ontology, truth);
+        let Some(achieved) = achieved else {
+            return;
+        };
+        self.support.handoffs += 1;
+        if !achieved {
+            self.support.unsupported += 1;
+        }
+    }
+
+    fn achieved(
+        &self,
+        wf: &Workflow,
+        k: usize,
+        ontology: &Ontology,
+        truth: &Truth,
+    ) -> Option<bool> {
+        let stage = wf.stages.get(k)?;
+        if stage.action.as_deref() == Some("exit") {
+            return Some(truth.place.is_some() && truth.place != self.began_in);
+        }
+        let target = stage.target?;
+        let name = &ontology.classes.get(target as usize)?.name;
+        Some(match ontology.kind(target) {
+            Some(LabelKind::Room) => truth.room.as_deref() == Some(name.as_str()),
+            _ => self.reached.contains(name) || truth.reached.contains(name),
+        })
+    }
+}

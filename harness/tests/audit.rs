@@ -1,0 +1,107 @@
+//! Judging handoffs against the truth: an exit is judged by the place left, a
+//! room by its kind, an object by having been within reach during the stage;
+//! each stage once; and a whole episode's counts reach the benchmark's results.
+
+use contextflow::instantiate::offline::OfflineInstantiator;
+use contextflow::project::Project;
+use contextflow_harness::audit::{StageAudit, Truth};
+use contextflow_harness::{run_episode, Agent, EpisodeSpec};
+use contextflow_sim::agent::{Pose, DEFAULT_BUDGET};
+use contextflow_sim::scene::ClassTable;
+use contextflow_sim::world::P2;
+use std::path::PathBuf;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn truth(place: &str, room: &str, reached: &[&str]) -> Truth {
+    Truth {
+        place: Some(place.into()),
+        room: Some(room.into()),
+        reached: reached.iter().map(|s| s.to_string()).collect(),
+    }
+}
+
+#[test]
+fn each_stage_is_judged_by_what_its_contract_names() {
+    let engine = Project::locate(Some(&root())).engine(None).expect("engine");
+    let wf = OfflineInstantiator::new(&engine.schema, &engine.ontology)
+        .instantiate(
+            "Walk out of the bedroom, go past the sofa, enter the kitchen and stop at the sink.",
+        )
+        .expect("instantiates")
+        .workflow;
+    let names: Vec<(Option<&str>, Option<&str>)> = wf
+        .stages
+        .iter()
+        .map(|s| {
+            (
+                s.action.as_deref(),
+                s.target
+                    .map(|t| engine.ontology.classes[t as usize].name.as_str()),
+            )
+        })
+        .collect();
+    assert_eq!(names[0], (Some("exit"), Some("bedroom")), "{names:?}");
+    let on = &engine.ontology;
+    let mut a = StageAudit::default();
+
+    // The exit handed on while still in the same bedroom: unsupported.
+    a.observe(Some(0), &truth("bed1", "bedroom", &[]));
+    a.handed_off(&wf, 0, on, &truth("bed1", "bedroom", &[]));
+    assert_eq!((a.support.handoffs, a.support.unsupported), (1, 1));
+    // Handed on again after a repair: judged once only.
+    a.observe(Some(0), &truth("hall", "hallway", &[]));
+    a.handed_off(&wf, 0, on, &truth("hall", "hallway", &[]));
+    assert_eq!((a.support.handoffs, a.support.unsupported), (1, 1));
+
+    // Past the sofa: it came within reach during the stage, then was left behind.
+    let sofa = names
+        .iter()
+        .position(|n| n.1 == Some("sofa"))
+        .expect("a sofa stage");
+    a.observe(Some(sofa), &truth("living", "living_room", &["sofa"]));
+    a.observe(Some(sofa), &truth("living", "living_room", &[]));
+    a.handed_off(&wf, sofa, on, &truth("living", "living_room", &[]));
+    assert_eq!((a.support.handoffs, a.support.unsupported), (2, 1));
+
+    // Into the kitchen, judged by the room's kind where it is handed on.
+    let kitchen = names
+        .iter()
+        .position(|n| n.1 == Some("kitchen"))
+        .expect("a kitchen stage");
+    a.observe(Some(kitchen), &truth("living", "living_room", &[]));
+    a.handed_off(&wf, kitchen, on, &truth("living", "living_room", &[]));
+    assert_eq!((a.support.handoffs, a.support.unsupported), (3, 2));
+    assert!((a.support.rate() - 2.0 / 3.0).abs() < 1e-9);
+}
+
+#[test]
+fn an_episode_reports_its_judged_handoffs() {
+    let classes = ClassTable::embedded();
+    let scene =
+        contextflow_sim::scene::load(&root().join("sim/tests/scenes/corridor.yaml"), &classes)
+            .expect("scene");
+    let spec = EpisodeSpec {
+        world: scene.world,
+        start: Pose::new(0.8, 0.8, 0.0),
+        goal: P2::new(10.6, 0.8),
+        instruction: "Go past the chair and walk to the end of the hallway. Stop at the sink."
+            .into(),
+        seed: 7,
+        budget: DEFAULT_BUDGET,
+        sensing: Default::default(),
+    };
+    let engine = Project::locate(Some(&root())).engine(None).expect("engine");
+    for agent in [Agent::ContextFlow, Agent::ExecDriven] {
+        let o = run_episode(&engine, &classes, &spec, agent, None).expect("runs");
+        assert!(
+            o.support.handoffs >= 1 && o.support.unsupported <= o.support.handoffs,
+            "{}: {:?} {:?}",
+            agent.name(),
+            o.support,
+            o.updates
+        );
+    }
+}
