@@ -192,7 +192,9 @@ proptest! {
         for (l, vis, d, b, c) in anchors {
             let label = labels[l as usize];
             if entries.iter().any(|e| e.label == label) { continue; }
-            entries.push(AnchorEntry { label, fields: vec![Val::Bool(vis), Val::Num(d), Val::Num(b), Val::Num(c)] });
+            // held: consecutive steps in view, 0 when not in view.
+            let held = if vis { (c * 5.0).floor() } else { 0.0 };
+            entries.push(AnchorEntry { label, fields: vec![Val::Bool(vis), Val::Num(d), Val::Num(b), Val::Num(c), Val::Num(held)] });
         }
         entries.sort_by_key(|e| e.label);
         ev.slots[slot("anchors")] = Val::Map(entries);

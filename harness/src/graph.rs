@@ -47,6 +47,8 @@ pub fn graph_profile() -> WorldProfile {
             near_m: ANNOTATION_RADIUS_M as f64,
             close_m: APPROACH_NEAR_M as f64,
             touch_m: 1.0,
+            // Each observation is a new viewpoint: one reading is what there is.
+            hold: 1,
         },
     }
 }

@@ -165,6 +165,11 @@ pub struct Reach {
     pub close_m: f64,
     /// Still in the doorway.
     pub touch_m: f64,
+    /// Consecutive observations a room reading or a sighting must hold
+    /// before a stage counts it (1: a single one). Where perception flickers
+    /// from step to step (the houses' room estimate near a door), one frame
+    /// is no evidence; on the graph every observation is a new viewpoint.
+    pub hold: u32,
 }
 
 impl Default for Reach {
@@ -174,6 +179,7 @@ impl Default for Reach {
             near_m: 1.5,
             close_m: 1.0,
             touch_m: 0.5,
+            hold: 3,
         }
     }
 }
@@ -735,17 +741,30 @@ impl<'a> OfflineInstantiator<'a> {
             metres(self.reach.close_m),
             metres(self.reach.touch_m),
         );
+        // Room readings and sightings that must have held, not flickered.
+        let hold = self.reach.hold;
+        let sustained = |cond: String, counter: String| {
+            if hold > 1 {
+                format!("({cond} and {counter} >= {hold})")
+            } else {
+                cond
+            }
+        };
+        let in_room = |r: &str| sustained(format!("region == {r}"), "region_held".into());
+        let out_of = |r: &str| sustained(format!("region != {r}"), "region_held".into());
+        let changed = sustained("region_changed".into(), "region_held".into());
+        let sighted = |l: &str| sustained(format!("seen({l})"), format!("held({l})"));
         if terminal {
             // The stop stage needs endpoint evidence.
             return match (target, is_room) {
                 (Some(_), true) => (
-                    Some(format!("region == {name} or seen({name})")),
+                    Some(format!("{} or {}", in_room(&name), sighted(&name))),
                     format!("region == {name} and executor.status == succeeded"),
                     None,
                     "endpoint_approach, local_search",
                 ),
                 (Some(_), false) => (
-                    Some(format!("seen({name})")),
+                    Some(sighted(&name)),
                     format!("near({name}, {close}) and confidence({name}) >= 0.6"),
                     Some(format!(
                         "near({name}, {close}) and confidence({name}) >= 0.75 and bearing({name}) <= 30deg and bearing({name}) >= -30deg"
@@ -757,48 +776,48 @@ impl<'a> OfflineInstantiator<'a> {
         }
         match (action, target) {
             (Action::Exit, Some(_)) if is_room => (
-                Some(format!("seen(door) or region != {name}")),
-                format!("region != {name}"),
+                Some(format!("{} or {}", sighted("door"), out_of(&name))),
+                out_of(&name),
                 None,
                 "route_nav",
             ),
-            (Action::Exit, _) => (Some("seen(door) or region_changed".into()), "region_changed".into(), None, "route_nav"),
+            (Action::Exit, _) => (Some(format!("{} or {changed}", sighted("door"))), changed.clone(), None, "route_nav"),
             (Action::Enter | Action::Turn | Action::GoTo | Action::Follow | Action::Cross, Some(_)) if is_room => {
                 // Any door in view is no evidence of this room: the room itself
                 // must be seen (through its door) or entered. Following a
                 // hallway is entering it too: the executor cannot report how
                 // much of a space is "followed", and the next stage's evidence
                 // takes over from there.
-                let (exp, hand) = (format!("seen({name}) or region == {name}"), format!("region == {name}"));
+                let (exp, hand) = (format!("{} or {}", sighted(&name), in_room(&name)), in_room(&name));
                 (Some(exp), hand, None, "route_nav")
             }
             (Action::Enter | Action::Cross, Some(_)) if is_door => (
-                Some(format!("seen({name})")),
-                format!("region_changed or (remembered({name}) and not near({name}, {touch}) and not seen({name}))"),
+                Some(sighted(&name)),
+                format!("{changed} or (remembered({name}) and not near({name}, {touch}) and not seen({name}))"),
                 None,
                 "route_nav",
             ),
             (Action::Pass, Some(_)) => (
-                Some(format!("seen({name})")),
+                Some(sighted(&name)),
                 format!("remembered({name}) and (not seen({name}) or bearing({name}) >= 75deg or bearing({name}) <= -75deg)"),
                 None,
                 "route_nav",
             ),
             (Action::Search, Some(_)) => (
-                Some(format!("seen({name})")),
+                Some(sighted(&name)),
                 format!("seen({name}) and confidence({name}) >= 0.6"),
                 Some(format!("seen({name}) and confidence({name}) >= 0.8 and distance({name}) <= 3m")),
                 "local_search, route_nav",
             ),
             (Action::Approach, Some(_)) => (
-                Some(format!("seen({name})")),
+                Some(sighted(&name)),
                 format!("near({name}, {close})"),
                 None,
                 "endpoint_approach, route_nav",
             ),
             // A look-alike seen with low confidence must not count as arriving.
             (_, Some(_)) => (
-                Some(format!("seen({name})")),
+                Some(sighted(&name)),
                 format!("near({name}, {near}) and confidence({name}) >= 0.6"),
                 Some(format!("near({name}, {close}) and confidence({name}) >= 0.7")),
                 // Route navigation stops within 1.5 m; the approach gets there.

@@ -17,8 +17,12 @@ pub struct Scope<'a> {
 }
 
 /// Built-in functions, for error messages and docs.
-pub const FUNCTIONS: [(&str, &str); 9] = [
+pub const FUNCTIONS: [(&str, &str); 10] = [
     ("seen", "seen(label) -> bool: the anchor is visible now"),
+    (
+        "held",
+        "held(label) -> int: consecutive steps the anchor has been in view, 0 when not in view",
+    ),
     (
         "near",
         "near(label, length) -> bool: visible and within the distance",
@@ -420,8 +424,8 @@ impl<'a> Scope<'a> {
         args: &[Expr],
     ) -> Checked {
         let arity = match f {
-            "seen" | "confidence" | "distance" | "bearing" | "discovered" | "remembered"
-            | "contradicted" => 1,
+            "seen" | "held" | "confidence" | "distance" | "bearing" | "discovered"
+            | "remembered" | "contradicted" => 1,
             "near" | "has" => 2,
             _ => {
                 return Err(self
@@ -474,7 +478,7 @@ impl<'a> Scope<'a> {
             }
         };
         match f {
-            "seen" | "near" | "confidence" | "distance" | "bearing" => {
+            "seen" | "near" | "held" | "confidence" | "distance" | "bearing" => {
                 let label = label_arg(&args[0])?;
                 let (map, rec) = self.anchor_map(src, fspan, f)?;
                 let field = |name: &str, want: Type| -> Result<u16, Diagnostic> {
@@ -529,6 +533,15 @@ impl<'a> Scope<'a> {
                             Type::Bool,
                         )
                     }
+                    "held" => (
+                        Ir::AnchorNum {
+                            map,
+                            label,
+                            field: field("held", Type::Int)?,
+                            absent: Absent::Zero,
+                        },
+                        Type::Int,
+                    ),
                     "confidence" => (
                         Ir::AnchorNum {
                             map,

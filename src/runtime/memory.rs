@@ -56,6 +56,8 @@ pub struct AnchorTrack {
     pub bearing: f64,
     pub first_seen: u32,
     pub last_seen: u32,
+    /// Consecutive steps it has been seen, up to `last_seen`.
+    pub streak: u32,
 }
 
 /// The active stage's working memory; cleared when the stage changes.

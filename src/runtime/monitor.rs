@@ -141,7 +141,7 @@ struct Slots {
     n: usize,
     observation: Option<usize>,
     anchors: Option<(usize, usize)>,
-    anchor_fields: [Option<usize>; 4],
+    anchor_fields: [Option<usize>; 5],
     progress: Option<usize>,
     stalled: Option<usize>,
     recovery: Option<(usize, [Option<u32>; 3])>,
@@ -156,6 +156,7 @@ struct Slots {
     exec_steps: Option<usize>,
     region: Option<usize>,
     region_changed: Option<usize>,
+    region_held: Option<usize>,
     remembered: Option<usize>,
     prefix_valid: Option<usize>,
     stage_failures: Option<usize>,
@@ -183,9 +184,9 @@ impl Slots {
             Type::Map(r) => Some((i, r)),
             _ => None,
         });
-        let mut anchor_fields = [None; 4];
+        let mut anchor_fields = [None; 5];
         if let Some((_, r)) = anchors {
-            for (k, name) in ["visible", "distance", "bearing", "confidence"]
+            for (k, name) in ["visible", "distance", "bearing", "confidence", "held"]
                 .iter()
                 .enumerate()
             {
@@ -214,6 +215,7 @@ impl Slots {
             exec_steps: s("executor.steps"),
             region: s("region"),
             region_changed: s("region_changed"),
+            region_held: s("region_held"),
             remembered: s("memory.remembered"),
             prefix_valid: s("memory.prefix_valid"),
             stage_failures: s("memory.stage_failures"),
@@ -252,6 +254,8 @@ pub struct Monitor {
     /// No executor report has arrived since the stage began.
     stage_fresh: bool,
     region_hist: VecDeque<Option<LabelId>>,
+    /// Consecutive observations with the current region estimate.
+    region_streak: u32,
     summary: String,
     step: u32,
 }
@@ -289,6 +293,7 @@ impl Monitor {
             stage_transfers: 0,
             stage_fresh: true,
             region_hist: VecDeque::new(),
+            region_streak: 0,
             summary: String::new(),
             step: 0,
         }
@@ -416,6 +421,11 @@ impl Monitor {
                     a.confidence = (prev + gain * (c - prev)).clamp(0.0, 1.0);
                     a.distance = d.distance;
                     a.bearing = d.bearing;
+                    a.streak = if a.last_seen + 1 == step {
+                        a.streak + 1
+                    } else {
+                        1
+                    };
                     a.last_seen = step;
                 }
                 None => self.memory.short.anchors.push(AnchorTrack {
@@ -425,6 +435,7 @@ impl Monitor {
                     bearing: d.bearing,
                     first_seen: step,
                     last_seen: step,
+                    streak: 1,
                 }),
             }
             let tracked = self.track(d.label).map(|a| a.confidence).unwrap_or(0.0);
@@ -455,6 +466,11 @@ impl Monitor {
                 );
             }
         }
+        self.region_streak = if obs.region == self.region {
+            self.region_streak + 1
+        } else {
+            1
+        };
         self.region = obs.region;
         if self.stage_region.is_none() {
             self.stage_region = obs.region;
@@ -658,6 +674,11 @@ impl Monitor {
                         Val::Num(a.distance),
                         Val::Num(a.bearing),
                         Val::Num(a.confidence),
+                        Val::Num(if a.last_seen == step {
+                            a.streak as f64
+                        } else {
+                            0.0
+                        }),
                     ];
                     for (k, v) in vals.into_iter().enumerate() {
                         if let Some(f) = s.anchor_fields[k] {
@@ -760,6 +781,7 @@ impl Monitor {
         if let Some(r) = self.region {
             set(&mut ev, s.region, Val::Sym(r));
         }
+        set(&mut ev, s.region_held, Val::Num(self.region_streak as f64));
         let changed = self.region.is_some()
             && self.stage_region.is_some()
             && self.region != self.stage_region;
