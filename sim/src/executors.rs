@@ -234,7 +234,7 @@ const REPLAN_EVERY: u32 = 4;
 
 impl Nav {
     /// Returns whether the goal changed (and the plan was dropped).
-    fn set_goal(&mut self, _map: &Grid, p: P2) -> bool {
+    fn set_goal(&mut self, p: P2) -> bool {
         if self.goal.is_some_and(|g| (g - p).norm() < 0.4) {
             return false;
         }
@@ -643,7 +643,7 @@ impl Executor for RouteNav {
             self.nav.clear();
             return match self.explored.frontier(map, pose) {
                 Some(f) => {
-                    if self.nav.set_goal(map, f) {
+                    if self.nav.set_goal(f) {
                         self.stuck.reset();
                     }
                     self.report.progress = 0.5 * self.explored.fraction(map);
@@ -664,7 +664,7 @@ impl Executor for RouteNav {
                 None => self.finish(Status::Failed, 0.1),
             };
         };
-        if self.nav.set_goal(map, gp) {
+        if self.nav.set_goal(gp) {
             self.stuck.reset();
         }
         let remaining = self.nav.remaining(map, pose);
@@ -811,7 +811,7 @@ impl Executor for LocalSearch {
             self.report.progress = 1.0;
             return None;
         };
-        if self.nav.set_goal(map, w) {
+        if self.nav.set_goal(w) {
             self.stuck.reset();
         }
         let remaining = self.nav.remaining(map, pose);
@@ -998,7 +998,7 @@ impl Executor for EndpointApproach {
                 Action::TurnRight
             });
         }
-        if self.nav.set_goal(map, tp) {
+        if self.nav.set_goal(tp) {
             self.stuck.reset();
         }
         if let Some(a) = self
