@@ -166,7 +166,7 @@ impl Planner {
         wanted: impl Fn(usize) -> bool,
     ) -> Option<usize> {
         let mut found = None;
-        self.dijkstra(map, from, |i, d| {
+        self.visit_by_distance(map, from, |i, d| {
             if d > min_dist && wanted(i) {
                 found = Some(i);
                 return false;
@@ -179,7 +179,7 @@ impl Planner {
     /// Every free cell within `reach` metres of free path from `from`.
     pub fn within(&mut self, map: &Grid, from: P2, reach: f32) -> Vec<usize> {
         let mut out = vec![];
-        self.dijkstra(map, from, |i, d| {
+        self.visit_by_distance(map, from, |i, d| {
             if d > reach {
                 return false;
             }
@@ -191,8 +191,13 @@ impl Planner {
     }
 
     /// Dijkstra from the free cell nearest `from`, calling `visit` on each
-    /// cell in order of distance until it returns false.
-    fn dijkstra(&mut self, map: &Grid, from: P2, mut visit: impl FnMut(usize, f32) -> bool) {
+    /// reachable cell with its distance, nearest first, until it returns false.
+    pub fn visit_by_distance(
+        &mut self,
+        map: &Grid,
+        from: P2,
+        mut visit: impl FnMut(usize, f32) -> bool,
+    ) {
         self.begin(map.free.len());
         let Some(s) = map.nearest_free(from) else {
             return;

@@ -204,43 +204,15 @@ impl Grid {
         })
     }
 
-    /// Shortest free-space distances from `from` to every cell (Dijkstra).
+    /// Shortest free-space distances from `from` to every cell (Dijkstra;
+    /// infinite where no free path leads).
     pub fn distance_field(&self, from: P2) -> Vec<f32> {
         let mut dist = vec![f32::INFINITY; self.free.len()];
-        let Some(s) = self.nearest_free(from) else {
-            return dist;
-        };
-        dist[s] = (self.center(s) - from).norm();
-        let mut heap = std::collections::BinaryHeap::new();
-        heap.push(HeapItem(dist[s], s));
-        while let Some(HeapItem(d, i)) = heap.pop() {
-            if d > dist[i] {
-                continue;
-            }
-            for (j, len) in self.neighbours(i) {
-                let nd = d + len;
-                if nd < dist[j] {
-                    dist[j] = nd;
-                    heap.push(HeapItem(nd, j));
-                }
-            }
-        }
+        crate::planning::Planner::default().visit_by_distance(self, from, |i, d| {
+            dist[i] = d;
+            true
+        });
         dist
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct HeapItem(f32, usize);
-impl Eq for HeapItem {}
-impl PartialOrd for HeapItem {
-    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for HeapItem {
-    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        // Min-heap on distance; ties broken by index for determinism.
-        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
     }
 }
 
