@@ -253,22 +253,12 @@ pub fn run(
         .flat_map(|i| agents.iter().map(move |&a| (i, a)))
         .collect();
     run_parallel(&jobs, opts.threads, opts.progress, |&(i, agent)| {
-        run_job(data, i, agent, engines, opts)
+        run_one(data, i, agent, engines, opts)
     })
 }
 
 /// One (episode, agent) run, as [`run`] does it.
 pub fn run_one(
-    data: &R2rData,
-    index: usize,
-    agent: Agent,
-    engines: &Engines,
-    opts: &R2rOptions,
-) -> Result<R2rResult, String> {
-    run_job(data, index, agent, engines, opts)
-}
-
-fn run_job(
     data: &R2rData,
     index: usize,
     agent: Agent,

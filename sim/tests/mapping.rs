@@ -4,7 +4,7 @@
 //! to avoid a landmark instance (a stage failed on it) passes it over.
 
 use contextflow_sim::agent::{Action, Agent, Pose};
-use contextflow_sim::executors::{make, Goal, Status};
+use contextflow_sim::executors::{make, Executor, Goal, Status};
 use contextflow_sim::mapping::{MapSource, ObservedMap, Odometry, OdometryNoise, Senses, Sensing};
 use contextflow_sim::perception::{Perception, PerceptionConfig};
 use contextflow_sim::rng::Rng;
@@ -22,6 +22,26 @@ fn exact() -> Sensing {
     Sensing {
         odometry: OdometryNoise::scaled(0.0),
         ..Sensing::default()
+    }
+}
+
+/// Runs an executor on what `senses` gives it until it ends or `steps` pass.
+fn drive_on_observed_map(
+    world: &World,
+    perception: &Perception,
+    rng: &mut Rng,
+    agent: &mut Agent,
+    senses: &mut Senses,
+    e: &mut dyn Executor,
+    steps: u32,
+) {
+    for _ in 0..steps {
+        let obs = perception.observe(&agent.pose, agent.collided, rng);
+        senses.update(world, &agent.pose);
+        match e.act(&obs, &senses.pose(&agent.pose), senses.map(world)) {
+            Some(a) => agent.act(world, a),
+            None => break,
+        }
     }
 }
 
@@ -138,14 +158,15 @@ fn route_nav_on_the_observed_map_explores_into_rooms_it_has_never_seen() {
         ),
         &agent.pose,
     );
-    for _ in 0..500 {
-        let obs = perception.observe(&agent.pose, agent.collided, &mut rng);
-        senses.update(&s.world, &agent.pose);
-        match e.act(&obs, &senses.pose(&agent.pose), senses.map(&s.world)) {
-            Some(a) => agent.act(&s.world, a),
-            None => break,
-        }
-    }
+    drive_on_observed_map(
+        &s.world,
+        &perception,
+        &mut rng,
+        &mut agent,
+        &mut senses,
+        &mut *e,
+        500,
+    );
     assert_eq!(e.report().status, Status::Succeeded, "{:?}", agent.pose);
     let map = senses.observed().expect("an observed map");
     assert!(
@@ -265,14 +286,15 @@ fn go_to_a_sink(avoid: Vec<P2>) -> (Agent, Option<P2>, Status) {
         ..Goal::new("go_to", Some("sink".into()), "go to the sink", &classes)
     };
     e.start(goal, &agent.pose);
-    for _ in 0..300 {
-        let obs = perception.observe(&agent.pose, agent.collided, &mut rng);
-        senses.update(&s.world, &agent.pose);
-        match e.act(&obs, &senses.pose(&agent.pose), senses.map(&s.world)) {
-            Some(a) => agent.act(&s.world, a),
-            None => break,
-        }
-    }
+    drive_on_observed_map(
+        &s.world,
+        &perception,
+        &mut rng,
+        &mut agent,
+        &mut senses,
+        &mut *e,
+        300,
+    );
     (agent, e.committed(), e.report().status)
 }
 
