@@ -6,10 +6,10 @@
 
 use contextflow::contract::Workflow;
 use contextflow::project::Project;
-use contextflow::runtime::monitor::{Detection, MonitorConfig, Observation};
+use contextflow::runtime::events::{Detection, Observation};
+use contextflow::runtime::monitor::MonitorConfig;
 use contextflow::runtime::port::{ExecStatus, ExecutorReport, LoggingPort};
 use contextflow::runtime::session::{Session, SessionConfig};
-use contextflow::runtime::trace::TraceWriter;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
 use std::sync::atomic::{AtomicIsize, Ordering};
@@ -114,9 +114,8 @@ fn main() {
         let mut s =
             Session::new(&engine, wf.clone(), LoggingPort::default(), cfg).expect("session");
         if traced {
-            let header = s.header(1, serde_json::Value::Null);
-            let sink: Box<dyn std::io::Write + Send> = Box::new(std::io::sink());
-            s.set_trace(TraceWriter::new(sink, &header).expect("header"));
+            s.record_to(Box::new(std::io::sink()), serde_json::Value::Null)
+                .expect("header");
         }
         let t0 = Instant::now();
         let mut n = 0;

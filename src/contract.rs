@@ -10,7 +10,7 @@ use crate::lang::schema::Schema;
 use crate::ontology::{LabelId, Ontology};
 use serde::Serialize;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum StageStatus {
     Pending,
@@ -44,6 +44,12 @@ impl StageStatus {
     /// Completed stages form the validated prefix.
     pub fn is_complete(self) -> bool {
         matches!(self, StageStatus::Done | StageStatus::Partial)
+    }
+}
+
+impl std::fmt::Display for StageStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 

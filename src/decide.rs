@@ -8,7 +8,7 @@ use crate::lang::schema::{Schema, Type};
 use crate::ontology::{LabelId, Ontology};
 use crate::rules::compile::{compile, DecisionTable, FactorKind, FactorValues};
 use crate::rules::{PromoteTarget, RepairScope, RuleSet, UpdateSpec};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Schema, ontology and compiled table: everything a decision needs.
 #[derive(Debug, Clone)]
@@ -18,14 +18,12 @@ pub struct Engine {
     pub table: DecisionTable,
     /// Warnings the compiler raised (errors prevent construction).
     pub warnings: Vec<Diagnostic>,
-    executor_slot: Option<usize>,
-    anchors_slot: Option<usize>,
-    region_slot: Option<usize>,
 }
 
-/// The scoped update with its parameters resolved against the workflow.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+/// The scoped update with its parameters resolved against the workflow
+/// (stage indices, executor indices): what the planner applies. Its one
+/// outside form, with stage ids and executor names, is [`UpdateRecord`].
+#[derive(Debug, Clone, PartialEq)]
 pub enum Update {
     Continue,
     /// Sharpen the active stage's requirement; `fields` are what it reads.
@@ -55,16 +53,192 @@ pub enum Update {
     },
 }
 
-impl Update {
-    pub fn kind(&self) -> &'static str {
+/// The kind of a scoped update.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum UpdateKind {
+    #[default]
+    Continue,
+    Refine,
+    Transfer,
+    Promote,
+    Repair,
+    Complete,
+}
+
+impl UpdateKind {
+    pub fn name(self) -> &'static str {
         match self {
-            Update::Continue => "continue",
-            Update::Refine { .. } => "refine",
-            Update::Transfer { .. } => "transfer",
-            Update::Promote { .. } => "promote",
-            Update::Repair { .. } => "repair",
-            Update::Complete { .. } => "complete",
+            UpdateKind::Continue => "continue",
+            UpdateKind::Refine => "refine",
+            UpdateKind::Transfer => "transfer",
+            UpdateKind::Promote => "promote",
+            UpdateKind::Repair => "repair",
+            UpdateKind::Complete => "complete",
         }
+    }
+}
+
+impl std::fmt::Display for UpdateKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl Update {
+    pub fn kind(&self) -> UpdateKind {
+        match self {
+            Update::Continue => UpdateKind::Continue,
+            Update::Refine { .. } => UpdateKind::Refine,
+            Update::Transfer { .. } => UpdateKind::Transfer,
+            Update::Promote { .. } => UpdateKind::Promote,
+            Update::Repair { .. } => UpdateKind::Repair,
+            Update::Complete { .. } => UpdateKind::Complete,
+        }
+    }
+}
+
+/// An update as traces, replay, boards and `decide --json` show it: stage
+/// ids and executor names instead of indices. Its `Display` is the one-line
+/// text (`promote C1 -> C2`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum UpdateRecord {
+    Continue,
+    Refine {
+        stage: String,
+        fields: Vec<String>,
+    },
+    Transfer {
+        stage: String,
+        from: Option<String>,
+        to: String,
+    },
+    Promote {
+        from: String,
+        to: String,
+    },
+    Repair {
+        from: String,
+        scope: RepairScope,
+        /// Stages of the prefix kept.
+        kept: usize,
+    },
+    Complete {
+        stage: String,
+    },
+}
+
+impl UpdateRecord {
+    pub fn kind(&self) -> UpdateKind {
+        match self {
+            UpdateRecord::Continue => UpdateKind::Continue,
+            UpdateRecord::Refine { .. } => UpdateKind::Refine,
+            UpdateRecord::Transfer { .. } => UpdateKind::Transfer,
+            UpdateRecord::Promote { .. } => UpdateKind::Promote,
+            UpdateRecord::Repair { .. } => UpdateKind::Repair,
+            UpdateRecord::Complete { .. } => UpdateKind::Complete,
+        }
+    }
+}
+
+impl std::fmt::Display for UpdateRecord {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            UpdateRecord::Continue => f.write_str("continue"),
+            UpdateRecord::Refine { stage, fields } => {
+                write!(f, "refine {stage} (sharpen: {})", fields.join(", "))
+            }
+            UpdateRecord::Transfer { stage, from, to } => write!(
+                f,
+                "transfer {stage} from {} to {to}",
+                from.as_deref().unwrap_or("none")
+            ),
+            UpdateRecord::Promote { from, to } => write!(f, "promote {from} -> {to}"),
+            UpdateRecord::Repair { from, scope, kept } => match scope {
+                RepairScope::Suffix => write!(
+                    f,
+                    "repair suffix from {from} (keep {kept} stage(s) of prefix)"
+                ),
+                RepairScope::Global => f.write_str("repair whole workflow"),
+            },
+            UpdateRecord::Complete { stage } => write!(f, "complete {stage} (stop)"),
+        }
+    }
+}
+
+/// A factor's or context variable's value as reports and traces carry it:
+/// integral numbers as integers, infinities as `"inf"` / `"-inf"`, NaN as
+/// `null`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FactorValue {
+    Bool(bool),
+    Num(f64),
+}
+
+impl FactorValue {
+    /// Compact text for boards: two decimals for fractions, `–` for NaN.
+    pub fn short(self) -> String {
+        match self {
+            FactorValue::Bool(b) => b.to_string(),
+            FactorValue::Num(x) if x.is_nan() => "–".into(),
+            FactorValue::Num(x) if x.is_infinite() => if x > 0.0 { "inf" } else { "-inf" }.into(),
+            FactorValue::Num(x) if integral(x) => (x as i64).to_string(),
+            FactorValue::Num(x) if x.fract() != 0.0 => format!("{x:.2}"),
+            FactorValue::Num(x) => serde_json::Number::from_f64(x)
+                .map(|n| n.to_string())
+                .unwrap_or_default(),
+        }
+    }
+}
+
+/// The value as JSON text (`true`, `3`, `0.7`, `"inf"`, `null`).
+impl std::fmt::Display for FactorValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&serde_json::to_string(self).map_err(|_| std::fmt::Error)?)
+    }
+}
+
+fn integral(x: f64) -> bool {
+    x.is_finite() && x.fract() == 0.0 && x.abs() < 1e15
+}
+
+impl Serialize for FactorValue {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match *self {
+            FactorValue::Bool(b) => s.serialize_bool(b),
+            FactorValue::Num(x) if integral(x) => s.serialize_i64(x as i64),
+            FactorValue::Num(x) if x.is_finite() => s.serialize_f64(x),
+            FactorValue::Num(x) if x.is_nan() => s.serialize_none(),
+            FactorValue::Num(x) => s.serialize_str(if x > 0.0 { "inf" } else { "-inf" }),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for FactorValue {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Form {
+            Bool(bool),
+            Num(f64),
+            Text(String),
+            Null(()),
+        }
+        Ok(match Form::deserialize(d)? {
+            Form::Bool(b) => FactorValue::Bool(b),
+            Form::Num(x) => FactorValue::Num(x),
+            Form::Null(()) => FactorValue::Num(f64::NAN),
+            Form::Text(t) => match t.as_str() {
+                "inf" => FactorValue::Num(f64::INFINITY),
+                "-inf" => FactorValue::Num(f64::NEG_INFINITY),
+                other => {
+                    return Err(serde::de::Error::custom(format!(
+                        "expected a bool, a number, `inf` or `-inf`, found `{other}`"
+                    )))
+                }
+            },
+        })
     }
 }
 
@@ -80,7 +254,7 @@ pub struct Decision {
 #[derive(Debug, Clone, Serialize)]
 pub struct FactorReport {
     pub name: String,
-    pub value: serde_json::Value,
+    pub value: FactorValue,
     pub source: String,
 }
 
@@ -101,8 +275,7 @@ pub struct Explained {
     pub factors: Vec<FactorReport>,
     pub rows_tried: Vec<RowTrial>,
     pub fired: Option<String>,
-    pub update: Update,
-    pub update_text: String,
+    pub update: UpdateRecord,
     pub explanation: String,
 }
 
@@ -114,31 +287,19 @@ impl Engine {
     ) -> Result<Engine, Vec<Diagnostic>> {
         let compiled = compile(rules, &schema, &ontology);
         match compiled.table {
-            Some(table) => {
-                let executor_slot = schema
-                    .slot("executor.kind")
-                    .filter(|&i| schema.slots[i].ty == Type::Executor);
-                let anchors_slot = schema.slot("anchors");
-                let region_slot = schema
-                    .slot("region")
-                    .filter(|&i| schema.slots[i].ty == Type::Label);
-                Ok(Engine {
-                    schema,
-                    ontology,
-                    table,
-                    warnings: compiled.diagnostics,
-                    executor_slot,
-                    anchors_slot,
-                    region_slot,
-                })
-            }
+            Some(table) => Ok(Engine {
+                schema,
+                ontology,
+                table,
+                warnings: compiled.diagnostics,
+            }),
             None => Err(compiled.diagnostics),
         }
     }
 
     /// The executor the packet says carries the active stage.
     pub fn current_executor(&self, ev: &Evidence) -> Option<u32> {
-        match self.executor_slot.and_then(|i| ev.slots.get(i)) {
+        match ev.slots.get(self.schema.bindings.executor_kind) {
             Some(Val::Sym(s)) => Some(*s),
             _ => None,
         }
@@ -150,15 +311,12 @@ impl Engine {
     /// `contradicted` set is no perception: it names the target of a stage
     /// that failed twice).
     pub fn unseen(&self, label: LabelId, ev: &Evidence) -> bool {
-        let tracked = match self.anchors_slot.and_then(|i| ev.slots.get(i)) {
+        let b = &self.schema.bindings;
+        let tracked = match ev.slots.get(b.anchors.slot) {
             Some(Val::Map(entries)) => entries.iter().any(|e| e.label == label),
             _ => false,
         };
-
-        let here = matches!(
-            self.region_slot.and_then(|i| ev.slots.get(i)),
-            Some(Val::Sym(r)) if *r == label
-        );
+        let here = matches!(ev.slots.get(b.region), Some(Val::Sym(r)) if *r == label);
         !tracked && !here
     }
 
@@ -300,8 +458,8 @@ impl Engine {
                 // kitchen is part of what failed). A passed landmark behind the
                 // agent is no such contradiction.
                 RepairScope::Suffix => {
-                    let in_room =
-                        |c: &crate::contract::Condition| c.mentions.iter().any(|m| m == "region");
+                    let region = self.schema.bindings.region;
+                    let in_room = |c: &crate::contract::Condition| c.ir.reads_slot(region);
                     let before = k.checked_sub(1).map(|j| &wf.stages[j]);
                     let room_lost = st
                         .expected
@@ -335,37 +493,10 @@ impl Engine {
             .unwrap_or("?")
     }
 
-    pub fn update_text(&self, u: &Update, wf: &Workflow) -> String {
-        let sid = |i: usize| wf.stages.get(i).map(|s| s.id.as_str()).unwrap_or("?");
-        match u {
-            Update::Continue => "continue".into(),
-            Update::Refine { stage, fields } => {
-                format!("refine {} (sharpen: {})", sid(*stage), fields.join(", "))
-            }
-            Update::Transfer { stage, from, to } => format!(
-                "transfer {} from {} to {}",
-                sid(*stage),
-                from.map(|f| self.executor_name(f).to_string())
-                    .unwrap_or_else(|| "none".into()),
-                self.executor_name(*to)
-            ),
-            Update::Promote { from, to } => format!("promote {} -> {}", sid(*from), sid(*to)),
-            Update::Repair { from, scope } => match scope {
-                RepairScope::Suffix => format!(
-                    "repair suffix from {} (keep {} stage(s) of prefix)",
-                    sid(*from),
-                    from
-                ),
-                RepairScope::Global => "repair whole workflow".into(),
-            },
-            Update::Complete { stage } => format!("complete {} (stop)", sid(*stage)),
-        }
-    }
-
-    fn factor_json(&self, fv: &FactorValues, i: usize) -> serde_json::Value {
+    fn factor_value(&self, fv: &FactorValues, i: usize) -> FactorValue {
         match self.table.factors[i].kind {
-            FactorKind::Bool => serde_json::json!(fv.bools[i]),
-            FactorKind::Num => num_json(fv.nums[i]),
+            FactorKind::Bool => FactorValue::Bool(fv.bools[i]),
+            FactorKind::Num => FactorValue::Num(fv.nums[i]),
         }
     }
 
@@ -375,7 +506,7 @@ impl Engine {
         let factors: Vec<FactorReport> = (0..self.table.factors.len())
             .map(|i| FactorReport {
                 name: self.table.factors[i].name.clone(),
-                value: self.factor_json(fv, i),
+                value: self.factor_value(fv, i),
                 source: self.table.factors[i].source.clone(),
             })
             .collect();
@@ -384,8 +515,8 @@ impl Engine {
             .map(|v| FactorReport {
                 name: v.path().to_string(),
                 value: match v.ty() {
-                    Type::Bool => serde_json::json!(d.context.get_bool(*v)),
-                    _ => num_json(d.context.nums[v.index()]),
+                    Type::Bool => FactorValue::Bool(d.context.get_bool(*v)),
+                    _ => FactorValue::Num(d.context.nums[v.index()]),
                 },
                 source: v.doc().to_string(),
             })
@@ -415,8 +546,7 @@ impl Engine {
             factors,
             rows_tried,
             fired: d.row.map(|r| self.table.rows[r].id.clone()),
-            update_text: self.update_text(&d.update, wf),
-            update: d.update.clone(),
+            update: self.record(&d.update, wf),
             explanation,
         }
     }
@@ -458,11 +588,11 @@ impl Engine {
                     Update::Continue => "-".into(),
                 },
                 f => match self.table.factor(f) {
-                    Some(i) => match self.factor_json(&d.factors, i) {
-                        serde_json::Value::Number(n) => {
-                            crate::lang::ast::fmt_num(n.as_f64().unwrap_or(0.0))
-                        }
-                        other => other.to_string(),
+                    Some(i) => match self.factor_value(&d.factors, i) {
+                        FactorValue::Num(x) if x.is_finite() => crate::lang::ast::fmt_num(x),
+                        FactorValue::Num(x) if x.is_nan() => "null".into(),
+                        FactorValue::Num(x) => if x > 0.0 { "\"inf\"" } else { "\"-inf\"" }.into(),
+                        FactorValue::Bool(b) => b.to_string(),
                     },
                     None => format!("{{{f}}}"),
                 },
@@ -475,22 +605,9 @@ impl Engine {
     }
 }
 
-fn num_json(x: f64) -> serde_json::Value {
-    if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e15 {
-        serde_json::json!(x as i64)
-    } else if x.is_finite() {
-        serde_json::json!(x)
-    } else if x.is_nan() {
-        serde_json::Value::Null
-    } else {
-        serde_json::json!(if x > 0.0 { "inf" } else { "-inf" })
-    }
-}
-
 impl Engine {
-    /// The update with stage ids and executor names, for traces and replay.
-    pub fn update_json(&self, u: &Update, wf: &Workflow) -> serde_json::Value {
-        use serde_json::json;
+    /// The update's outside form: stage ids and executor names.
+    pub fn record(&self, u: &Update, wf: &Workflow) -> UpdateRecord {
         let sid = |i: usize| {
             wf.stages
                 .get(i)
@@ -498,25 +615,26 @@ impl Engine {
                 .unwrap_or_else(|| format!("#{i}"))
         };
         match u {
-            Update::Continue => json!({"kind": "continue"}),
-            Update::Refine { stage, fields } => {
-                json!({"kind": "refine", "stage": sid(*stage), "fields": fields})
-            }
-            Update::Transfer { stage, from, to } => json!({
-                "kind": "transfer",
-                "stage": sid(*stage),
-                "from": from.map(|f| self.executor_name(f).to_string()),
-                "to": self.executor_name(*to),
-            }),
-            Update::Promote { from, to } => {
-                json!({"kind": "promote", "from": sid(*from), "to": sid(*to)})
-            }
-            Update::Repair { from, scope } => json!({
-                "kind": "repair",
-                "from": sid(*from),
-                "scope": match scope { RepairScope::Suffix => "suffix", RepairScope::Global => "global" },
-            }),
-            Update::Complete { stage } => json!({"kind": "complete", "stage": sid(*stage)}),
+            Update::Continue => UpdateRecord::Continue,
+            Update::Refine { stage, fields } => UpdateRecord::Refine {
+                stage: sid(*stage),
+                fields: fields.clone(),
+            },
+            Update::Transfer { stage, from, to } => UpdateRecord::Transfer {
+                stage: sid(*stage),
+                from: from.map(|f| self.executor_name(f).to_string()),
+                to: self.executor_name(*to).to_string(),
+            },
+            Update::Promote { from, to } => UpdateRecord::Promote {
+                from: sid(*from),
+                to: sid(*to),
+            },
+            Update::Repair { from, scope } => UpdateRecord::Repair {
+                from: sid(*from),
+                scope: *scope,
+                kept: *from,
+            },
+            Update::Complete { stage } => UpdateRecord::Complete { stage: sid(*stage) },
         }
     }
 }

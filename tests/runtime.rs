@@ -6,18 +6,17 @@ mod common;
 
 use common::*;
 use contextflow::contract::{StageStatus, Workflow};
-use contextflow::decide::{Engine, Update};
+use contextflow::decide::{Engine, Update, UpdateKind};
 use contextflow::diag::SourceFile;
 use contextflow::rules::RepairScope;
+use contextflow::runtime::events::{Detection, Observation, PlanView, StepEvents};
 use contextflow::runtime::fixture::{self, FollowedStep};
-use contextflow::runtime::monitor::{
-    Detection, Monitor, MonitorConfig, Observation, PlanView, StepEvents,
-};
+use contextflow::runtime::monitor::{Monitor, MonitorConfig};
 use contextflow::runtime::planner::Planner;
 use contextflow::runtime::port::{ExecStatus, ExecutorReport, LoggingPort};
 use contextflow::runtime::replay;
 use contextflow::runtime::session::{Session, SessionConfig};
-use contextflow::runtime::trace::{self, TraceWriter};
+use contextflow::runtime::trace;
 use proptest::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -49,10 +48,9 @@ fn follow(engine: &Engine, name: &str, trace_out: Option<&Path>) -> Vec<Followed
     let wf = Workflow::load(&seq.workflow, &engine.schema, &engine.ontology).expect("workflow");
     let mut s = Session::without_monitor(engine, wf, LoggingPort::default());
     if let Some(p) = trace_out {
-        let header = s.header(0, serde_json::json!({"fixture": name}));
         let f = std::fs::File::create(p).expect("create trace");
-        let w: Box<dyn Write + Send> = Box::new(f);
-        s.set_trace(TraceWriter::new(w, &header).expect("header"));
+        s.record_to(Box::new(f), serde_json::json!({"fixture": name}))
+            .expect("header");
     }
     fixture::follow(&mut s, &seq).expect("follow")
 }
@@ -292,7 +290,7 @@ fn monitor_fitness_falls_when_the_executor_stalls_and_contradictions_follow_fail
         confidence: 0.9,
         recovering: false,
     };
-    let fitness = |p: &contextflow::runtime::monitor::Packet| {
+    let fitness = |p: &contextflow::runtime::events::Packet| {
         contextflow::evidence::to_json(&p.evidence, &engine.schema, &engine.ontology)["fitness"]
             .as_f64()
             .unwrap()
@@ -393,7 +391,6 @@ fn run_scripted(engine: &Engine, threaded: bool, latency: u32) -> Vec<u8> {
     };
     let mut s =
         Session::new(engine, sink_workflow(engine), LoggingPort::default(), cfg).expect("session");
-    let header = s.header(latency, serde_json::Value::Null);
     let buf = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     struct Shared(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
     impl Write for Shared {
@@ -405,8 +402,8 @@ fn run_scripted(engine: &Engine, threaded: bool, latency: u32) -> Vec<u8> {
             Ok(())
         }
     }
-    let w: Box<dyn Write + Send> = Box::new(Shared(buf.clone()));
-    s.set_trace(TraceWriter::new(w, &header).expect("header"));
+    s.record_to(Box::new(Shared(buf.clone())), serde_json::Value::Null)
+        .expect("header");
     for step in 0..80u32 {
         let (dets, region): (Vec<(&str, f64, f64)>, &str) = match step {
             0..=9 => (vec![("door", 1.5, 0.7)], "closet"),
@@ -521,8 +518,8 @@ fn editing_one_rule_reports_exactly_the_steps_it_affects() {
     for c in &report.changes {
         assert_eq!(c.old_row.as_deref(), Some("stage_lock"));
         assert_eq!(c.new_row.as_deref(), Some("stage_lock"));
-        assert_eq!(c.new_update["kind"], "continue");
-        assert_eq!(c.old_update["kind"], "promote");
+        assert_eq!(c.new_update.kind(), UpdateKind::Continue);
+        assert_eq!(c.old_update.kind(), UpdateKind::Promote);
     }
     // (The CLI gate on the same edit — exit code and side-by-side text — is
     // tested in cli/tests/cli.rs.)
@@ -586,12 +583,32 @@ fn streamed_replay_equals_replay_of_the_whole_trace() {
 
 #[test]
 fn corrupt_trace_lines_are_reported_with_their_position() {
-    let text = "{\"format\":\"contextflow-trace\",\"version\":1,\"workflow\":\"x\",\"instruction\":null,\"rules\":\"r\",\"latency\":0}\n{not json}\n{}\n";
+    let header = |version: u32| {
+        format!("{{\"format\":\"contextflow-trace\",\"version\":{version},\"workflow\":\"x\",\"instruction\":null,\"rules\":\"r\",\"latency\":0}}\n")
+    };
+    let text = format!("{}{{not json}}\n{{}}\n", header(trace::TRACE_VERSION));
     let d = trace::read(&SourceFile::new("bad.jsonl", text)).unwrap_err();
     assert_eq!(d.location.as_ref().unwrap().line, 2);
     insta::assert_snapshot!("trace_corrupt_line", d.to_string());
     let d = trace::read(&SourceFile::new("empty.jsonl", "")).unwrap_err();
     assert_eq!(d.code, "trace");
+    // A trace of another version is refused with what to do about it.
+    let old = trace::read(&SourceFile::new("old.jsonl", header(1))).unwrap_err();
+    let text = old.to_string();
+    assert!(text.contains("trace version 1 cannot be read"), "{text}");
+    assert!(
+        text.contains("an older contextflow wrote it; record the run again"),
+        "{text}"
+    );
+    let new = trace::read(&SourceFile::new(
+        "new.jsonl",
+        header(trace::TRACE_VERSION + 1),
+    ))
+    .unwrap_err();
+    assert!(
+        new.to_string().contains("a newer contextflow wrote it"),
+        "{new}"
+    );
 }
 
 #[test]
@@ -604,13 +621,13 @@ fn monitor_counts_transfers_within_a_stage_only() {
         confidence: 0.8,
         recovering: false,
     };
-    let transfers = |p: &contextflow::runtime::monitor::Packet| {
+    let transfers = |p: &contextflow::runtime::events::Packet| {
         contextflow::evidence::to_json(&p.evidence, &engine.schema, &engine.ontology)["memory"]
             ["stage_transfers"]
             .as_i64()
             .unwrap()
     };
-    use contextflow::runtime::monitor::StageEvent;
+    use contextflow::runtime::events::StageEvent;
     let p = m.ingest(StepEvents {
         step: 0,
         executor: Some((Some(0), rep, 0)),

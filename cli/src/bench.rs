@@ -5,9 +5,8 @@ use contextflow::diag::Diagnostic;
 use contextflow::project::Project;
 use contextflow_harness::align;
 use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
-use contextflow_harness::episode::WorldProfile;
 use contextflow_harness::r2r::{self, R2rData, R2rOptions};
-use contextflow_harness::{run_episode, trace_header, Agent, Engines, EpisodeSpec};
+use contextflow_harness::{run_episode, Agent, Engines, EpisodeSpec, Recording};
 use contextflow_sim::episodes::{draw, Split, SplitKind};
 use contextflow_sim::graph::data::DataDir;
 use contextflow_sim::mapping::{MapSource, OdometryNoise, Sensing};
@@ -613,18 +612,11 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
             ),
         ));
     }
-    let header = trace_header(
-        engine,
-        &spec.instruction,
-        &WorldProfile::house(spec.budget),
-        meta,
-    )
-    .map_err(|m| fail("trace", m))?;
+    let workflow = spec.workflow(engine).map_err(|m| fail("instantiate", m))?;
     let file: Option<Box<dyn std::io::Write + Send>> = match &a.trace {
         Some(p) => Some(
-            contextflow::runtime::trace::create_file(p, &header)
-                .map_err(|err| fail("io", format!("cannot write `{}`: {err}", p.display())))?
-                .into_inner(),
+            contextflow::runtime::trace::create_file(p)
+                .map_err(|err| fail("io", format!("cannot write `{}`: {err}", p.display())))?,
         ),
         None => None,
     };
@@ -638,23 +630,16 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         (None, true) => Some(Box::new(crate::board::LiveSink::new(tx.clone()))),
         (None, false) => None,
     };
-    if a.board {
-        // The file already has its header; the live board gets it as a first line.
-        let _ = tx.send(serde_json::to_string(&header).unwrap_or_default());
-    }
     drop(tx);
     let delay = std::time::Duration::from_millis(a.delay_ms);
     let outcome = std::thread::scope(|scope| {
         let board = a
             .board
             .then(|| scope.spawn(|| crate::board::live(engine, rx, delay)));
-        let o = run_episode(
-            engine,
-            &classes,
-            &spec,
-            agent,
-            sink.map(contextflow::runtime::trace::TraceWriter::resume),
-        );
+        // The session writes the header first: the file and the live board
+        // both get it.
+        let recording = sink.map(|out| Recording { out, meta });
+        let o = run_episode(engine, &classes, &spec, &workflow, agent, recording);
         let shown = board.map(|h| {
             h.join()
                 .unwrap_or_else(|_| Err("the live board crashed".into()))

@@ -2,6 +2,7 @@
 //! through a recorded trace; `contextflow run ... --board` draws it live.
 //! Without a terminal (a pipe, a log) it prints plain text instead.
 
+use contextflow::decide::UpdateKind;
 use contextflow::runtime::view::{BoardView, Part, StepView};
 use crossterm::event::{self, Event, KeyCode, KeyEvent, KeyModifiers};
 use crossterm::{cursor, execute, terminal};
@@ -155,7 +156,7 @@ pub fn render(view: &BoardView, k: usize, st: Style) -> String {
     }
     o.push_str(&format!(
         "{b}Update{r}       {}{}{r}  {}\n  {}\n",
-        if s.update == "continue" {
+        if s.update == UpdateKind::Continue {
             ""
         } else {
             st.s(BOLD)
@@ -185,11 +186,13 @@ pub fn render(view: &BoardView, k: usize, st: Style) -> String {
 
 /// The next record after `k` whose update is not `continue`.
 pub fn next_update(steps: &[StepView], k: usize) -> Option<usize> {
-    (k + 1..steps.len()).find(|&i| steps[i].update != "continue")
+    (k + 1..steps.len()).find(|&i| steps[i].update != UpdateKind::Continue)
 }
 
 pub fn prev_update(steps: &[StepView], k: usize) -> Option<usize> {
-    (0..k).rev().find(|&i| steps[i].update != "continue")
+    (0..k)
+        .rev()
+        .find(|&i| steps[i].update != UpdateKind::Continue)
 }
 
 const KEYS: &str = "keys: n/→/space next · p/← previous · u next update · U previous update · g first · G last · q quit";
@@ -249,7 +252,7 @@ pub fn plain(view: &BoardView, only: Option<usize>) -> String {
         None => {
             let mut o = String::new();
             for (k, s) in view.steps.iter().enumerate() {
-                if s.update != "continue" || k == 0 {
+                if s.update != UpdateKind::Continue || k == 0 {
                     o.push_str(&render(view, k, st));
                     o.push_str(&"-".repeat(72));
                     o.push('\n');
@@ -342,7 +345,7 @@ pub fn live(
                 let r: contextflow::runtime::trace::TraceRecord = serde_json::from_str(&line)
                     .map_err(|e| format!("live board: bad trace record: {e}"))?;
                 let s = b.push(&r).map_err(|d| contextflow::diag::render_all(&d))?;
-                let show = tty || s.update != "continue" || view.steps.is_empty();
+                let show = tty || s.update != UpdateKind::Continue || view.steps.is_empty();
                 view.steps.push(s);
                 let k = view.steps.len() - 1;
                 if tty {

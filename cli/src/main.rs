@@ -609,7 +609,7 @@ fn cmd_decide(
             s.push_str(&format!("  ✘ {}  {}\n", r.row, r.failed.join("; ")));
         }
     }
-    s.push_str(&format!("\nUPDATE  {}\n", ex.update_text));
+    s.push_str(&format!("\nUPDATE  {}\n", ex.update));
     s.push_str(&format!("WHY     {}\n", ex.explanation));
     out(&s);
     Ok(ExitCode::SUCCESS)
@@ -635,13 +635,10 @@ fn cmd_follow(
     let wf = Workflow::load(&seq.workflow, &engine.schema, &engine.ontology)?;
     let mut session = Session::without_monitor(&engine, wf, LoggingPort::default());
     if let Some(path) = &trace {
-        let header = session.header(
-            0,
-            serde_json::json!({"sequence": sequence.display().to_string()}),
-        );
-        let w = contextflow::runtime::trace::create_file(path, &header)
+        let meta = serde_json::json!({"sequence": sequence.display().to_string()});
+        contextflow::runtime::trace::create_file(path)
+            .and_then(|w| session.record_to(w, meta))
             .map_err(|e| io_diag("write", path, e))?;
-        session.set_trace(w);
     }
     let rows = contextflow::runtime::fixture::follow(&mut session, &seq).map_err(|e| {
         io_diag(
@@ -721,7 +718,7 @@ fn cmd_instantiate(
     no_cache: bool,
     json: bool,
 ) -> CmdResult {
-    use contextflow::instantiate::llm::{LlmConfig, LlmInstantiator, Source};
+    use contextflow_llm::{LlmConfig, LlmInstantiator, Source};
     let schema = project.schema()?;
     let onto = project.ontology()?;
     let instruction = &instruction_text(instruction)?;
@@ -772,11 +769,8 @@ fn cmd_eval_llm(
     timeout: u64,
     json: bool,
 ) -> CmdResult {
-    use contextflow::instantiate::{
-        eval,
-        llm::{LlmConfig, LlmInstantiator},
-        offline::OfflineInstantiator,
-    };
+    use contextflow::instantiate::{eval, offline::OfflineInstantiator};
+    use contextflow_llm::{evaluate_llm, LlmConfig, LlmInstantiator};
     let schema = project.schema()?;
     let onto = project.ontology()?;
     let all = eval::load(data).map_err(|d| vec![d])?;
@@ -787,7 +781,7 @@ fn cmd_eval_llm(
     cfg.cache_dir = None;
     let llm = LlmInstantiator::new(cfg, &schema, &onto);
     let offline = OfflineInstantiator::new(&schema, &onto);
-    let r = eval::evaluate_llm(&examples, &llm, &offline, |done, total| {
+    let r = evaluate_llm(&examples, &llm, &offline, |done, total| {
         eprint!("\r  instruction {done}/{total}")
     });
     eprintln!();

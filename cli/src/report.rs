@@ -4,6 +4,7 @@
 //! episode's page). No network, no external scripts or fonts.
 
 use crate::bench::fail;
+use contextflow::decide::UpdateKind;
 use contextflow::diag::Diagnostic;
 use contextflow::ontology::Ontology;
 use contextflow::runtime::view::BoardView;
@@ -172,8 +173,8 @@ pub fn trace_page(view: &BoardView, scene: Option<&Scene>, title: &str) -> Strin
     let n = view.steps.len().max(1);
     let mut timeline = String::new();
     for (k, s) in view.steps.iter().enumerate() {
-        if s.update != "continue" {
-            let colour = match s.update.as_str() {
+        if s.update != UpdateKind::Continue {
+            let colour = match s.update.name() {
                 "promote" => "#2980b9",
                 "transfer" => "#8e44ad",
                 "refine" => "#d35400",
@@ -186,7 +187,7 @@ pub fn trace_page(view: &BoardView, scene: Option<&Scene>, title: &str) -> Strin
                 k as f64 / n as f64 * 1000.0,
                 (1000.0 / n as f64).max(3.0),
                 s.step,
-                esc(&s.update),
+                esc(s.update.name()),
                 esc(&s.update_text)
             ));
         }

@@ -10,7 +10,7 @@ use common::*;
 
 use contextflow::contract::Workflow;
 use contextflow::diag::SourceFile;
-use contextflow::instantiate::llm::extract_dsl;
+use contextflow_llm::extract_dsl;
 use libfuzzer_sys::fuzz_target;
 
 const INSTRUCTION: &str = "exit the closet, go straight to the double doors, turn right, and find the nearest sink";

@@ -15,20 +15,18 @@
 //! present, is a second ground truth: a stage ends at the last viewpoint
 //! annotators tied any of its words to.
 
-use crate::episode::{instantiate, trace_header};
+use crate::episode::{workflow_for, Recording};
 use crate::graph::{graph_profile, GraphEmbodied};
 use crate::r2r::{GraphEpisode, R2rData};
 use contextflow::decide::Engine;
 use contextflow::instantiate::eval::chunk_boundaries;
 use contextflow::instantiate::text::words;
-use contextflow::runtime::session::BoxedTrace;
+use contextflow::runtime::port::Embodied;
 use contextflow::runtime::session::{Session, SessionConfig};
 use contextflow_sim::graph::data::{load_landmark_alignment, DataDir, LandmarkAlignment};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
-
-use crate::episode::Embodiment;
 
 /// Decisions the layer may take in place at one viewpoint while its
 /// executor has ended (a handoff, then the next stage's first look).
@@ -118,11 +116,11 @@ pub fn teacher_forced(
     engine: &Engine,
     data: &R2rData,
     e: &GraphEpisode,
-    trace: Option<BoxedTrace>,
+    trace: Option<Recording>,
 ) -> Result<Segmentation, String> {
     let world = data.world(e);
     let profile = graph_profile();
-    let wf = instantiate(engine, &e.episode.instruction, profile.reach)?;
+    let wf = workflow_for(engine, &e.episode.instruction, profile.reach)?;
     let ws = words(&e.episode.instruction);
     let starts: Vec<usize> = wf
         .stages
@@ -141,13 +139,12 @@ pub fn teacher_forced(
         threaded: false,
     };
     let mut s = Session::new(engine, wf, &mut g, cfg).map_err(|e| e.to_string())?;
-    if let Some(t) = trace {
-        s.set_trace(t);
+    if let Some(r) = trace {
+        s.record_to(r.out, r.meta).map_err(|e| e.to_string())?;
     }
     let mut promoted: Vec<Option<usize>> = vec![None; n_stages];
     let mut stage_at = vec![];
     let mut t = 0u32;
-    let mut ended = false;
     let building = &world.building;
     'path: for (i, &v) in e.reference.iter().enumerate() {
         if i > 0 {
@@ -156,9 +153,8 @@ pub fn teacher_forced(
         }
         let mut active = 0;
         for _ in 0..SETTLE_STEPS {
-            s.port.perceive();
+            let obs = s.port.observe();
             s.annotate(s.port.annotation());
-            let obs = s.port.observation(engine);
             let o = s.step(t, Some(obs)).map_err(|e| e.to_string())?;
             t += 1;
             active = s.planner.workflow.active().unwrap_or(n_stages - 1);
@@ -170,14 +166,12 @@ pub fn teacher_forced(
                 stage_at.push(n_stages - 1);
                 break 'path;
             }
-            if s.port.executor_step().is_some() {
-                ended = false;
+            // The teacher moves the body; the executor only chooses.
+            let chose = s.port.executor_step().is_some();
+            s.executor_turn(chose);
+            if chose {
                 break;
             }
-            if ended {
-                s.port.restart();
-            }
-            ended = !ended;
         }
         stage_at.push(active);
     }
@@ -416,12 +410,7 @@ pub fn align(
                         "goal": e.episode.path.last(),
                         "data": data.root.display().to_string(),
                     });
-                    let header =
-                        trace_header(engine, &e.episode.instruction, &graph_profile(), meta)?;
-                    Some(
-                        contextflow::runtime::trace::create_file(&path, &header)
-                            .map_err(|err| format!("cannot write {}: {err}", path.display()))?,
-                    )
+                    Some(Recording::file(&path, meta)?)
                 }
                 None => None,
             };

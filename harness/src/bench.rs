@@ -9,8 +9,7 @@
 
 use crate::agents::{Agent, Engines};
 use crate::audit::Support;
-use crate::episode::{run_episode, trace_header, EpisodeSpec, WorldProfile};
-use contextflow_sim::agent::DEFAULT_BUDGET;
+use crate::episode::{run_episode, EpisodeSpec, Recording};
 use contextflow_sim::episodes::{Episode, DIAGNOSTIC_TYPES};
 use contextflow_sim::mapping::Sensing;
 use contextflow_sim::metrics::{summarise, EpisodeMetrics, Summary};
@@ -109,11 +108,12 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
+/// One episode and every agent on it: the house is generated and the
+/// instruction instantiated once, for all of them.
 struct Job<'a> {
     set: &'a EpisodeSet,
     index: usize,
     episode: &'a Episode,
-    agent: Agent,
 }
 
 pub fn trace_rel(split: &str, set: &str, episode: &str, agent: Agent) -> String {
@@ -136,29 +136,30 @@ pub fn run(
             let mine = opts.shard.is_none_or(|(i, n)| global % n == i);
             global += 1;
             if mine {
-                for &agent in agents {
-                    jobs.push(Job {
-                        set,
-                        index,
-                        episode,
-                        agent,
-                    });
-                }
+                jobs.push(Job {
+                    set,
+                    index,
+                    episode,
+                });
             }
         }
     }
-    run_parallel(&jobs, opts.threads, opts.progress, |j| {
-        run_job(j, engines, classes, opts)
-    })
+    let runs = jobs.len() * agents.len();
+    let per_job = run_parallel(&jobs, runs, opts.threads, opts.progress, |j, ran| {
+        run_job(j, agents, engines, classes, opts, ran)
+    })?;
+    Ok(per_job.into_iter().flatten().collect())
 }
 
 /// Runs `f` on every job on `threads` workers, with a progress line on
-/// stderr when asked; results come back in job order.
+/// stderr when asked (`runs` in all; `f` calls its second argument after
+/// each); results come back in job order.
 pub(crate) fn run_parallel<J: Sync, R: Send>(
     jobs: &[J],
+    runs: usize,
     threads: usize,
     show_progress: bool,
-    f: impl Fn(&J) -> Result<R, String> + Sync,
+    f: impl Fn(&J, &dyn Fn()) -> Result<R, String> + Sync,
 ) -> Result<Vec<R>, String> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.max(1))
@@ -169,14 +170,14 @@ pub(crate) fn run_parallel<J: Sync, R: Send>(
     let started = Instant::now();
     std::thread::scope(|scope| {
         if show_progress {
-            scope.spawn(|| progress(&done, &finished, jobs.len(), started));
+            scope.spawn(|| progress(&done, &finished, runs, started));
         }
         let r = pool.install(|| {
             jobs.par_iter()
                 .map(|j| {
-                    let r = f(j);
-                    done.fetch_add(1, Ordering::Relaxed);
-                    r
+                    f(j, &|| {
+                        done.fetch_add(1, Ordering::Relaxed);
+                    })
                 })
                 .collect::<Result<Vec<_>, String>>()
         });
@@ -187,53 +188,56 @@ pub(crate) fn run_parallel<J: Sync, R: Send>(
 
 fn run_job(
     j: &Job<'_>,
+    agents: &[Agent],
     engines: &Engines,
     classes: &ClassTable,
     opts: &RunOptions,
-) -> Result<EpisodeResult, String> {
+    ran: &dyn Fn(),
+) -> Result<Vec<EpisodeResult>, String> {
     let e = j.episode;
-    let engine = engines.get(j.agent);
     let spec = EpisodeSpec {
         sensing: opts.sensing,
         ..EpisodeSpec::from_episode(e, classes)?
     };
-    let mut trace_path = None;
-    let trace = match &opts.out {
-        Some(out) if opts.traces.wants(j.agent) => {
-            let rel = trace_rel(&j.set.split, &j.set.set, &e.id, j.agent);
-            let path = out.join(&rel);
-            let meta = episode_meta(&j.set.split, &j.set.set, e, j.agent, &opts.sensing);
-            let header = trace_header(
-                engine,
-                &e.instruction,
-                &WorldProfile::house(DEFAULT_BUDGET),
-                meta,
-            )?;
-            let w = contextflow::runtime::trace::create_file(&path, &header)
-                .map_err(|err| format!("cannot write {}: {err}", path.display()))?;
-            trace_path = Some(rel);
-            Some(w)
+    // Every engine shares the schema and ontology: any instantiates.
+    let workflow = spec
+        .workflow(engines.get(agents[0]))
+        .map_err(|err| format!("episode {}: {err}", e.id))?;
+    let mut results = Vec::with_capacity(agents.len());
+    for &agent in agents {
+        let engine = engines.get(agent);
+        let mut trace_path = None;
+        let trace = match &opts.out {
+            Some(out) if opts.traces.wants(agent) => {
+                let rel = trace_rel(&j.set.split, &j.set.set, &e.id, agent);
+                let meta = episode_meta(&j.set.split, &j.set.set, e, agent, &opts.sensing);
+                let r = Recording::file(&out.join(&rel), meta)?;
+                trace_path = Some(rel);
+                Some(r)
+            }
+            _ => None,
+        };
+        let o = run_episode(engine, classes, &spec, &workflow, agent, trace)
+            .map_err(|err| format!("episode {} ({}): {err}", e.id, agent.name()))?;
+        let mut updates = BTreeMap::new();
+        for (_, k) in &o.updates {
+            *updates.entry(k.clone()).or_insert(0) += 1;
         }
-        _ => None,
-    };
-    let o = run_episode(engine, classes, &spec, j.agent, trace)
-        .map_err(|err| format!("episode {} ({}): {err}", e.id, j.agent.name()))?;
-    let mut updates = BTreeMap::new();
-    for (_, k) in &o.updates {
-        *updates.entry(k.clone()).or_insert(0) += 1;
+        results.push(EpisodeResult {
+            split: j.set.split.clone(),
+            set: j.set.set.clone(),
+            index: j.index,
+            episode: e.id.clone(),
+            diagnostic: e.diagnostic.clone(),
+            agent,
+            metrics: o.metrics,
+            updates,
+            support: o.support,
+            trace: trace_path,
+        });
+        ran();
     }
-    Ok(EpisodeResult {
-        split: j.set.split.clone(),
-        set: j.set.set.clone(),
-        index: j.index,
-        episode: e.id.clone(),
-        diagnostic: e.diagnostic.clone(),
-        agent: j.agent,
-        metrics: o.metrics,
-        updates,
-        support: o.support,
-        trace: trace_path,
-    })
+    Ok(results)
 }
 
 /// A trace header's meta for a split episode: what a board or report needs

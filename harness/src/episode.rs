@@ -5,11 +5,13 @@ use crate::agents::Agent;
 use crate::audit::{StageAudit, Support, Truth};
 use crate::port::{to_engine, SimPort};
 use contextflow::contract::{StageStatus, Workflow};
-use contextflow::decide::Engine;
+use contextflow::decide::{Engine, UpdateKind};
 use contextflow::instantiate::offline::{OfflineInstantiator, Reach};
-use contextflow::runtime::monitor::{MonitorConfig, Observation as EngineObservation};
-use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
-use contextflow::runtime::session::{BoxedTrace, Session, SessionConfig};
+use contextflow::runtime::events::Observation as EngineObservation;
+use contextflow::runtime::monitor::MonitorConfig;
+use contextflow::runtime::port::{Embodied, ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
+use contextflow::runtime::session::{Lap, RunEnd, Session, SessionConfig};
+use contextflow::runtime::trace::Annotation;
 use contextflow_sim::agent::{Action, Agent as Body, Pose, DEFAULT_BUDGET};
 use contextflow_sim::episodes::Episode;
 use contextflow_sim::mapping::{Senses, Sensing};
@@ -33,6 +35,16 @@ pub struct EpisodeSpec {
 }
 
 impl EpisodeSpec {
+    /// The workflow every agent of this episode follows (instantiated once
+    /// and shared: [`workflow_for`] with the houses' reach).
+    pub fn workflow(&self, engine: &Engine) -> Result<Workflow, String> {
+        workflow_for(
+            engine,
+            &self.instruction,
+            WorldProfile::house(self.budget).reach,
+        )
+    }
+
     /// A split's episode in its regenerated house. The perception seed comes
     /// from the house seed, so every agent sees the same noise stream start.
     pub fn from_episode(e: &Episode, classes: &ClassTable) -> Result<EpisodeSpec, String> {
@@ -107,11 +119,11 @@ impl WorldProfile {
     }
 }
 
-pub(crate) fn instantiate(
-    engine: &Engine,
-    instruction: &str,
-    reach: Reach,
-) -> Result<Workflow, String> {
+/// The workflow every agent of an episode follows: the instruction
+/// instantiated offline with the world's reach. Built once per episode and
+/// shared by its agents (and by full-replan's replans: instantiating the same
+/// instruction again gives the same stages).
+pub fn workflow_for(engine: &Engine, instruction: &str, reach: Reach) -> Result<Workflow, String> {
     OfflineInstantiator::new(&engine.schema, &engine.ontology)
         .with_reach(reach)
         .instantiate(instruction)
@@ -119,48 +131,30 @@ pub(crate) fn instantiate(
         .map_err(|d| contextflow::diag::render_all(&d))
 }
 
-/// The trace header for an episode of `instruction` (its workflow as
-/// instantiated offline, the engine's rule set, the monitor's latency in
-/// steps).
-pub fn trace_header(
-    engine: &Engine,
-    instruction: &str,
-    profile: &WorldProfile,
-    meta: serde_json::Value,
-) -> Result<contextflow::runtime::trace::TraceHeader, String> {
-    use contextflow::runtime::trace::{TraceHeader, TRACE_FORMAT, TRACE_VERSION};
-    let wf = instantiate(engine, instruction, profile.reach)?;
-    let latency = profile.monitor.latency;
-    Ok(TraceHeader {
-        format: TRACE_FORMAT.into(),
-        version: TRACE_VERSION,
-        workflow: wf.to_dsl(&engine.schema, &engine.ontology),
-        instruction: wf.instruction.clone(),
-        rules: engine.table.name.clone(),
-        latency,
-        meta,
-    })
+/// Where an aligned agent's session writes its decision trace, and the
+/// run's metadata for the header (the session writes the header itself).
+pub struct Recording {
+    pub out: Box<dyn std::io::Write + Send>,
+    pub meta: serde_json::Value,
+}
+
+impl Recording {
+    /// A trace file at `path` (its directory created).
+    pub fn file(path: &std::path::Path, meta: serde_json::Value) -> Result<Recording, String> {
+        let out = contextflow::runtime::trace::create_file(path)
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        Ok(Recording { out, meta })
+    }
 }
 
 /// What an agent's loop drives: a body in a world, its perception, and the
-/// executors behind the engine's port. The houses and the navigation graphs
+/// executors behind the engine's port ([`Embodied`], what a session drives),
+/// plus what only the harness may know. The houses and the navigation graphs
 /// each implement it once; the agents' logic below is written once for both.
-pub trait Embodiment: ExecutorPort {
-    /// Perceives where the body is now (kept for [`Embodiment::advance`]).
+pub trait Embodiment: Embodied {
+    /// Perceives where the body is now, without turning it into the
+    /// engine's terms (the baselines read no evidence).
     fn perceive(&mut self);
-    /// The last perception in the engine's terms.
-    fn observation(&self, engine: &Engine) -> EngineObservation;
-    /// Context for the trace record (the pose); the engine never reads it.
-    fn annotation(&self) -> serde_json::Value;
-    /// The current executor acts once on the last perception; `false` when
-    /// it had terminated (nothing moved).
-    fn advance(&mut self) -> bool;
-    /// Runs the current goal again from here (the stage goes on).
-    fn restart(&mut self);
-    /// Spends a step in place.
-    fn idle(&mut self);
-    /// STOP.
-    fn halt(&mut self);
     /// The landmark instance the current executor committed to is not used
     /// again by any executor this episode (a stage failed on it).
     fn exclude_committed(&mut self);
@@ -180,11 +174,12 @@ pub struct HouseBody<'w> {
     port: SimPort,
     obs: Observation,
     landmarks: Vec<Landmark>,
+    engine: &'w Engine,
 }
 
 impl<'w> HouseBody<'w> {
     pub fn new(
-        engine: &Engine,
+        engine: &'w Engine,
         classes: &'w ClassTable,
         spec: &'w EpisodeSpec,
     ) -> Result<HouseBody<'w>, String> {
@@ -204,6 +199,7 @@ impl<'w> HouseBody<'w> {
             port: SimPort::new(engine, classes)?,
             obs: Observation::default(),
             landmarks: spec.world.landmarks(),
+            engine,
         })
     }
 }
@@ -215,6 +211,9 @@ impl ExecutorPort for HouseBody<'_> {
     fn stop(&mut self) {
         self.port.stop()
     }
+    fn restart(&mut self) {
+        self.port.restart()
+    }
     fn report(&self) -> ExecutorReport {
         self.port.report()
     }
@@ -223,23 +222,19 @@ impl ExecutorPort for HouseBody<'_> {
     }
 }
 
-impl Embodiment for HouseBody<'_> {
-    fn perceive(&mut self) {
-        self.obs = self
-            .perception
-            .observe(&self.body.pose, self.body.collided, &mut self.rng);
-        self.senses.update(self.world, &self.body.pose);
+impl Embodied for HouseBody<'_> {
+    fn observe(&mut self) -> EngineObservation {
+        self.perceive();
+        to_engine(&self.obs, self.engine)
     }
-    fn observation(&self, engine: &Engine) -> EngineObservation {
-        to_engine(&self.obs, engine)
-    }
-    fn annotation(&self) -> serde_json::Value {
+    fn annotation(&self) -> Annotation {
         let p = &self.body.pose;
-        serde_json::json!({
-            "pose": [round3(p.x), round3(p.y), round3(p.heading.to_degrees())]
-        })
+        Annotation {
+            pose: Some([round3(p.x), round3(p.y), round3(p.heading.to_degrees())]),
+            viewpoint: None,
+        }
     }
-    fn advance(&mut self) -> bool {
+    fn act(&mut self) -> bool {
         let pose = self.senses.pose(&self.body.pose);
         match self.port.act(&self.obs, &pose, self.senses.map(self.world)) {
             Some(a) => {
@@ -249,14 +244,20 @@ impl Embodiment for HouseBody<'_> {
             None => false,
         }
     }
-    fn restart(&mut self) {
-        self.port.restart()
-    }
     fn idle(&mut self) {
         self.body.act(self.world, Action::TurnLeft)
     }
     fn halt(&mut self) {
         self.body.act(self.world, Action::Stop)
+    }
+}
+
+impl Embodiment for HouseBody<'_> {
+    fn perceive(&mut self) {
+        self.obs = self
+            .perception
+            .observe(&self.body.pose, self.body.collided, &mut self.rng);
+        self.senses.update(self.world, &self.body.pose);
     }
     fn exclude_committed(&mut self) {
         self.port.exclude_committed()
@@ -296,14 +297,15 @@ pub struct Drive {
     pub support: Support,
 }
 
-/// Runs one agent on an embodiment for at most the profile's budget.
+/// Runs one agent on an embodiment for at most the profile's budget; every
+/// agent of an episode follows the same `workflow` ([`workflow_for`]).
 pub fn drive<E: Embodiment>(
     engine: &Engine,
-    instruction: &str,
+    workflow: &Workflow,
     agent: Agent,
     body: &mut E,
     profile: &WorldProfile,
-    trace: Option<BoxedTrace>,
+    trace: Option<Recording>,
 ) -> Result<Drive, String> {
     if agent.reference() {
         return Err(format!(
@@ -311,11 +313,10 @@ pub fn drive<E: Embodiment>(
             agent.name()
         ));
     }
-    let wf = instantiate(engine, instruction, profile.reach)?;
     if agent.aligned() {
-        run_aligned(engine, wf, body, profile, trace)
+        run_aligned(engine, workflow.clone(), body, profile, trace)
     } else {
-        run_baseline(engine, instruction, agent, wf, body, profile)
+        run_baseline(engine, agent, workflow, body, profile)
     }
 }
 
@@ -325,13 +326,14 @@ pub fn run_episode(
     engine: &Engine,
     classes: &ClassTable,
     spec: &EpisodeSpec,
+    workflow: &Workflow,
     agent: Agent,
-    trace: Option<BoxedTrace>,
+    trace: Option<Recording>,
 ) -> Result<EpisodeOutcome, String> {
     let mut house = HouseBody::new(engine, classes, spec)?;
     let d = drive(
         engine,
-        &spec.instruction,
+        workflow,
         agent,
         &mut house,
         &WorldProfile::house(spec.budget),
@@ -350,66 +352,59 @@ pub fn run_episode(
     })
 }
 
-/// The alignment layer: the session decides every step from the evidence;
-/// the executor acts in between.
+/// The alignment layer: the session owns the loop and decides every step
+/// from the evidence; the harness only watches, judging each handoff
+/// against its truth.
 fn run_aligned<E: Embodiment>(
     engine: &Engine,
     wf: Workflow,
     body: &mut E,
     profile: &WorldProfile,
-    trace: Option<BoxedTrace>,
+    trace: Option<Recording>,
 ) -> Result<Drive, String> {
     let cfg = SessionConfig {
         monitor: profile.monitor,
         threaded: false,
     };
     let mut s = Session::new(engine, wf, body, cfg).map_err(|e| e.to_string())?;
-    if let Some(t) = trace {
-        s.set_trace(t);
+    if let Some(r) = trace {
+        s.record_to(r.out, r.meta).map_err(|e| e.to_string())?;
     }
     let mut updates = vec![];
-    let mut termination = Termination::Budget;
-    // An executor that has ended keeps its report for one step, so the
-    // session sees `succeeded` or `failed` before the stage is run again.
-    let mut ended = false;
     let mut audit = StageAudit::default();
-    for t in 0..profile.budget {
-        s.port.perceive();
-        // Viewers draw the trajectory from this; the engine only carries it.
-        s.annotate(s.port.annotation());
-        let truth = s.port.truth();
-        let before = s.planner.workflow.active();
-        audit.observe(before, &truth);
-        let obs = s.port.observation(engine);
-        let o = s.step(t, Some(obs)).map_err(|e| e.to_string())?;
-        if let Some(k) = before {
-            // A handoff: the active stage moved on (not back, as a repair does).
-            if s.planner.workflow.active().is_none_or(|a| a > k) && !o.stop {
-                audit.handed_off(&s.planner.workflow, k, &engine.ontology, &truth);
+    let mut truth = None;
+    let end = s
+        .run(profile.budget, |lap| match lap {
+            Lap::Perceived { port, workflow, .. } => {
+                let t = port.truth();
+                audit.observe(workflow.active(), &t);
+                truth = Some(t);
             }
-        }
-        if o.update.kind() != "continue" {
-            updates.push((t, o.update.kind().to_string()));
-        }
-        if o.stop {
-            // The session stops only when the terminal stage is accepted.
-            termination = Termination::Arrived;
-            s.port.halt();
-            break;
-        }
-        if s.port.advance() {
-            ended = false;
-        } else {
-            if ended {
-                // The session saw it end and the stage goes on: run it again.
-                s.port.restart();
+            Lap::Decided {
+                step,
+                workflow,
+                active_before,
+                outcome,
+                ..
+            } => {
+                if let (Some(k), Some(t)) = (active_before, &truth) {
+                    // A handoff: the active stage moved on (not back, as a repair does).
+                    if workflow.active().is_none_or(|a| a > k) && !outcome.stop {
+                        audit.handed_off(workflow, k, &engine.ontology, t);
+                    }
+                }
+                if outcome.update.kind() != UpdateKind::Continue {
+                    updates.push((step, outcome.update.kind().name().to_string()));
+                }
             }
-            ended = !ended;
-            s.port.idle();
-        }
-    }
+        })
+        .map_err(|e| e.to_string())?;
     Ok(Drive {
-        termination,
+        // The session stops only when the terminal stage is accepted.
+        termination: match end {
+            RunEnd::Completed { .. } => Termination::Arrived,
+            RunEnd::Budget => Termination::Budget,
+        },
         updates,
         support: audit.support,
     })
@@ -506,12 +501,12 @@ fn search_executor(engine: &Engine) -> Option<u32> {
 /// `REPLANS` replans it gives up and stops.
 fn run_baseline<E: Embodiment>(
     engine: &Engine,
-    instruction: &str,
     agent: Agent,
-    mut wf: Workflow,
+    workflow: &Workflow,
     port: &mut E,
     profile: &WorldProfile,
 ) -> Result<Drive, String> {
+    let mut wf = workflow.clone();
     let mut updates = vec![];
     let mut termination = Termination::Budget;
     let mut k = 0usize;
@@ -524,7 +519,7 @@ fn run_baseline<E: Embodiment>(
         port.perceive();
         let truth = port.truth();
         audit.observe(Some(k), &truth);
-        if port.advance() {
+        if port.act() {
             continue;
         }
         let succeeded = port.report().status == ExecStatus::Succeeded;
@@ -585,7 +580,7 @@ fn run_baseline<E: Embodiment>(
                 // What it learned: the instance the failed stage went for is not it.
                 port.exclude_committed();
                 let done: Vec<StageStatus> = wf.stages.iter().map(|s| s.status).collect();
-                wf = instantiate(engine, instruction, profile.reach)?;
+                wf = workflow.clone();
                 for (s, st) in wf.stages.iter_mut().zip(done) {
                     s.status = st;
                 }

@@ -7,8 +7,10 @@ use crate::port::{detections_to_engine, engine_report};
 use contextflow::decide::Engine;
 use contextflow::instantiate::offline::Reach;
 use contextflow::ontology::{LabelKind, Ontology};
-use contextflow::runtime::monitor::{MonitorConfig, Observation as EngineObservation};
-use contextflow::runtime::port::{ExecutorPort, ExecutorReport, StageGoal};
+use contextflow::runtime::events::Observation as EngineObservation;
+use contextflow::runtime::monitor::MonitorConfig;
+use contextflow::runtime::port::{Embodied, ExecutorPort, ExecutorReport, StageGoal};
+use contextflow::runtime::trace::Annotation;
 use contextflow_sim::executors::Goal;
 use contextflow_sim::graph::data::Building;
 use contextflow_sim::graph::executors::{make, GraphExecutor};
@@ -68,6 +70,7 @@ pub fn graph_world(building: Building, ontology: &Ontology) -> GraphWorld {
 
 pub struct GraphEmbodied<'w> {
     world: &'w GraphWorld,
+    engine: &'w Engine,
     ontology: &'w Ontology,
     cfg: GraphPerceptionConfig,
     rng: Rng,
@@ -102,6 +105,7 @@ impl<'w> GraphEmbodied<'w> {
             .collect::<Result<Vec<_>, _>>()?;
         Ok(GraphEmbodied {
             world,
+            engine,
             ontology: &engine.ontology,
             cfg: GraphPerceptionConfig::default(),
             rng: Rng::fork(seed, "graph-perception"),
@@ -164,41 +168,40 @@ impl ExecutorPort for GraphEmbodied<'_> {
     fn current(&self) -> Option<u32> {
         self.current
     }
+
+    fn restart(&mut self) {
+        if self.current.is_some() && self.goal.is_some() {
+            self.pending = true;
+        }
+    }
 }
 
-impl Embodiment for GraphEmbodied<'_> {
-    fn perceive(&mut self) {
-        self.obs = self
-            .world
-            .observe(self.body.at, self.body.heading, &self.cfg, &mut self.rng);
+impl Embodied for GraphEmbodied<'_> {
+    fn observe(&mut self) -> EngineObservation {
+        self.perceive();
+        graph_to_engine(&self.obs, self.engine)
     }
 
-    fn observation(&self, engine: &Engine) -> EngineObservation {
-        graph_to_engine(&self.obs, engine)
-    }
-
-    fn annotation(&self) -> serde_json::Value {
+    fn annotation(&self) -> Annotation {
         let b = &self.world.building;
         let v = &b.viewpoints[self.body.at];
-        serde_json::json!({
-            "viewpoint": v.id,
-            "pose": [round3(v.position[0]), round3(v.position[1]), round3(self.body.heading.to_degrees())],
-        })
+        Annotation {
+            pose: Some([
+                round3(v.position[0]),
+                round3(v.position[1]),
+                round3(self.body.heading.to_degrees()),
+            ]),
+            viewpoint: Some(v.id.clone()),
+        }
     }
 
-    fn advance(&mut self) -> bool {
+    fn act(&mut self) -> bool {
         match self.executor_step() {
             Some(v) => {
                 self.body.move_to(&self.world.building, v);
                 true
             }
             None => false,
-        }
-    }
-
-    fn restart(&mut self) {
-        if self.current.is_some() && self.goal.is_some() {
-            self.pending = true;
         }
     }
 
@@ -209,6 +212,15 @@ impl Embodiment for GraphEmbodied<'_> {
     fn halt(&mut self) {
         self.body.stop();
     }
+}
+
+impl Embodiment for GraphEmbodied<'_> {
+    fn perceive(&mut self) {
+        self.obs = self
+            .world
+            .observe(self.body.at, self.body.heading, &self.cfg, &mut self.rng);
+    }
+
     /// The graph's executors hold no landmark instances (they score
     /// neighbours by what is sighted towards them): nothing to exclude.
     fn exclude_committed(&mut self) {}

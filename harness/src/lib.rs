@@ -20,5 +20,7 @@ pub mod port;
 pub mod r2r;
 
 pub use agents::{Agent, Engines};
-pub use episode::{run_episode, sink_demo_spec, trace_header, EpisodeOutcome, EpisodeSpec};
+pub use episode::{
+    run_episode, sink_demo_spec, workflow_for, EpisodeOutcome, EpisodeSpec, Recording,
+};
 pub use port::{to_engine, SimPort};

@@ -2,7 +2,7 @@
 //! perception in the engine's terms.
 
 use contextflow::decide::Engine;
-use contextflow::runtime::monitor::{
+use contextflow::runtime::events::{
     Detection as EngineDetection, Observation as EngineObservation,
 };
 use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
@@ -93,13 +93,6 @@ impl SimPort {
         self.execs[k].act(obs, pose, map)
     }
 
-    /// Runs the same goal again (the stage continues).
-    pub fn restart(&mut self) {
-        if self.current.is_some() && self.goal.is_some() {
-            self.pending = true;
-        }
-    }
-
     pub fn executor_name(&self) -> Option<&str> {
         self.current
             .and_then(|c| self.names.get(c as usize))
@@ -108,6 +101,11 @@ impl SimPort {
 }
 
 impl ExecutorPort for SimPort {
+    fn restart(&mut self) {
+        if self.current.is_some() && self.goal.is_some() {
+            self.pending = true;
+        }
+    }
     fn start(&mut self, executor: u32, goal: &StageGoal) {
         self.current = Some(executor);
         self.goal = Some(self.sim_goal(goal));

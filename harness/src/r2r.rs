@@ -9,10 +9,9 @@
 use crate::agents::{Agent, Engines};
 use crate::audit::Support;
 use crate::bench::{run_parallel, write_outputs, Traces};
-use crate::episode::{drive, trace_header};
+use crate::episode::{drive, workflow_for, Recording};
 use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
 use contextflow::ontology::Ontology;
-use contextflow::runtime::session::BoxedTrace;
 use contextflow_sim::graph::data::{
     load_split, Building, CategoryMap, DataDir, R2rEpisode, Regions,
 };
@@ -147,7 +146,7 @@ pub fn run_graph_episode(
     world: &GraphWorld,
     e: &GraphEpisode,
     agent: Agent,
-    trace: Option<BoxedTrace>,
+    trace: Option<Recording>,
 ) -> Result<GraphOutcome, String> {
     let b = &world.building;
     let (body, termination, updates, support) = match agent {
@@ -188,15 +187,10 @@ pub fn run_graph_episode(
         }
         _ => {
             let engine = engines.get(agent);
+            let profile = graph_profile();
+            let workflow = workflow_for(engine, &e.episode.instruction, profile.reach)?;
             let mut g = GraphEmbodied::new(engine, world, e.start, e.episode.heading, e.seed())?;
-            let d = drive(
-                engine,
-                &e.episode.instruction,
-                agent,
-                &mut g,
-                &graph_profile(),
-                trace,
-            )?;
+            let d = drive(engine, &workflow, agent, &mut g, &profile, trace)?;
             (g.body, d.termination, d.updates, d.support)
         }
     };
@@ -252,9 +246,17 @@ pub fn run(
     let jobs: Vec<(usize, Agent)> = (0..data.episodes.len())
         .flat_map(|i| agents.iter().map(move |&a| (i, a)))
         .collect();
-    run_parallel(&jobs, opts.threads, opts.progress, |&(i, agent)| {
-        run_one(data, i, agent, engines, opts)
-    })
+    run_parallel(
+        &jobs,
+        jobs.len(),
+        opts.threads,
+        opts.progress,
+        |&(i, agent), ran| {
+            let r = run_one(data, i, agent, engines, opts);
+            ran();
+            r
+        },
+    )
 }
 
 /// One (episode, agent) run, as [`run`] does it.
@@ -284,12 +286,8 @@ pub fn run_one(
                 // Viewers redraw the building from here (never copied).
                 "data": data.root.display().to_string(),
             });
-            let engine = engines.get(agent);
-            let header = trace_header(engine, &e.episode.instruction, &graph_profile(), meta)?;
-            let w = contextflow::runtime::trace::create_file(&path, &header)
-                .map_err(|err| format!("cannot write {}: {err}", path.display()))?;
             trace_path = Some(rel);
-            Some(w)
+            Some(Recording::file(&path, meta)?)
         }
         _ => None,
     };

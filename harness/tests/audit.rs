@@ -94,8 +94,9 @@ fn an_episode_reports_its_judged_handoffs() {
         sensing: Default::default(),
     };
     let engine = Project::locate(Some(&root())).engine(None).expect("engine");
+    let wf = spec.workflow(&engine).expect("instantiates");
     for agent in [Agent::ContextFlow, Agent::ExecDriven] {
-        let o = run_episode(&engine, &classes, &spec, agent, None).expect("runs");
+        let o = run_episode(&engine, &classes, &spec, &wf, agent, None).expect("runs");
         assert!(
             o.support.handoffs >= 1 && o.support.unsupported <= o.support.handoffs,
             "{}: {:?} {:?}",

@@ -2,8 +2,7 @@
 //! house, for the alignment layer and the executor-driven baseline.
 
 use contextflow::project::Project;
-use contextflow::runtime::trace::TraceWriter;
-use contextflow_harness::{run_episode, Agent, EpisodeSpec};
+use contextflow_harness::{run_episode, Agent, EpisodeSpec, Recording};
 use contextflow_sim::scene::ClassTable;
 use std::path::PathBuf;
 
@@ -19,9 +18,10 @@ fn spec(seed: u64) -> EpisodeSpec {
 fn sink_episode_is_deterministic_and_traced() {
     let engine = Project::locate(Some(&root())).engine(None).expect("engine");
     let classes = ClassTable::embedded();
+    let wf = spec(1).workflow(&engine).expect("instantiates");
     for agent in [Agent::ContextFlow, Agent::ExecDriven] {
-        let a = run_episode(&engine, &classes, &spec(1), agent, None).expect("runs");
-        let b = run_episode(&engine, &classes, &spec(1), agent, None).expect("runs");
+        let a = run_episode(&engine, &classes, &spec(1), &wf, agent, None).expect("runs");
+        let b = run_episode(&engine, &classes, &spec(1), &wf, agent, None).expect("runs");
         assert_eq!(a.path, b.path, "{agent:?}: same seed, same trajectory");
         assert!(a.metrics.steps > 10);
     }
@@ -37,20 +37,17 @@ fn sink_episode_is_deterministic_and_traced() {
             Ok(())
         }
     }
-    let header = contextflow_harness::trace_header(
-        &engine,
-        &spec(2).instruction,
-        &contextflow_harness::episode::WorldProfile::house(contextflow_sim::agent::DEFAULT_BUDGET),
-        serde_json::json!({"scene": "sink_demo", "seed": 2}),
-    )
-    .expect("header");
-    let w: Box<dyn std::io::Write + Send> = Box::new(W(buf.clone()));
+    let recording = Recording {
+        out: Box::new(W(buf.clone())),
+        meta: serde_json::json!({"scene": "sink_demo", "seed": 2}),
+    };
     let out = run_episode(
         &engine,
         &classes,
         &spec(2),
+        &wf,
         Agent::ContextFlow,
-        Some(TraceWriter::new(w, &header).expect("header")),
+        Some(recording),
     )
     .expect("runs");
     let text = String::from_utf8(buf.lock().expect("lock").clone()).expect("utf8");

@@ -34,7 +34,8 @@ fn corridor(instruction: &str, start_x: f32, goal: P2, budget: u32) -> EpisodeSp
 
 fn run(agent: Agent, spec: &EpisodeSpec) -> EpisodeOutcome {
     let engine = Project::locate(Some(&root())).engine(None).expect("engine");
-    run_episode(&engine, &ClassTable::embedded(), spec, agent, None).expect("runs")
+    let wf = spec.workflow(&engine).expect("instantiates");
+    run_episode(&engine, &ClassTable::embedded(), spec, &wf, agent, None).expect("runs")
 }
 
 fn events(o: &EpisodeOutcome) -> Vec<&str> {

@@ -3,11 +3,13 @@
 //! * [`offline`] — the embedded default: deterministic, no network
 //! * [`eval`] — measuring stage splits, landmarks and stop cues against FGR2R
 //!
+//! The LLM instantiator lives in its own crate, `contextflow-llm` (`llm/`),
+//! so the engine carries no network stack.
+//!
 //! Every instantiator's output is contract DSL text that must parse and
 //! type-check like any authored file.
 
 mod directive;
 pub mod eval;
-pub mod llm;
 pub mod offline;
 pub mod text;

@@ -215,6 +215,9 @@ pub struct SchemaAst {
     pub executors: Vec<(Name, Option<String>)>,
     pub packet: Vec<FieldAst>,
     pub memory: Vec<FieldAst>,
+    /// Where the first `packet` / `memory` block's keyword is.
+    pub packet_at: Option<Span>,
+    pub memory_at: Option<Span>,
 }
 
 // ---------------------------------------------------------------- workflow AST

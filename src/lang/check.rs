@@ -480,30 +480,14 @@ impl<'a> Scope<'a> {
         match f {
             "seen" | "near" | "held" | "confidence" | "distance" | "bearing" => {
                 let label = label_arg(&args[0])?;
-                let (map, rec) = self.anchor_map(src, fspan, f)?;
-                let field = |name: &str, want: Type| -> Result<u16, Diagnostic> {
-                    match self.schema.record_field(rec, name) {
-                        Some(i) if self.schema.records[rec].fields[i].ty == want => Ok(i as u16),
-                        _ => Err(self
-                            .err(
-                                src,
-                                fspan,
-                                "schema",
-                                format!(
-                                    "`{f}` needs the anchor record `{}` to have `{name}: {}`",
-                                    self.schema.records[rec].name,
-                                    want.describe(self.schema)
-                                ),
-                            )
-                            .expected("a schema that declares the field")),
-                    }
-                };
+                let anchors = self.schema.bindings.anchors;
+                let map = anchors.slot as u16;
                 Ok(match f {
                     "seen" => (
                         Ir::AnchorSeen {
                             map,
                             label,
-                            visible: field("visible", Type::Bool)?,
+                            visible: anchors.visible as u16,
                         },
                         Type::Bool,
                     ),
@@ -526,8 +510,8 @@ impl<'a> Scope<'a> {
                             Ir::Near {
                                 map,
                                 label,
-                                visible: field("visible", Type::Bool)?,
-                                distance: field("distance", Type::Length)?,
+                                visible: anchors.visible as u16,
+                                distance: anchors.distance as u16,
                                 radius,
                             },
                             Type::Bool,
@@ -537,7 +521,7 @@ impl<'a> Scope<'a> {
                         Ir::AnchorNum {
                             map,
                             label,
-                            field: field("held", Type::Int)?,
+                            field: anchors.held as u16,
                             absent: Absent::Zero,
                         },
                         Type::Int,
@@ -546,7 +530,7 @@ impl<'a> Scope<'a> {
                         Ir::AnchorNum {
                             map,
                             label,
-                            field: field("confidence", Type::Prob)?,
+                            field: anchors.confidence as u16,
                             absent: Absent::Zero,
                         },
                         Type::Prob,
@@ -555,7 +539,7 @@ impl<'a> Scope<'a> {
                         Ir::AnchorNum {
                             map,
                             label,
-                            field: field("distance", Type::Length)?,
+                            field: anchors.distance as u16,
                             absent: Absent::Infinity,
                         },
                         Type::Length,
@@ -564,7 +548,7 @@ impl<'a> Scope<'a> {
                         Ir::AnchorNum {
                             map,
                             label,
-                            field: field("bearing", Type::Angle)?,
+                            field: anchors.bearing as u16,
                             absent: Absent::Undefined,
                         },
                         Type::Angle,
@@ -573,12 +557,12 @@ impl<'a> Scope<'a> {
             }
             "discovered" | "remembered" | "contradicted" => {
                 let label = label_arg(&args[0])?;
-                let path = match f {
-                    "discovered" => "discoveries",
-                    "remembered" => "memory.remembered",
-                    _ => "contradicted",
-                };
-                let slot = self.label_set(src, fspan, f, path)?;
+                let b = &self.schema.bindings;
+                let slot = match f {
+                    "discovered" => b.discoveries,
+                    "remembered" => b.remembered,
+                    _ => b.contradicted,
+                } as u16;
                 Ok((Ir::SetHas { slot, label }, Type::Bool))
             }
             _ => {
@@ -596,24 +580,6 @@ impl<'a> Scope<'a> {
                 let label = label_arg(&args[1])?;
                 Ok((Ir::SetHas { slot, label }, Type::Bool))
             }
-        }
-    }
-
-    fn anchor_map(&self, src: &SourceFile, at: Span, f: &str) -> Result<(u16, usize), Diagnostic> {
-        match self
-            .schema
-            .slot("anchors")
-            .map(|i| (i, &self.schema.slots[i].ty))
-        {
-            Some((i, Type::Map(r))) => Ok((i as u16, *r)),
-            _ => Err(self
-                .err(
-                    src,
-                    at,
-                    "schema",
-                    format!("`{f}` needs a packet field `anchors: map<label, Record>`"),
-                )
-                .expected("a schema that declares anchors")),
         }
     }
 

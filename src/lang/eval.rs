@@ -232,6 +232,24 @@ impl Absent {
 }
 
 impl Ir {
+    /// Whether the expression reads the packet field in `slot`.
+    pub fn reads_slot(&self, slot: usize) -> bool {
+        match self {
+            Ir::SlotBool(s) | Ir::SlotNum(s) | Ir::SlotSym(s) | Ir::SetHas { slot: s, .. } => {
+                *s as usize == slot
+            }
+            Ir::AnchorSeen { map, .. } | Ir::AnchorNum { map, .. } | Ir::Near { map, .. } => {
+                *map as usize == slot
+            }
+            Ir::Not(e) => e.reads_slot(slot),
+            Ir::And(es) | Ir::Or(es) => es.iter().any(|e| e.reads_slot(slot)),
+            Ir::CmpNum(_, a, b) | Ir::CmpSym(_, a, b) | Ir::CmpBool(_, a, b) => {
+                a.reads_slot(slot) || b.reads_slot(slot)
+            }
+            Ir::Bool(_) | Ir::Num(_) | Ir::Sym(_) | Ir::Ctx(_) => false,
+        }
+    }
+
     pub fn eval_bool(&self, ev: &Evidence, cx: &Context) -> bool {
         match self {
             Ir::Bool(b) => *b,

@@ -2,6 +2,7 @@
 //! compiled expression form evaluated per evidence packet.
 
 pub mod ast;
+pub mod bindings;
 pub mod check;
 pub mod eval;
 pub mod parse;

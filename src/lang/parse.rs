@@ -294,6 +294,8 @@ pub fn parse_schema(src: &SourceFile) -> Result<SchemaAst, Diagnostic> {
         executors: vec![],
         packet: vec![],
         memory: vec![],
+        packet_at: None,
+        memory_at: None,
     };
     for item in inner {
         match item.as_rule() {
@@ -317,11 +319,16 @@ pub fn parse_schema(src: &SourceFile) -> Result<SchemaAst, Diagnostic> {
             }
             Rule::section_decl => {
                 let is_memory = item.as_str().starts_with("memory");
+                let start = item.as_span().start();
+                // `packet` and `memory` are both six letters long.
+                let keyword = Span::new(start, start + 6);
                 let fields: Vec<FieldAst> = item.into_inner().map(build_field).collect();
                 if is_memory {
                     ast.memory.extend(fields);
+                    ast.memory_at.get_or_insert(keyword);
                 } else {
                     ast.packet.extend(fields);
+                    ast.packet_at.get_or_insert(keyword);
                 }
             }
             Rule::EOI => {}

@@ -7,6 +7,7 @@
 //! compiled evaluator reads evidence by index, never by name.
 
 use super::ast::*;
+use super::bindings::Bindings;
 use super::parse::parse_schema;
 use crate::diag::{did_you_mean, Diagnostic, SourceFile};
 use serde::Serialize;
@@ -113,6 +114,9 @@ pub struct Schema {
     pub packet: Vec<FieldDecl>,
     pub memory: Vec<FieldDecl>,
     pub slots: Vec<Slot>,
+    /// The fields the runtime publishes and reads, resolved once.
+    #[serde(skip)]
+    pub bindings: Bindings,
     /// The evidence fast path's field plan, built on first use.
     #[serde(skip)]
     fast_plan: std::sync::OnceLock<std::sync::Arc<crate::evidence::fast::Plan>>,
@@ -170,6 +174,7 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
         packet: vec![],
         memory: vec![],
         slots: vec![],
+        bindings: Bindings::default(),
         fast_plan: Default::default(),
     };
     let mut declared: Vec<(String, Span)> = vec![];
@@ -268,6 +273,7 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
         flatten(&schema, &format!("memory.{}", f.name), f, &mut slots);
     }
     schema.slots = slots;
+    schema.bindings = super::bindings::resolve(src, ast, &schema)?;
     Ok(schema)
 }
 

@@ -34,14 +34,43 @@ pub struct Interpreter<'a> {
     pub rules: &'a RuleSet,
     pub schema: &'a Schema,
     pub onto: &'a Ontology,
+    names: Names<'a>,
+}
+
+/// The JSON names of the fields the built-in functions read (the schema's
+/// bindings, by name: this interpreter reads evidence as JSON).
+struct Names<'a> {
+    anchors: &'a str,
+    visible: &'a str,
+    distance: &'a str,
+    bearing: &'a str,
+    confidence: &'a str,
+    held: &'a str,
+    discoveries: &'a str,
+    remembered: &'a str,
+    contradicted: &'a str,
 }
 
 impl<'a> Interpreter<'a> {
     pub fn new(rules: &'a RuleSet, schema: &'a Schema, onto: &'a Ontology) -> Self {
+        let b = &schema.bindings;
+        let path = |slot: usize| schema.slots[slot].path.as_str();
+        let field = |i: usize| schema.records[b.anchors.record].fields[i].name.as_str();
         Interpreter {
             rules,
             schema,
             onto,
+            names: Names {
+                anchors: path(b.anchors.slot),
+                visible: field(b.anchors.visible),
+                distance: field(b.anchors.distance),
+                bearing: field(b.anchors.bearing),
+                confidence: field(b.anchors.confidence),
+                held: field(b.anchors.held),
+                discoveries: path(b.discoveries),
+                remembered: path(b.remembered),
+                contradicted: path(b.contradicted),
+            },
         }
     }
 
@@ -140,7 +169,7 @@ impl<'a> Interpreter<'a> {
 
     fn anchor<'v>(&self, ev: &'v Value, label: &str) -> Option<&'v Value> {
         let want = self.canonical(label);
-        ev.get("anchors")?
+        ev.get(self.names.anchors)?
             .as_object()?
             .iter()
             .find(|(k, _)| self.canonical(k) == want)
@@ -152,10 +181,10 @@ impl<'a> Interpreter<'a> {
             ExprKind::Path(p) => p.join("."),
             _ => String::new(),
         };
-        let in_set = |path: &[&str], label: &str| -> bool {
+        let in_set = |path: &str, label: &str| -> bool {
             let want = self.canonical(label);
             let mut v = ev;
-            for p in path {
+            for p in path.split('.') {
                 match v.get(p) {
                     Some(x) => v = x,
                     None => return false,
@@ -166,11 +195,12 @@ impl<'a> Interpreter<'a> {
                     .any(|x| x.as_str().is_some_and(|s| self.canonical(s) == want))
             })
         };
+        let n = &self.names;
         match f {
             "seen" => {
                 let a = self.anchor(ev, &label_of(&args[0]));
                 IVal::Bool(
-                    a.and_then(|a| a.get("visible"))
+                    a.and_then(|a| a.get(n.visible))
                         .and_then(Value::as_bool)
                         .unwrap_or(false),
                 )
@@ -179,30 +209,30 @@ impl<'a> Interpreter<'a> {
                 let a = self.anchor(ev, &label_of(&args[0]));
                 let r = self.eval(&args[1], ev, ctx).num();
                 let vis = a
-                    .and_then(|a| a.get("visible"))
+                    .and_then(|a| a.get(n.visible))
                     .and_then(Value::as_bool)
                     .unwrap_or(false);
-                let d = a.and_then(|a| a.get("distance")).and_then(Value::as_f64);
+                let d = a.and_then(|a| a.get(n.distance)).and_then(Value::as_f64);
                 IVal::Bool(vis && d.is_some_and(|d| d <= r))
             }
-            "confidence" | "distance" | "bearing" => {
-                let absent = match f {
-                    "confidence" => 0.0,
-                    "distance" => f64::INFINITY,
-                    _ => f64::NAN,
+            "confidence" | "distance" | "bearing" | "held" => {
+                let (field, absent) = match f {
+                    "confidence" => (n.confidence, 0.0),
+                    "distance" => (n.distance, f64::INFINITY),
+                    "held" => (n.held, 0.0),
+                    _ => (n.bearing, f64::NAN),
                 };
                 match self.anchor(ev, &label_of(&args[0])) {
-                    Some(a) => IVal::Num(a.get(f).and_then(Value::as_f64).unwrap_or(absent)),
+                    Some(a) => IVal::Num(a.get(field).and_then(Value::as_f64).unwrap_or(absent)),
                     None => IVal::Num(absent),
                 }
             }
-            "discovered" => IVal::Bool(in_set(&["discoveries"], &label_of(&args[0]))),
-            "remembered" => IVal::Bool(in_set(&["memory", "remembered"], &label_of(&args[0]))),
-            "contradicted" => IVal::Bool(in_set(&["contradicted"], &label_of(&args[0]))),
+            "discovered" => IVal::Bool(in_set(n.discoveries, &label_of(&args[0]))),
+            "remembered" => IVal::Bool(in_set(n.remembered, &label_of(&args[0]))),
+            "contradicted" => IVal::Bool(in_set(n.contradicted, &label_of(&args[0]))),
             "has" => {
                 let set = label_of(&args[0]);
-                let parts: Vec<&str> = set.split('.').collect();
-                IVal::Bool(in_set(&parts, &label_of(&args[1])))
+                IVal::Bool(in_set(&set, &label_of(&args[1])))
             }
             _ => IVal::Missing,
         }

@@ -97,13 +97,28 @@ pub enum PromoteTarget {
     FurthestSupported,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RepairScope {
     /// Keep the validated prefix; rewrite the active stage and what follows.
     Suffix,
     /// Rewrite the whole workflow (what a full replanner does).
     Global,
+}
+
+impl RepairScope {
+    pub fn name(self) -> &'static str {
+        match self {
+            RepairScope::Suffix => "suffix",
+            RepairScope::Global => "global",
+        }
+    }
+}
+
+impl std::fmt::Display for RepairScope {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -139,13 +154,7 @@ impl UpdateSpec {
                     PromoteTarget::FurthestSupported => "furthest_supported",
                 }
             ),
-            UpdateSpec::Repair { scope } => format!(
-                "repair({})",
-                match scope {
-                    RepairScope::Suffix => "suffix",
-                    RepairScope::Global => "global",
-                }
-            ),
+            UpdateSpec::Repair { scope } => format!("repair({scope})"),
             other => other.kind().to_string(),
         }
     }

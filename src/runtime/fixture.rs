@@ -9,7 +9,7 @@
 //! `workflow` is relative to the sequence file. Packets are validated against
 //! the schema with positions into this file.
 
-use super::monitor::Packet;
+use super::events::Packet;
 use crate::decide::Engine;
 use crate::diag::{Diagnostic, SourceFile};
 use crate::json::{self, JKind, JNode};
@@ -162,7 +162,7 @@ pub struct FollowedStep {
     pub step: u32,
     pub active: Option<String>,
     pub fired: String,
-    pub update: String,
+    pub update: crate::decide::UpdateRecord,
     pub plan_diff: Option<super::planner::PlanDiff>,
 }
 
@@ -184,7 +184,7 @@ pub fn follow<P: super::port::ExecutorPort>(
                 .fired
                 .map(|r| engine.table.rows[r].id.clone())
                 .unwrap_or_else(|| "-".into()),
-            update: engine.update_text(&o.update, &session.planner.workflow),
+            update: engine.record(&o.update, &session.planner.workflow),
             plan_diff: o.diff.clone(),
         });
         if o.stop {
@@ -225,8 +225,11 @@ pub fn render(rows: &[FollowedStep]) -> String {
                     c.stage, c.field, c.before, c.after
                 ));
             }
-            if let Some((st, a, b)) = &d.reassigned {
-                s.push_str(&format!("{pad}{st} carrier: {a} -> {b}\n"));
+            if let Some(r) = &d.reassigned {
+                s.push_str(&format!(
+                    "{pad}{} carrier: {} -> {}\n",
+                    r.stage, r.from, r.to
+                ));
             }
         }
     }

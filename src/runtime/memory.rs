@@ -3,8 +3,10 @@
 //! where factors weigh them against the active contract and live evidence.
 
 use super::port::ExecStatus;
+use crate::contract::StageStatus;
 use crate::ontology::LabelId;
-use serde::Serialize;
+use crate::rules::RepairScope;
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -79,7 +81,7 @@ pub struct ShortTermMemory {
 pub struct CompletedStage {
     pub stage: usize,
     pub id: String,
-    pub status: String,
+    pub status: StageStatus,
     pub step: u32,
     pub reason: String,
 }
@@ -113,7 +115,7 @@ pub struct FailurePoint {
 pub struct RepairSummary {
     pub stage: usize,
     pub step: u32,
-    pub scope: String,
+    pub scope: RepairScope,
     pub summary: String,
 }
 
@@ -127,10 +129,38 @@ pub struct LongTermMemory {
     pub repairs: VecDeque<RepairSummary>,
 }
 
+/// What a memory cue recalls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CueKind {
+    /// A label seen earlier (long-term memory).
+    Discovered,
+    /// A door or room passed close by.
+    KeyNode,
+    /// A stage that was closed.
+    Completed,
+    /// A failure recorded at a stage.
+    Failure,
+    /// A repair made at a stage.
+    Repair,
+}
+
+impl CueKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            CueKind::Discovered => "discovered",
+            CueKind::KeyNode => "key_node",
+            CueKind::Completed => "completed",
+            CueKind::Failure => "failure",
+            CueKind::Repair => "repair",
+        }
+    }
+}
+
 /// A retrieved memory item, as attached to a packet and shown on the board.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MemoryCue {
-    pub kind: &'static str,
+    pub kind: CueKind,
     pub step: u32,
     pub stage: Option<usize>,
     pub label: Option<LabelId>,
@@ -267,7 +297,7 @@ impl Memory {
         let mut out = vec![];
         if let Some(d) = self.long.discovered.iter().find(|d| d.label == label) {
             out.push(MemoryCue {
-                kind: "discovered",
+                kind: CueKind::Discovered,
                 step: d.last_step,
                 stage: d.stage,
                 label: Some(label),
@@ -283,7 +313,7 @@ impl Memory {
         }
         for k in self.long.key_nodes.iter().filter(|k| k.label == label) {
             out.push(MemoryCue {
-                kind: "key_node",
+                kind: CueKind::KeyNode,
                 step: k.step,
                 stage: k.stage,
                 label: Some(label),
@@ -298,7 +328,7 @@ impl Memory {
         let mut out = vec![];
         for c in self.long.completed.iter().filter(|c| c.stage == stage) {
             out.push(MemoryCue {
-                kind: "completed",
+                kind: CueKind::Completed,
                 step: c.step,
                 stage: Some(stage),
                 label: None,
@@ -307,7 +337,7 @@ impl Memory {
         }
         for f in self.long.failures.iter().filter(|f| f.stage == stage) {
             out.push(MemoryCue {
-                kind: "failure",
+                kind: CueKind::Failure,
                 step: f.step,
                 stage: Some(stage),
                 label: None,
@@ -316,7 +346,7 @@ impl Memory {
         }
         for r in self.long.repairs.iter().filter(|r| r.stage == stage) {
             out.push(MemoryCue {
-                kind: "repair",
+                kind: CueKind::Repair,
                 step: r.step,
                 stage: Some(stage),
                 label: None,

@@ -1,6 +1,7 @@
 //! The alignment runtime: what runs between a planner and its executors, for
 //! a simulator and for a real robot stack alike.
 //!
+//! * [`events`] — the vocabulary: observations, detections, stage events, plan view, packets
 //! * [`port`] — how the engine drives an executor it does not see inside
 //! * [`memory`] — short-term (active stage) and long-term (task) memory
 //! * [`monitor`] — turns observations and executor status into evidence packets,
@@ -10,6 +11,7 @@
 //! * [`session`] — one episode: monitor → decision → planner → port → trace
 //! * [`replay`] — re-decides a recorded trace with edited rules
 
+pub mod events;
 pub mod fixture;
 pub mod memory;
 pub mod monitor;

@@ -8,81 +8,19 @@
 //! `t - latency` at step `t`, so the same inputs give the same packets, byte
 //! for byte, whatever the thread timing.
 
+use super::events::{Detection, Observation, Packet, PlanView, StageEvent, StepEvents};
 use super::memory::{
     AnchorTrack, CompletedStage, FailurePoint, FeedbackNote, KeyNode, Memory, MemoryConfig,
     MemoryCue, RepairSummary,
 };
 use super::port::{ExecStatus, ExecutorReport};
+use crate::lang::bindings::Bindings;
 use crate::lang::eval::{AnchorEntry, Evidence, Val};
-use crate::lang::schema::{Schema, Type};
+use crate::lang::schema::Schema;
 use crate::ontology::{LabelId, LabelKind, Ontology};
 use serde::Serialize;
 use std::collections::VecDeque;
 use std::sync::mpsc;
-
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Detection {
-    pub label: LabelId,
-    /// Metres.
-    pub distance: f64,
-    /// Degrees, positive to the left.
-    pub bearing: f64,
-    pub confidence: f64,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
-pub struct Observation {
-    pub detections: Vec<Detection>,
-    /// The perceived room type, if any.
-    pub region: Option<LabelId>,
-    pub summary: String,
-}
-
-/// What the monitor needs to know of the plan: which stage is active and
-/// which labels each stage mentions (for discoveries). Never the rules.
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
-pub struct PlanView {
-    pub active: Option<usize>,
-    pub target: Option<LabelId>,
-    pub stage_labels: Vec<Vec<LabelId>>,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub enum StageEvent {
-    Activated {
-        stage: usize,
-    },
-    Completed {
-        stage: usize,
-        id: String,
-        status: String,
-        reason: String,
-    },
-    Repaired {
-        stage: usize,
-        scope: String,
-        summary: String,
-    },
-}
-
-/// Everything that happened at one step.
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
-pub struct StepEvents {
-    pub step: u32,
-    pub observation: Option<Observation>,
-    /// (executor, its report, steps since it was started)
-    pub executor: Option<(Option<u32>, ExecutorReport, u32)>,
-    pub plan: Option<PlanView>,
-    pub stage_events: Vec<StageEvent>,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Packet {
-    pub step: u32,
-    pub evidence: Evidence,
-    /// Memory retrieved for the active stage and its labels.
-    pub cues: Vec<MemoryCue>,
-}
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct MonitorConfig {
@@ -111,6 +49,27 @@ pub struct MonitorConfig {
     pub max_suffix_repairs: usize,
     /// A door or room seen this close becomes a key spatial node.
     pub key_node_radius: f64,
+    /// A tracked anchor this confident is a discovery (and remembered).
+    pub discovery_confidence: f64,
+    /// Progress must rise by more than this to count as progress.
+    pub progress_epsilon: f64,
+    /// Steps after the target was first seen before a weak track of it
+    /// counts as uncertainty (before, it is still building confidence).
+    pub settle_steps: u32,
+    /// How fitness weighs the executor's self-confidence `c`:
+    /// `base + (1 - base) * c`, before stalls and oscillation discount it.
+    pub fitness_confidence_base: f64,
+    /// Fitness multipliers while the executor is blocked / recovering.
+    pub blocked_fitness: f64,
+    pub recovering_fitness: f64,
+    /// The fitness a just-started executor is given at least (warm-up).
+    pub warmup_fitness: f64,
+    /// Ambiguity when several instances of the target are in view.
+    pub several_instances_ambiguity: f64,
+    /// Ambiguity when a look-alike class is in view alongside the target
+    /// with at least `lookalike_ratio` of its confidence.
+    pub lookalike_ambiguity: f64,
+    pub lookalike_ratio: f64,
     pub memory: MemoryConfig,
 }
 
@@ -129,98 +88,17 @@ impl Default for MonitorConfig {
             stall_failure_steps: 60,
             max_suffix_repairs: 2,
             key_node_radius: 1.5,
+            discovery_confidence: 0.3,
+            progress_epsilon: 0.005,
+            settle_steps: 5,
+            fitness_confidence_base: 0.4,
+            blocked_fitness: 0.2,
+            recovering_fitness: 0.6,
+            warmup_fitness: 0.7,
+            several_instances_ambiguity: 0.5,
+            lookalike_ambiguity: 0.6,
+            lookalike_ratio: 0.5,
             memory: MemoryConfig::default(),
-        }
-    }
-}
-
-/// Slot indices of the schema fields the monitor fills; a field the schema
-/// does not declare is simply not published.
-#[derive(Debug, Clone, Default)]
-struct Slots {
-    n: usize,
-    observation: Option<usize>,
-    anchors: Option<(usize, usize)>,
-    anchor_fields: [Option<usize>; 5],
-    progress: Option<usize>,
-    stalled: Option<usize>,
-    recovery: Option<(usize, [Option<u32>; 3])>,
-    discoveries: Option<usize>,
-    uncertainty: Option<usize>,
-    contradiction: Option<usize>,
-    contradicted: Option<usize>,
-    fitness: Option<usize>,
-    exec_kind: Option<usize>,
-    exec_status: Option<(usize, [Option<u32>; 5])>,
-    exec_conf: Option<usize>,
-    exec_steps: Option<usize>,
-    region: Option<usize>,
-    region_changed: Option<usize>,
-    region_held: Option<usize>,
-    remembered: Option<usize>,
-    prefix_valid: Option<usize>,
-    stage_failures: Option<usize>,
-    stage_steps: Option<usize>,
-    stage_transfers: Option<usize>,
-}
-
-impl Slots {
-    fn resolve(schema: &Schema) -> Slots {
-        let s = |p: &str| schema.slot(p);
-        let variants = |p: &str, names: &[&str]| -> Option<(usize, Vec<Option<u32>>)> {
-            let i = schema.slot(p)?;
-            match &schema.slots[i].ty {
-                Type::Enum(e) => Some((
-                    i,
-                    names
-                        .iter()
-                        .map(|n| schema.enum_variant(*e, n).map(|v| v as u32))
-                        .collect(),
-                )),
-                _ => None,
-            }
-        };
-        let anchors = s("anchors").and_then(|i| match schema.slots[i].ty {
-            Type::Map(r) => Some((i, r)),
-            _ => None,
-        });
-        let mut anchor_fields = [None; 5];
-        if let Some((_, r)) = anchors {
-            for (k, name) in ["visible", "distance", "bearing", "confidence", "held"]
-                .iter()
-                .enumerate()
-            {
-                anchor_fields[k] = schema.record_field(r, name);
-            }
-        }
-        let st = ["idle", "running", "succeeded", "failed", "blocked"];
-        let rec = ["none", "recovering", "blocked"];
-        Slots {
-            n: schema.slots.len(),
-            observation: s("observation"),
-            anchors,
-            anchor_fields,
-            progress: s("progress"),
-            stalled: s("stalled_steps"),
-            recovery: variants("recovery", &rec).map(|(i, v)| (i, [v[0], v[1], v[2]])),
-            discoveries: s("discoveries"),
-            uncertainty: s("uncertainty"),
-            contradiction: s("contradiction"),
-            contradicted: s("contradicted"),
-            fitness: s("fitness"),
-            exec_kind: s("executor.kind"),
-            exec_status: variants("executor.status", &st)
-                .map(|(i, v)| (i, [v[0], v[1], v[2], v[3], v[4]])),
-            exec_conf: s("executor.confidence"),
-            exec_steps: s("executor.steps"),
-            region: s("region"),
-            region_changed: s("region_changed"),
-            region_held: s("region_held"),
-            remembered: s("memory.remembered"),
-            prefix_valid: s("memory.prefix_valid"),
-            stage_failures: s("memory.stage_failures"),
-            stage_steps: s("memory.stage_steps"),
-            stage_transfers: s("memory.stage_transfers"),
         }
     }
 }
@@ -229,8 +107,9 @@ impl Slots {
 #[derive(Debug, Clone)]
 pub struct Monitor {
     cfg: MonitorConfig,
-    slots: Slots,
-    anchor_width: usize,
+    bindings: Bindings,
+    /// Slots of a packet.
+    width: usize,
     kinds: Vec<LabelKind>,
     names: Vec<String>,
     /// Per class, the classes a detector confuses it with.
@@ -262,15 +141,10 @@ pub struct Monitor {
 
 impl Monitor {
     pub fn new(schema: &Schema, onto: &Ontology, cfg: MonitorConfig) -> Monitor {
-        let slots = Slots::resolve(schema);
-        let anchor_width = slots
-            .anchors
-            .map(|(_, r)| schema.records[r].fields.len())
-            .unwrap_or(0);
         Monitor {
             cfg,
-            slots,
-            anchor_width,
+            bindings: schema.bindings,
+            width: schema.slots.len(),
             kinds: onto.classes.iter().map(|c| c.kind).collect(),
             names: onto.classes.iter().map(|c| c.name.clone()).collect(),
             similar: onto
@@ -439,7 +313,7 @@ impl Monitor {
                 }),
             }
             let tracked = self.track(d.label).map(|a| a.confidence).unwrap_or(0.0);
-            if tracked >= 0.3 {
+            if tracked >= self.cfg.discovery_confidence {
                 self.memory.discover(d.label, step, tracked, d.distance);
             }
             let kind = self.kinds.get(d.label as usize).copied();
@@ -503,7 +377,7 @@ impl Monitor {
             self.progress_hist.pop_front();
         }
         self.progress_hist.push_back(report.progress);
-        if report.progress > self.best_progress + 0.005 {
+        if report.progress > self.best_progress + self.cfg.progress_epsilon {
             self.best_progress = report.progress;
             self.stalled = 0;
         } else {
@@ -583,14 +457,14 @@ impl Monitor {
             .fold(0.0, f64::max);
         let lookalike = self.similar.get(t as usize).is_some_and(|sim| {
             dets.iter()
-                .any(|d| sim.contains(&d.label) && d.confidence >= 0.5 * best)
+                .any(|d| sim.contains(&d.label) && d.confidence >= self.cfg.lookalike_ratio * best)
         });
         let mut a: f64 = 0.0;
         if instances > 1 {
-            a = a.max(0.5);
+            a = a.max(self.cfg.several_instances_ambiguity);
         }
         if lookalike {
-            a = a.max(0.6);
+            a = a.max(self.cfg.lookalike_ambiguity);
         }
         a
     }
@@ -622,17 +496,19 @@ impl Monitor {
         // Self-confidence counts, but an exploring executor is not unfit for
         // being unsure; stalling, oscillating and blockage are what show it.
         let conf = self.report.confidence.clamp(0.0, 1.0);
-        let mut f = (0.4 + 0.6 * conf) * (-(self.stalled as f64) / self.cfg.stall_scale).exp();
+        let base = self.cfg.fitness_confidence_base;
+        let mut f =
+            (base + (1.0 - base) * conf) * (-(self.stalled as f64) / self.cfg.stall_scale).exp();
         f *= 1.0 - 0.5 * self.oscillation();
         if self.report.status == ExecStatus::Blocked {
-            f *= 0.2;
+            f *= self.cfg.blocked_fitness;
         }
         if self.report.recovering {
-            f *= 0.6;
+            f *= self.cfg.recovering_fitness;
         }
         // A just-started executor has not had time to show anything.
         if self.exec_steps < self.cfg.fitness_warmup {
-            f = f.max(0.7);
+            f = f.max(self.cfg.warmup_fitness);
         }
         f.clamp(0.0, 1.0)
     }
@@ -652,65 +528,42 @@ impl Monitor {
     }
 
     fn packet(&self) -> Packet {
-        let s = &self.slots;
+        let b = &self.bindings;
         let step = self.step;
-        let mut ev = Evidence::empty(s.n);
-        let set = |ev: &mut Evidence, slot: Option<usize>, v: Val| {
-            if let Some(i) = slot {
-                ev.slots[i] = v;
-            }
-        };
-        set(&mut ev, s.observation, Val::Text(self.summary.clone()));
-        if let Some((i, _)) = s.anchors {
-            let entries = self
-                .memory
+        let mut ev = Evidence::empty(self.width);
+        let slots = &mut ev.slots;
+        slots[b.observation] = Val::Text(self.summary.clone());
+        let a = &b.anchors;
+        slots[a.slot] = Val::Map(
+            self.memory
                 .short
                 .anchors
                 .iter()
-                .map(|a| {
-                    let mut fields = vec![Val::Absent; self.anchor_width];
-                    let vals = [
-                        Val::Bool(a.last_seen == step),
-                        Val::Num(a.distance),
-                        Val::Num(a.bearing),
-                        Val::Num(a.confidence),
-                        Val::Num(if a.last_seen == step {
-                            a.streak as f64
-                        } else {
-                            0.0
-                        }),
-                    ];
-                    for (k, v) in vals.into_iter().enumerate() {
-                        if let Some(f) = s.anchor_fields[k] {
-                            fields[f] = v;
-                        }
-                    }
+                .map(|t| {
+                    let in_view = t.last_seen == step;
+                    let mut fields = vec![Val::Absent; a.width];
+                    fields[a.visible] = Val::Bool(in_view);
+                    fields[a.distance] = Val::Num(t.distance);
+                    fields[a.bearing] = Val::Num(t.bearing);
+                    fields[a.confidence] = Val::Num(t.confidence);
+                    fields[a.held] = Val::Num(if in_view { t.streak as f64 } else { 0.0 });
                     AnchorEntry {
-                        label: a.label,
+                        label: t.label,
                         fields,
                     }
                 })
-                .collect();
-            ev.slots[i] = Val::Map(entries);
-        }
-        set(
-            &mut ev,
-            s.progress,
-            Val::Num(self.report.progress.clamp(0.0, 1.0)),
+                .collect(),
         );
-        set(&mut ev, s.stalled, Val::Num(self.stalled as f64));
-        if let Some((i, v)) = s.recovery {
-            let which = if self.report.status == ExecStatus::Blocked {
-                v[2]
-            } else if self.report.recovering {
-                v[1]
-            } else {
-                v[0]
-            };
-            if let Some(x) = which {
-                ev.slots[i] = Val::Sym(x);
-            }
-        }
+        slots[b.progress] = Val::Num(self.report.progress.clamp(0.0, 1.0));
+        slots[b.stalled_steps] = Val::Num(self.stalled as f64);
+        let [none, recovering, blocked] = b.recovery.variants;
+        slots[b.recovery.slot] = Val::Sym(if self.report.status == ExecStatus::Blocked {
+            blocked
+        } else if self.report.recovering {
+            recovering
+        } else {
+            none
+        });
         let active = self.plan.active;
         let later: Vec<LabelId> = match active {
             Some(k) => self
@@ -728,64 +581,37 @@ impl Monitor {
             .short
             .anchors
             .iter()
-            .filter(|a| a.confidence >= 0.3 && later.contains(&a.label))
+            .filter(|a| a.confidence >= self.cfg.discovery_confidence && later.contains(&a.label))
             .map(|a| a.label)
             .collect();
         disc.sort_unstable();
         disc.dedup();
-        set(&mut ev, s.discoveries, Val::Set(disc));
-        let target_track = self
-            .plan
-            .target
-            .and_then(|t| self.track(t))
-            .filter(|a| a.last_seen == step);
-        // A settled track (seen a few steps) that stays weak is uncertain too;
-        // a fresh one is only still building confidence.
-        let weak = target_track
-            .filter(|a| step.saturating_sub(a.first_seen) >= 5)
-            .map(|a| 1.0 - a.confidence)
-            .unwrap_or(0.0);
-        let ambiguity = if target_track.is_some() {
-            self.target_ambiguity.max(weak)
-        } else {
-            0.0
-        };
-        set(
-            &mut ev,
-            s.uncertainty,
-            Val::Num(ambiguity.max(self.region_instability()).clamp(0.0, 1.0)),
-        );
+        slots[b.discoveries] = Val::Set(disc);
+        slots[b.uncertainty] = Val::Num(self.uncertainty());
         let contradiction =
             active.is_some() && self.memory.short.failures >= self.cfg.contradiction_failures;
-        set(&mut ev, s.contradiction, Val::Bool(contradiction));
-        let contradicted = match (contradiction, self.plan.target) {
+        slots[b.contradiction] = Val::Bool(contradiction);
+        slots[b.contradicted] = Val::Set(match (contradiction, self.plan.target) {
             (true, Some(t)) => vec![t],
             _ => vec![],
-        };
-        set(&mut ev, s.contradicted, Val::Set(contradicted));
-        set(&mut ev, s.fitness, Val::Num(self.fitness()));
+        });
+        slots[b.fitness] = Val::Num(self.fitness());
         if let Some(e) = self.executor {
-            set(&mut ev, s.exec_kind, Val::Sym(e));
+            slots[b.executor_kind] = Val::Sym(e);
         }
-        if let Some((i, v)) = s.exec_status {
-            if let Some(x) = v[self.report.status as usize] {
-                ev.slots[i] = Val::Sym(x);
-            }
-        }
-        set(
-            &mut ev,
-            s.exec_conf,
-            Val::Num(self.report.confidence.clamp(0.0, 1.0)),
-        );
-        set(&mut ev, s.exec_steps, Val::Num(self.exec_steps as f64));
+        slots[b.executor_status.slot] =
+            Val::Sym(b.executor_status.variants[self.report.status as usize]);
+        slots[b.executor_confidence] = Val::Num(self.report.confidence.clamp(0.0, 1.0));
+        slots[b.executor_steps] = Val::Num(self.exec_steps as f64);
         if let Some(r) = self.region {
-            set(&mut ev, s.region, Val::Sym(r));
+            slots[b.region] = Val::Sym(r);
         }
-        set(&mut ev, s.region_held, Val::Num(self.region_streak as f64));
-        let changed = self.region.is_some()
-            && self.stage_region.is_some()
-            && self.region != self.stage_region;
-        set(&mut ev, s.region_changed, Val::Bool(changed));
+        slots[b.region_held] = Val::Num(self.region_streak as f64);
+        slots[b.region_changed] = Val::Bool(
+            self.region.is_some()
+                && self.stage_region.is_some()
+                && self.region != self.stage_region,
+        );
         let mut remembered: Vec<LabelId> = self
             .memory
             .long
@@ -794,30 +620,42 @@ impl Monitor {
             .map(|d| d.label)
             .collect();
         remembered.sort_unstable();
-        set(&mut ev, s.remembered, Val::Set(remembered));
-        let prefix_valid =
-            active.is_none_or(|k| self.memory.repairs_at(k) < self.cfg.max_suffix_repairs);
-        set(&mut ev, s.prefix_valid, Val::Bool(prefix_valid));
-        set(
-            &mut ev,
-            s.stage_failures,
-            Val::Num(self.memory.short.failures as f64),
+        slots[b.remembered] = Val::Set(remembered);
+        slots[b.prefix_valid] = Val::Bool(
+            active.is_none_or(|k| self.memory.repairs_at(k) < self.cfg.max_suffix_repairs),
         );
-        set(
-            &mut ev,
-            s.stage_transfers,
-            Val::Num(self.stage_transfers as f64),
-        );
-        set(
-            &mut ev,
-            s.stage_steps,
-            Val::Num(step.saturating_sub(self.memory.short.since_step) as f64),
-        );
+        slots[b.stage_failures] = Val::Num(self.memory.short.failures as f64);
+        slots[b.stage_transfers] = Val::Num(self.stage_transfers as f64);
+        slots[b.stage_steps] = Val::Num(step.saturating_sub(self.memory.short.since_step) as f64);
         Packet {
             step,
             evidence: ev,
             cues: self.cues(),
         }
+    }
+
+    /// How unsure the grounding is: the active target's ambiguity (look-alikes,
+    /// several instances, or a settled track that stays weak) or the region
+    /// estimate flickering.
+    fn uncertainty(&self) -> f64 {
+        let step = self.step;
+        let target_track = self
+            .plan
+            .target
+            .and_then(|t| self.track(t))
+            .filter(|a| a.last_seen == step);
+        // A settled track (seen a few steps) that stays weak is uncertain too;
+        // a fresh one is only still building confidence.
+        let weak = target_track
+            .filter(|a| step.saturating_sub(a.first_seen) >= self.cfg.settle_steps)
+            .map(|a| 1.0 - a.confidence)
+            .unwrap_or(0.0);
+        let ambiguity = if target_track.is_some() {
+            self.target_ambiguity.max(weak)
+        } else {
+            0.0
+        };
+        ambiguity.max(self.region_instability()).clamp(0.0, 1.0)
     }
 
     /// Memory retrieved for the active stage and the labels it needs.

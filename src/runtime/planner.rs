@@ -4,33 +4,73 @@
 //! prefix stage, a transfer never changes a goal, a promotion never moves the
 //! frontier backwards.
 
-use super::monitor::{PlanView, StageEvent};
+use super::events::{PlanView, StageEvent};
 use super::port::StageGoal;
 use crate::contract::{Stage, StageStatus, Workflow};
-use crate::decide::{Engine, Update};
+use crate::decide::{Engine, Update, UpdateKind};
 use crate::ontology::LabelId;
 use crate::rules::RepairScope;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// Which part of a stage an update changed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StageField {
+    Status,
+    Goal,
+    Handoff,
+    Carriers,
+    Refined,
+    /// The fields a refinement sharpened.
+    RefinedFields,
+}
+
+impl StageField {
+    pub fn name(self) -> &'static str {
+        match self {
+            StageField::Status => "status",
+            StageField::Goal => "goal",
+            StageField::Handoff => "handoff",
+            StageField::Carriers => "carriers",
+            StageField::Refined => "refined",
+            StageField::RefinedFields => "refined_fields",
+        }
+    }
+}
+
+impl std::fmt::Display for StageField {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StageChange {
     pub stage: String,
-    pub field: String,
+    pub field: StageField,
     pub before: String,
     pub after: String,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+/// A stage handed to another executor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Reassignment {
+    pub stage: String,
+    pub from: String,
+    pub to: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct PlanDiff {
-    pub kind: String,
+    pub kind: UpdateKind,
     /// Stages kept exactly as they were (the validated prefix for a repair).
     pub retained_prefix: Vec<String>,
     /// Stages rewritten by a repair.
     pub revised_suffix: Vec<String>,
     pub changes: Vec<StageChange>,
     pub activated: Option<String>,
-    /// (stage, from, to) for a transfer, or a promotion that changes carrier.
-    pub reassigned: Option<(String, String, String)>,
+    /// A transfer, or a promotion or repair that changes carrier.
+    pub reassigned: Option<Reassignment>,
 }
 
 impl PlanDiff {
@@ -171,7 +211,7 @@ impl Planner {
                 .unwrap_or_else(|| "none".into())
         };
         let mut diff = PlanDiff {
-            kind: update.kind().to_string(),
+            kind: update.kind(),
             ..PlanDiff::default()
         };
         let mut events = vec![];
@@ -184,13 +224,13 @@ impl Planner {
                 if let Some(r) = &s.refine {
                     diff.changes.push(StageChange {
                         stage: s.id.clone(),
-                        field: "handoff".into(),
+                        field: StageField::Handoff,
                         before: s.handoff.source.clone(),
                         after: format!("{} and ({})", s.handoff.source, r.source),
                     });
                     diff.changes.push(StageChange {
                         stage: s.id.clone(),
-                        field: "refined_fields".into(),
+                        field: StageField::RefinedFields,
                         before: String::new(),
                         after: fields.join(", "),
                     });
@@ -201,7 +241,11 @@ impl Planner {
                 let from = self.assignment;
                 self.assignment = Some(*to);
                 let id = self.workflow.stages[*stage].id.clone();
-                diff.reassigned = Some((id, name(from), name(Some(*to))));
+                diff.reassigned = Some(Reassignment {
+                    stage: id,
+                    from: name(from),
+                    to: name(Some(*to)),
+                });
                 port = PortAction::Assign {
                     executor: *to,
                     goal: self.goal(*stage),
@@ -224,7 +268,7 @@ impl Planner {
                     };
                     diff.changes.push(StageChange {
                         stage: s.id.clone(),
-                        field: "status".into(),
+                        field: StageField::Status,
                         before: s.status.name().into(),
                         after: status.name().into(),
                     });
@@ -232,14 +276,14 @@ impl Planner {
                     events.push(StageEvent::Completed {
                         stage: j,
                         id: s.id.clone(),
-                        status: status.name().into(),
+                        status,
                         reason,
                     });
                 }
                 let s = &mut self.workflow.stages[to];
                 diff.changes.push(StageChange {
                     stage: s.id.clone(),
-                    field: "status".into(),
+                    field: StageField::Status,
                     before: s.status.name().into(),
                     after: "active".into(),
                 });
@@ -253,11 +297,11 @@ impl Planner {
                 let exec = self.workflow.stages[to].carriers.first().copied();
                 self.assignment = exec;
                 if before != exec {
-                    diff.reassigned = Some((
-                        self.workflow.stages[to].id.clone(),
-                        name(before),
-                        name(exec),
-                    ));
+                    diff.reassigned = Some(Reassignment {
+                        stage: self.workflow.stages[to].id.clone(),
+                        from: name(before),
+                        to: name(exec),
+                    });
                 }
                 events.push(StageEvent::Activated { stage: to });
                 if let Some(e) = exec {
@@ -315,18 +359,15 @@ impl Planner {
                 let exec = self.workflow.stages[active].carriers.first().copied();
                 self.assignment = exec;
                 if before != exec {
-                    diff.reassigned = Some((
-                        self.workflow.stages[active].id.clone(),
-                        name(before),
-                        name(exec),
-                    ));
+                    diff.reassigned = Some(Reassignment {
+                        stage: self.workflow.stages[active].id.clone(),
+                        from: name(before),
+                        to: name(exec),
+                    });
                 }
                 events.push(StageEvent::Repaired {
                     stage: active,
-                    scope: match scope {
-                        RepairScope::Suffix => "suffix".into(),
-                        RepairScope::Global => "global".into(),
-                    },
+                    scope: *scope,
                     summary,
                 });
                 if let Some(e) = exec {
@@ -340,7 +381,7 @@ impl Planner {
                 let s = &mut self.workflow.stages[*stage];
                 diff.changes.push(StageChange {
                     stage: s.id.clone(),
-                    field: "status".into(),
+                    field: StageField::Status,
                     before: s.status.name().into(),
                     after: "done".into(),
                 });
@@ -349,7 +390,7 @@ impl Planner {
                 events.push(StageEvent::Completed {
                     stage: *stage,
                     id: self.workflow.stages[*stage].id.clone(),
-                    status: "done".into(),
+                    status: StageStatus::Done,
                     reason: "endpoint evidence held".into(),
                 });
                 port = PortAction::Stop;
@@ -396,7 +437,7 @@ fn collect_labels(ir: &crate::lang::eval::Ir, out: &mut Vec<LabelId>) {
     }
 }
 
-fn stage_fields(old: &Stage, new: &Stage, engine: &Engine) -> Vec<(String, String, String)> {
+fn stage_fields(old: &Stage, new: &Stage, engine: &Engine) -> Vec<(StageField, String, String)> {
     let mut out = vec![];
     let names = |s: &Stage| {
         s.carriers
@@ -407,27 +448,27 @@ fn stage_fields(old: &Stage, new: &Stage, engine: &Engine) -> Vec<(String, Strin
     };
     if old.status != new.status {
         out.push((
-            "status".into(),
+            StageField::Status,
             old.status.name().into(),
             new.status.name().into(),
         ));
     }
     if old.carriers != new.carriers {
-        out.push(("carriers".into(), names(old), names(new)));
+        out.push((StageField::Carriers, names(old), names(new)));
     }
     if old.goal != new.goal {
-        out.push(("goal".into(), old.goal.clone(), new.goal.clone()));
+        out.push((StageField::Goal, old.goal.clone(), new.goal.clone()));
     }
     if old.handoff.source != new.handoff.source {
         out.push((
-            "handoff".into(),
+            StageField::Handoff,
             old.handoff.source.clone(),
             new.handoff.source.clone(),
         ));
     }
     if old.refined != new.refined {
         out.push((
-            "refined".into(),
+            StageField::Refined,
             old.refined.to_string(),
             new.refined.to_string(),
         ));

@@ -2,6 +2,8 @@
 //! It starts, stops and reassigns executors and reads what they report; how an
 //! executor works inside (its grounding, its termination logic) stays hidden.
 
+use super::events::Observation;
+use super::trace::Annotation;
 use crate::ontology::LabelId;
 use serde::Serialize;
 
@@ -69,9 +71,30 @@ pub trait ExecutorPort {
         self.stop();
         self.start(executor, goal);
     }
+    /// Run the current executor on the same goal again from where it is
+    /// (its stage goes on after it ended).
+    fn restart(&mut self);
     fn report(&self) -> ExecutorReport;
     /// The executor currently assigned, if any.
     fn current(&self) -> Option<u32>;
+}
+
+/// What a session drives when it owns the loop ([`super::session::Session::run`]):
+/// the executors behind the port, acting for a body that perceives.
+pub trait Embodied: ExecutorPort {
+    /// Perceives where the body is now, in the engine's terms.
+    fn observe(&mut self) -> Observation;
+    /// What viewers should see with this step's decision (the pose).
+    fn annotation(&self) -> Annotation {
+        Annotation::default()
+    }
+    /// The current executor acts once on the last perception; `false` when
+    /// it has ended (nothing moved).
+    fn act(&mut self) -> bool;
+    /// Spends a step in place.
+    fn idle(&mut self);
+    /// STOP.
+    fn halt(&mut self);
 }
 
 /// A session can drive a port it borrows: the caller keeps the body and
@@ -86,11 +109,32 @@ impl<P: ExecutorPort + ?Sized> ExecutorPort for &mut P {
     fn reassign(&mut self, executor: u32, goal: &StageGoal) {
         (**self).reassign(executor, goal)
     }
+    fn restart(&mut self) {
+        (**self).restart()
+    }
     fn report(&self) -> ExecutorReport {
         (**self).report()
     }
     fn current(&self) -> Option<u32> {
         (**self).current()
+    }
+}
+
+impl<P: Embodied + ?Sized> Embodied for &mut P {
+    fn observe(&mut self) -> Observation {
+        (**self).observe()
+    }
+    fn annotation(&self) -> Annotation {
+        (**self).annotation()
+    }
+    fn act(&mut self) -> bool {
+        (**self).act()
+    }
+    fn idle(&mut self) {
+        (**self).idle()
+    }
+    fn halt(&mut self) {
+        (**self).halt()
     }
 }
 
@@ -121,6 +165,9 @@ impl ExecutorPort for LoggingPort {
             goal.stage
         ));
         self.current = Some(executor);
+    }
+    fn restart(&mut self) {
+        self.calls.push("restart".into());
     }
     fn report(&self) -> ExecutorReport {
         self.report

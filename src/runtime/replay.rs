@@ -3,11 +3,10 @@
 //! report which steps now decide differently. Used to gate rule edits.
 
 use super::trace::{Trace, TraceHeader, TraceRecord};
-use crate::contract::{StageStatus, Workflow};
-use crate::decide::Engine;
+use crate::contract::Workflow;
+use crate::decide::{Engine, UpdateRecord};
 use crate::diag::{Diagnostic, SourceFile};
 use serde::Serialize;
-use serde_json::Value;
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Change {
@@ -15,8 +14,8 @@ pub struct Change {
     pub active: Option<String>,
     pub old_row: Option<String>,
     pub new_row: Option<String>,
-    pub old_update: Value,
-    pub new_update: Value,
+    pub old_update: UpdateRecord,
+    pub new_update: UpdateRecord,
     pub old_text: String,
     pub new_text: String,
 }
@@ -93,7 +92,7 @@ fn replay_records(
                 .in_file(trace_name)
                 .expected("stages of the trace's workflow")]);
             };
-            s.status = StageStatus::parse(&st.status).unwrap_or(StageStatus::Pending);
+            s.status = st.status;
             s.refined = st.refined;
         }
         let text = serde_json::to_string(&r.packet).unwrap_or_default();
@@ -105,7 +104,7 @@ fn replay_records(
         )?;
         let d = engine.decide(&wf, &ev);
         let new_row = d.row.map(|k| engine.table.rows[k].id.clone());
-        let new_update = engine.update_json(&d.update, &wf);
+        let new_update = engine.record(&d.update, &wf);
         if new_row != r.fired || new_update != r.update {
             changed += 1;
         }
@@ -115,10 +114,10 @@ fn replay_records(
                 active: r.active.clone(),
                 old_row: r.fired.clone(),
                 new_row,
+                old_text: r.update.to_string(),
+                new_text: new_update.to_string(),
                 old_update: r.update.clone(),
                 new_update,
-                old_text: r.update_text.clone(),
-                new_text: engine.update_text(&d.update, &wf),
             });
         }
         if let Some(after) = &r.workflow_after {

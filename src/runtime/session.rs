@@ -3,20 +3,19 @@
 //! decides, the planner applies the scoped update, the port carries it out,
 //! and the decision is appended to the trace.
 
+use super::events::{Observation, Packet, StageEvent, StepEvents};
 use super::memory::MemoryCue;
-use super::monitor::{
-    AsyncMonitor, DelayedMonitor, Monitor, MonitorConfig, Observation, Packet, StageEvent,
-    StepEvents,
-};
+use super::monitor::{AsyncMonitor, DelayedMonitor, Monitor, MonitorConfig};
 use super::planner::{Applied, PlanDiff, Planner, PortAction};
-use super::port::ExecutorPort;
+use super::port::{Embodied, ExecutorPort};
 use super::trace::{
-    RowTrialRecord, StageState, TraceHeader, TraceRecord, TraceWriter, TRACE_FORMAT, TRACE_VERSION,
+    Annotation, CueRecord, RowTrialRecord, StageState, TraceHeader, TraceRecord, TraceWriter,
+    TRACE_FORMAT, TRACE_VERSION,
 };
-use crate::contract::Workflow;
-use crate::decide::{Decision, Engine, Update};
+use crate::contract::{StageStatus, Workflow};
+use crate::decide::{Decision, Engine, FactorReport, Update};
 use crate::lang::eval::{CtxVar, Val};
-use serde_json::{json, Map, Value};
+use serde_json::Value;
 use std::io::Write;
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -71,11 +70,45 @@ pub struct Session<'e, P: ExecutorPort> {
     plan_changed: bool,
     exec_started: u32,
     finished: bool,
+    /// Steps by which packets trail their events (the monitor's latency).
+    latency: u32,
     /// Step of the last update that changed the plan: packets summarising
     /// steps up to it describe the old plan and are not decided on.
     changed_at: Option<u32>,
     /// The caller's note for the next record (a pose, say), for viewers.
-    annotation: Value,
+    annotation: Annotation,
+    /// The executor ended on the last turn and the session has seen it.
+    ended: bool,
+}
+
+/// Where a [`Session::run`] is within a step, for whoever watches it (the
+/// harness judges handoffs against its simulator's truth here; the engine
+/// never sees what the watcher learns).
+pub enum Lap<'a, P> {
+    /// The body has perceived; the session has not decided yet.
+    Perceived {
+        step: u32,
+        port: &'a mut P,
+        workflow: &'a Workflow,
+    },
+    /// The session has decided and applied the update.
+    Decided {
+        step: u32,
+        port: &'a mut P,
+        workflow: &'a Workflow,
+        /// The stage that was active before the decision.
+        active_before: Option<usize>,
+        outcome: &'a StepOutcome,
+    },
+}
+
+/// How a [`Session::run`] ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunEnd {
+    /// The terminal stage was accepted at this step and the body stopped.
+    Completed { step: u32 },
+    /// The step budget ran out.
+    Budget,
 }
 
 impl<'e, P: ExecutorPort> Session<'e, P> {
@@ -101,8 +134,10 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             plan_changed: true,
             exec_started: 0,
             finished: false,
+            latency: cfg.monitor.latency,
             changed_at: None,
-            annotation: Value::Null,
+            annotation: Annotation::default(),
+            ended: false,
         };
         if let Some(k) = s.planner.workflow.active() {
             s.pending.push(StageEvent::Activated { stage: k });
@@ -126,8 +161,10 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             plan_changed: false,
             exec_started: 0,
             finished: false,
+            latency: 0,
             changed_at: None,
-            annotation: Value::Null,
+            annotation: Annotation::default(),
+            ended: false,
         };
         if let (Some(k), Some(e)) = (s.planner.workflow.active(), s.planner.assignment) {
             let goal = s.planner.goal(k);
@@ -136,7 +173,9 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         s
     }
 
-    pub fn header(&self, latency: u32, meta: Value) -> TraceHeader {
+    /// The trace header for this session: its workflow as it is now, the
+    /// engine's rule set, the monitor's latency.
+    pub fn header(&self, meta: Value) -> TraceHeader {
         let wf = &self.planner.workflow;
         TraceHeader {
             format: TRACE_FORMAT.into(),
@@ -144,19 +183,45 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             workflow: wf.to_dsl(&self.engine.schema, &self.engine.ontology),
             instruction: wf.instruction.clone(),
             rules: self.engine.table.name.clone(),
-            latency,
+            latency: self.latency,
             meta,
         }
     }
 
-    /// Records every decision from now on.
+    /// Writes the trace header to `out` and records every decision there from
+    /// now on.
+    pub fn record_to(&mut self, out: Box<dyn Write + Send>, meta: Value) -> std::io::Result<()> {
+        let header = self.header(meta);
+        self.trace = Some(TraceWriter::new(out, &header)?);
+        Ok(())
+    }
+
+    /// Records every decision from now on into a trace whose header has been
+    /// written already.
     pub fn set_trace(&mut self, t: BoxedTrace) {
         self.trace = Some(t);
     }
 
+    /// After the executor's turn (`acted` false: it has ended). An executor
+    /// that has ended keeps its report for one step, so the session sees
+    /// `succeeded` or `failed` before it decides; if the stage goes on after
+    /// that, the session runs the executor again. Returns whether it did.
+    pub fn executor_turn(&mut self, acted: bool) -> bool {
+        if acted {
+            self.ended = false;
+            return false;
+        }
+        let restart = self.ended;
+        if restart {
+            self.port.restart();
+        }
+        self.ended = !self.ended;
+        restart
+    }
+
     /// Attaches free-form context (the agent's pose, say) to the next trace
     /// record. The engine never reads it; boards and reports draw from it.
-    pub fn annotate(&mut self, note: Value) {
+    pub fn annotate(&mut self, note: Annotation) {
         self.annotation = note;
     }
 
@@ -211,14 +276,10 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             .trace
             .as_ref()
             .map(|_| engine.explain(&self.planner.workflow, &packet.evidence, &decision));
-        let update_json = self
-            .trace
-            .as_ref()
-            .map(|_| engine.update_json(&decision.update, &self.planner.workflow));
-        let contradicted = match engine
-            .schema
-            .slot("contradicted")
-            .and_then(|i| packet.evidence.slots.get(i))
+        let contradicted = match packet
+            .evidence
+            .slots
+            .get(engine.schema.bindings.contradicted)
         {
             Some(Val::Set(s)) => s.clone(),
             _ => vec![],
@@ -228,7 +289,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             .planner
             .apply(engine, &decision.update, handoff, step, &contradicted);
         self.carry_out(step, &applied);
-        if let (Some(state), Some(ex), Some(update)) = (state_before, explained, update_json) {
+        if let (Some(state), Some(ex)) = (state_before, explained) {
             let record = self.record(
                 step,
                 packet,
@@ -236,7 +297,6 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
                 executor_before,
                 &decision,
                 ex,
-                update,
                 &applied,
             );
             if let Some(t) = self.trace.as_mut() {
@@ -279,7 +339,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             .iter()
             .map(|s| StageState {
                 id: s.id.clone(),
-                status: s.status.name().into(),
+                status: s.status,
                 refined: s.refined,
             })
             .collect()
@@ -294,18 +354,11 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         executor_before: Option<u32>,
         decision: &Decision,
         ex: crate::decide::Explained,
-        update: Value,
         applied: &Applied,
     ) -> TraceRecord {
         let engine = self.engine;
-        let to_map = |items: &[crate::decide::FactorReport]| {
-            Value::Object(
-                items
-                    .iter()
-                    .map(|f| (f.name.clone(), f.value.clone()))
-                    .collect::<Map<_, _>>(),
-            )
-        };
+        let to_map =
+            |items: &[FactorReport]| items.iter().map(|f| (f.name.clone(), f.value)).collect();
         let name = |e: Option<u32>| e.map(|e| engine.executor_name(e).to_string());
         let repaired = matches!(decision.update, Update::Repair { .. });
         TraceRecord {
@@ -314,12 +367,12 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             packet_step: packet.step,
             active: state
                 .iter()
-                .find(|s| s.status == "active")
+                .find(|s| s.status == StageStatus::Active)
                 .map(|s| s.id.clone()),
             state,
             executor: name(executor_before),
             packet: crate::evidence::to_json(&packet.evidence, &engine.schema, &engine.ontology),
-            memory: packet.cues.iter().map(|c| cue_json(c, engine)).collect(),
+            memory: packet.cues.iter().map(|c| cue_record(c, engine)).collect(),
             context: to_map(&ex.context),
             factors: to_map(&ex.factors),
             rows_tried: ex
@@ -332,10 +385,9 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
                 })
                 .collect(),
             fired: ex.fired,
-            update,
-            update_text: ex.update_text,
+            update: ex.update,
             explanation: ex.explanation,
-            plan_diff: serde_json::to_value(&applied.diff).unwrap_or(Value::Null),
+            plan_diff: applied.diff.clone(),
             executor_after: name(self.planner.assignment),
             workflow_after: repaired.then(|| {
                 self.planner
@@ -344,6 +396,46 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             }),
             annotation: self.annotation.clone(),
         }
+    }
+
+    /// Owns the loop for at most `budget` steps: the body perceives, the
+    /// session decides on the delivered packet and applies the update, the
+    /// executor acts (or, having ended, is seen to end and then run again,
+    /// the body idling meanwhile); on the terminal stage's acceptance the
+    /// body stops. `watch` sees each step before and after the decision.
+    pub fn run(&mut self, budget: u32, mut watch: impl FnMut(Lap<'_, P>)) -> std::io::Result<RunEnd>
+    where
+        P: Embodied,
+    {
+        for step in 0..budget {
+            let observation = self.port.observe();
+            // Viewers draw the trajectory from this; the engine only carries it.
+            self.annotation = self.port.annotation();
+            let active_before = self.planner.workflow.active();
+            watch(Lap::Perceived {
+                step,
+                port: &mut self.port,
+                workflow: &self.planner.workflow,
+            });
+            let outcome = self.step(step, Some(observation))?;
+            watch(Lap::Decided {
+                step,
+                port: &mut self.port,
+                workflow: &self.planner.workflow,
+                active_before,
+                outcome: &outcome,
+            });
+            if outcome.stop {
+                self.port.halt();
+                return Ok(RunEnd::Completed { step });
+            }
+            let acted = self.port.act();
+            self.executor_turn(acted);
+            if !acted {
+                self.port.idle();
+            }
+        }
+        Ok(RunEnd::Budget)
     }
 
     /// Stops the monitor thread, if any.
@@ -355,12 +447,12 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
     }
 }
 
-fn cue_json(c: &MemoryCue, engine: &Engine) -> Value {
-    json!({
-        "kind": c.kind,
-        "step": c.step,
-        "stage": c.stage,
-        "label": c.label.map(|l| engine.ontology.name(l).to_string()),
-        "text": c.text,
-    })
+fn cue_record(c: &MemoryCue, engine: &Engine) -> CueRecord {
+    CueRecord {
+        kind: c.kind,
+        step: c.step,
+        stage: c.stage,
+        label: c.label.map(|l| engine.ontology.name(l).to_string()),
+        text: c.text.clone(),
+    }
 }

@@ -4,13 +4,20 @@
 //! each record carries the workflow state it was decided in, so a trace can be
 //! replayed against edited rules (see [`super::replay`]).
 
+use super::memory::CueKind;
+use super::planner::PlanDiff;
+use crate::contract::StageStatus;
+use crate::decide::{FactorValue, UpdateRecord};
 use crate::diag::{Diagnostic, SourceFile};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use std::collections::BTreeMap;
 use std::io::Write;
 
 pub const TRACE_FORMAT: &str = "contextflow-trace";
-pub const TRACE_VERSION: u32 = 1;
+/// 2: typed records (stage statuses, updates with `kept`, plan diffs with a
+/// `reassigned` object, typed memory cues and annotation; no `update_text`).
+pub const TRACE_VERSION: u32 = 2;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TraceHeader {
@@ -30,7 +37,7 @@ pub struct TraceHeader {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StageState {
     pub id: String,
-    pub status: String,
+    pub status: StageStatus,
     pub refined: bool,
 }
 
@@ -39,6 +46,34 @@ pub struct RowTrialRecord {
     pub row: String,
     pub matched: bool,
     pub failed: Vec<String>,
+}
+
+/// A memory cue attached to the packet, with its label by name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CueRecord {
+    pub kind: CueKind,
+    pub step: u32,
+    pub stage: Option<usize>,
+    pub label: Option<String>,
+    pub text: String,
+}
+
+/// What the caller attached to a record for viewers; the engine never
+/// reads it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Annotation {
+    /// Where the agent was: x, y (metres), heading (degrees).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose: Option<[f64; 3]>,
+    /// The navigation-graph viewpoint it stood on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub viewpoint: Option<String>,
+}
+
+impl Annotation {
+    pub fn is_empty(&self) -> bool {
+        self.pose.is_none() && self.viewpoint.is_none()
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -51,23 +86,25 @@ pub struct TraceRecord {
     pub state: Vec<StageState>,
     pub active: Option<String>,
     pub executor: Option<String>,
+    /// The evidence packet in its JSON form (`evidence::to_json`): its fields
+    /// are the schema's, so it is read back through the schema
+    /// (`evidence::from_str`), not through a Rust type.
     pub packet: Value,
-    pub memory: Vec<Value>,
-    pub context: Value,
-    pub factors: Value,
+    pub memory: Vec<CueRecord>,
+    /// Engine context variables by path (`active.handoff`).
+    pub context: BTreeMap<String, FactorValue>,
+    pub factors: BTreeMap<String, FactorValue>,
     pub rows_tried: Vec<RowTrialRecord>,
     pub fired: Option<String>,
-    pub update: Value,
-    pub update_text: String,
+    pub update: UpdateRecord,
     pub explanation: String,
-    pub plan_diff: Value,
+    pub plan_diff: PlanDiff,
     pub executor_after: Option<String>,
     /// The whole workflow after a repair rewrote it, as contract DSL.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub workflow_after: Option<String>,
-    /// What the caller attached for viewers (the harness: the agent's pose).
-    #[serde(default, skip_serializing_if = "Value::is_null")]
-    pub annotation: Value,
+    #[serde(default, skip_serializing_if = "Annotation::is_empty")]
+    pub annotation: Annotation,
 }
 
 /// Writes a trace: the header at creation, then one flushed line per record.
@@ -203,12 +240,21 @@ impl<R: std::io::BufRead> TraceStream<R> {
             .expected(format!("format `{TRACE_FORMAT}`")));
         }
         if s.header.version != TRACE_VERSION {
+            let what = if s.header.version < TRACE_VERSION {
+                "an older contextflow wrote it; record the run again with this one (`contextflow run ... --trace FILE`, or `bench`)"
+            } else {
+                "a newer contextflow wrote it; read it with that version"
+            };
             return Err(Diagnostic::error(
                 "trace",
-                format!("trace version {} is not supported", s.header.version),
+                format!(
+                    "trace version {} cannot be read by this contextflow (it reads version {TRACE_VERSION})",
+                    s.header.version
+                ),
             )
             .in_file(name)
-            .expected(format!("version {TRACE_VERSION}")));
+            .expected(format!("a version {TRACE_VERSION} trace"))
+            .help(what));
         }
         Ok(s)
     }
@@ -306,15 +352,12 @@ impl<R: std::io::BufRead> Iterator for TraceStream<R> {
     }
 }
 
-/// Creates a trace file (and its directory) with its header written: the
-/// writer a session records into.
-pub fn create_file(
-    path: &std::path::Path,
-    header: &TraceHeader,
-) -> std::io::Result<TraceWriter<Box<dyn Write + Send>>> {
+/// Creates a trace file (and its directory) for a session to write its
+/// header and records into ([`super::session::Session::record_to`]).
+pub fn create_file(path: &std::path::Path) -> std::io::Result<Box<dyn Write + Send>> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
     let f = std::fs::File::create(path)?;
-    TraceWriter::new(Box::new(std::io::BufWriter::new(f)), header)
+    Ok(Box::new(std::io::BufWriter::new(f)))
 }

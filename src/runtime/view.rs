@@ -6,7 +6,7 @@
 //! HTML report both render these; neither re-derives anything.
 
 use crate::contract::{Condition, StageStatus, Workflow};
-use crate::decide::Engine;
+use crate::decide::{Engine, UpdateKind};
 use crate::diag::{Diagnostic, SourceFile};
 use crate::lang::ast::{Expr, ExprKind};
 use crate::rules::interpret::Interpreter;
@@ -43,7 +43,7 @@ pub struct StepView {
     /// Byte span of the active stage in the instruction.
     pub span: Option<(usize, usize)>,
     /// Every stage: (id, status).
-    pub stages: Vec<(String, String)>,
+    pub stages: Vec<(String, StageStatus)>,
     pub contract: Option<ContractView>,
     pub memory: Vec<String>,
     pub evidence: Vec<(String, String)>,
@@ -53,7 +53,7 @@ pub struct StepView {
     /// (row, matched, failed conditions)
     pub rows: Vec<(String, bool, Vec<String>)>,
     pub fired: Option<String>,
-    pub update: String,
+    pub update: UpdateKind,
     pub update_text: String,
     pub explanation: String,
     pub retained: Vec<String>,
@@ -138,7 +138,7 @@ impl<'e> BoardBuilder<'e> {
         };
         for st in &r.state {
             if let Some(s) = wf.stages.iter_mut().find(|s| s.id == st.id) {
-                s.status = StageStatus::parse(&st.status).unwrap_or(StageStatus::Pending);
+                s.status = st.status;
                 s.refined = st.refined;
             }
         }
@@ -170,11 +170,6 @@ impl<'e> BoardBuilder<'e> {
                 .unwrap_or_default(),
         });
         let span = active.and_then(|s| s.span);
-        let obj = |v: &Value| -> Vec<(String, String)> {
-            v.as_object()
-                .map(|m| m.iter().map(|(k, v)| (k.clone(), short(v))).collect())
-                .unwrap_or_default()
-        };
         let mut evidence = vec![];
         if let Some(m) = r.packet.as_object() {
             for (k, v) in m {
@@ -193,68 +188,59 @@ impl<'e> BoardBuilder<'e> {
             }
         }
         let diff = &r.plan_diff;
-        let strings = |v: &Value| -> Vec<String> {
-            v.as_array()
-                .map(|a| a.iter().map(short).collect())
-                .unwrap_or_default()
-        };
-        let reassigned = diff["reassigned"]
-            .as_array()
-            .and_then(|a| match a.as_slice() {
-                [s, f, t] => Some((short(s), short(f), short(t))),
-                _ => None,
-            });
-        let changes = diff["changes"]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .map(|c| {
-                        (
-                            short(&c["stage"]),
-                            short(&c["field"]),
-                            short(&c["before"]),
-                            short(&c["after"]),
-                        )
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-        let pose = r.annotation["pose"]
-            .as_array()
-            .and_then(|a| match a.as_slice() {
-                [x, y, h] => Some([x.as_f64()?, y.as_f64()?, h.as_f64()?]),
-                _ => None,
-            });
+        let b = &engine.schema.bindings;
+        let executor_status = engine.schema.slots[b.executor_status.slot]
+            .path
+            .split('.')
+            .fold(&r.packet, |v, key| &v[key]);
         let view = StepView {
             step: r.step,
             packet_step: r.packet_step,
             span,
-            stages: r
-                .state
-                .iter()
-                .map(|s| (s.id.clone(), s.status.clone()))
-                .collect(),
+            stages: r.state.iter().map(|s| (s.id.clone(), s.status)).collect(),
             contract,
-            memory: r.memory.iter().map(short).collect(),
+            memory: r
+                .memory
+                .iter()
+                .map(|c| format!("step {} {}: {}", c.step, c.kind.name(), c.text))
+                .collect(),
             evidence,
             executor: r.executor.clone(),
-            executor_status: short(&r.packet["executor"]["status"]),
-            factors: obj(&r.factors),
+            executor_status: short(executor_status),
+            factors: r
+                .factors
+                .iter()
+                .map(|(k, v)| (k.clone(), v.short()))
+                .collect(),
             rows: r
                 .rows_tried
                 .iter()
                 .map(|t| (t.row.clone(), t.matched, t.failed.clone()))
                 .collect(),
             fired: r.fired.clone(),
-            update: short(&r.update["kind"]),
-            update_text: r.update_text.clone(),
+            update: r.update.kind(),
+            update_text: r.update.to_string(),
             explanation: r.explanation.clone(),
-            retained: strings(&diff["retained_prefix"]),
-            revised: strings(&diff["revised_suffix"]),
-            activated: diff["activated"].as_str().map(str::to_string),
-            reassigned,
-            changes,
-            pose,
+            retained: diff.retained_prefix.clone(),
+            revised: diff.revised_suffix.clone(),
+            activated: diff.activated.clone(),
+            reassigned: diff
+                .reassigned
+                .as_ref()
+                .map(|r| (r.stage.clone(), r.from.clone(), r.to.clone())),
+            changes: diff
+                .changes
+                .iter()
+                .map(|c| {
+                    (
+                        c.stage.clone(),
+                        c.field.name().to_string(),
+                        c.before.clone(),
+                        c.after.clone(),
+                    )
+                })
+                .collect(),
+            pose: r.annotation.pose,
         };
         if let Some(after) = &r.workflow_after {
             *wf = parse_workflow(

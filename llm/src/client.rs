@@ -13,12 +13,12 @@
 //! [`LlmConfig::api_key_env`] and never logged or echoed. Successful results
 //! are cached on disk by instruction, model and prompt version.
 
-use super::offline::OfflineInstantiator;
-use crate::contract::Workflow;
-use crate::diag::{render_all, SourceFile};
-use crate::lang::ast::quote;
-use crate::lang::schema::Schema;
-use crate::ontology::Ontology;
+use contextflow::contract::Workflow;
+use contextflow::diag::{render_all, SourceFile};
+use contextflow::instantiate::offline::OfflineInstantiator;
+use contextflow::lang::ast::quote;
+use contextflow::lang::schema::Schema;
+use contextflow::ontology::Ontology;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -168,7 +168,7 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
         );
         s.push_str(&format!(
             "- Actions: {}.\n",
-            crate::contract::ACTIONS.join(", ")
+            contextflow::contract::ACTIONS.join(", ")
         ));
         s.push_str(&format!(
             "- Executors (carriers): {}.\n",

@@ -4,14 +4,32 @@
 //! proxy (`tests/support/llm_fault_proxy.py`). Every fault ends in a clean
 //! fallback with its reason, within the configured timeouts.
 
-mod common;
-
-use common::*;
-use contextflow::instantiate::llm::{LlmConfig, LlmInstantiator, Source};
 use contextflow::instantiate::offline::OfflineInstantiator;
+use contextflow::lang::schema::Schema;
+use contextflow::ontology::Ontology;
+use contextflow::project::Project;
+use contextflow_llm::{LlmConfig, LlmInstantiator, Source};
 use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+
+/// The project root (the engine crate's directory).
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn schema() -> Schema {
+    Project::locate(Some(&root()))
+        .schema()
+        .expect("shipped schema checks")
+}
+
+fn ontology() -> Ontology {
+    Project::locate(Some(&root()))
+        .ontology()
+        .expect("shipped ontology checks")
+}
 
 /// Kills its processes when dropped, even if a test assertion fails.
 struct Harness {
@@ -90,7 +108,7 @@ fn start() -> Harness {
         .spawn()
         .expect("llama.cpp server starts");
     let mut proxy = Command::new("python3")
-        .arg(root().join("tests/support/llm_fault_proxy.py"))
+        .arg(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/support/llm_fault_proxy.py"))
         .args([
             "--upstream",
             &format!("http://127.0.0.1:{server_port}"),
