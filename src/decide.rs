@@ -279,6 +279,45 @@ pub struct Explained {
     pub explanation: String,
 }
 
+impl Explained {
+    /// The explanation as text: context, factor values, each row tried and
+    /// why it failed, the update and why (what `contextflow decide` prints).
+    pub fn render(&self, workflow: &str) -> String {
+        let mut s = String::new();
+        s.push_str(&format!(
+            "workflow {}  active stage {}  executor {}\n\n",
+            workflow,
+            self.active.as_deref().unwrap_or("(none)"),
+            self.executor.as_deref().unwrap_or("(none)")
+        ));
+        s.push_str("CONTEXT\n");
+        for c in &self.context {
+            s.push_str(&format!("  {:<24} {}\n", c.name, c.value));
+        }
+        s.push_str("\nFACTORS\n");
+        let w = self.factors.iter().map(|f| f.name.len()).max().unwrap_or(4);
+        for f in &self.factors {
+            s.push_str(&format!(
+                "  {:<w$}  {:<7}  {}\n",
+                f.name,
+                f.value.to_string(),
+                f.source
+            ));
+        }
+        s.push_str("\nROWS TRIED\n");
+        for r in &self.rows_tried {
+            if r.matched {
+                s.push_str(&format!("  ✔ {}  fired\n", r.row));
+            } else {
+                s.push_str(&format!("  ✘ {}  {}\n", r.row, r.failed.join("; ")));
+            }
+        }
+        s.push_str(&format!("\nUPDATE  {}\n", self.update));
+        s.push_str(&format!("WHY     {}\n", self.explanation));
+        s
+    }
+}
+
 impl Engine {
     pub fn new(
         schema: Schema,

@@ -1,11 +1,12 @@
 //! `contextflow split`, `bench`, `run` and `merge`: the benchmark commands.
 
-use crate::{out, CmdResult};
+use crate::error::{fail, out, CmdResult};
 use contextflow::diag::Diagnostic;
 use contextflow::project::Project;
 use contextflow_harness::align;
 use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
 use contextflow_harness::r2r::{self, R2rData, R2rOptions};
+use contextflow_harness::splits::{find_episode, shipped, split_kinds};
 use contextflow_harness::{run_episode, Agent, Engines, EpisodeSpec, Recording};
 use contextflow_sim::episodes::{draw, Split, SplitKind};
 use contextflow_sim::graph::data::DataDir;
@@ -14,41 +15,6 @@ use contextflow_sim::scene::ClassTable;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
-
-pub fn fail(code: &'static str, msg: impl Into<String>) -> Vec<Diagnostic> {
-    vec![Diagnostic::error(code, msg)]
-}
-
-const SHIPPED_NATIVE: &str = include_str!("../../sim/splits/native.yaml");
-const SHIPPED_STRESS: &str = include_str!("../../sim/splits/stress.yaml");
-
-/// A shipped split: the project's file when there is one, else the copy built in.
-pub fn shipped(project: &Project, kind: SplitKind) -> Result<Split, Vec<Diagnostic>> {
-    let rel = format!("sim/splits/{}.yaml", kind.name());
-    let parsed = match project.root.as_ref().map(|r| r.join(&rel)) {
-        Some(p) if p.exists() => Split::load(&p),
-        _ => Split::parse(
-            &rel,
-            match kind {
-                SplitKind::Native => SHIPPED_NATIVE,
-                SplitKind::Stress => SHIPPED_STRESS,
-            },
-        ),
-    };
-    parsed.map_err(|e| fail("split", e.to_string()))
-}
-
-pub fn split_kinds(s: &str) -> Result<Vec<SplitKind>, Vec<Diagnostic>> {
-    match s {
-        "all" => Ok(vec![SplitKind::Native, SplitKind::Stress]),
-        s => SplitKind::parse(s).map(|k| vec![k]).ok_or_else(|| {
-            fail(
-                "usage",
-                format!("unknown split `{s}`; expected native, stress or all"),
-            )
-        }),
-    }
-}
 
 pub fn parse_seeds(s: &str) -> Result<Vec<u64>, Vec<Diagnostic>> {
     s.split(',')
@@ -64,7 +30,7 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>, Vec<Diagnostic>> {
 }
 
 pub fn cmd_split(kind: &str, count: usize, seed: u64, output: Option<PathBuf>) -> CmdResult {
-    let kinds = split_kinds(kind)?;
+    let kinds = split_kinds(kind).map_err(|d| vec![d])?;
     if kinds.len() != 1 {
         return Err(fail("usage", "give one split: native or stress"));
     }
@@ -186,7 +152,7 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
         return Err(fail("usage", "--data and --limit go with --env r2r"));
     }
     let sensing = a.sensing.sensing()?;
-    let kinds = split_kinds(a.split.as_deref().unwrap_or("all"))?;
+    let kinds = split_kinds(a.split.as_deref().unwrap_or("all")).map_err(|d| vec![d])?;
     let agents =
         Agent::parse_list(a.agents.as_deref().unwrap_or("all")).map_err(|e| fail("usage", e))?;
     if let Some(r) = agents.iter().find(|a| a.reference()) {
@@ -210,7 +176,9 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
                 sets.push(EpisodeSet {
                     split: k.name().into(),
                     set: "shipped".into(),
-                    episodes: shipped(project, k)?.episodes,
+                    episodes: shipped(project.root.as_deref(), k)
+                        .map_err(|d| vec![d])?
+                        .episodes,
                 });
             }
         }
@@ -409,39 +377,6 @@ pub struct RunArgs {
     pub sensing: SensingArgs,
 }
 
-/// Finds one episode by id (`native-0003`) or index (`3`) in a shipped split.
-pub fn find_episode(
-    project: &Project,
-    split: &str,
-    id: &str,
-) -> Result<contextflow_sim::episodes::Episode, Vec<Diagnostic>> {
-    let kinds = split_kinds(split)?;
-    if kinds.len() != 1 {
-        return Err(fail("usage", "give one split: native or stress"));
-    }
-    let s = shipped(project, kinds[0])?;
-    let by_index = id
-        .parse::<usize>()
-        .ok()
-        .and_then(|i| s.episodes.get(i).cloned());
-    by_index
-        .or_else(|| s.episodes.iter().find(|e| e.id == id).cloned())
-        .ok_or_else(|| {
-            let ids: Vec<&str> = s.episodes.iter().map(|e| e.id.as_str()).collect();
-            let hint = contextflow::diag::did_you_mean(id, ids.iter().copied());
-            vec![Diagnostic::error(
-                "usage",
-                format!(
-                    "no episode `{id}` in the {split} split ({} episodes, {} .. {})",
-                    ids.len(),
-                    ids.first().unwrap_or(&""),
-                    ids.last().unwrap_or(&"")
-                ),
-            )
-            .maybe_help(hint)]
-        })
-}
-
 /// `run --env r2r`: one R2R instruction for one agent.
 fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
     let Some(data) = a.data.as_deref() else {
@@ -590,7 +525,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
                 "give --episode ID (or --demo for the sink demonstration)",
             ));
         };
-        let e = find_episode(project, &split, want)?;
+        let e = find_episode(project.root.as_deref(), &split, want).map_err(|d| vec![d])?;
         let spec = EpisodeSpec {
             sensing,
             ..EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?
@@ -679,119 +614,6 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         ));
         if let Some(p) = &a.trace {
             out(&format!("trace: {}\n", p.display()));
-        }
-    }
-    Ok(ExitCode::SUCCESS)
-}
-
-pub fn load_trace(path: &Path) -> Result<contextflow::runtime::trace::Trace, Vec<Diagnostic>> {
-    let src = contextflow::diag::SourceFile::read(path).map_err(|d| vec![d])?;
-    contextflow::runtime::trace::read(&src).map_err(|d| vec![d])
-}
-
-pub fn cmd_board(project: &Project, trace: &Path, plain: bool, step: Option<u32>) -> CmdResult {
-    use std::io::IsTerminal;
-    let t = load_trace(trace)?;
-    let engine = project.engine(None)?;
-    let view = contextflow::runtime::view::board(&engine, &t, &trace.display().to_string())?;
-    let index = step.map(|s| {
-        view.steps
-            .iter()
-            .position(|v| v.step >= s)
-            .unwrap_or(view.steps.len().saturating_sub(1))
-    });
-    if plain || !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
-        out(&crate::board::plain(&view, index));
-    } else {
-        crate::board::interactive(&view, index.unwrap_or(0))
-            .map_err(|e| fail("io", format!("terminal: {e}")))?;
-    }
-    Ok(ExitCode::SUCCESS)
-}
-
-pub fn cmd_report(
-    project: &Project,
-    trace: Option<PathBuf>,
-    bench_dir: Option<PathBuf>,
-    output: &Path,
-) -> CmdResult {
-    let write = |p: &Path, text: &str| {
-        if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(d)
-                .map_err(|e| fail("io", format!("cannot create `{}`: {e}", d.display())))?;
-        }
-        std::fs::write(p, text)
-            .map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))
-    };
-    let engine = project.engine(None)?;
-    let page_for = |trace: &Path| -> Result<String, Vec<Diagnostic>> {
-        let t = load_trace(trace)?;
-        let view = contextflow::runtime::view::board(&engine, &t, &trace.display().to_string())?;
-        let scene = crate::report::scene_of(&view.meta, project.root.as_deref(), &engine.ontology)?;
-        let title = format!(
-            "{} · {}",
-            view.meta["episode"].as_str().unwrap_or("episode"),
-            view.meta["agent"].as_str().unwrap_or("contextflow")
-        );
-        Ok(crate::report::trace_page(&view, scene.as_ref(), &title))
-    };
-    match (trace, bench_dir) {
-        (Some(t), None) => {
-            write(output, &page_for(&t)?)?;
-            eprintln!("wrote {}", output.display());
-        }
-        (None, Some(dir)) => {
-            let format = std::fs::read_to_string(dir.join("bench.json"))
-                .ok()
-                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                .and_then(|v| v["format"].as_str().map(str::to_string));
-            if format.as_deref() == Some("contextflow-r2r-bench/1") {
-                return Err(fail(
-                    "usage",
-                    format!(
-                        "{} is an R2R run (bench --env r2r): report --bench draws the house benchmark only; its tables are in {}/tables.md, and each trace has a page: contextflow report {}/traces/r2r-SPLIT/EPISODE/contextflow.jsonl -o page.html",
-                        dir.display(),
-                        dir.display(),
-                        dir.display()
-                    ),
-                ));
-            }
-            let report = bench::merge(std::slice::from_ref(&dir)).map_err(|e| fail("report", e))?;
-            let stem = output
-                .file_stem()
-                .and_then(|s| s.to_str())
-                .unwrap_or("report");
-            let boards_dir = output.with_file_name(format!("{stem}-boards"));
-            let mut links = vec![];
-            for r in &report.episodes {
-                match &r.trace {
-                    Some(rel) => {
-                        let name = format!(
-                            "{}-{}-{}-{}.html",
-                            r.split,
-                            r.set,
-                            r.episode,
-                            r.agent.name()
-                        );
-                        write(&boards_dir.join(&name), &page_for(&dir.join(rel))?)?;
-                        links.push(Some(format!("{stem}-boards/{name}")));
-                    }
-                    None => links.push(None),
-                }
-            }
-            write(output, &crate::report::bench_page(&report, &links))?;
-            eprintln!(
-                "wrote {} and {} boards in {}",
-                output.display(),
-                links.iter().flatten().count(),
-                boards_dir.display()
-            );
-        }
-        _ => {
-            return Err(fail(
-                "usage",
-                "give a TRACE, or --bench DIR (one of the two)",
-            ))
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -2,11 +2,15 @@
 //! through a recorded trace; `contextflow run ... --board` draws it live.
 //! Without a terminal (a pipe, a log) it prints plain text instead.
 
+use crate::error::{fail, out, CmdResult};
 use contextflow::decide::UpdateKind;
+use contextflow::project::Project;
 use contextflow::runtime::view::{BoardView, Part, StepView};
 use crossterm::event::{self, Event, KeyCode, KeyEvent, KeyModifiers};
 use crossterm::{cursor, execute, terminal};
 use std::io::Write;
+use std::path::Path;
+use std::process::ExitCode;
 
 const BOLD: &str = "\x1b[1m";
 const REV: &str = "\x1b[7m";
@@ -365,4 +369,24 @@ pub fn live(
         }
     }
     Ok(())
+}
+
+pub fn cmd_board(project: &Project, trace: &Path, plain: bool, step: Option<u32>) -> CmdResult {
+    use std::io::IsTerminal;
+    let t = crate::report::load_trace(trace)?;
+    let engine = project.engine(None)?;
+    let view = contextflow::runtime::view::board(&engine, &t, &trace.display().to_string())?;
+    let index = step.map(|s| {
+        view.steps
+            .iter()
+            .position(|v| v.step >= s)
+            .unwrap_or(view.steps.len().saturating_sub(1))
+    });
+    if plain || !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
+        out(&crate::board::plain(&view, index));
+    } else {
+        crate::board::interactive(&view, index.unwrap_or(0))
+            .map_err(|e| fail("io", format!("terminal: {e}")))?;
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -3,86 +3,18 @@
 //! and a page per benchmark run (tables, bar charts, links to each traced
 //! episode's page). No network, no external scripts or fonts.
 
-use crate::bench::fail;
+use crate::error::{fail, CmdResult};
 use contextflow::decide::UpdateKind;
 use contextflow::diag::Diagnostic;
-use contextflow::ontology::Ontology;
+use contextflow::project::Project;
 use contextflow::runtime::view::BoardView;
+use contextflow_harness::bench;
 use contextflow_harness::bench::{Report, SetTable};
-use contextflow_sim::graph::data::{Building, CategoryMap, DataDir, Regions};
-use contextflow_sim::graph::render::{svg as floor_svg, FloorPicture};
+use contextflow_harness::scenes::{scene_of, Scene};
 use contextflow_sim::render::{svg, PX};
-use contextflow_sim::scene::ClassTable;
-use contextflow_sim::world::World;
 use std::path::Path;
-
-/// What a trace ran in, ready to draw.
-pub enum Scene {
-    House(Box<World>),
-    /// A floor of an R2R building (the floor the episode started on).
-    Graph(FloorPicture),
-}
-
-/// The scene a trace's header points at: a generated house (checked against
-/// its digest), a scene file under the project root, or an R2R building in
-/// the data folder the run read.
-pub fn scene_of(
-    meta: &serde_json::Value,
-    root: Option<&Path>,
-    ontology: &Ontology,
-) -> Result<Option<Scene>, Vec<Diagnostic>> {
-    if let (Some(data), Some(scan)) = (meta["data"].as_str(), meta["scan"].as_str()) {
-        let bad = |m: String| fail("trace", m);
-        let dir = DataDir::open(Path::new(data)).map_err(|e| bad(e.to_string()))?;
-        let regions = Regions::load(&dir.regions()).map_err(|e| bad(e.to_string()))?;
-        let cats = CategoryMap::load(&dir.category_mapping()).map_err(|e| bad(e.to_string()))?;
-        let b = Building::load(&dir, scan, &regions, &cats).map_err(|e| bad(e.to_string()))?;
-        let find = |k: &str| meta[k].as_str().and_then(|id| b.viewpoint(id));
-        let (start, goal) = (find("start"), find("goal"));
-        let Some(s) = start else {
-            return Err(bad(format!(
-                "trace header meta.start is not a viewpoint of {scan} in {data}"
-            )));
-        };
-        let world = contextflow_harness::graph::graph_world(b, ontology);
-        return Ok(Some(Scene::Graph(floor_svg(&world, s, Some(s), goal))));
-    }
-    Ok(world_of(meta, root)?.map(|w| Scene::House(Box::new(w))))
-}
-
-fn world_of(
-    meta: &serde_json::Value,
-    root: Option<&Path>,
-) -> Result<Option<World>, Vec<Diagnostic>> {
-    let classes = ClassTable::embedded();
-    if let Some(h) = meta.get("house") {
-        let (Some(seed), Some(rooms)) = (h["seed"].as_u64(), h["rooms"].as_u64()) else {
-            return Err(fail(
-                "trace",
-                "trace header meta.house needs seed and rooms",
-            ));
-        };
-        let w = contextflow_sim::generate::house(seed, rooms as usize, &classes);
-        if let Some(d) = h["digest"].as_str() {
-            if contextflow_sim::episodes::digest(&w) != d {
-                return Err(fail(
-                    "trace",
-                    format!(
-                        "house {seed} no longer generates the world this trace ran in (digest {d})"
-                    ),
-                ));
-            }
-        }
-        return Ok(Some(w));
-    }
-    if let Some(scene) = meta.get("scene").and_then(|s| s.as_str()) {
-        let path = root.map(|r| r.join(scene)).unwrap_or_else(|| scene.into());
-        let s = contextflow_sim::scene::load(&path, &classes)
-            .map_err(|e| fail("scene", e.to_string()))?;
-        return Ok(Some(s.world));
-    }
-    Ok(None)
-}
+use std::path::PathBuf;
+use std::process::ExitCode;
 
 /// Escapes text for HTML element content and attributes.
 pub fn esc(s: &str) -> String {
@@ -349,4 +281,98 @@ pub fn bench_page(report: &Report, boards: &[Option<String>]) -> String {
 "#,
         report.runs
     )
+}
+
+pub fn load_trace(path: &Path) -> Result<contextflow::runtime::trace::Trace, Vec<Diagnostic>> {
+    let src = contextflow::diag::SourceFile::read(path).map_err(|d| vec![d])?;
+    contextflow::runtime::trace::read(&src).map_err(|d| vec![d])
+}
+
+pub fn cmd_report(
+    project: &Project,
+    trace: Option<PathBuf>,
+    bench_dir: Option<PathBuf>,
+    output: &Path,
+) -> CmdResult {
+    let write = |p: &Path, text: &str| {
+        if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(d)
+                .map_err(|e| fail("io", format!("cannot create `{}`: {e}", d.display())))?;
+        }
+        std::fs::write(p, text)
+            .map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))
+    };
+    let engine = project.engine(None)?;
+    let page_for = |trace: &Path| -> Result<String, Vec<Diagnostic>> {
+        let t = load_trace(trace)?;
+        let view = contextflow::runtime::view::board(&engine, &t, &trace.display().to_string())?;
+        let scene =
+            scene_of(&view.meta, project.root.as_deref(), &engine.ontology).map_err(|d| vec![d])?;
+        let title = format!(
+            "{} · {}",
+            view.meta["episode"].as_str().unwrap_or("episode"),
+            view.meta["agent"].as_str().unwrap_or("contextflow")
+        );
+        Ok(crate::report::trace_page(&view, scene.as_ref(), &title))
+    };
+    match (trace, bench_dir) {
+        (Some(t), None) => {
+            write(output, &page_for(&t)?)?;
+            eprintln!("wrote {}", output.display());
+        }
+        (None, Some(dir)) => {
+            let format = std::fs::read_to_string(dir.join("bench.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .and_then(|v| v["format"].as_str().map(str::to_string));
+            if format.as_deref() == Some("contextflow-r2r-bench/1") {
+                return Err(fail(
+                    "usage",
+                    format!(
+                        "{} is an R2R run (bench --env r2r): report --bench draws the house benchmark only; its tables are in {}/tables.md, and each trace has a page: contextflow report {}/traces/r2r-SPLIT/EPISODE/contextflow.jsonl -o page.html",
+                        dir.display(),
+                        dir.display(),
+                        dir.display()
+                    ),
+                ));
+            }
+            let report = bench::merge(std::slice::from_ref(&dir)).map_err(|e| fail("report", e))?;
+            let stem = output
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("report");
+            let boards_dir = output.with_file_name(format!("{stem}-boards"));
+            let mut links = vec![];
+            for r in &report.episodes {
+                match &r.trace {
+                    Some(rel) => {
+                        let name = format!(
+                            "{}-{}-{}-{}.html",
+                            r.split,
+                            r.set,
+                            r.episode,
+                            r.agent.name()
+                        );
+                        write(&boards_dir.join(&name), &page_for(&dir.join(rel))?)?;
+                        links.push(Some(format!("{stem}-boards/{name}")));
+                    }
+                    None => links.push(None),
+                }
+            }
+            write(output, &crate::report::bench_page(&report, &links))?;
+            eprintln!(
+                "wrote {} and {} boards in {}",
+                output.display(),
+                links.iter().flatten().count(),
+                boards_dir.display()
+            );
+        }
+        _ => {
+            return Err(fail(
+                "usage",
+                "give a TRACE, or --bench DIR (one of the two)",
+            ))
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -10,6 +10,9 @@
 //! perception, nothing else. The diagnostic type of a stress episode is read
 //! only by [`bench`]'s aggregation.
 
+// Diagnostics travel on the cold path only (as in the engine).
+#![allow(clippy::result_large_err)]
+
 pub mod agents;
 pub mod align;
 pub mod audit;
@@ -18,6 +21,8 @@ pub mod episode;
 pub mod graph;
 pub mod port;
 pub mod r2r;
+pub mod scenes;
+pub mod splits;
 
 pub use agents::{Agent, Engines};
 pub use episode::{

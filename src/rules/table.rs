@@ -157,3 +157,84 @@ impl DecisionTable {
         self.factors.iter().position(|f| f.name == name)
     }
 }
+
+impl DecisionTable {
+    /// The table as text: factors, then a grid of rows (`·` = don't care)
+    /// with the update each fires, and a legend of the numbered factor
+    /// columns (what `contextflow table` prints).
+    pub fn render(&self) -> String {
+        let t = self;
+        let mut s = String::new();
+        s.push_str(&format!(
+            "decision table `{}`: hit policy {:?}, {} factors, {} atoms, {} rows\n\n",
+            t.name,
+            t.hit_policy,
+            t.factors.len(),
+            t.atoms.len(),
+            t.rows.len()
+        ));
+        s.push_str("FACTORS\n");
+        let w = t.factors.iter().map(|f| f.name.len()).max().unwrap_or(4);
+        for f in &t.factors {
+            let kind = match f.kind {
+                FactorKind::Bool => "bool".to_string(),
+                FactorKind::Num => f.ty.clone(),
+            };
+            s.push_str(&format!("  {:<w$}  {:<6}  {}\n", f.name, kind, f.source));
+        }
+        s.push_str("\nROWS (first match fires)\n");
+        let headers: Vec<&str> = t.factors.iter().map(|f| f.name.as_str()).collect();
+        // A grid, factor columns in declaration order; `·` is don't care.
+        let idw = t.rows.iter().map(|r| r.id.len()).max().unwrap_or(2).max(2);
+        let cells: Vec<Vec<String>> = t
+            .rows
+            .iter()
+            .map(|r| {
+                (0..t.factors.len())
+                    .map(|fi| match r.conds.iter().find(|(f, _)| *f == fi) {
+                        Some((_, spec)) => spec.render(),
+                        None => "·".into(),
+                    })
+                    .collect()
+            })
+            .collect();
+        let colw: Vec<usize> = (0..headers.len())
+            .map(|c| {
+                cells
+                    .iter()
+                    .map(|r| r[c].chars().count())
+                    .max()
+                    .unwrap_or(1)
+                    .max(3)
+            })
+            .collect();
+        // Column headers are numbered; the legend maps numbers to factors.
+        s.push_str(&format!("  {:>2}  {:<idw$}", "#", "row"));
+        for (c, wc) in colw.iter().enumerate() {
+            s.push_str(&format!("  {:^wc$}", format!("f{}", c + 1)));
+        }
+        s.push_str("  update\n");
+        for (i, (r, row)) in t.rows.iter().zip(&cells).enumerate() {
+            s.push_str(&format!("  {:>2}  {:<idw$}", i + 1, r.id));
+            for (c, wc) in colw.iter().enumerate() {
+                let pad = wc - row[c].chars().count();
+                s.push_str(&format!(
+                    "  {}{}{}",
+                    " ".repeat(pad / 2),
+                    row[c],
+                    " ".repeat(pad - pad / 2)
+                ));
+            }
+            s.push_str(&format!("  {}\n", r.update.render()));
+        }
+        s.push_str("\n  legend: ");
+        let legend: Vec<String> = headers
+            .iter()
+            .enumerate()
+            .map(|(i, h)| format!("f{}={h}", i + 1))
+            .collect();
+        s.push_str(&legend.join(", "));
+        s.push('\n');
+        s
+    }
+}

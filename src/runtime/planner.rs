@@ -206,204 +206,234 @@ impl Planner {
         step: u32,
         contradicted: &[LabelId],
     ) -> Applied {
-        let name = |e: Option<u32>| {
-            e.map(|e| engine.executor_name(e).to_string())
-                .unwrap_or_else(|| "none".into())
+        let mut a = Applied {
+            diff: PlanDiff {
+                kind: update.kind(),
+                ..PlanDiff::default()
+            },
+            port: PortAction::None,
+            stage_events: vec![],
+            stop: false,
         };
-        let mut diff = PlanDiff {
-            kind: update.kind(),
-            ..PlanDiff::default()
-        };
-        let mut events = vec![];
-        let mut port = PortAction::None;
-        let mut stop = false;
         match update {
             Update::Continue => {}
-            Update::Refine { stage, fields } => {
-                let s = &mut self.workflow.stages[*stage];
-                if let Some(r) = &s.refine {
-                    diff.changes.push(StageChange {
-                        stage: s.id.clone(),
-                        field: StageField::Handoff,
-                        before: s.handoff.source.clone(),
-                        after: format!("{} and ({})", s.handoff.source, r.source),
-                    });
-                    diff.changes.push(StageChange {
-                        stage: s.id.clone(),
-                        field: StageField::RefinedFields,
-                        before: String::new(),
-                        after: fields.join(", "),
-                    });
-                    s.refined = true;
-                }
-            }
-            Update::Transfer { stage, to, .. } => {
-                let from = self.assignment;
-                self.assignment = Some(*to);
-                let id = self.workflow.stages[*stage].id.clone();
-                diff.reassigned = Some(Reassignment {
-                    stage: id,
-                    from: name(from),
-                    to: name(Some(*to)),
-                });
-                port = PortAction::Assign {
-                    executor: *to,
-                    goal: self.goal(*stage),
-                };
-            }
-            Update::Promote { from, to } => {
-                let (from, to) = (*from, *to);
-                for j in from..to {
-                    let s = &mut self.workflow.stages[j];
-                    let (status, reason) = if j == from && handoff_held {
-                        (StageStatus::Done, "handoff condition held".to_string())
-                    } else {
-                        (
-                            StageStatus::Partial,
-                            format!(
-                                "skipped: stage {} already supported by live evidence",
-                                to + 1
-                            ),
-                        )
-                    };
-                    diff.changes.push(StageChange {
-                        stage: s.id.clone(),
-                        field: StageField::Status,
-                        before: s.status.name().into(),
-                        after: status.name().into(),
-                    });
-                    s.status = status;
-                    events.push(StageEvent::Completed {
-                        stage: j,
-                        id: s.id.clone(),
-                        status,
-                        reason,
-                    });
-                }
-                let s = &mut self.workflow.stages[to];
-                diff.changes.push(StageChange {
-                    stage: s.id.clone(),
-                    field: StageField::Status,
-                    before: s.status.name().into(),
-                    after: "active".into(),
-                });
-                s.status = StageStatus::Active;
-                diff.activated = Some(s.id.clone());
-                diff.retained_prefix = self.workflow.stages[..to]
-                    .iter()
-                    .map(|s| s.id.clone())
-                    .collect();
-                let before = self.assignment;
-                let exec = self.workflow.stages[to].carriers.first().copied();
-                self.assignment = exec;
-                if before != exec {
-                    diff.reassigned = Some(Reassignment {
-                        stage: self.workflow.stages[to].id.clone(),
-                        from: name(before),
-                        to: name(exec),
-                    });
-                }
-                events.push(StageEvent::Activated { stage: to });
-                if let Some(e) = exec {
-                    port = PortAction::Assign {
-                        executor: e,
-                        goal: self.goal(to),
-                    };
-                }
-            }
+            Update::Refine { stage, fields } => self.refine(*stage, fields, &mut a),
+            Update::Transfer { stage, to, .. } => self.transfer(engine, *stage, *to, &mut a),
+            Update::Promote { from, to } => self.promote(engine, *from, *to, handoff_held, &mut a),
             Update::Repair { from, scope } => {
-                let from = *from;
-                let ctx = RepairContext {
-                    step,
-                    from,
-                    contradicted: contradicted.to_vec(),
-                    failed_carrier: self.assignment,
-                };
-                let new_suffix: Vec<Stage> = match scope {
-                    RepairScope::Suffix => self.repairer.repair(&self.workflow, &ctx),
-                    RepairScope::Global => restart(&self.workflow.stages),
-                };
-                let start = match scope {
-                    RepairScope::Suffix => from,
-                    RepairScope::Global => 0,
-                };
-                diff.retained_prefix = self.workflow.stages[..start]
-                    .iter()
-                    .map(|s| s.id.clone())
-                    .collect();
-                for (old, new) in self.workflow.stages[start..].iter().zip(&new_suffix) {
-                    diff.revised_suffix.push(new.id.clone());
-                    for (field, b, a) in stage_fields(old, new, engine) {
-                        diff.changes.push(StageChange {
-                            stage: new.id.clone(),
-                            field,
-                            before: b,
-                            after: a,
-                        });
-                    }
-                }
-                let summary = match scope {
-                    RepairScope::Suffix => format!(
-                        "kept {} prefix stage(s), revised {} from {}",
-                        start,
-                        new_suffix.len(),
-                        self.workflow.stages[from].id
-                    ),
-                    RepairScope::Global => format!("replanned all {} stages", new_suffix.len()),
-                };
-                self.workflow.stages.truncate(start);
-                self.workflow.stages.extend(new_suffix);
-                let active = self.workflow.active().unwrap_or(start);
-                diff.activated = Some(self.workflow.stages[active].id.clone());
-                let before = self.assignment;
-                let exec = self.workflow.stages[active].carriers.first().copied();
-                self.assignment = exec;
-                if before != exec {
-                    diff.reassigned = Some(Reassignment {
-                        stage: self.workflow.stages[active].id.clone(),
-                        from: name(before),
-                        to: name(exec),
-                    });
-                }
-                events.push(StageEvent::Repaired {
-                    stage: active,
-                    scope: *scope,
-                    summary,
-                });
-                if let Some(e) = exec {
-                    port = PortAction::Assign {
-                        executor: e,
-                        goal: self.goal(active),
-                    };
-                }
+                self.repair(engine, *from, *scope, step, contradicted, &mut a)
             }
-            Update::Complete { stage } => {
-                let s = &mut self.workflow.stages[*stage];
-                diff.changes.push(StageChange {
-                    stage: s.id.clone(),
-                    field: StageField::Status,
-                    before: s.status.name().into(),
-                    after: "done".into(),
-                });
-                s.status = StageStatus::Done;
-                diff.retained_prefix = self.workflow.stages.iter().map(|s| s.id.clone()).collect();
-                events.push(StageEvent::Completed {
-                    stage: *stage,
-                    id: self.workflow.stages[*stage].id.clone(),
-                    status: StageStatus::Done,
-                    reason: "endpoint evidence held".into(),
-                });
-                port = PortAction::Stop;
-                stop = true;
-            }
+            Update::Complete { stage } => self.complete(*stage, &mut a),
         }
-        Applied {
-            diff,
-            port,
-            stage_events: events,
-            stop,
+        a
+    }
+
+    /// The active stage's handoff now also needs its `refine` clause.
+    fn refine(&mut self, stage: usize, fields: &[String], a: &mut Applied) {
+        let s = &mut self.workflow.stages[stage];
+        if let Some(r) = &s.refine {
+            a.diff.changes.push(StageChange {
+                stage: s.id.clone(),
+                field: StageField::Handoff,
+                before: s.handoff.source.clone(),
+                after: format!("{} and ({})", s.handoff.source, r.source),
+            });
+            a.diff.changes.push(StageChange {
+                stage: s.id.clone(),
+                field: StageField::RefinedFields,
+                before: String::new(),
+                after: fields.join(", "),
+            });
+            s.refined = true;
         }
     }
+
+    /// Same stage and goal, another carrier.
+    fn transfer(&mut self, engine: &Engine, stage: usize, to: u32, a: &mut Applied) {
+        let from = self.assignment;
+        self.assignment = Some(to);
+        let id = self.workflow.stages[stage].id.clone();
+        a.diff.reassigned = Some(Reassignment {
+            stage: id,
+            from: carrier_name(engine, from),
+            to: carrier_name(engine, Some(to)),
+        });
+        a.port = PortAction::Assign {
+            executor: to,
+            goal: self.goal(stage),
+        };
+    }
+
+    /// Stages `from..to` close (done if the handoff held, else partial) and
+    /// `to` becomes active with its first carrier.
+    fn promote(
+        &mut self,
+        engine: &Engine,
+        from: usize,
+        to: usize,
+        handoff_held: bool,
+        a: &mut Applied,
+    ) {
+        for j in from..to {
+            let s = &mut self.workflow.stages[j];
+            let (status, reason) = if j == from && handoff_held {
+                (StageStatus::Done, "handoff condition held".to_string())
+            } else {
+                (
+                    StageStatus::Partial,
+                    format!(
+                        "skipped: stage {} already supported by live evidence",
+                        to + 1
+                    ),
+                )
+            };
+            a.diff.changes.push(StageChange {
+                stage: s.id.clone(),
+                field: StageField::Status,
+                before: s.status.name().into(),
+                after: status.name().into(),
+            });
+            s.status = status;
+            a.stage_events.push(StageEvent::Completed {
+                stage: j,
+                id: s.id.clone(),
+                status,
+                reason,
+            });
+        }
+        let s = &mut self.workflow.stages[to];
+        a.diff.changes.push(StageChange {
+            stage: s.id.clone(),
+            field: StageField::Status,
+            before: s.status.name().into(),
+            after: "active".into(),
+        });
+        s.status = StageStatus::Active;
+        a.diff.activated = Some(s.id.clone());
+        a.diff.retained_prefix = self.workflow.stages[..to]
+            .iter()
+            .map(|s| s.id.clone())
+            .collect();
+        let before = self.assignment;
+        let exec = self.workflow.stages[to].carriers.first().copied();
+        self.assignment = exec;
+        if before != exec {
+            a.diff.reassigned = Some(Reassignment {
+                stage: self.workflow.stages[to].id.clone(),
+                from: carrier_name(engine, before),
+                to: carrier_name(engine, exec),
+            });
+        }
+        a.stage_events.push(StageEvent::Activated { stage: to });
+        if let Some(e) = exec {
+            a.port = PortAction::Assign {
+                executor: e,
+                goal: self.goal(to),
+            };
+        }
+    }
+
+    /// The suffix from `from` (or the whole workflow) is rewritten; the
+    /// prefix before it is kept exactly.
+    fn repair(
+        &mut self,
+        engine: &Engine,
+        from: usize,
+        scope: RepairScope,
+        step: u32,
+        contradicted: &[LabelId],
+        a: &mut Applied,
+    ) {
+        let ctx = RepairContext {
+            step,
+            from,
+            contradicted: contradicted.to_vec(),
+            failed_carrier: self.assignment,
+        };
+        let new_suffix: Vec<Stage> = match scope {
+            RepairScope::Suffix => self.repairer.repair(&self.workflow, &ctx),
+            RepairScope::Global => restart(&self.workflow.stages),
+        };
+        let start = match scope {
+            RepairScope::Suffix => from,
+            RepairScope::Global => 0,
+        };
+        a.diff.retained_prefix = self.workflow.stages[..start]
+            .iter()
+            .map(|s| s.id.clone())
+            .collect();
+        for (old, new) in self.workflow.stages[start..].iter().zip(&new_suffix) {
+            a.diff.revised_suffix.push(new.id.clone());
+            for (field, before, after) in stage_fields(old, new, engine) {
+                a.diff.changes.push(StageChange {
+                    stage: new.id.clone(),
+                    field,
+                    before,
+                    after,
+                });
+            }
+        }
+        let summary = match scope {
+            RepairScope::Suffix => format!(
+                "kept {} prefix stage(s), revised {} from {}",
+                start,
+                new_suffix.len(),
+                self.workflow.stages[from].id
+            ),
+            RepairScope::Global => format!("replanned all {} stages", new_suffix.len()),
+        };
+        self.workflow.stages.truncate(start);
+        self.workflow.stages.extend(new_suffix);
+        let active = self.workflow.active().unwrap_or(start);
+        a.diff.activated = Some(self.workflow.stages[active].id.clone());
+        let before = self.assignment;
+        let exec = self.workflow.stages[active].carriers.first().copied();
+        self.assignment = exec;
+        if before != exec {
+            a.diff.reassigned = Some(Reassignment {
+                stage: self.workflow.stages[active].id.clone(),
+                from: carrier_name(engine, before),
+                to: carrier_name(engine, exec),
+            });
+        }
+        a.stage_events.push(StageEvent::Repaired {
+            stage: active,
+            scope,
+            summary,
+        });
+        if let Some(e) = exec {
+            a.port = PortAction::Assign {
+                executor: e,
+                goal: self.goal(active),
+            };
+        }
+    }
+
+    /// The terminal stage is accepted: done, and the agent stops.
+    fn complete(&mut self, stage: usize, a: &mut Applied) {
+        let s = &mut self.workflow.stages[stage];
+        a.diff.changes.push(StageChange {
+            stage: s.id.clone(),
+            field: StageField::Status,
+            before: s.status.name().into(),
+            after: "done".into(),
+        });
+        s.status = StageStatus::Done;
+        a.diff.retained_prefix = self.workflow.stages.iter().map(|s| s.id.clone()).collect();
+        a.stage_events.push(StageEvent::Completed {
+            stage,
+            id: self.workflow.stages[stage].id.clone(),
+            status: StageStatus::Done,
+            reason: "endpoint evidence held".into(),
+        });
+        a.port = PortAction::Stop;
+        a.stop = true;
+    }
+}
+
+fn carrier_name(engine: &Engine, e: Option<u32>) -> String {
+    e.map(|e| engine.executor_name(e).to_string())
+        .unwrap_or_else(|| "none".into())
 }
 
 /// Labels a stage mentions (target and condition arguments), for discoveries.
