@@ -461,102 +461,13 @@ impl<'a> Scope<'a> {
                 )
                 .expected(sig.split(':').next().unwrap_or(sig).to_string()));
         }
-        let label_arg = |e: &Expr| -> Result<u32, Diagnostic> {
-            match &e.kind {
-                ExprKind::Path(p) => match self.label(src, e.span, &p.join("."))? {
-                    Ir::Sym(id) => Ok(id),
-                    _ => unreachable!(),
-                },
-                _ => Err(self
-                    .err(
-                        src,
-                        e.span,
-                        "type",
-                        format!("the argument of `{f}` must be a label"),
-                    )
-                    .expected("a class of the label ontology, e.g. `sink`")),
-            }
-        };
         match f {
             "seen" | "near" | "held" | "confidence" | "distance" | "bearing" => {
-                let label = label_arg(&args[0])?;
-                let anchors = self.schema.bindings.anchors;
-                let map = anchors.slot as u16;
-                Ok(match f {
-                    "seen" => (
-                        Ir::AnchorSeen {
-                            map,
-                            label,
-                            visible: anchors.visible as u16,
-                        },
-                        Type::Bool,
-                    ),
-                    "near" => {
-                        let (ir, t) = self.check(src, &args[1])?;
-                        let radius = match (ir, t) {
-                            (Ir::Num(r), Type::Length) => r,
-                            _ => {
-                                return Err(self
-                                    .err(
-                                        src,
-                                        args[1].span,
-                                        "type",
-                                        "the radius of `near` must be a length literal".into(),
-                                    )
-                                    .expected("a length such as `1.5m`"))
-                            }
-                        };
-                        (
-                            Ir::Near {
-                                map,
-                                label,
-                                visible: anchors.visible as u16,
-                                distance: anchors.distance as u16,
-                                radius,
-                            },
-                            Type::Bool,
-                        )
-                    }
-                    "held" => (
-                        Ir::AnchorNum {
-                            map,
-                            label,
-                            field: anchors.held as u16,
-                            absent: Absent::Zero,
-                        },
-                        Type::Int,
-                    ),
-                    "confidence" => (
-                        Ir::AnchorNum {
-                            map,
-                            label,
-                            field: anchors.confidence as u16,
-                            absent: Absent::Zero,
-                        },
-                        Type::Prob,
-                    ),
-                    "distance" => (
-                        Ir::AnchorNum {
-                            map,
-                            label,
-                            field: anchors.distance as u16,
-                            absent: Absent::Infinity,
-                        },
-                        Type::Length,
-                    ),
-                    _ => (
-                        Ir::AnchorNum {
-                            map,
-                            label,
-                            field: anchors.bearing as u16,
-                            absent: Absent::Undefined,
-                        },
-                        Type::Angle,
-                    ),
-                })
+                let label = self.label_arg(src, f, &args[0])?;
+                self.anchor_call(src, f, label, args)
             }
             "discovered" | "remembered" | "contradicted" => {
-                let label = label_arg(&args[0])?;
+                let label = self.label_arg(src, f, &args[0])?;
                 let b = &self.schema.bindings;
                 let slot = match f {
                     "discovered" => b.discoveries,
@@ -565,22 +476,122 @@ impl<'a> Scope<'a> {
                 } as u16;
                 Ok((Ir::SetHas { slot, label }, Type::Bool))
             }
-            _ => {
-                let ExprKind::Path(p) = &args[0].kind else {
-                    return Err(self
-                        .err(
-                            src,
-                            args[0].span,
-                            "type",
-                            "the first argument of `has` must be a set field".into(),
-                        )
-                        .expected("a `set<label>` field such as `discoveries`"));
-                };
-                let slot = self.label_set(src, args[0].span, "has", &p.join("."))?;
-                let label = label_arg(&args[1])?;
-                Ok((Ir::SetHas { slot, label }, Type::Bool))
-            }
+            _ => self.has_call(src, f, args),
         }
+    }
+
+    /// The label a function's argument names.
+    fn label_arg(&self, src: &SourceFile, f: &str, e: &Expr) -> Result<u32, Diagnostic> {
+        match &e.kind {
+            ExprKind::Path(p) => match self.label(src, e.span, &p.join("."))? {
+                Ir::Sym(id) => Ok(id),
+                _ => unreachable!(),
+            },
+            _ => Err(self
+                .err(
+                    src,
+                    e.span,
+                    "type",
+                    format!("the argument of `{f}` must be a label"),
+                )
+                .expected("a class of the label ontology, e.g. `sink`")),
+        }
+    }
+
+    /// `seen`, `near`, `held`, `confidence`, `distance`, `bearing`: readings
+    /// of the anchor the label names (through the schema's anchor bindings).
+    fn anchor_call(&self, src: &SourceFile, f: &str, label: u32, args: &[Expr]) -> Checked {
+        let anchors = self.schema.bindings.anchors;
+        let map = anchors.slot as u16;
+        Ok(match f {
+            "seen" => (
+                Ir::AnchorSeen {
+                    map,
+                    label,
+                    visible: anchors.visible as u16,
+                },
+                Type::Bool,
+            ),
+            "near" => {
+                let (ir, t) = self.check(src, &args[1])?;
+                let radius = match (ir, t) {
+                    (Ir::Num(r), Type::Length) => r,
+                    _ => {
+                        return Err(self
+                            .err(
+                                src,
+                                args[1].span,
+                                "type",
+                                "the radius of `near` must be a length literal".into(),
+                            )
+                            .expected("a length such as `1.5m`"))
+                    }
+                };
+                (
+                    Ir::Near {
+                        map,
+                        label,
+                        visible: anchors.visible as u16,
+                        distance: anchors.distance as u16,
+                        radius,
+                    },
+                    Type::Bool,
+                )
+            }
+            "held" => (
+                Ir::AnchorNum {
+                    map,
+                    label,
+                    field: anchors.held as u16,
+                    absent: Absent::Zero,
+                },
+                Type::Int,
+            ),
+            "confidence" => (
+                Ir::AnchorNum {
+                    map,
+                    label,
+                    field: anchors.confidence as u16,
+                    absent: Absent::Zero,
+                },
+                Type::Prob,
+            ),
+            "distance" => (
+                Ir::AnchorNum {
+                    map,
+                    label,
+                    field: anchors.distance as u16,
+                    absent: Absent::Infinity,
+                },
+                Type::Length,
+            ),
+            _ => (
+                Ir::AnchorNum {
+                    map,
+                    label,
+                    field: anchors.bearing as u16,
+                    absent: Absent::Undefined,
+                },
+                Type::Angle,
+            ),
+        })
+    }
+
+    /// `has(set, label)`: membership in a `set<label>` field.
+    fn has_call(&self, src: &SourceFile, f: &str, args: &[Expr]) -> Checked {
+        let ExprKind::Path(p) = &args[0].kind else {
+            return Err(self
+                .err(
+                    src,
+                    args[0].span,
+                    "type",
+                    "the first argument of `has` must be a set field".into(),
+                )
+                .expected("a `set<label>` field such as `discoveries`"));
+        };
+        let slot = self.label_set(src, args[0].span, "has", &p.join("."))?;
+        let label = self.label_arg(src, f, &args[1])?;
+        Ok((Ir::SetHas { slot, label }, Type::Bool))
     }
 
     fn label_set(

@@ -3,7 +3,7 @@
 //! Every distinct test a row makes (`handoff_met: true`, `fitness: < 0.35`) is
 //! an *atom*, one bit of a `u64`. A row is a (care, want) mask pair
 //! ([`super::table`]); the coverage checks run on the compiled rows
-//! ([`super::coverage`]).
+//! (`coverage.rs`).
 
 use super::*;
 use crate::lang::check::Scope;

@@ -11,13 +11,20 @@
 //! * [`session`] — one episode: monitor → decision → planner → port → trace
 //! * [`replay`] — re-decides a recorded trace with edited rules
 
+#[allow(missing_docs)]
 pub mod events;
+#[allow(missing_docs)]
 pub mod fixture;
+#[allow(missing_docs)]
 pub mod memory;
+#[allow(missing_docs)]
 pub mod monitor;
+#[allow(missing_docs)]
 pub mod planner;
 pub mod port;
 pub mod replay;
 pub mod session;
+#[allow(missing_docs)]
 pub mod trace;
+#[allow(missing_docs)]
 pub mod view;

@@ -7,14 +7,20 @@ use super::trace::Annotation;
 use crate::ontology::LabelId;
 use serde::Serialize;
 
+/// What an executor says of its own loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum ExecStatus {
+    /// Not started.
     #[default]
     Idle,
+    /// Working on its goal.
     Running,
+    /// Ended, saying it reached its goal.
     Succeeded,
+    /// Ended, saying it could not.
     Failed,
+    /// Ended, unable to move on.
     Blocked,
 }
 
@@ -42,6 +48,7 @@ impl ExecStatus {
 /// What an executor reports about itself each step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct ExecutorReport {
+    /// Its own status.
     pub status: ExecStatus,
     /// Its own progress estimate on the delegated subtask, 0..1.
     pub progress: f64,
@@ -54,9 +61,13 @@ pub struct ExecutorReport {
 /// What a stage asks of its carrier: the action and target, never the rules.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StageGoal {
+    /// Index of the stage in the workflow.
     pub stage: usize,
+    /// The stage's goal, as the instruction worded it.
     pub goal: String,
+    /// The stage's action (`exit`, `search`, ...), if any.
     pub action: Option<String>,
+    /// The landmark, object or room the stage is about.
     pub target: Option<LabelId>,
 }
 
@@ -64,7 +75,9 @@ pub struct StageGoal {
 /// robot bridge). Executors are identified by their index in the schema's
 /// `executors { ... }` declaration.
 pub trait ExecutorPort {
+    /// Start `executor` on `goal`.
     fn start(&mut self, executor: u32, goal: &StageGoal);
+    /// Stop the current executor.
     fn stop(&mut self);
     /// Hand the same stage to another executor. Default: stop, then start.
     fn reassign(&mut self, executor: u32, goal: &StageGoal) {
@@ -74,6 +87,7 @@ pub trait ExecutorPort {
     /// Run the current executor on the same goal again from where it is
     /// (its stage goes on after it ended).
     fn restart(&mut self);
+    /// What the current executor reports now.
     fn report(&self) -> ExecutorReport;
     /// The executor currently assigned, if any.
     fn current(&self) -> Option<u32>;
@@ -142,8 +156,11 @@ impl<P: Embodied + ?Sized> Embodied for &mut P {
 /// replaying hand-made evidence, where no executor exists.
 #[derive(Debug, Clone, Default)]
 pub struct LoggingPort {
+    /// Every call made, in order.
     pub calls: Vec<String>,
+    /// The executor last started or reassigned.
     pub current: Option<u32>,
+    /// What `report` returns.
     pub report: ExecutorReport,
 }
 

@@ -8,20 +8,31 @@ use crate::decide::{Engine, UpdateRecord};
 use crate::diag::{Diagnostic, SourceFile};
 use serde::Serialize;
 
+/// A recorded decision that the current rules would take differently.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Change {
+    /// The step it was recorded at.
     pub step: u32,
+    /// The stage active then.
     pub active: Option<String>,
+    /// The row that fired when it was recorded.
     pub old_row: Option<String>,
+    /// The row that fires now.
     pub new_row: Option<String>,
+    /// The update recorded.
     pub old_update: UpdateRecord,
+    /// The update the current rules choose.
     pub new_update: UpdateRecord,
+    /// The recorded update as one-line text.
     pub old_text: String,
+    /// The new update as one-line text.
     pub new_text: String,
 }
 
+/// What a replay found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ReplayReport {
+    /// Decisions replayed.
     pub records: usize,
     /// (line, bytes present) of a record cut off at the end of the file.
     pub truncated: Option<(usize, usize)>,

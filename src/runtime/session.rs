@@ -18,8 +18,10 @@ use crate::lang::eval::{CtxVar, Val};
 use serde_json::Value;
 use std::io::Write;
 
+/// How a session runs its monitor.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SessionConfig {
+    /// The monitor's settings (latency, thresholds).
     pub monitor: MonitorConfig,
     /// Run the monitor on its own thread (the default for real runs); inline
     /// gives identical packets and suits benchmarks and many small episodes.
@@ -31,16 +33,21 @@ enum MonitorHandle {
     Threaded(AsyncMonitor),
 }
 
+/// A trace writer over any output (a file, a live board, both).
 pub type BoxedTrace = TraceWriter<Box<dyn Write + Send>>;
 
 /// What one step did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepOutcome {
+    /// The step decided on.
     pub step: u32,
     /// False while no packet has arrived yet (the first `latency` steps).
     pub decided: bool,
+    /// The rule-table row that fired.
     pub fired: Option<usize>,
+    /// The update it chose (applied already).
     pub update: Update,
+    /// What the update changed in the plan.
     pub diff: Option<PlanDiff>,
     /// The terminal stage was accepted: the agent should stop.
     pub stop: bool,
@@ -60,9 +67,13 @@ impl StepOutcome {
     }
 }
 
+/// One episode of alignment: the engine, the planner holding the workflow,
+/// the executor port, the monitor and, when recording, the trace.
 pub struct Session<'e, P: ExecutorPort> {
     engine: &'e Engine,
+    /// The workflow and its current assignment.
     pub planner: Planner,
+    /// The executors, behind the port.
     pub port: P,
     monitor: Option<MonitorHandle>,
     trace: Option<BoxedTrace>,
@@ -87,17 +98,24 @@ pub struct Session<'e, P: ExecutorPort> {
 pub enum Lap<'a, P> {
     /// The body has perceived; the session has not decided yet.
     Perceived {
+        /// The step.
         step: u32,
+        /// The body and its executors.
         port: &'a mut P,
+        /// The workflow as it stands.
         workflow: &'a Workflow,
     },
     /// The session has decided and applied the update.
     Decided {
+        /// The step.
         step: u32,
+        /// The body and its executors.
         port: &'a mut P,
+        /// The workflow after the update.
         workflow: &'a Workflow,
         /// The stage that was active before the decision.
         active_before: Option<usize>,
+        /// What the step decided.
         outcome: &'a StepOutcome,
     },
 }
@@ -105,13 +123,18 @@ pub enum Lap<'a, P> {
 /// How a [`Session::run`] ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RunEnd {
-    /// The terminal stage was accepted at this step and the body stopped.
-    Completed { step: u32 },
+    /// The terminal stage was accepted and the body stopped.
+    Completed {
+        /// The step it was accepted at.
+        step: u32,
+    },
     /// The step budget ran out.
     Budget,
 }
 
 impl<'e, P: ExecutorPort> Session<'e, P> {
+    /// A session whose monitor runs inline or on its own thread; the first
+    /// stage's first carrier is started at once.
     pub fn new(
         engine: &'e Engine,
         workflow: Workflow,
@@ -225,6 +248,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         self.annotation = note;
     }
 
+    /// The engine that decides.
     pub fn engine(&self) -> &'e Engine {
         self.engine
     }
