@@ -2,13 +2,13 @@
 //! executors through [`contextflow::runtime::port::ExecutorPort`];
 //! [`port::SimPort`] implements it over the simulator's executors.
 //! [`episode::run_episode`] runs one episode for an [`agents::Agent`];
-//! [`bench`] runs splits of episodes in parallel and aggregates the paper's
+//! [`bench`](mod@bench) runs splits of episodes in parallel and aggregates the paper's
 //! tables.
 //!
 //! Neither side knows anything of episode types or what an episode is
 //! "meant" to show: agents see the instruction, the executors' reports and
 //! perception, nothing else. The diagnostic type of a stress episode is read
-//! only by [`bench`]'s aggregation.
+//! only by [`bench`](mod@bench)'s aggregation.
 
 // Diagnostics travel on the cold path only (as in the engine).
 #![allow(clippy::result_large_err)]
