@@ -18,12 +18,18 @@ factors:
   downstream_supported:
     expr: downstream.expected
     doc: A later stage's expected evidence already holds (stage-lock candidate).
+  supported_past_exit:
+    expr: downstream.past_exit
+    doc: That later stage lies past an exit not yet made, out of a room of a kind the route enters again ("exit the bedroom ... into the bedroom"); being in such a room says nothing for it.
   suffix_contradicted:
     expr: contradiction
     doc: A live cue contradicts an assumption of the remaining plan.
   prefix_valid:
     expr: memory.prefix_valid
     doc: Completed stages are still consistent with what is observed.
+  room_lost:
+    expr: active.room_lost
+    doc: The active stage expects the room the stage before it entered, and the agent is in neither; that room is part of what failed.
   executor_fitness:
     expr: fitness
     doc: The monitor's estimate of how well the executor suits the stage.
@@ -74,6 +80,11 @@ rows:
     update: complete
     explain: "{executor} ended at {active} and the stage has failed twice without perception ever reporting its target: the search is exhausted, there is no evidence to wait for, and the completed route is the best support for stopping here"
 
+  - id: suffix_repair_room_lost
+    when: { suffix_contradicted: true, prefix_valid: true, room_lost: true }
+    update: { repair: suffix_from_previous }
+    explain: "a live cue contradicts the plan at {active}, and the agent is not in the room the stage before it entered: that room is part of what failed; repair the suffix from {target}"
+
   - id: suffix_repair
     when: { suffix_contradicted: true, prefix_valid: true }
     update: { repair: suffix }
@@ -85,7 +96,7 @@ rows:
     explain: "the contradiction also invalidates completed stages; replan the whole workflow"
 
   - id: stage_lock
-    when: { handoff_met: false, downstream_supported: true }
+    when: { handoff_met: false, downstream_supported: true, supported_past_exit: false }
     update: { promote: supported }
     explain: "evidence for a later stage ({target}) is already grounded while {active} is still active; promote the frontier"
 

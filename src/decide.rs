@@ -7,7 +7,7 @@ use crate::lang::eval::{Context, CtxVar, Evidence, Val};
 use crate::lang::schema::{Schema, Type};
 use crate::ontology::{LabelId, Ontology};
 use crate::rules::compile::{compile, DecisionTable, FactorKind, FactorValues};
-use crate::rules::{PromoteTarget, RepairScope, RuleSet, UpdateSpec};
+use crate::rules::{PromoteTarget, RepairScope, RepairStart, RuleSet, UpdateSpec};
 use serde::{Deserialize, Serialize};
 
 /// Schema, ontology and compiled table: everything a decision needs.
@@ -359,6 +359,23 @@ impl Engine {
         !tracked && !here
     }
 
+    /// The active stage expects to be in the room the completed stage before
+    /// it entered, and the agent is in neither (the search failing in the
+    /// hallway after "enter the kitchen": the kitchen is part of what
+    /// failed). A passed landmark behind the agent is no such loss.
+    fn room_lost(&self, wf: &Workflow, k: usize, ev: &Evidence, cx: &Context) -> bool {
+        let region = self.schema.bindings.region;
+        let in_room = |c: &crate::contract::Condition| c.ir.reads_slot(region);
+        let st = &wf.stages[k];
+        let lost = st
+            .expected
+            .as_ref()
+            .is_some_and(|e| in_room(e) && !e.ir.eval_bool(ev, cx));
+        lost && k.checked_sub(1).map(|j| &wf.stages[j]).is_some_and(|p| {
+            p.status.is_complete() && in_room(&p.handoff) && !p.handoff.ir.eval_bool(ev, cx)
+        })
+    }
+
     /// Computes the engine context variables for the active stage.
     pub fn context(&self, wf: &Workflow, ev: &Evidence) -> Context {
         let mut cx = Context::default();
@@ -373,19 +390,16 @@ impl Engine {
             None => handoff,
         };
         let exec = self.current_executor(ev);
-        let mut down_expected = false;
-        let mut down_handoff = false;
-        for (_, later) in
-            wf.stages.iter().enumerate().skip(k + 1).filter(|(j, s)| {
-                s.status == StageStatus::Pending && !behind_an_exit(wf, *j, ev, &cx)
-            })
-        {
-            down_expected |= later
+        let pending = |j: &usize| wf.stages[*j].status == StageStatus::Pending;
+        let supported = (k + 1..wf.stages.len()).filter(pending).find(|&j| {
+            wf.stages[j]
                 .expected
                 .as_ref()
-                .is_some_and(|e| e.ir.eval_bool(ev, &cx));
-            down_handoff |= later.handoff.ir.eval_bool(ev, &cx);
-        }
+                .is_some_and(|e| e.ir.eval_bool(ev, &cx))
+        });
+        let down_handoff = (k + 1..wf.stages.len())
+            .filter(pending)
+            .any(|j| wf.stages[j].handoff.ir.eval_bool(ev, &cx));
         cx.set_bool(
             CtxVar::ActiveHandoff,
             handoff && (!st.refined || refinement),
@@ -403,8 +417,13 @@ impl Engine {
             CtxVar::ActiveHasAlternative,
             st.carriers.iter().any(|c| Some(*c) != exec),
         );
-        cx.set_bool(CtxVar::DownstreamExpected, down_expected);
+        cx.set_bool(CtxVar::DownstreamExpected, supported.is_some());
         cx.set_bool(CtxVar::DownstreamHandoff, down_handoff);
+        cx.set_bool(
+            CtxVar::DownstreamPastExit,
+            supported.is_some_and(|j| behind_an_exit(wf, j, ev, &cx)),
+        );
+        cx.set_bool(CtxVar::ActiveRoomLost, self.room_lost(wf, k, ev, &cx));
         cx.set_bool(
             CtxVar::ActiveTargetUnseen,
             st.target.is_some_and(|t| self.unseen(t, ev)),
@@ -470,7 +489,6 @@ impl Engine {
             UpdateSpec::Promote { target } => {
                 let supported: Vec<usize> = (k + 1..wf.stages.len())
                     .filter(|&j| wf.stages[j].status == StageStatus::Pending)
-                    .filter(|&j| !behind_an_exit(wf, j, ev, cx))
                     .filter(|&j| match &wf.stages[j].expected {
                         Some(e) => e.ir.eval_bool(ev, cx),
                         None => wf.stages[j].handoff.ir.eval_bool(ev, cx),
@@ -479,7 +497,13 @@ impl Engine {
                 let to = match target {
                     PromoteTarget::Next => (k + 1 < wf.stages.len()).then_some(k + 1),
                     PromoteTarget::Supported => supported.first().copied(),
-                    PromoteTarget::FurthestSupported => supported.last().copied(),
+                    // The furthest this side of an exit not yet made (see
+                    // `downstream.past_exit`): past one, every stage is.
+                    PromoteTarget::FurthestSupported => supported
+                        .iter()
+                        .copied()
+                        .take_while(|&j| !behind_an_exit(wf, j, ev, cx))
+                        .last(),
                 };
                 match to {
                     Some(to) => Update::Promote { from: k, to },
@@ -489,32 +513,15 @@ impl Engine {
                     None => Update::Continue,
                 }
             }
-            UpdateSpec::Repair { scope } => match scope {
-                // The unsupported suffix starts at the active stage, or one
-                // earlier when the active stage expects to be in the room the
-                // stage before it entered and the agent is not there (the
-                // search failing in the hallway after "enter the kitchen": the
-                // kitchen is part of what failed). A passed landmark behind the
-                // agent is no such contradiction.
-                RepairScope::Suffix => {
-                    let region = self.schema.bindings.region;
-                    let in_room = |c: &crate::contract::Condition| c.ir.reads_slot(region);
-                    let before = k.checked_sub(1).map(|j| &wf.stages[j]);
-                    let room_lost = st
-                        .expected
-                        .as_ref()
-                        .is_some_and(|e| in_room(e) && !e.ir.eval_bool(ev, cx));
-                    let back = room_lost
-                        && before.is_some_and(|p| {
-                            p.status.is_complete()
-                                && in_room(&p.handoff)
-                                && !p.handoff.ir.eval_bool(ev, cx)
-                        });
-                    Update::Repair {
-                        from: if back { k - 1 } else { k },
-                        scope: *scope,
-                    }
-                }
+            UpdateSpec::Repair { scope, start } => match scope {
+                RepairScope::Suffix => Update::Repair {
+                    from: match start {
+                        RepairStart::Active => k,
+                        // A row chose it; with no stage before, the active one.
+                        RepairStart::Previous => k.saturating_sub(1),
+                    },
+                    scope: *scope,
+                },
                 RepairScope::Global => Update::Repair {
                     from: 0,
                     scope: *scope,

@@ -887,3 +887,110 @@ fn an_exhausted_search_for_a_never_seen_target_commits_and_nothing_less_does() {
         assert_ne!(d.update, Update::Complete { stage: 1 }, "{label}: {row:?}");
     }
 }
+
+/// The engine with the shipped rules edited by `edit` (a rule-file edit, as
+/// a user would make it).
+fn engine_with(edit: impl FnOnce(&mut contextflow::rules::RuleSet)) -> Engine {
+    let mut rules =
+        contextflow::rules::RuleSet::load(&root().join("rules/default.yaml")).expect("rules load");
+    edit(&mut rules);
+    Engine::new(schema(), ontology(), &rules).expect("edited rules compile")
+}
+
+fn decide_on(engine: &Engine, dsl: &str, packet: &str) -> (String, Update) {
+    let wf = Workflow::from_source(
+        &SourceFile::new("t.cf", dsl),
+        &engine.schema,
+        &engine.ontology,
+    )
+    .expect("workflow checks");
+    let ev = contextflow::evidence::from_str("p.json", packet, &engine.schema, &engine.ontology)
+        .expect("packet reads");
+    let d = engine.decide(&wf, &ev);
+    let row = d
+        .row
+        .map(|r| engine.table.rows[r].id.clone())
+        .unwrap_or_default();
+    (row, d.update)
+}
+
+/// Where a suffix repair starts is a rule row's choice, from the context it
+/// tests (`active.room_lost`), not code behind the table: without the row the
+/// same evidence repairs from the active stage.
+#[test]
+fn where_a_repair_starts_is_chosen_by_a_rule_row() {
+    let dsl = r#"workflow kitchen_search {
+  stage S1 { goal "enter the kitchen" action enter target kitchen
+    expected region == kitchen; handoff region == kitchen; carriers route_nav status done }
+  terminal stage S2 { goal "find the sink" action search target sink
+    expected seen(sink) and region == kitchen; handoff near(sink, 1.0m); carriers local_search, route_nav status active }
+}"#;
+    // In the hallway, the search contradicted twice: the kitchen is lost too.
+    let packet = r#"{"region": "hallway", "contradiction": true, "contradicted": ["sink"],
+        "memory": {"prefix_valid": true}}"#;
+    let shipped = engine();
+    let (row, update) = decide_on(&shipped, dsl, packet);
+    assert_eq!(row, "suffix_repair_room_lost");
+    assert_eq!(
+        update,
+        Update::Repair {
+            from: 0,
+            scope: RepairScope::Suffix
+        }
+    );
+    let explained = {
+        let wf = Workflow::from_source(
+            &SourceFile::new("t.cf", dsl),
+            &shipped.schema,
+            &shipped.ontology,
+        )
+        .expect("workflow");
+        let ev =
+            contextflow::evidence::from_str("p.json", packet, &shipped.schema, &shipped.ontology)
+                .expect("packet");
+        shipped.explain(&wf, &ev, &shipped.decide(&wf, &ev))
+    };
+    let room_lost = explained
+        .context
+        .iter()
+        .find(|c| c.name == "active.room_lost")
+        .expect("in the context");
+    assert_eq!(room_lost.value.to_string(), "true");
+    let edited = engine_with(|r| r.rows.retain(|row| row.id != "suffix_repair_room_lost"));
+    let (row, update) = decide_on(&edited, dsl, packet);
+    assert_eq!(row, "suffix_repair");
+    assert_eq!(
+        update,
+        Update::Repair {
+            from: 1,
+            scope: RepairScope::Suffix
+        }
+    );
+}
+
+/// Not promoting past an exit that has not happened is a rule row's
+/// condition (`downstream.past_exit`): in the first bedroom, "... into the
+/// bedroom" is supported by what is seen, and only the row holds it back.
+#[test]
+fn stage_lock_past_an_exit_is_held_back_by_a_rule_row() {
+    let dsl = r#"workflow two_bedrooms {
+  stage S1 { goal "exit the bedroom" action exit target bedroom
+    expected region == bedroom; handoff region != bedroom; carriers route_nav status active }
+  stage S2 { goal "walk down the hallway" action go_to target hallway
+    expected region == hallway; handoff region == hallway; carriers route_nav }
+  terminal stage S3 { goal "stop in the bedroom" action stop target bedroom
+    expected region == bedroom; handoff region == bedroom and executor.status == succeeded; carriers route_nav }
+}"#;
+    let packet = r#"{"region": "bedroom", "executor": {"kind": "route_nav", "status": "running", "steps": 3}}"#;
+    let (row, update) = decide_on(&engine(), dsl, packet);
+    assert_ne!(row, "stage_lock", "{update:?}");
+    assert_eq!(update, Update::Continue);
+    let edited = engine_with(|r| {
+        for row in r.rows.iter_mut().filter(|row| row.id == "stage_lock") {
+            row.conds.retain(|c| c.factor != "supported_past_exit");
+        }
+    });
+    let (row, update) = decide_on(&edited, dsl, packet);
+    assert_eq!(row, "stage_lock");
+    assert_eq!(update, Update::Promote { from: 0, to: 2 });
+}

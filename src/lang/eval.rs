@@ -65,15 +65,17 @@ pub enum CtxVar {
     DownstreamExpected,
     DownstreamHandoff,
     ActiveTargetUnseen,
+    DownstreamPastExit,
+    ActiveRoomLost,
     ActiveIndex,
     WorkflowRemaining,
 }
 
-pub const N_CTX_BOOLS: usize = 11;
+pub const N_CTX_BOOLS: usize = 13;
 pub const N_CTX_NUMS: usize = 2;
 
 impl CtxVar {
-    pub const ALL: [CtxVar; 13] = [
+    pub const ALL: [CtxVar; 15] = [
         CtxVar::ActiveHandoff,
         CtxVar::ActiveExpected,
         CtxVar::ActiveRefinement,
@@ -85,6 +87,8 @@ impl CtxVar {
         CtxVar::DownstreamExpected,
         CtxVar::DownstreamHandoff,
         CtxVar::ActiveTargetUnseen,
+        CtxVar::DownstreamPastExit,
+        CtxVar::ActiveRoomLost,
         CtxVar::ActiveIndex,
         CtxVar::WorkflowRemaining,
     ];
@@ -102,6 +106,8 @@ impl CtxVar {
             CtxVar::DownstreamExpected => "downstream.expected",
             CtxVar::DownstreamHandoff => "downstream.handoff",
             CtxVar::ActiveTargetUnseen => "active.target_unseen",
+            CtxVar::DownstreamPastExit => "downstream.past_exit",
+            CtxVar::ActiveRoomLost => "active.room_lost",
             CtxVar::ActiveIndex => "active.index",
             CtxVar::WorkflowRemaining => "workflow.remaining",
         }
@@ -123,6 +129,12 @@ impl CtxVar {
             CtxVar::DownstreamHandoff => "a later stage's handoff condition already holds",
             CtxVar::ActiveTargetUnseen => {
                 "the active stage names a target that perception is not tracking (never seen, or faded) and that is not the current region"
+            }
+            CtxVar::DownstreamPastExit => {
+                "the first later stage whose expected evidence holds lies past an exit not yet made, out of a room of a kind the route enters again (\"exit the bedroom ... into the bedroom\"): being in such a room says nothing for it"
+            }
+            CtxVar::ActiveRoomLost => {
+                "the active stage expects the room the completed stage before it entered, and the agent is in neither: that room is part of what failed"
             }
             CtxVar::ActiveIndex => "0-based index of the active stage",
             CtxVar::WorkflowRemaining => "number of stages after the active one",

@@ -4,7 +4,7 @@
 //! (its traces replay, its table prints) and the rule files stay the only
 //! source of the mapping.
 
-use super::{PromoteTarget, RepairScope, RuleSet, UpdateSpec};
+use super::{PromoteTarget, RepairScope, RepairStart, RuleSet, UpdateSpec};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Ablation {
@@ -52,9 +52,11 @@ impl Ablation {
                     Ablation::GlobalRepair,
                     UpdateSpec::Repair {
                         scope: RepairScope::Suffix,
+                        ..
                     },
                 ) => Some(UpdateSpec::Repair {
                     scope: RepairScope::Global,
+                    start: RepairStart::Active,
                 }),
                 _ => None,
             };

@@ -407,7 +407,7 @@ fn parse_update(src: &SourceFile, n: &marked_yaml::Node) -> Result<UpdateSpec, D
     let bad = |span: &marked_yaml::Span, what: &str, len: usize, help: Option<String>| {
         yamlx::at(
             Diagnostic::error("update", format!("unknown update `{what}`"))
-                .expected("continue, refine, transfer, complete, {promote: next|supported|furthest_supported} or {repair: suffix|global}")
+                .expected("continue, refine, transfer, complete, {promote: next|supported|furthest_supported} or {repair: suffix|suffix_from_previous|global}")
                 .maybe_help(help),
             src,
             span,
@@ -425,6 +425,7 @@ fn parse_update(src: &SourceFile, n: &marked_yaml::Node) -> Result<UpdateSpec, D
             }),
             "repair" => Ok(UpdateSpec::Repair {
                 scope: RepairScope::Suffix,
+                start: RepairStart::Active,
             }),
             other => Err(bad(
                 s.span(),
@@ -448,9 +449,15 @@ fn parse_update(src: &SourceFile, n: &marked_yaml::Node) -> Result<UpdateSpec, D
                 }),
                 ("repair", "suffix") => Ok(UpdateSpec::Repair {
                     scope: RepairScope::Suffix,
+                    start: RepairStart::Active,
+                }),
+                ("repair", "suffix_from_previous") => Ok(UpdateSpec::Repair {
+                    scope: RepairScope::Suffix,
+                    start: RepairStart::Previous,
                 }),
                 ("repair", "global") => Ok(UpdateSpec::Repair {
                     scope: RepairScope::Global,
+                    start: RepairStart::Active,
                 }),
                 ("promote", other) => Err(yamlx::at(
                     Diagnostic::error("update", format!("unknown promote target `{other}`"))
@@ -465,8 +472,11 @@ fn parse_update(src: &SourceFile, n: &marked_yaml::Node) -> Result<UpdateSpec, D
                 )),
                 ("repair", other) => Err(yamlx::at(
                     Diagnostic::error("update", format!("unknown repair scope `{other}`"))
-                        .expected("suffix or global")
-                        .maybe_help(did_you_mean(other, ["suffix", "global"])),
+                        .expected("suffix, suffix_from_previous or global")
+                        .maybe_help(did_you_mean(
+                            other,
+                            ["suffix", "suffix_from_previous", "global"],
+                        )),
                     src,
                     arg.span(),
                     other.len(),

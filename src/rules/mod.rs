@@ -95,7 +95,8 @@ pub enum PromoteTarget {
     Next,
     /// The nearest later stage whose expected evidence already holds.
     Supported,
-    /// The furthest later stage whose expected evidence already holds.
+    /// The furthest later stage whose expected evidence already holds, this
+    /// side of an exit not yet made (`downstream.past_exit`).
     FurthestSupported,
 }
 
@@ -123,14 +124,30 @@ impl std::fmt::Display for RepairScope {
     }
 }
 
+/// Where a suffix repair starts: the rule row says, from the context it
+/// tested (`active.room_lost`), never code behind it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RepairStart {
+    /// At the active stage.
+    Active,
+    /// At the stage before it (the room it entered is part of what failed).
+    Previous,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum UpdateSpec {
     Continue,
     Refine,
     Transfer,
-    Promote { target: PromoteTarget },
-    Repair { scope: RepairScope },
+    Promote {
+        target: PromoteTarget,
+    },
+    Repair {
+        scope: RepairScope,
+        start: RepairStart,
+    },
     Complete,
 }
 
@@ -156,7 +173,11 @@ impl UpdateSpec {
                     PromoteTarget::FurthestSupported => "furthest_supported",
                 }
             ),
-            UpdateSpec::Repair { scope } => format!("repair({scope})"),
+            UpdateSpec::Repair {
+                start: RepairStart::Previous,
+                ..
+            } => "repair(suffix_from_previous)".into(),
+            UpdateSpec::Repair { scope, .. } => format!("repair({scope})"),
             other => other.kind().to_string(),
         }
     }
