@@ -109,6 +109,43 @@ fn main() {
             "downstream.handoff".to_string(),
             IVal::Bool(later.iter().any(|s| t(&s.handoff.expr))),
         );
+        // An exit not yet made before the first supported later stage, out of
+        // a room the route enters again (`downstream.past_exit`).
+        let first_supported = (k + 1..wf.stages.len()).find(|&j| {
+            wf.stages[j].status == StageStatus::Pending
+                && wf.stages[j].expected.as_ref().is_some_and(|e| t(&e.expr))
+        });
+        let past_exit = first_supported.is_some_and(|j| {
+            (0..j).any(|i| {
+                let exit = &wf.stages[i];
+                exit.action.as_deref() == Some("exit")
+                    && exit.status != StageStatus::Done
+                    && exit.target.is_some()
+                    && wf.stages[i + 1..=j].iter().any(|s| s.target == exit.target)
+                    && !t(&exit.handoff.expr)
+            })
+        });
+        m.insert("downstream.past_exit".to_string(), IVal::Bool(past_exit));
+        // Perception has nothing on the target: no anchor, not the region.
+        let target_unseen = st.target.is_some_and(|l| {
+            let name = engine.ontology.name(l);
+            json["anchors"].get(name).is_none() && json["region"].as_str() != Some(name)
+        });
+        m.insert(
+            "active.target_unseen".to_string(),
+            IVal::Bool(target_unseen),
+        );
+        let in_room =
+            |c: &contextflow::contract::Condition| c.mentions.iter().any(|m| m == "region");
+        let room_lost = st
+            .expected
+            .as_ref()
+            .is_some_and(|e| in_room(e) && !t(&e.expr))
+            && k.checked_sub(1).is_some_and(|j| {
+                let p = &wf.stages[j];
+                p.status.is_complete() && in_room(&p.handoff) && !t(&p.handoff.expr)
+            });
+        m.insert("active.room_lost".to_string(), IVal::Bool(room_lost));
         m.insert("active.index".to_string(), IVal::Num(k as f64));
         m.insert(
             "workflow.remaining".to_string(),
@@ -131,7 +168,10 @@ fn main() {
             Type::Bool => IVal::Bool(cx.get_bool(v)),
             _ => IVal::Num(cx.nums[v.index()]),
         };
-        assert_eq!(ctx[v.path()], want, "context {} disagrees", v.path());
+        let got = ctx
+            .get(v.path())
+            .unwrap_or_else(|| panic!("context {} is not interpreted", v.path()));
+        assert_eq!(*got, want, "context {} disagrees", v.path());
     }
 
     let mut fv = FactorValues::default();
