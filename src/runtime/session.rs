@@ -219,12 +219,6 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         Ok(())
     }
 
-    /// Records every decision from now on into a trace whose header has been
-    /// written already.
-    pub fn set_trace(&mut self, t: BoxedTrace) {
-        self.trace = Some(t);
-    }
-
     /// After the executor's turn (`acted` false: it has ended). An executor
     /// that has ended keeps its report for one step, so the session sees
     /// `succeeded` or `failed` before it decides; if the stage goes on after

@@ -121,11 +121,6 @@ impl<W: Write> TraceWriter<W> {
         Ok(TraceWriter { out, records: 0 })
     }
 
-    /// Continues a trace whose header has been written already.
-    pub fn resume(out: W) -> Self {
-        TraceWriter { out, records: 0 }
-    }
-
     pub fn record(&mut self, r: &TraceRecord) -> std::io::Result<()> {
         let mut line = serde_json::to_vec(r)?;
         line.push(b'\n');
