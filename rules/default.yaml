@@ -42,6 +42,9 @@ factors:
   executor_stopped:
     expr: executor.status == succeeded or executor.status == failed or executor.status == blocked
     doc: The executor ended its own loop.
+  executor_succeeded:
+    expr: executor.status == succeeded
+    doc: The executor reports its subtask done (a claim, checked against the handoff).
   executor_settled:
     expr: executor.steps >= 10
     doc: The executor has run long enough to be judged (no transfer ping-pong).
@@ -79,6 +82,11 @@ rows:
     when: { terminal: true, handoff_met: false, executor_stopped: true, target_unseen: true, stage_failures: ">= 2" }
     update: complete
     explain: "{executor} ended at {active} and the stage has failed twice without perception ever reporting its target: the search is exhausted, there is no evidence to wait for, and the completed route is the best support for stopping here"
+
+  - id: repeated_claim_handoff
+    when: { terminal: false, handoff_met: false, executor_succeeded: true, stage_failures: ">= 2" }
+    update: { promote: next }
+    explain: "{executor} claims {active} done again after two failures to ground it; a third pass of the same search would meet the same evidence, so advance on the executor's word (an unsupported handoff unless the truth says otherwise) rather than repair into the loop"
 
   - id: suffix_repair_room_lost
     when: { suffix_contradicted: true, prefix_valid: true, room_lost: true }

@@ -994,3 +994,85 @@ fn stage_lock_past_an_exit_is_held_back_by_a_rule_row() {
     assert_eq!(row, "stage_lock");
     assert_eq!(update, Update::Promote { from: 0, to: 2 });
 }
+
+/// A stage whose executor claims success again after two failures to
+/// ground it is advanced by its own row, and one failure is not enough: the
+/// layer checks a claim once before it takes the executor's word.
+#[test]
+fn a_claim_that_failed_to_ground_twice_is_advanced_by_its_own_row() {
+    let dsl = r#"workflow banister {
+  stage S1 { goal "walk past the banister" action pass target banister
+    expected seen(banister); handoff remembered(banister) and not seen(banister); carriers route_nav status active }
+  terminal stage S2 { goal "stop at the mirror" action stop target mirror
+    expected seen(mirror); handoff near(mirror, 1.0m); carriers endpoint_approach, local_search }
+}"#;
+    // Seen once, far off: the target is perceived, so this is no
+    // unobservable handoff; two failures are a contradiction too.
+    let packet = |failures: u32| {
+        format!(
+            r#"{{"region": "hallway", "executor": {{"kind": "route_nav", "status": "succeeded", "steps": 40}},
+            "anchors": {{"banister": {{"visible": true, "distance": 5.0, "bearing": 0, "confidence": 0.4, "held": 1}}}},
+            "contradiction": {}, "memory": {{"prefix_valid": true, "stage_failures": {failures}}}}}"#,
+            failures >= 2
+        )
+    };
+    let (row, update) = decide_on(&engine(), dsl, &packet(2));
+    assert_eq!(row, "repeated_claim_handoff");
+    assert_eq!(update, Update::Promote { from: 0, to: 1 });
+    let (row, update) = decide_on(&engine(), dsl, &packet(1));
+    assert_ne!(row, "repeated_claim_handoff");
+    assert_ne!(update, Update::Promote { from: 0, to: 1 }, "{row}");
+}
+
+/// The monitor's place moves only when readings of another room outweigh the
+/// current one by the margin, counts visits, and says when the place differs
+/// from the one the active stage began in; a contract can test all of it.
+#[test]
+fn the_place_holds_through_flicker_and_counts_visits() {
+    let engine = engine();
+    let cfg = MonitorConfig {
+        place_margin: 3,
+        ..MonitorConfig::default()
+    };
+    let mut m = Monitor::new(&engine.schema, &engine.ontology, cfg);
+    let readings = [
+        "bedroom", "bedroom", "hallway", "bedroom", "hallway", "hallway", "bedroom", "hallway",
+        "hallway", "hallway", "hallway",
+    ];
+    let mut seen = vec![];
+    for (step, r) in readings.iter().enumerate() {
+        let p = m.ingest(StepEvents {
+            step: step as u32,
+            observation: Some(obs(&engine, &[], r)),
+            plan: (step == 0).then(|| plan_view(&engine)),
+            ..StepEvents::default()
+        });
+        let json = contextflow::evidence::to_json(&p.evidence, &engine.schema, &engine.ontology);
+        seen.push((
+            json["place"].as_str().unwrap_or("-").to_string(),
+            json["place_visits"].as_f64().unwrap_or(-1.0),
+            json["place_changed"].as_bool().unwrap_or(false),
+        ));
+    }
+    let places: Vec<&str> = seen.iter().map(|s| s.0.as_str()).collect();
+    // Net hallway readings over the bedroom from step 2: 1, 0, 1, 2, 1, 2, 3:
+    // the place moves at step 8.
+    assert_eq!(&places[..8], &["bedroom"; 8]);
+    assert_eq!(&places[8..], &["hallway"; 3]);
+    assert_eq!(seen[7].1, 0.0);
+    assert_eq!(seen[8].1, 1.0);
+    assert!(!seen[7].2 && seen[8].2, "changed since the stage began");
+    // A contract reads them like any other field.
+    let dsl = r#"workflow w {
+  stage S1 { goal "exit the bedroom" action exit target bedroom
+    handoff place != bedroom and place_visits >= 1 and place_changed; carriers route_nav status active }
+  terminal stage S2 { goal "stop" action stop handoff executor.status == succeeded; carriers endpoint_approach }
+}"#;
+    let packet =
+        r#"{"place": "hallway", "place_visits": 1, "place_changed": true, "place_held": 1}"#;
+    let (row, update) = decide_on(&engine, dsl, packet);
+    assert_eq!(
+        (row.as_str(), update),
+        ("handoff", Update::Promote { from: 0, to: 1 })
+    );
+}

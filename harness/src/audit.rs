@@ -92,7 +92,9 @@ impl StageAudit {
         }
     }
 
-    fn achieved(
+    /// Whether stage `k`'s goal is achieved with the body where `truth`
+    /// says (none: the stage names nothing checkable).
+    pub fn achieved(
         &self,
         wf: &Workflow,
         k: usize,

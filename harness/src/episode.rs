@@ -232,6 +232,7 @@ impl Embodied for HouseBody<'_> {
         Annotation {
             pose: Some([round3(p.x), round3(p.y), round3(p.heading.to_degrees())]),
             viewpoint: None,
+            ..Annotation::default()
         }
     }
     fn act(&mut self) -> bool {
@@ -375,9 +376,18 @@ fn run_aligned<E: Embodiment>(
     let mut truth = None;
     let end = s
         .run(profile.budget, |lap| match lap {
-            Lap::Perceived { port, workflow, .. } => {
+            Lap::Perceived {
+                port,
+                workflow,
+                annotation,
+                ..
+            } => {
                 let t = port.truth();
                 audit.observe(workflow.active(), &t);
+                annotation.true_place = t.place.clone();
+                annotation.goal_met = workflow
+                    .active()
+                    .and_then(|k| audit.achieved(workflow, k, &engine.ontology, &t));
                 truth = Some(t);
             }
             Lap::Decided {

@@ -43,6 +43,8 @@ pub fn graph_profile() -> WorldProfile {
             stall_failure_steps: 8,
             success_radius: APPROACH_NEAR_M as f64,
             confidence_gain: 0.8,
+            // A viewpoint's region is its annotation, not a noisy estimate.
+            place_margin: 1,
             ..MonitorConfig::default()
         },
         reach: Reach {
@@ -192,6 +194,7 @@ impl Embodied for GraphEmbodied<'_> {
                 round3(self.body.heading.to_degrees()),
             ]),
             viewpoint: Some(v.id.clone()),
+            ..Annotation::default()
         }
     }
 

@@ -68,6 +68,10 @@ pub struct Bindings {
     pub region: usize,
     pub region_changed: usize,
     pub region_held: usize,
+    pub place: usize,
+    pub place_held: usize,
+    pub place_visits: usize,
+    pub place_changed: usize,
     pub remembered: usize,
     pub prefix_valid: usize,
     pub stage_failures: usize,
@@ -154,6 +158,10 @@ impl Resolver<'_> {
         let region = self.slot("region", Is(Type::Label));
         let region_changed = self.slot("region_changed", Is(Type::Bool));
         let region_held = self.slot("region_held", Is(Type::Int));
+        let place = self.slot("place", Is(Type::Label));
+        let place_held = self.slot("place_held", Is(Type::Int));
+        let place_visits = self.slot("place_visits", Is(Type::Int));
+        let place_changed = self.slot("place_changed", Is(Type::Bool));
         let remembered = self.slot("memory.remembered", SetOfLabels);
         let prefix_valid = self.slot("memory.prefix_valid", Is(Type::Bool));
         let stage_failures = self.slot("memory.stage_failures", Is(Type::Int));
@@ -177,6 +185,10 @@ impl Resolver<'_> {
             region: region?,
             region_changed: region_changed?,
             region_held: region_held?,
+            place: place?,
+            place_held: place_held?,
+            place_visits: place_visits?,
+            place_changed: place_changed?,
             remembered: remembered?,
             prefix_valid: prefix_valid?,
             stage_failures: stage_failures?,

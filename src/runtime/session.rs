@@ -104,6 +104,9 @@ pub enum Lap<'a, P> {
         port: &'a mut P,
         /// The workflow as it stands.
         workflow: &'a Workflow,
+        /// The annotation this step's trace record will carry (the body's
+        /// own, [`Embodied::annotation`]); a watcher may add measurement to it.
+        annotation: &'a mut Annotation,
     },
     /// The session has decided and applied the update.
     Decided {
@@ -434,6 +437,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
                 step,
                 port: &mut self.port,
                 workflow: &self.planner.workflow,
+                annotation: &mut self.annotation,
             });
             let outcome = self.step(step, Some(observation))?;
             watch(Lap::Decided {

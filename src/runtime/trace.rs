@@ -68,11 +68,23 @@ pub struct Annotation {
     /// The navigation-graph viewpoint it stood on.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub viewpoint: Option<String>,
+    /// Measurement: the place (room instance) the agent was truly in.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub true_place: Option<String>,
+    /// Measurement: whether the stage active at this step had truly achieved
+    /// its goal, as the simulator judges it (none: the stage names nothing
+    /// checkable). A promotion or stop whose record says `false` is an
+    /// unsupported handoff.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_met: Option<bool>,
 }
 
 impl Annotation {
     pub fn is_empty(&self) -> bool {
-        self.pose.is_none() && self.viewpoint.is_none()
+        self.pose.is_none()
+            && self.viewpoint.is_none()
+            && self.true_place.is_none()
+            && self.goal_met.is_none()
     }
 }
 

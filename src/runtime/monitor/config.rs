@@ -52,6 +52,9 @@ pub struct MonitorConfig {
     /// with at least `lookalike_ratio` of its confidence.
     pub lookalike_ambiguity: f64,
     pub lookalike_ratio: f64,
+    /// Net region readings of another room kind that move the place
+    /// ([`super::place::PlaceTracker`]); 1 follows every reading.
+    pub place_margin: u32,
     pub memory: MemoryConfig,
 }
 
@@ -80,6 +83,7 @@ impl Default for MonitorConfig {
             several_instances_ambiguity: 0.5,
             lookalike_ambiguity: 0.6,
             lookalike_ratio: 0.5,
+            place_margin: 3,
             memory: MemoryConfig::default(),
         }
     }

@@ -23,9 +23,11 @@ mod config;
 mod delivery;
 mod estimate;
 mod packet;
+mod place;
 
 pub use config::MonitorConfig;
 pub use delivery::{AsyncMonitor, DelayedMonitor};
+pub use place::{PlaceTracker, Visit};
 
 /// The deterministic monitor core.
 #[derive(Debug, Clone)]
@@ -59,6 +61,9 @@ pub struct Monitor {
     region_hist: VecDeque<Option<LabelId>>,
     /// Consecutive observations with the current region estimate.
     region_streak: u32,
+    places: PlaceTracker,
+    /// The visit index of the place the active stage began in.
+    stage_place: Option<usize>,
     summary: String,
     step: u32,
 }
@@ -92,6 +97,8 @@ impl Monitor {
             stage_fresh: true,
             region_hist: VecDeque::new(),
             region_streak: 0,
+            places: PlaceTracker::new(cfg.place_margin),
+            stage_place: None,
             summary: String::new(),
             step: 0,
         }
@@ -144,6 +151,7 @@ impl Monitor {
         self.memory.begin_stage(stage, step);
         self.memory.short.anchors = anchors;
         self.stage_region = self.region;
+        self.stage_place = self.places.index();
         self.stage_transfers = 0;
         self.stage_fresh = true;
         self.progress_hist.clear();
@@ -272,6 +280,19 @@ impl Monitor {
         self.region = obs.region;
         if self.stage_region.is_none() {
             self.stage_region = obs.region;
+        }
+        if let Some(v) = self.places.observe(obs.region, step) {
+            self.memory.note(
+                step,
+                format!(
+                    "entered a {} (place {})",
+                    self.label_name(v.kind),
+                    self.places.entered()
+                ),
+            );
+        }
+        if self.stage_place.is_none() {
+            self.stage_place = self.places.index();
         }
         if self.region_hist.len() == self.cfg.fitness_window {
             self.region_hist.pop_front();

@@ -94,6 +94,13 @@ impl Monitor {
                 && self.stage_region.is_some()
                 && self.region != self.stage_region,
         );
+        if let Some(v) = self.places.current() {
+            slots[b.place] = Val::Sym(v.kind);
+            slots[b.place_held] = Val::Num(step.saturating_sub(v.entered) as f64);
+        }
+        slots[b.place_visits] = Val::Num(self.places.entered() as f64);
+        slots[b.place_changed] =
+            Val::Bool(self.stage_place.is_some() && self.places.index() != self.stage_place);
         let mut remembered: Vec<LabelId> = self
             .memory
             .long

@@ -1,0 +1,177 @@
+//! Places: the room the agent is in, as an instance in the order visited.
+//!
+//! A region estimate is a per-frame reading, and near a door it reads the
+//! room on the other side about a third of the time (the houses' simulator
+//! does exactly that; a real room classifier does it too). A stage handoff
+//! that tests the raw reading, even held for a few frames, hands off in the
+//! doorway. The tracker therefore moves to another place only when the
+//! readings for that room kind have outweighed those for the current place
+//! by `margin` (a CUSUM change detector per candidate kind): a reading of the
+//! candidate counts +1, a reading of the current place −1, anything else 0,
+//! and the score never drops below zero. Flicker around a door is a random
+//! walk with negative drift, which reaches the margin with probability about
+//! (p / (1 − p))^margin for a flip rate p; walking into the room is a positive
+//! drift that reaches it in about `margin` steps.
+//!
+//! Each change is a new visit: places are instances by visit, so "exit the
+//! bedroom … into the bedroom" can require a place entered after the start.
+//! (Without a map the tracker cannot tell a second visit of one room from a
+//! first visit of another of the same kind; it does not try.)
+
+use crate::ontology::LabelId;
+
+/// One visit of a place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Visit {
+    /// The room kind.
+    pub kind: LabelId,
+    /// The step it was entered (0 for the start place).
+    pub entered: u32,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct PlaceTracker {
+    margin: u32,
+    /// Every place visited, in order; the last is the current one.
+    visits: Vec<Visit>,
+    /// Per candidate kind, its evidence over the current place.
+    scores: Vec<(LabelId, u32)>,
+}
+
+impl PlaceTracker {
+    /// `margin`: net readings a new kind needs (1: every reading moves it).
+    pub fn new(margin: u32) -> PlaceTracker {
+        PlaceTracker {
+            margin: margin.max(1),
+            ..PlaceTracker::default()
+        }
+    }
+
+    /// The current place, if any reading has come yet.
+    pub fn current(&self) -> Option<Visit> {
+        self.visits.last().copied()
+    }
+
+    /// Places entered since the start place (0: still in it).
+    pub fn entered(&self) -> u32 {
+        self.visits.len().saturating_sub(1) as u32
+    }
+
+    /// The visit index of the current place (0: the start place).
+    pub fn index(&self) -> Option<usize> {
+        self.visits.len().checked_sub(1)
+    }
+
+    /// Takes one reading; returns the new visit when the place changed.
+    pub fn observe(&mut self, reading: Option<LabelId>, step: u32) -> Option<Visit> {
+        let r = reading?;
+        let Some(cur) = self.current() else {
+            let v = Visit {
+                kind: r,
+                entered: step,
+            };
+            self.visits.push(v);
+            return None;
+        };
+        if r == cur.kind {
+            for (_, s) in self.scores.iter_mut() {
+                *s = s.saturating_sub(1);
+            }
+            self.scores.retain(|(_, s)| *s > 0);
+            return None;
+        }
+        let score = match self.scores.iter_mut().find(|(k, _)| *k == r) {
+            Some((_, s)) => {
+                *s += 1;
+                *s
+            }
+            None => {
+                self.scores.push((r, 1));
+                1
+            }
+        };
+        if score < self.margin {
+            return None;
+        }
+        self.scores.clear();
+        let v = Visit {
+            kind: r,
+            entered: step,
+        };
+        self.visits.push(v);
+        Some(v)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BED: LabelId = 1;
+    const HALL: LabelId = 2;
+    const BATH: LabelId = 3;
+
+    fn run(t: &mut PlaceTracker, readings: &[LabelId]) -> Vec<Option<Visit>> {
+        readings
+            .iter()
+            .enumerate()
+            .map(|(i, r)| t.observe(Some(*r), i as u32))
+            .collect()
+    }
+
+    #[test]
+    fn flicker_at_a_door_does_not_move_the_place() {
+        let mut t = PlaceTracker::new(4);
+        // In the bedroom by the door: every other reading is the hallway.
+        let changes = run(
+            &mut t,
+            &[BED, HALL, BED, HALL, HALL, BED, HALL, BED, BED, HALL],
+        );
+        assert!(changes.iter().all(Option::is_none));
+        assert_eq!(t.current().unwrap().kind, BED);
+        assert_eq!(t.entered(), 0);
+    }
+
+    #[test]
+    fn walking_in_moves_it_once_the_margin_is_reached() {
+        let mut t = PlaceTracker::new(4);
+        let changes = run(&mut t, &[BED, BED, HALL, BATH, HALL, HALL, HALL, HALL]);
+        let at: Vec<usize> = (0..changes.len())
+            .filter(|i| changes[*i].is_some())
+            .collect();
+        // A reading of a third room neither helps nor hurts the hallway.
+        assert_eq!(at, vec![6]);
+        assert_eq!(
+            t.current().unwrap(),
+            Visit {
+                kind: HALL,
+                entered: 6
+            }
+        );
+        assert_eq!(t.entered(), 1);
+    }
+
+    #[test]
+    fn a_second_room_of_a_kind_is_a_new_visit() {
+        let mut t = PlaceTracker::new(2);
+        run(&mut t, &[BED, HALL, HALL, BED, BED]);
+        assert_eq!(t.entered(), 2);
+        assert_eq!(t.current().unwrap().kind, BED);
+        assert_eq!(t.index(), Some(2));
+    }
+
+    #[test]
+    fn margin_one_follows_every_reading() {
+        let mut t = PlaceTracker::new(1);
+        run(&mut t, &[BED, HALL, BED]);
+        assert_eq!(t.entered(), 2);
+    }
+
+    #[test]
+    fn no_reading_no_place() {
+        let mut t = PlaceTracker::new(3);
+        assert_eq!(t.observe(None, 0), None);
+        assert_eq!(t.current(), None);
+        assert_eq!(t.index(), None);
+    }
+}
