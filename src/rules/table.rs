@@ -7,7 +7,7 @@ use super::*;
 use crate::lang::eval::{Context, Evidence, Ir};
 
 /// Tables with at most this many atoms get a dense lookup array.
-pub const DENSE_ATOMS: usize = 18;
+pub const DENSE_ATOMS: usize = 19;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum FactorKind {
