@@ -10,6 +10,7 @@ mod authoring;
 mod bench;
 mod board;
 mod error;
+mod handoffs;
 mod instantiate;
 mod report;
 
@@ -240,6 +241,14 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Which rule rows handed on stages whose goal was not truly achieved:
+    /// the unsupported handoffs of a benchmark's decision traces, by row
+    /// and stage action (each record's `goal_met` annotation).
+    Handoffs {
+        /// Trace files, or directories searched for them (a bench --out).
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+    },
     /// Handoff timing against people on R2R: the layer teacher-forced along
     /// each reference path, its stage promotions against FGR2R's
     /// sub-instruction boundaries (and LAR2R where present), beside two
@@ -378,6 +387,7 @@ fn main() -> ExitCode {
             output,
         } => report::cmd_report(&project, trace, dir, &output),
         Command::Merge { dirs, out } => bench::cmd_merge(&dirs, &out),
+        Command::Handoffs { paths } => handoffs::cmd_handoffs(&project, &paths),
         Command::Align {
             data,
             split,

@@ -321,3 +321,46 @@ fn the_r2r_commands_run_on_the_public_files() {
     }
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// `handoffs` reads the same judgement from the traces that the benchmark's
+/// audit counted live: its totals equal the runs' `support` counts.
+#[test]
+fn handoffs_from_the_traces_agree_with_the_audit() {
+    let out = tmp("handoffs");
+    let (code, _, err) = run(&[
+        "bench",
+        "--generate",
+        "8",
+        "--seed",
+        "7",
+        "--split",
+        "native",
+        "--agents",
+        "contextflow",
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (mut handoffs, mut unsupported) = (0u64, 0u64);
+    for line in read(&out.join("episodes.jsonl")).lines() {
+        let v: serde_json::Value = serde_json::from_str(line).expect("episode line");
+        handoffs += v["support"]["handoffs"].as_u64().expect("handoffs");
+        unsupported += v["support"]["unsupported"].as_u64().expect("unsupported");
+    }
+    assert!(handoffs > 0, "the episodes judged some handoffs");
+    let (code, table, err) = run(&["handoffs", out.join("traces").to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(table.starts_with("8 traces;"), "{table}");
+    let all = table
+        .lines()
+        .find(|l| l.starts_with("| **all** |"))
+        .unwrap_or_else(|| panic!("no total row: {table}"));
+    let cells: Vec<&str> = all.split('|').map(str::trim).collect();
+    assert_eq!(cells[3], handoffs.to_string(), "{all}");
+    assert_eq!(cells[4], unsupported.to_string(), "{all}");
+    let (code, _, err) = run(&["handoffs", "/nonexistent/traces"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("/nonexistent/traces"), "{err}");
+    let _ = std::fs::remove_dir_all(&out);
+}
