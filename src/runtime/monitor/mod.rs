@@ -285,7 +285,7 @@ impl Monitor {
             self.memory.note(
                 step,
                 format!(
-                    "entered a {} (place {})",
+                    "entered the {} (place {})",
                     self.label_name(v.kind),
                     self.places.entered()
                 ),
