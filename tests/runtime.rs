@@ -1041,9 +1041,15 @@ fn the_place_holds_through_flicker_and_counts_visits() {
     ];
     let mut seen = vec![];
     for (step, r) in readings.iter().enumerate() {
+        // A sink in view on the last step: remembered with the place it was seen from.
+        let dets: &[(&str, f64, f64)] = if step + 1 == readings.len() {
+            &[("sink", 2.0, 0.9)]
+        } else {
+            &[]
+        };
         let p = m.ingest(StepEvents {
             step: step as u32,
-            observation: Some(obs(&engine, &[], r)),
+            observation: Some(obs(&engine, dets, r)),
             plan: (step == 0).then(|| plan_view(&engine)),
             ..StepEvents::default()
         });
@@ -1062,6 +1068,17 @@ fn the_place_holds_through_flicker_and_counts_visits() {
     assert_eq!(seen[7].1, 0.0);
     assert_eq!(seen[8].1, 1.0);
     assert!(!seen[7].2 && seen[8].2, "changed since the stage began");
+    let sink = engine.ontology.lookup("sink").expect("sink");
+    let hallway = engine.ontology.lookup("hallway").expect("hallway");
+    let d = m.memory.long.discovered.iter().find(|d| d.label == sink);
+    assert_eq!(d.and_then(|d| d.place), Some((hallway, 1)));
+    let names = |l| engine.ontology.name(l).to_string();
+    let cue = &m.memory.by_label(sink, &names)[0];
+    assert!(
+        cue.text.ends_with("from the hallway (place 1)"),
+        "{}",
+        cue.text
+    );
     // A contract reads them like any other field.
     let dsl = r#"workflow w {
   stage S1 { goal "exit the bedroom" action exit target bedroom

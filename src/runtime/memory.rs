@@ -102,6 +102,9 @@ pub struct Discovered {
     pub last_distance: f64,
     /// Stage active when it was first seen.
     pub stage: Option<usize>,
+    /// The place it was last seen from: (room kind, visit index; see the
+    /// monitor's place tracker).
+    pub place: Option<(LabelId, usize)>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -244,13 +247,22 @@ impl Memory {
         }
     }
 
-    pub fn discover(&mut self, label: LabelId, step: u32, confidence: f64, distance: f64) {
+    /// `label` seen at `step`, from `place` (room kind, visit index).
+    pub fn discover(
+        &mut self,
+        label: LabelId,
+        step: u32,
+        confidence: f64,
+        distance: f64,
+        place: Option<(LabelId, usize)>,
+    ) {
         let stage = self.short.stage;
         match self.long.discovered.iter_mut().find(|d| d.label == label) {
             Some(d) => {
                 d.last_step = step;
                 d.best_confidence = d.best_confidence.max(confidence);
                 d.last_distance = distance;
+                d.place = place;
             }
             None => {
                 if self.long.discovered.len() == self.config.long_term_capacity {
@@ -263,6 +275,7 @@ impl Memory {
                     best_confidence: confidence,
                     last_distance: distance,
                     stage,
+                    place,
                 });
             }
         }
@@ -302,12 +315,15 @@ impl Memory {
                 stage: d.stage,
                 label: Some(label),
                 text: format!(
-                    "{} seen steps {}-{}, best confidence {:.2}, last {:.1} m away",
+                    "{} seen steps {}-{}, best confidence {:.2}, last {:.1} m away{}",
                     names(label),
                     d.first_step,
                     d.last_step,
                     d.best_confidence,
-                    d.last_distance
+                    d.last_distance,
+                    d.place
+                        .map(|(kind, visit)| format!(", from the {} (place {visit})", names(kind)))
+                        .unwrap_or_default()
                 ),
             });
         }

@@ -200,6 +200,20 @@ impl Monitor {
 
     fn observe(&mut self, step: u32, obs: Observation) {
         self.decay(step);
+        // The place first: what is seen this step is attributed to it.
+        if let Some(v) = self.places.observe(obs.region, step) {
+            self.memory.note(
+                step,
+                format!(
+                    "entered the {} (place {})",
+                    self.label_name(v.kind),
+                    self.places.entered()
+                ),
+            );
+        }
+        if self.stage_place.is_none() {
+            self.stage_place = self.places.index();
+        }
         self.target_ambiguity = self.ambiguity(&obs.detections);
         // One detection per label: the most confident.
         let mut best: Vec<Detection> = vec![];
@@ -246,7 +260,13 @@ impl Monitor {
             }
             let tracked = self.track(d.label).map(|a| a.confidence).unwrap_or(0.0);
             if tracked >= self.cfg.discovery_confidence {
-                self.memory.discover(d.label, step, tracked, d.distance);
+                let place = self
+                    .places
+                    .current()
+                    .map(|v| v.kind)
+                    .zip(self.places.index());
+                self.memory
+                    .discover(d.label, step, tracked, d.distance, place);
             }
             let kind = self.kinds.get(d.label as usize).copied();
             if matches!(kind, Some(LabelKind::Door | LabelKind::Room))
@@ -280,19 +300,6 @@ impl Monitor {
         self.region = obs.region;
         if self.stage_region.is_none() {
             self.stage_region = obs.region;
-        }
-        if let Some(v) = self.places.observe(obs.region, step) {
-            self.memory.note(
-                step,
-                format!(
-                    "entered the {} (place {})",
-                    self.label_name(v.kind),
-                    self.places.entered()
-                ),
-            );
-        }
-        if self.stage_place.is_none() {
-            self.stage_place = self.places.index();
         }
         if self.region_hist.len() == self.cfg.fitness_window {
             self.region_hist.pop_front();
