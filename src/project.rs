@@ -135,7 +135,10 @@ fn classify(p: &Path) -> Option<FileKind> {
     }
 }
 
-fn walk(p: &Path, out: &mut Vec<PathBuf>) {
+/// Every file under `p` (or `p` itself when it is not a directory), depth
+/// first in name order; a directory that cannot be read adds nothing (the
+/// files that are there are then reported on, or found missing, by name).
+pub fn walk(p: &Path, out: &mut Vec<PathBuf>) {
     if p.is_dir() {
         let mut entries: Vec<PathBuf> = std::fs::read_dir(p)
             .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).collect())

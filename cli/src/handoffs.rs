@@ -14,7 +14,7 @@ use contextflow::decide::UpdateKind;
 use contextflow::diag::SourceFile;
 use contextflow::project::Project;
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Debug, Default, Clone, Copy)]
@@ -23,35 +23,23 @@ struct Count {
     unsupported: u32,
 }
 
-/// Every `.jsonl` file under `p` (or `p` itself), sorted.
-fn trace_files(p: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
-    if p.is_file() {
-        out.push(p.to_path_buf());
-        return Ok(());
-    }
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(p)?
-        .map(|e| e.map(|e| e.path()))
-        .collect::<Result<_, _>>()?;
-    entries.sort();
-    for e in entries {
-        if e.is_dir() {
-            trace_files(&e, out)?;
-        } else if e.extension().is_some_and(|x| x == "jsonl")
-            && e.file_name() != Some("episodes.jsonl".as_ref())
-        {
-            out.push(e);
-        }
-    }
-    Ok(())
-}
-
 pub fn cmd_handoffs(project: &Project, paths: &[PathBuf]) -> CmdResult {
     let schema = project.schema()?;
     let onto = project.ontology()?;
     let mut files = vec![];
     for p in paths {
-        trace_files(p, &mut files)
-            .map_err(|e| fail("io", format!("cannot read `{}`: {e}", p.display())))?;
+        if p.is_dir() {
+            let mut under = vec![];
+            contextflow::project::walk(p, &mut under);
+            files.extend(under.into_iter().filter(|f| {
+                f.extension().is_some_and(|x| x == "jsonl")
+                    && f.file_name() != Some("episodes.jsonl".as_ref())
+            }));
+        } else {
+            // A file named outright is read as a trace (and a missing one
+            // is reported by name).
+            files.push(p.clone());
+        }
     }
     if files.is_empty() {
         return Err(fail(
