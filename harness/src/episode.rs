@@ -368,6 +368,8 @@ fn run_aligned<E: Embodiment>(
         threaded: false,
     };
     let mut s = Session::new(engine, wf, body, cfg).map_err(|e| e.to_string())?;
+    // The truth goes into the records only when there are records.
+    let recording = trace.is_some();
     if let Some(r) = trace {
         s.record_to(r.out, r.meta).map_err(|e| e.to_string())?;
     }
@@ -384,10 +386,12 @@ fn run_aligned<E: Embodiment>(
             } => {
                 let t = port.truth();
                 audit.observe(workflow.active(), &t);
-                annotation.true_place = t.place.clone();
-                annotation.goal_met = workflow
-                    .active()
-                    .and_then(|k| audit.achieved(workflow, k, &engine.ontology, &t));
+                if recording {
+                    annotation.true_place = t.place.clone();
+                    annotation.goal_met = workflow
+                        .active()
+                        .and_then(|k| audit.achieved(workflow, k, &engine.ontology, &t));
+                }
                 truth = Some(t);
             }
             Lap::Decided {
