@@ -6,6 +6,7 @@ use contextflow::project::Project;
 use contextflow_harness::align;
 use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
 use contextflow_harness::r2r::{self, R2rData, R2rOptions};
+use contextflow_harness::repairs::Repairs;
 use contextflow_harness::splits::{find_episode, shipped, split_kinds};
 use contextflow_harness::{run_episode, Agent, Engines, EpisodeSpec, Recording};
 use contextflow_sim::episodes::{draw, Split, SplitKind};
@@ -88,6 +89,53 @@ pub struct BenchArgs {
     pub rules: Option<PathBuf>,
     pub quiet: bool,
     pub sensing: SensingArgs,
+    pub repair: RepairArgs,
+}
+
+/// How the aligned agents' repairs rewrite the unsupported suffix.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RepairArgs {
+    /// reread: re-read the instruction offline with what the episode learned
+    /// (the default); research: restart the same contracts (the repairs
+    /// before re-reading); llm: ask the server given by --llm, falling back
+    /// to reread.
+    #[arg(long, default_value = "reread")]
+    pub repair: String,
+    /// With --repair llm: base URL of an OpenAI-compatible server.
+    #[arg(long)]
+    pub llm: Option<String>,
+    /// With --repair llm: the model name to request.
+    #[arg(long, default_value = "default")]
+    pub model: String,
+    /// With --repair llm: seconds to wait for one reply.
+    #[arg(long, default_value_t = 60)]
+    pub llm_timeout: u64,
+}
+
+impl RepairArgs {
+    pub fn repairs(&self) -> Result<Repairs, Vec<Diagnostic>> {
+        match (self.repair.as_str(), &self.llm) {
+            ("llm", Some(url)) => {
+                let mut cfg = contextflow_llm::LlmConfig::new(url, &self.model);
+                cfg.timeout = std::time::Duration::from_secs(self.llm_timeout);
+                Ok(Repairs::Other {
+                    name: "llm".into(),
+                    make: std::sync::Arc::new(move |reach| {
+                        Box::new(contextflow_llm::LlmRepairer {
+                            cfg: cfg.clone(),
+                            reach,
+                        })
+                    }),
+                })
+            }
+            ("llm", None) => Err(fail(
+                "usage",
+                "--repair llm needs --llm URL (an OpenAI-compatible server, e.g. http://127.0.0.1:8080)",
+            )),
+            (_, Some(_)) => Err(fail("usage", "--llm goes with --repair llm")),
+            (other, None) => Repairs::parse(other).map_err(|e| fail("usage", e)),
+        }
+    }
 }
 
 /// How the houses' executors sense: their map and their pose.
@@ -219,6 +267,7 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
         out: Some(a.out.clone()),
         progress: !a.quiet,
         sensing,
+        repairs: a.repair.repairs()?,
     };
     let episodes: usize = sets.iter().map(|s| s.episodes.len()).sum();
     eprintln!(
@@ -286,6 +335,7 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
         out: Some(a.out.clone()),
         traces,
         progress: !a.quiet,
+        repairs: a.repair.repairs()?,
     };
     let t1 = Instant::now();
     let results = r2r::run(&data, &agents, &engines, &opts).map_err(|e| fail("bench", e))?;
@@ -375,6 +425,7 @@ pub struct RunArgs {
     pub delay_ms: u64,
     pub seed: u64,
     pub sensing: SensingArgs,
+    pub repair: RepairArgs,
 }
 
 /// `run --env r2r`: one R2R instruction for one agent.
@@ -449,6 +500,7 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
             Traces::None
         },
         progress: false,
+        repairs: a.repair.repairs()?,
     };
     let r = r2r::run_one(&set, index, agent, &engines, &opts).map_err(|e| fail("run", e))?;
     if let (Some(p), Some(d), Some(rel)) = (&trace, &dir, &r.trace) {
@@ -509,6 +561,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
             .ok_or_else(|| fail("usage", "--demo needs the project's sim/scenes/sink_demo.yaml (run inside the project or pass --root)"))?;
         let spec = EpisodeSpec {
             sensing,
+            repairs: a.repair.repairs()?,
             ..contextflow_harness::sink_demo_spec(&root, &classes, a.seed)
                 .map_err(|m| fail("scene", m))?
         };
@@ -528,6 +581,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         let e = find_episode(project.root.as_deref(), &split, want).map_err(|d| vec![d])?;
         let spec = EpisodeSpec {
             sensing,
+            repairs: a.repair.repairs()?,
             ..EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?
         };
         let meta = bench::episode_meta(&split, "shipped", &e, agent, &sensing);

@@ -181,6 +181,8 @@ enum Command {
         quiet: bool,
         #[command(flatten)]
         sensing: bench::SensingArgs,
+        #[command(flatten)]
+        repair: bench::RepairArgs,
     },
     /// Run one episode of a shipped split (or the sink demonstration, or an
     /// R2R instruction with --env r2r) for one agent.
@@ -220,6 +222,8 @@ enum Command {
         json: bool,
         #[command(flatten)]
         sensing: bench::SensingArgs,
+        #[command(flatten)]
+        repair: bench::RepairArgs,
     },
     /// Step through a recorded trace on the alignment board (keys: n next,
     /// p previous, u next update, q quit); plain text when not on a terminal.
@@ -329,6 +333,7 @@ fn main() -> ExitCode {
             rules,
             quiet,
             sensing,
+            repair,
         } => bench::cmd_bench(
             &project,
             bench::BenchArgs {
@@ -346,6 +351,7 @@ fn main() -> ExitCode {
                 rules,
                 quiet,
                 sensing,
+                repair,
             },
         ),
         Command::Run {
@@ -362,6 +368,7 @@ fn main() -> ExitCode {
             rules,
             json,
             sensing,
+            repair,
         } => bench::cmd_run(
             &project,
             bench::RunArgs {
@@ -378,6 +385,7 @@ fn main() -> ExitCode {
                 delay_ms: delay,
                 seed,
                 sensing,
+                repair,
             },
         ),
         Command::Board { trace, plain, step } => board::cmd_board(&project, &trace, plain, step),

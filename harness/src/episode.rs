@@ -4,6 +4,7 @@
 use crate::agents::Agent;
 use crate::audit::{StageAudit, Support, Truth};
 use crate::port::{to_engine, SimPort};
+use crate::repairs::Repairs;
 use contextflow::contract::{StageStatus, Workflow};
 use contextflow::decide::{Engine, UpdateKind};
 use contextflow::instantiate::offline::{OfflineInstantiator, Reach};
@@ -32,6 +33,8 @@ pub struct EpisodeSpec {
     pub budget: u32,
     /// The executors' map and pose (the same for every agent).
     pub sensing: Sensing,
+    /// How the aligned agents' repairs rewrite the suffix.
+    pub repairs: Repairs,
 }
 
 impl EpisodeSpec {
@@ -56,6 +59,7 @@ impl EpisodeSpec {
             seed: e.house.seed,
             budget: DEFAULT_BUDGET,
             sensing: Sensing::default(),
+            repairs: Repairs::default(),
         })
     }
 }
@@ -96,6 +100,7 @@ pub fn sink_demo_spec(
         seed,
         budget: DEFAULT_BUDGET,
         sensing: Sensing::default(),
+        repairs: Repairs::default(),
     })
 }
 
@@ -106,6 +111,8 @@ pub struct WorldProfile {
     pub budget: u32,
     pub monitor: MonitorConfig,
     pub reach: Reach,
+    /// How an aligned agent's repairs rewrite the suffix (a run setting).
+    pub repairs: Repairs,
 }
 
 impl WorldProfile {
@@ -115,6 +122,7 @@ impl WorldProfile {
             budget,
             monitor: MonitorConfig::default(),
             reach: Reach::default(),
+            repairs: Repairs::default(),
         }
     }
 }
@@ -337,7 +345,10 @@ pub fn run_episode(
         workflow,
         agent,
         &mut house,
-        &WorldProfile::house(spec.budget),
+        &WorldProfile {
+            repairs: spec.repairs.clone(),
+            ..WorldProfile::house(spec.budget)
+        },
         trace,
     )?;
     let body = house.body;
@@ -367,7 +378,9 @@ fn run_aligned<E: Embodiment>(
         monitor: profile.monitor,
         threaded: false,
     };
-    let mut s = Session::new(engine, wf, body, cfg).map_err(|e| e.to_string())?;
+    let mut s = Session::new(engine, wf, body, cfg)
+        .map_err(|e| e.to_string())?
+        .with_repairer(profile.repairs.repairer(profile.reach));
     // The truth goes into the records only when there are records.
     let recording = trace.is_some();
     if let Some(r) = trace {

@@ -4,6 +4,7 @@
 use crate::audit::Truth;
 use crate::episode::{Embodiment, WorldProfile};
 use crate::port::{detections_to_engine, engine_report};
+use crate::repairs::Repairs;
 use contextflow::decide::Engine;
 use contextflow::instantiate::offline::Reach;
 use contextflow::ontology::{LabelKind, Ontology};
@@ -54,6 +55,7 @@ pub fn graph_profile() -> WorldProfile {
             // Each observation is a new viewpoint: one reading is what there is.
             hold: 1,
         },
+        repairs: Repairs::default(),
     }
 }
 

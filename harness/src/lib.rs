@@ -21,6 +21,7 @@ pub mod episode;
 pub mod graph;
 pub mod port;
 pub mod r2r;
+pub mod repairs;
 pub mod scenes;
 pub mod splits;
 

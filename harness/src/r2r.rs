@@ -9,8 +9,9 @@
 use crate::agents::{Agent, Engines};
 use crate::audit::Support;
 use crate::bench::{run_parallel, write_outputs, Traces};
-use crate::episode::{drive, workflow_for, Recording};
+use crate::episode::{drive, workflow_for, Recording, WorldProfile};
 use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
+use crate::repairs::Repairs;
 use contextflow::ontology::Ontology;
 use contextflow_sim::graph::data::{
     load_split, Building, CategoryMap, DataDir, R2rEpisode, Regions,
@@ -146,6 +147,7 @@ pub fn run_graph_episode(
     world: &GraphWorld,
     e: &GraphEpisode,
     agent: Agent,
+    repairs: &Repairs,
     trace: Option<Recording>,
 ) -> Result<GraphOutcome, String> {
     let b = &world.building;
@@ -187,7 +189,10 @@ pub fn run_graph_episode(
         }
         _ => {
             let engine = engines.get(agent);
-            let profile = graph_profile();
+            let profile = WorldProfile {
+                repairs: repairs.clone(),
+                ..graph_profile()
+            };
             let workflow = workflow_for(engine, &e.episode.instruction, profile.reach)?;
             let mut g = GraphEmbodied::new(engine, world, e.start, e.episode.heading, e.seed())?;
             let d = drive(engine, &workflow, agent, &mut g, &profile, trace)?;
@@ -230,6 +235,8 @@ pub struct R2rOptions {
     /// Which runs write a decision trace (under `out`).
     pub traces: Traces,
     pub progress: bool,
+    /// How the aligned agents' repairs rewrite the suffix.
+    pub repairs: Repairs,
 }
 
 pub fn trace_rel(split: &str, episode: &str, agent: Agent) -> String {
@@ -291,7 +298,7 @@ pub fn run_one(
         }
         _ => None,
     };
-    let o = run_graph_episode(engines, world, e, agent, trace)
+    let o = run_graph_episode(engines, world, e, agent, &opts.repairs, trace)
         .map_err(|err| format!("episode {} ({}): {err}", e.episode.id, agent.name()))?;
     let mut updates = BTreeMap::new();
     for (_, k) in &o.updates {

@@ -92,6 +92,7 @@ fn an_episode_reports_its_judged_handoffs() {
         seed: 7,
         budget: DEFAULT_BUDGET,
         sensing: Default::default(),
+        repairs: Default::default(),
     };
     let engine = Project::locate(Some(&root())).engine(None).expect("engine");
     let wf = spec.workflow(&engine).expect("instantiates");

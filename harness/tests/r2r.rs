@@ -37,6 +37,7 @@ fn opts(out: Option<PathBuf>) -> R2rOptions {
         out,
         traces: Traces::ContextFlow,
         progress: false,
+        repairs: Default::default(),
     }
 }
 

@@ -29,6 +29,7 @@ fn corridor(instruction: &str, start_x: f32, goal: P2, budget: u32) -> EpisodeSp
         seed: 7,
         budget,
         sensing: Default::default(),
+        repairs: Default::default(),
     }
 }
 

@@ -15,7 +15,7 @@
 
 use contextflow::contract::Workflow;
 use contextflow::diag::{render_all, SourceFile};
-use contextflow::instantiate::offline::OfflineInstantiator;
+use contextflow::instantiate::offline::{Learned, OfflineInstantiator};
 use contextflow::lang::ast::quote;
 use contextflow::lang::schema::Schema;
 use contextflow::ontology::Ontology;
@@ -271,11 +271,29 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
 
     /// Instruction → checked workflow, falling back to `offline` on any failure.
     pub fn instantiate(&self, instruction: &str, offline: &OfflineInstantiator) -> LlmOutcome {
-        if let Some(hit) = self.cache_get(instruction) {
+        self.instantiate_noted(instruction, "", offline, &Learned::default())
+    }
+
+    /// The same, with `note` (what an episode has learned, for a repair)
+    /// after the instruction in the request; the fallback is the offline
+    /// reading with `learned`. The note is part of the cache key.
+    pub fn instantiate_noted(
+        &self,
+        instruction: &str,
+        note: &str,
+        offline: &OfflineInstantiator,
+        learned: &Learned,
+    ) -> LlmOutcome {
+        let key = if note.is_empty() {
+            instruction.to_string()
+        } else {
+            format!("{instruction}\u{0}{note}")
+        };
+        if let Some(hit) = self.cache_get(&key, instruction) {
             return hit;
         }
         let fallback = |reason: String, turns: Vec<Turn>| {
-            let off = offline.instantiate(instruction);
+            let off = offline.instantiate_learned(instruction, learned);
             match off {
                 Ok(o) => LlmOutcome {
                     workflow: o.workflow,
@@ -304,7 +322,11 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
         };
         let mut messages = vec![
             serde_json::json!({"role": "system", "content": self.system_prompt()}),
-            serde_json::json!({"role": "user", "content": format!("Instruction: {instruction}")}),
+            serde_json::json!({"role": "user", "content": if note.is_empty() {
+                format!("Instruction: {instruction}")
+            } else {
+                format!("Instruction: {instruction}\n\n{note}")
+            }}),
         ];
         let mut turns = vec![];
         for turn in 0..=self.cfg.repair_turns {
@@ -323,7 +345,7 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
                         source: Source::Llm { repairs: turn },
                         turns,
                     };
-                    self.cache_put(instruction, &out);
+                    self.cache_put(&key, instruction, &out);
                     return out;
                 }
                 Ok(_) => {
@@ -359,21 +381,23 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
         )
     }
 
-    fn cache_path(&self, instruction: &str) -> Option<PathBuf> {
+    /// `key` is the instruction, with the note of a repair when there is one.
+    fn cache_path(&self, key: &str) -> Option<PathBuf> {
         let dir = self.cfg.cache_dir.as_ref()?;
-        let key = format!("{instruction}\u{0}{}\u{0}{PROMPT_VERSION}", self.cfg.model);
+        let key = format!("{key}\u{0}{}\u{0}{PROMPT_VERSION}", self.cfg.model);
         Some(
             dir.join("llm")
                 .join(format!("{:016x}.json", fnv1a(key.as_bytes()))),
         )
     }
 
-    fn cache_get(&self, instruction: &str) -> Option<LlmOutcome> {
-        let p = self.cache_path(instruction)?;
+    fn cache_get(&self, key: &str, instruction: &str) -> Option<LlmOutcome> {
+        let p = self.cache_path(key)?;
         let text = std::fs::read_to_string(&p).ok()?;
         let v: serde_json::Value = serde_json::from_str(&text).ok()?;
         // Guard against hash collisions and stale formats.
-        if v["instruction"].as_str()? != instruction
+        if v["key"].as_str().unwrap_or(v["instruction"].as_str()?) != key
+            || v["instruction"].as_str()? != instruction
             || v["model"].as_str()? != self.cfg.model
             || v["prompt_version"].as_str()? != PROMPT_VERSION
         {
@@ -394,11 +418,12 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
         })
     }
 
-    fn cache_put(&self, instruction: &str, out: &LlmOutcome) {
-        let Some(p) = self.cache_path(instruction) else {
+    fn cache_put(&self, key: &str, instruction: &str, out: &LlmOutcome) {
+        let Some(p) = self.cache_path(key) else {
             return;
         };
         let v = serde_json::json!({
+            "key": key,
             "instruction": instruction,
             "model": self.cfg.model,
             "prompt_version": PROMPT_VERSION,

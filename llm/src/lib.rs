@@ -2,10 +2,13 @@
 //! `contextflow` builds as a library without any network stack: a client of
 //! any OpenAI-compatible chat endpoint whose untrusted replies are parsed,
 //! type-checked and repaired, falling back to the offline instantiator
-//! ([`client`]), and its measurement on FGR2R ([`eval`]).
+//! ([`client`]), its measurement on FGR2R ([`eval`]), and repairs that ask
+//! the model to re-read the instruction ([`repair`]).
 
 pub mod client;
 pub mod eval;
+pub mod repair;
 
 pub use client::{extract_dsl, LlmConfig, LlmInstantiator, LlmOutcome, Source};
 pub use eval::{evaluate_llm, LlmEvalReport};
+pub use repair::LlmRepairer;

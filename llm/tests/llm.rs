@@ -4,11 +4,15 @@
 //! proxy (`tests/support/llm_fault_proxy.py`). Every fault ends in a clean
 //! fallback with its reason, within the configured timeouts.
 
+use contextflow::decide::{Engine, Update};
 use contextflow::instantiate::offline::OfflineInstantiator;
+use contextflow::instantiate::repair::Reinstantiate;
 use contextflow::lang::schema::Schema;
 use contextflow::ontology::Ontology;
 use contextflow::project::Project;
-use contextflow_llm::{LlmConfig, LlmInstantiator, Source};
+use contextflow::rules::RepairScope;
+use contextflow::runtime::planner::{Lesson, Planner, RepairContext, SuffixRepairer};
+use contextflow_llm::{LlmConfig, LlmInstantiator, LlmRepairer, Source};
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -255,4 +259,95 @@ fn faults_end_in_clean_fallbacks_and_good_replies_are_cached() {
         assert!(!reason.is_empty());
     }
     let _ = std::fs::remove_dir_all(&cache);
+
+    repairs_through_the_model(&h);
+}
+
+/// A repair context at the first stage of `wf`, its target contradicted once.
+fn first_stage_failed(wf: &contextflow::contract::Workflow) -> RepairContext {
+    let s = &wf.stages[0];
+    let lesson = Lesson {
+        step: 30,
+        stage: s.id.clone(),
+        span: s.span,
+        contradicted: s.target.into_iter().collect(),
+        carrier: s.carriers.first().copied(),
+    };
+    RepairContext {
+        step: 30,
+        from: 0,
+        contradicted: lesson.contradicted.clone(),
+        failed_carrier: lesson.carrier,
+        lessons: vec![lesson],
+    }
+}
+
+/// `LlmRepairer` against a dead server, a reply that checks and the real
+/// model: a checked suffix from the model, or the offline re-reading with
+/// the reason.
+fn repairs_through_the_model(h: &Harness) {
+    let engine: Engine = Project::locate(Some(&root()))
+        .engine(None)
+        .expect("shipped rules compile");
+    let offline = OfflineInstantiator::new(&engine.schema, &engine.ontology);
+    let reread = Reinstantiate::default();
+    let model = |url: String, timeout_s: u64| LlmRepairer {
+        cfg: cfg(url, timeout_s),
+        reach: Default::default(),
+    };
+
+    let wf = offline
+        .instantiate("Walk past the bed and stop at the door.")
+        .expect("offline")
+        .workflow;
+    let ctx = first_stage_failed(&wf);
+    let dead = model(format!("http://127.0.0.1:{}", free_port()), 5).repair(&engine, &wf, &ctx);
+    assert!(dead.how.contains("the model was not used"), "{}", dead.how);
+    assert!(dead.how.contains("unreachable"), "{}", dead.how);
+    assert_eq!(dead.stages, reread.repair(&engine, &wf, &ctx).stages);
+
+    // The proxy's checked reply for "Walk to the sofa." covers the suffix.
+    let sofa = offline
+        .instantiate("Walk to the sofa.")
+        .expect("offline")
+        .workflow;
+    let ctx = first_stage_failed(&sofa);
+    let fixed =
+        model(format!("http://127.0.0.1:{}/fixed", h.proxy_port), 60).repair(&engine, &sofa, &ctx);
+    assert_eq!(
+        fixed.how, "the model re-read the instruction (0 repair turn(s))",
+        "{}",
+        fixed.how
+    );
+    assert_eq!(fixed.stages.len(), 1);
+    assert_eq!(fixed.stages[0].target, engine.ontology.lookup("sofa"));
+    // Applied through the planner, the model's stage replaces the suffix.
+    let mut p = Planner::new(sofa.clone()).with_repairer(Box::new(model(
+        format!("http://127.0.0.1:{}/fixed", h.proxy_port),
+        60,
+    )));
+    p.apply(
+        &engine,
+        &Update::Repair {
+            from: 0,
+            scope: RepairScope::Suffix,
+        },
+        false,
+        30,
+        &ctx.contradicted,
+    );
+    assert_eq!(p.workflow.stages.len(), 1);
+    assert!(p.workflow.stages[0].terminal);
+
+    // The real model, unmodified: whatever it says, the rewrite is whole.
+    let ctx = first_stage_failed(&wf);
+    let real = model(format!("http://127.0.0.1:{}", h.server_port), 120).repair(&engine, &wf, &ctx);
+    assert!(
+        real.stages.last().is_some_and(|s| s.terminal),
+        "{}",
+        real.how
+    );
+    if real.how.contains("the model was not used") {
+        assert_eq!(real.stages, reread.repair(&engine, &wf, &ctx).stages);
+    }
 }

@@ -1,6 +1,7 @@
 //! Contract instantiation: instruction → workflow of stage contracts.
 //!
 //! * [`offline`] — the embedded default: deterministic, no network
+//! * [`repair`] — repairs that re-read the instruction with what an episode learned
 //! * [`eval`] — measuring stage splits, landmarks and stop cues against FGR2R
 //!
 //! The LLM instantiator lives in its own crate, `contextflow-llm` (`llm/`),
@@ -12,4 +13,5 @@
 mod directive;
 pub mod eval;
 pub mod offline;
+pub mod repair;
 pub mod text;

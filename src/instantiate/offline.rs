@@ -184,6 +184,12 @@ impl Default for Reach {
     }
 }
 
+/// Repairs at a clause after which its endpoint is taken at the route's
+/// tolerance (`Reach::near_m`) rather than `close_m`. On generated seeds
+/// 11-12, 1, 2 and 3 were level in SR (SPL +0.6, +0.4, +0.2 points over
+/// never widening); 2 waits for the approach to fail on a re-read stage too.
+const WIDEN_AFTER_REPAIRS: u32 = 2;
+
 /// A distance as the DSL writes it: `1.5m`, `1.0m`.
 fn metres(x: f64) -> String {
     format!("{x:.1}m")
@@ -206,6 +212,17 @@ impl<'a> OfflineInstantiator<'a> {
 
     /// Splits, analyses and emits a checked workflow.
     pub fn instantiate(&self, instruction: &str) -> Result<Instantiated, Vec<Diagnostic>> {
+        self.instantiate_learned(instruction, &Learned::default())
+    }
+
+    /// The same reading, with what an episode has learned about some of its
+    /// clauses (a repair's re-reading): the clauses split the same way, and a
+    /// clause with a lesson may read differently.
+    pub fn instantiate_learned(
+        &self,
+        instruction: &str,
+        learned: &Learned,
+    ) -> Result<Instantiated, Vec<Diagnostic>> {
         let max = crate::limits::MAX_INSTRUCTION_BYTES;
         if instruction.len() > max {
             return Err(vec![Diagnostic::error(
@@ -220,7 +237,7 @@ impl<'a> OfflineInstantiator<'a> {
             .expected("a route instruction (R2R's longest is under 1 KB)")]);
         }
         let clauses = self.clauses(instruction);
-        let dsl = self.emit(instruction, &clauses);
+        let dsl = self.emit(instruction, &clauses, learned);
         let src = SourceFile::new("<offline instantiator>", dsl.clone());
         let workflow = Workflow::from_source(&src, self.schema, self.onto)?;
         Ok(Instantiated {
@@ -562,7 +579,7 @@ impl<'a> OfflineInstantiator<'a> {
         out
     }
 
-    fn emit(&self, instruction: &str, clauses: &[Clause]) -> String {
+    fn emit(&self, instruction: &str, clauses: &[Clause], learned: &Learned) -> String {
         let mut s = String::from("workflow instantiated {\n");
         s.push_str(&format!("  instruction {}\n", quote(instruction)));
         if clauses.is_empty() {
@@ -617,7 +634,8 @@ impl<'a> OfflineInstantiator<'a> {
             {
                 action = Action::Stop;
             }
-            let target = self.main_landmark(c, action).or(
+            let lesson = learned.at((c.start, c.end));
+            let target = self.main_landmark_learned(c, action, lesson).or(
                 if matches!(action, Action::Stop | Action::Wait) {
                     prev_target
                 } else {
@@ -625,7 +643,11 @@ impl<'a> OfflineInstantiator<'a> {
                 },
             );
             let (mut expected, handoff, refine, carriers) =
-                self.conditions(action, target, terminal, c);
+                self.conditions(action, target, terminal, lesson);
+            let carriers = match lesson {
+                Some(l) => l.order_carriers(carriers),
+                None => carriers.to_string(),
+            };
             let target_is_room = target.and_then(|t| self.onto.kind(t)) == Some(LabelKind::Room);
             if let (Some(r), false) = (room, target_is_room) {
                 let r = self.onto.name(r);
@@ -666,6 +688,29 @@ impl<'a> OfflineInstantiator<'a> {
         }
         s.push_str("}\n");
         s
+    }
+
+    /// The landmark a clause is about, the clause's contradicted landmarks
+    /// set aside while another remains ("through the double doors into the
+    /// bathroom", the bathroom never confirmed: the doors are what is left to
+    /// go by). With none left, the first reading stands.
+    fn main_landmark_learned(
+        &self,
+        c: &Clause,
+        action: Action,
+        lesson: Option<&ClauseLesson>,
+    ) -> Option<LabelId> {
+        if let Some(l) = lesson.filter(|l| !l.contradicted.is_empty()) {
+            let first = self.main_landmark(c, action);
+            let kind = first.and_then(|t| self.onto.kind(t));
+            let mut rest = c.clone();
+            rest.landmarks
+                .retain(|m| !l.contradicted.contains(&m.label) && self.onto.kind(m.label) == kind);
+            if let Some(t) = self.main_landmark(&rest, action) {
+                return Some(t);
+            }
+        }
+        self.main_landmark(c, action)
     }
 
     /// The landmark a clause is about, by its action and relations.
@@ -728,7 +773,7 @@ impl<'a> OfflineInstantiator<'a> {
         action: Action,
         target: Option<LabelId>,
         terminal: bool,
-        _c: &Clause,
+        lesson: Option<&ClauseLesson>,
     ) -> (Option<String>, String, Option<String>, &'static str) {
         let kind = target.and_then(|t| self.onto.kind(t));
         let name = target
@@ -754,6 +799,14 @@ impl<'a> OfflineInstantiator<'a> {
         let out_of = |r: &str| sustained(format!("region != {r}"), "region_held".into());
         let changed = sustained("region_changed".into(), "region_held".into());
         let sighted = |l: &str| sustained(format!("seen({l})"), format!("held({l})"));
+        // An approach to within `close` that failed on repair after repair
+        // is not going to get closer: the endpoint takes the landmark at
+        // the route's own tolerance, still needing it recognised.
+        let close = if lesson.is_some_and(|l| l.repairs >= WIDEN_AFTER_REPAIRS) {
+            near.clone()
+        } else {
+            close
+        };
         if terminal {
             // The stop stage needs endpoint evidence.
             return match (target, is_room) {
@@ -860,5 +913,59 @@ fn relation_before(before: &[&str]) -> Relation {
         (_, "around") => Relation::Around,
         (_, "between") => Relation::Between,
         _ => Relation::Plain,
+    }
+}
+
+/// What an episode has learned about the clauses of its instruction, for a
+/// repair that re-reads it ([`OfflineInstantiator::instantiate_learned`]).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Learned {
+    pub clauses: Vec<ClauseLesson>,
+}
+
+/// What failed at one clause (by its byte span in the instruction).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClauseLesson {
+    pub span: (usize, usize),
+    /// Landmarks the monitor reported contradicted while the clause's stage was active.
+    pub contradicted: Vec<LabelId>,
+    /// Carriers (executor names) that were carrying it then, oldest first.
+    pub failed_carriers: Vec<String>,
+    /// Repairs made while the clause's stage was active.
+    pub repairs: u32,
+}
+
+impl Learned {
+    pub fn at(&self, span: (usize, usize)) -> Option<&ClauseLesson> {
+        self.clauses.iter().find(|c| c.span == span)
+    }
+
+    /// The lesson of `span`, created empty if there is none yet.
+    pub fn at_mut(&mut self, span: (usize, usize)) -> &mut ClauseLesson {
+        match self.clauses.iter().position(|c| c.span == span) {
+            Some(k) => &mut self.clauses[k],
+            None => {
+                self.clauses.push(ClauseLesson {
+                    span,
+                    contradicted: vec![],
+                    failed_carriers: vec![],
+                    repairs: 0,
+                });
+                self.clauses.last_mut().expect("just pushed")
+            }
+        }
+    }
+}
+
+impl ClauseLesson {
+    /// `carriers` ("a, b") with those that never failed here first, then the
+    /// ones that did, the one that failed longest ago first.
+    fn order_carriers(&self, carriers: &str) -> String {
+        let last_failure = |c: &str| self.failed_carriers.iter().rposition(|f| f == c);
+        let mut list: Vec<&str> = carriers.split(", ").collect();
+
+        // Stable: carriers with the same history keep the instantiator's order.
+        list.sort_by_key(|c| last_failure(c).map_or(0, |k| k + 1));
+        list.join(", ")
     }
 }

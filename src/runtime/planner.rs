@@ -6,7 +6,7 @@
 
 use super::events::{PlanView, StageEvent};
 use super::port::StageGoal;
-use crate::contract::{Stage, StageStatus, Workflow};
+use crate::contract::{Condition, Stage, StageStatus, Workflow};
 use crate::decide::{Engine, Update, UpdateKind};
 use crate::ontology::LabelId;
 use crate::rules::RepairScope;
@@ -23,6 +23,12 @@ pub enum StageField {
     Refined,
     /// The fields a refinement sharpened.
     RefinedFields,
+    /// The landmark the stage is about (a repair re-read the clause).
+    Target,
+    /// The stage's expected evidence.
+    Expected,
+    /// A stage a repair added or dropped (its re-reading split the span differently).
+    Stage,
 }
 
 impl StageField {
@@ -34,6 +40,9 @@ impl StageField {
             StageField::Carriers => "carriers",
             StageField::Refined => "refined",
             StageField::RefinedFields => "refined_fields",
+            StageField::Target => "target",
+            StageField::Expected => "expected",
+            StageField::Stage => "stage",
         }
     }
 }
@@ -99,43 +108,76 @@ pub struct Applied {
     pub stop: bool,
 }
 
+/// What an episode learned from one repair: the stage that failed, the
+/// labels the monitor reported as contradicted there, and its carrier then.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Lesson {
+    pub step: u32,
+    /// Id of the stage that was active when the contradiction fired.
+    pub stage: String,
+    /// That stage's span of the instruction, if it has one.
+    pub span: Option<(usize, usize)>,
+    pub contradicted: Vec<LabelId>,
+    pub carrier: Option<u32>,
+}
+
 /// Why a suffix is being repaired, for whatever rewrites it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RepairContext {
     pub step: u32,
+    /// First stage to rewrite (0 for a global repair).
     pub from: usize,
     /// Labels the monitor reported as contradicted.
     pub contradicted: Vec<LabelId>,
     /// The executor that was carrying the stage.
     pub failed_carrier: Option<u32>,
+    /// Every lesson of the episode so far, this repair's last.
+    pub lessons: Vec<Lesson>,
 }
 
-/// Rewrites the unsupported suffix `wf.stages[from..]`. Contract instantiation
-/// can implement this (re-instantiating the rest of the instruction with the
-/// contradiction as context); [`ReSearch`] is the built-in fallback.
+/// A rewritten suffix and how it was made (for the trace's repair event).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rewrite {
+    pub stages: Vec<Stage>,
+    pub how: String,
+}
+
+/// Rewrites the unsupported suffix `wf.stages[ctx.from..]`. The planner keeps
+/// the prefix, gives the new stages unique ids and makes the first active;
+/// a rewrite that is empty or does not end on a terminal stage is refused
+/// and [`ReSearch`] used instead.
+///
+/// [`crate::instantiate::repair::Reinstantiate`] re-reads the instruction
+/// with the episode's lessons (the default of the harness and the CLI);
+/// the LLM crate has one that asks the model.
 pub trait SuffixRepairer: Send + Sync {
-    fn repair(&self, wf: &Workflow, ctx: &RepairContext) -> Vec<Stage>;
+    fn repair(&self, engine: &Engine, wf: &Workflow, ctx: &RepairContext) -> Rewrite;
 }
 
 /// Re-search the contradicted stage: same goal and conditions, a different
 /// carrier first (when there is one), refinements cleared, the rest pending.
+/// The content does not change: the fallback when nothing can re-read the
+/// instruction.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ReSearch;
 
 impl SuffixRepairer for ReSearch {
-    fn repair(&self, wf: &Workflow, ctx: &RepairContext) -> Vec<Stage> {
+    fn repair(&self, _engine: &Engine, wf: &Workflow, ctx: &RepairContext) -> Rewrite {
         let mut stages = restart(&wf.stages[ctx.from..]);
         if let Some(first) = stages.first_mut() {
             if first.carriers.len() > 1 && ctx.failed_carrier == first.carriers.first().copied() {
                 first.carriers.rotate_left(1);
             }
         }
-        stages
+        Rewrite {
+            stages,
+            how: "re-searched with the same contracts".into(),
+        }
     }
 }
 
 /// The stages again from the first: it active, the rest pending, refinements cleared.
-fn restart(stages: &[Stage]) -> Vec<Stage> {
+pub fn restart(stages: &[Stage]) -> Vec<Stage> {
     stages
         .iter()
         .enumerate()
@@ -157,6 +199,8 @@ pub struct Planner {
     /// The executor carrying the active stage.
     pub assignment: Option<u32>,
     repairer: Box<dyn SuffixRepairer>,
+    /// What the episode's repairs have learned, oldest first.
+    pub lessons: Vec<Lesson>,
 }
 
 impl Planner {
@@ -168,6 +212,7 @@ impl Planner {
             workflow,
             assignment,
             repairer: Box::new(ReSearch),
+            lessons: vec![],
         }
     }
 
@@ -333,8 +378,8 @@ impl Planner {
         }
     }
 
-    /// The suffix from `from` (or the whole workflow) is rewritten; the
-    /// prefix before it is kept exactly.
+    /// The suffix from `from` (or, for a global repair, the whole workflow)
+    /// is rewritten by the repairer; the prefix before it is kept exactly.
     fn repair(
         &mut self,
         engine: &Engine,
@@ -344,27 +389,54 @@ impl Planner {
         contradicted: &[LabelId],
         a: &mut Applied,
     ) {
-        let ctx = RepairContext {
-            step,
-            from,
-            contradicted: contradicted.to_vec(),
-            failed_carrier: self.assignment,
-        };
-        let new_suffix: Vec<Stage> = match scope {
-            RepairScope::Suffix => self.repairer.repair(&self.workflow, &ctx),
-            RepairScope::Global => restart(&self.workflow.stages),
-        };
         let start = match scope {
             RepairScope::Suffix => from,
             RepairScope::Global => 0,
         };
-        a.diff.retained_prefix = self.workflow.stages[..start]
-            .iter()
-            .map(|s| s.id.clone())
-            .collect();
-        for (old, new) in self.workflow.stages[start..].iter().zip(&new_suffix) {
+        let failing = self.workflow.active().unwrap_or(from);
+        let stage = &self.workflow.stages[failing];
+        self.lessons.push(Lesson {
+            step,
+            stage: stage.id.clone(),
+            span: stage.span,
+            contradicted: contradicted.to_vec(),
+            carrier: self.assignment,
+        });
+        let ctx = RepairContext {
+            step,
+            from: start,
+            contradicted: contradicted.to_vec(),
+            failed_carrier: self.assignment,
+            lessons: self.lessons.clone(),
+        };
+        let mut rewrite = self.repairer.repair(engine, &self.workflow, &ctx);
+        if let Err(why) = acceptable(&rewrite.stages) {
+            let fallback = ReSearch.repair(engine, &self.workflow, &ctx);
+            rewrite = Rewrite {
+                stages: fallback.stages,
+                how: format!("{} (the rewrite was refused: {why})", fallback.how),
+            };
+        }
+        let mut new_suffix = rewrite.stages;
+        let old_suffix = &self.workflow.stages[start..];
+        let prefix = &self.workflow.stages[..start];
+        renumber(prefix, old_suffix, &mut new_suffix);
+        for (i, s) in new_suffix.iter_mut().enumerate() {
+            s.refined = false;
+            s.status = if i == 0 {
+                StageStatus::Active
+            } else {
+                StageStatus::Pending
+            };
+        }
+        a.diff.retained_prefix = prefix.iter().map(|s| s.id.clone()).collect();
+        for (k, new) in new_suffix.iter().enumerate() {
             a.diff.revised_suffix.push(new.id.clone());
-            for (field, before, after) in stage_fields(old, new, engine) {
+            let fields = match old_suffix.get(k) {
+                Some(old) => stage_fields(old, new, engine),
+                None => vec![(StageField::Stage, String::new(), new.goal.clone())],
+            };
+            for (field, before, after) in fields {
                 a.diff.changes.push(StageChange {
                     stage: new.id.clone(),
                     field,
@@ -373,18 +445,29 @@ impl Planner {
                 });
             }
         }
+        for old in old_suffix.iter().skip(new_suffix.len()) {
+            a.diff.changes.push(StageChange {
+                stage: old.id.clone(),
+                field: StageField::Stage,
+                before: old.goal.clone(),
+                after: String::new(),
+            });
+        }
         let summary = match scope {
             RepairScope::Suffix => format!(
-                "kept {} prefix stage(s), revised {} from {}",
+                "kept {} prefix stage(s), revised {} from {}: {}",
                 start,
                 new_suffix.len(),
-                self.workflow.stages[from].id
+                self.workflow.stages[from].id,
+                rewrite.how
             ),
-            RepairScope::Global => format!("replanned all {} stages", new_suffix.len()),
+            RepairScope::Global => {
+                format!("replanned all {} stages: {}", new_suffix.len(), rewrite.how)
+            }
         };
         self.workflow.stages.truncate(start);
         self.workflow.stages.extend(new_suffix);
-        let active = self.workflow.active().unwrap_or(start);
+        let active = start;
         a.diff.activated = Some(self.workflow.stages[active].id.clone());
         let before = self.assignment;
         let exec = self.workflow.stages[active].carriers.first().copied();
@@ -428,6 +511,38 @@ impl Planner {
         });
         a.port = PortAction::Stop;
         a.stop = true;
+    }
+}
+
+/// Why a rewritten suffix cannot replace the old one, if it cannot.
+fn acceptable(stages: &[Stage]) -> Result<(), String> {
+    match stages.last() {
+        None => Err("it has no stages".into()),
+        Some(last) if !last.terminal => Err("it does not end on a terminal stage".into()),
+        Some(_) if stages[..stages.len() - 1].iter().any(|s| s.terminal) => {
+            Err("a terminal stage is not last".into())
+        }
+        Some(_) => Ok(()),
+    }
+}
+
+/// Stage ids stay those of the stages replaced when the rewrite has as many;
+/// otherwise they continue the prefix's numbering. Either way no id repeats
+/// one of the prefix, so traces and replays can name every stage.
+fn renumber(prefix: &[Stage], old: &[Stage], new: &mut [Stage]) {
+    let taken = |id: &str, new: &[Stage], k: usize| {
+        prefix.iter().any(|s| s.id == id) || new[..k].iter().any(|s| s.id == id)
+    };
+    for k in 0..new.len() {
+        let mut id = if new.len() == old.len() {
+            old[k].id.clone()
+        } else {
+            format!("S{}", prefix.len() + k + 1)
+        };
+        while taken(&id, new, k) {
+            id.push('r');
+        }
+        new[k].id = id;
     }
 }
 
@@ -488,6 +603,21 @@ fn stage_fields(old: &Stage, new: &Stage, engine: &Engine) -> Vec<(StageField, S
     }
     if old.goal != new.goal {
         out.push((StageField::Goal, old.goal.clone(), new.goal.clone()));
+    }
+    if old.target != new.target {
+        let name = |t: Option<LabelId>| {
+            t.map(|t| engine.ontology.name(t).to_string())
+                .unwrap_or_default()
+        };
+        out.push((StageField::Target, name(old.target), name(new.target)));
+    }
+    let source = |c: &Option<Condition>| c.as_ref().map(|c| c.source.clone()).unwrap_or_default();
+    if source(&old.expected) != source(&new.expected) {
+        out.push((
+            StageField::Expected,
+            source(&old.expected),
+            source(&new.expected),
+        ));
     }
     if old.handoff.source != new.handoff.source {
         out.push((

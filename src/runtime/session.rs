@@ -175,6 +175,12 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         Ok(s)
     }
 
+    /// Repairs rewrite the suffix with `r` instead of [`super::planner::ReSearch`].
+    pub fn with_repairer(mut self, r: Box<dyn super::planner::SuffixRepairer>) -> Self {
+        self.planner = self.planner.with_repairer(r);
+        self
+    }
+
     /// A session fed packets directly (hand-made evidence, replay): no monitor.
     pub fn without_monitor(engine: &'e Engine, workflow: Workflow, port: P) -> Self {
         let mut s = Session {

@@ -10,6 +10,7 @@
 use crate::agents::{Agent, Engines};
 use crate::audit::Support;
 use crate::episode::{run_episode, EpisodeSpec, Recording};
+use crate::repairs::Repairs;
 use contextflow_sim::episodes::{Episode, DIAGNOSTIC_TYPES};
 use contextflow_sim::mapping::Sensing;
 use contextflow_sim::metrics::{summarise, EpisodeMetrics, Summary};
@@ -82,6 +83,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// The executors' map and pose, the same for every agent.
     pub sensing: Sensing,
+    /// How the aligned agents' repairs rewrite the suffix.
+    pub repairs: Repairs,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -171,6 +174,7 @@ fn run_job(
     let e = j.episode;
     let spec = EpisodeSpec {
         sensing: opts.sensing,
+        repairs: opts.repairs.clone(),
         ..EpisodeSpec::from_episode(e, classes)?
     };
     // Every engine shares the schema and ontology: any instantiates.
