@@ -11,6 +11,10 @@
 //! that names nothing checkable (a bare turn, "go straight") is not judged,
 //! and each stage is judged once, on its first handoff (a repair that re-runs
 //! a validated prefix hands its stages on again).
+//!
+//! A STOP is judged by the stop stage's goal where the body stands: in a room
+//! of the target's kind, or within reach of an instance of the target class
+//! now (not at some point during the stage).
 
 use contextflow::contract::Workflow;
 use contextflow::ontology::{LabelKind, Ontology};
@@ -35,12 +39,20 @@ pub struct Support {
     pub handoffs: u32,
     /// Of those, the ones whose goal was not achieved.
     pub unsupported: u32,
+    /// STOPs whose stop stage could be judged (absent in older outputs).
+    #[serde(default)]
+    pub stops: u32,
+    /// Of those, the ones made away from the stop stage's target.
+    #[serde(default)]
+    pub unsupported_stops: u32,
 }
 
 impl Support {
     pub fn add(&mut self, o: Support) {
         self.handoffs += o.handoffs;
         self.unsupported += o.unsupported;
+        self.stops += o.stops;
+        self.unsupported_stops += o.unsupported_stops;
     }
 
     /// The unsupported share of judged handoffs (0 with none judged).
@@ -49,6 +61,15 @@ impl Support {
             0.0
         } else {
             self.unsupported as f64 / self.handoffs as f64
+        }
+    }
+
+    /// The unsupported share of judged STOPs (0 with none judged).
+    pub fn stop_rate(&self) -> f64 {
+        if self.stops == 0 {
+            0.0
+        } else {
+            self.unsupported_stops as f64 / self.stops as f64
         }
     }
 }
@@ -89,6 +110,24 @@ impl StageAudit {
         self.support.handoffs += 1;
         if !achieved {
             self.support.unsupported += 1;
+        }
+    }
+
+    /// The body STOPs where `truth` says: judged by `wf`'s stop stage.
+    pub fn stopped(&mut self, wf: &Workflow, ontology: &Ontology, truth: &Truth) {
+        let Some(target) = wf.stages.last().and_then(|s| s.target) else {
+            return;
+        };
+        let Some(name) = ontology.classes.get(target as usize).map(|c| &c.name) else {
+            return;
+        };
+        let supported = match ontology.kind(target) {
+            Some(LabelKind::Room) => truth.room.as_deref() == Some(name.as_str()),
+            _ => truth.reached.contains(name),
+        };
+        self.support.stops += 1;
+        if !supported {
+            self.support.unsupported_stops += 1;
         }
     }
 

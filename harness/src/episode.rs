@@ -416,7 +416,9 @@ fn run_aligned<E: Embodiment>(
             } => {
                 if let (Some(k), Some(t)) = (active_before, &truth) {
                     // A handoff: the active stage moved on (not back, as a repair does).
-                    if workflow.active().is_none_or(|a| a > k) && !outcome.stop {
+                    if outcome.stop {
+                        audit.stopped(workflow, &engine.ontology, t);
+                    } else if workflow.active().is_none_or(|a| a > k) {
                         audit.handed_off(workflow, k, &engine.ontology, t);
                     }
                 }
@@ -590,6 +592,7 @@ fn run_baseline<E: Embodiment>(
                 } else {
                     Termination::GaveUp
                 };
+                audit.stopped(&wf, &engine.ontology, &truth);
                 port.halt();
                 break;
             }

@@ -439,14 +439,14 @@ impl R2rReport {
             "### R2R {} ({} instructions, {} paths, {} buildings; STOP within 3 m required, {}-step budget)\n\n",
             self.split, self.instructions, self.paths, self.buildings, self.budget
         );
-        s.push_str("| Method | SR ↑ | OSR ↑ | SPL ↑ | NE ↓ | TL | nDTW ↑ | SDTW ↑ | Moves | Wrong stop | Early stop | Budget | Unsupp. handoff ↓ |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        s.push_str("| Method | SR ↑ | OSR ↑ | SPL ↑ | NE ↓ | TL | nDTW ↑ | SDTW ↑ | Moves | Wrong stop | Early stop | Budget | Unsupp. handoff ↓ | Unsupp. stop ↓ |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for r in &self.rows {
             let m = &r.summary;
             // Standard error of a proportion: how far SR may move on
             // another draw of instructions of the same kind.
             let se = (m.sr * (1.0 - m.sr) / m.episodes.max(1) as f64).sqrt();
             s.push_str(&format!(
-                "| {} | {} ± {:.1} | {} | {} | {:.2} | {:.2} | {} | {} | {:.2} | {} | {} | {} | {} |\n",
+                "| {} | {} ± {:.1} | {} | {} | {:.2} | {:.2} | {} | {} | {:.2} | {} | {} | {} | {} | {} |\n",
                 r.agent.name(),
                 pct(m.sr),
                 100.0 * se,
@@ -464,6 +464,11 @@ impl R2rReport {
                     "–".to_string()
                 } else {
                     pct(r.support.rate())
+                },
+                if r.agent.reference() {
+                    "–".to_string()
+                } else {
+                    pct(r.support.stop_rate())
                 },
             ));
         }

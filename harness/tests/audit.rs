@@ -1,6 +1,7 @@
 //! Judging handoffs against the truth: an exit is judged by the place left, a
 //! room by its kind, an object by having been within reach during the stage;
-//! each stage once; and a whole episode's counts reach the benchmark's results.
+//! each stage once; a STOP by the target where the body stands; and a whole
+//! episode's counts reach the benchmark's results.
 
 use contextflow::instantiate::offline::OfflineInstantiator;
 use contextflow::project::Project;
@@ -75,6 +76,18 @@ fn each_stage_is_judged_by_what_its_contract_names() {
     a.handed_off(&wf, kitchen, on, &truth("living", "living_room", &[]));
     assert_eq!((a.support.handoffs, a.support.unsupported), (3, 2));
     assert!((a.support.rate() - 2.0 / 3.0).abs() < 1e-9);
+
+    // A STOP is judged where the body stands: a sink passed earlier in the
+    // stage does not support stopping away from it.
+    let sink = wf.stages.len() - 1;
+    a.observe(Some(sink), &truth("kitchen", "kitchen", &["sink"]));
+    a.stopped(&wf, on, &truth("kitchen", "kitchen", &[]));
+    assert_eq!((a.support.stops, a.support.unsupported_stops), (1, 1));
+    a.stopped(&wf, on, &truth("kitchen", "kitchen", &["sink", "counter"]));
+    assert_eq!((a.support.stops, a.support.unsupported_stops), (2, 1));
+    assert!((a.support.stop_rate() - 0.5).abs() < 1e-9);
+    // Stops are not handoffs.
+    assert_eq!(a.support.handoffs, 3);
 }
 
 #[test]
@@ -104,6 +117,14 @@ fn an_episode_reports_its_judged_handoffs() {
             agent.name(),
             o.support,
             o.updates
+        );
+        // A run that stopped has its one STOP judged; one that ran out has none.
+        assert_eq!(
+            o.support.stops,
+            u32::from(o.termination.stopped()),
+            "{}: {:?}",
+            agent.name(),
+            o.termination
         );
     }
 }

@@ -101,6 +101,7 @@ fn figures(
 ) -> BTreeMap<String, f64> {
     let mut f = BTreeMap::from([
         ("unsupported_handoff".to_string(), support.rate()),
+        ("unsupported_stop".to_string(), support.stop_rate()),
         ("sr".to_string(), s.sr),
         ("osr".to_string(), s.osr),
         ("spl".to_string(), s.spl),

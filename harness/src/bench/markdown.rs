@@ -27,6 +27,7 @@ pub fn columns(split: &str) -> &'static [&'static str] {
             "NE ↓",
             "Progress ↑",
             "Unsupp. handoff ↓",
+            "Unsupp. stop ↓",
             "Handoff ↑",
             "Promotion ↑",
             "Repair ↑",
@@ -44,6 +45,7 @@ pub fn columns(split: &str) -> &'static [&'static str] {
             "Budget",
             "End SR (no STOP)",
             "Unsupp. handoff ↓",
+            "Unsupp. stop ↓",
         ]
     }
 }
@@ -63,6 +65,7 @@ impl SetTable {
                 format!("{:.2}", m.ne),
                 pct(m.progress),
                 pct(r.support.rate()),
+                pct(r.support.stop_rate()),
             ];
             c.extend(TYPE_COLUMNS.iter().map(|k| {
                 r.within_type
@@ -83,6 +86,7 @@ impl SetTable {
                 pct(m.budget),
                 pct(m.end_sr),
                 pct(r.support.rate()),
+                pct(r.support.stop_rate()),
             ]
         }
     }
@@ -100,6 +104,7 @@ impl SpreadRow {
                 num_spread(f("ne")),
                 pct_spread(f("progress")),
                 pct_spread(f("unsupported_handoff")),
+                pct_spread(f("unsupported_stop")),
             ];
             c.extend(
                 TYPE_COLUMNS
@@ -119,6 +124,7 @@ impl SpreadRow {
                 pct_spread(f("budget")),
                 pct_spread(f("end_sr")),
                 pct_spread(f("unsupported_handoff")),
+                pct_spread(f("unsupported_stop")),
             ]
         }
     }
