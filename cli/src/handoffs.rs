@@ -5,8 +5,9 @@
 //! stage's goal was truly met (`goal_met`, the simulator's judgement; the
 //! engine never reads it). A `promote` record with `goal_met: false` is an
 //! unsupported handoff. Each stage of a trace is counted once, on its first
-//! handoff, and stops are left to the success / wrong-stop outcomes: the
-//! benchmark's audit counts the same way, so the totals equal its figures.
+//! handoff, and stops are not handoffs (the bench judges them apart, as
+//! *Unsupp. stop*): the benchmark's audit counts the same way, so the totals
+//! equal its figures.
 
 use crate::error::{fail, CmdResult};
 use contextflow::contract::Workflow;
@@ -23,9 +24,9 @@ struct Count {
     unsupported: u32,
 }
 
-pub fn cmd_handoffs(project: &Project, paths: &[PathBuf]) -> CmdResult {
-    let schema = project.schema()?;
-    let onto = project.ontology()?;
+/// The decision traces among `paths`: files named outright, and the
+/// `*.jsonl` traces under directories (a bench's `episodes.jsonl` excluded).
+pub fn trace_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, Vec<contextflow::diag::Diagnostic>> {
     let mut files = vec![];
     for p in paths {
         if p.is_dir() {
@@ -47,6 +48,13 @@ pub fn cmd_handoffs(project: &Project, paths: &[PathBuf]) -> CmdResult {
             "no decision traces found (run `contextflow bench --traces contextflow` and pass its --out directory)",
         ));
     }
+    Ok(files)
+}
+
+pub fn cmd_handoffs(project: &Project, paths: &[PathBuf]) -> CmdResult {
+    let schema = project.schema()?;
+    let onto = project.ontology()?;
+    let files = trace_files(paths)?;
     let mut by: BTreeMap<(String, String), Count> = BTreeMap::new();
     let mut unjudged = 0u32;
     for f in &files {
@@ -65,7 +73,7 @@ pub fn cmd_handoffs(project: &Project, paths: &[PathBuf]) -> CmdResult {
         };
         let mut judged: BTreeSet<String> = BTreeSet::new();
         for r in &trace.records {
-            // Stops are judged as success or wrong stop, not here (as in the bench).
+            // Stops are judged apart (as in the bench).
             if r.update.kind() != UpdateKind::Promote {
                 continue;
             }

@@ -9,6 +9,7 @@ use std::process::ExitCode;
 mod authoring;
 mod bench;
 mod board;
+mod budget;
 mod error;
 mod handoffs;
 mod instantiate;
@@ -253,6 +254,18 @@ enum Command {
         #[arg(required = true)]
         paths: Vec<PathBuf>,
     },
+    /// Why the runs that never stopped did not: each budget-out of a
+    /// benchmark's decision traces classed by where it ended (before or on
+    /// the stop stage) and what its last stage shows (a stalled carrier, a
+    /// handoff that never held, a target never seen or never confirmed).
+    BudgetOuts {
+        /// Trace files, or directories searched for them (a bench --out).
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        /// One line per run as well.
+        #[arg(long)]
+        list: bool,
+    },
     /// Handoff timing against people on R2R: the layer teacher-forced along
     /// each reference path, its stage promotions against FGR2R's
     /// sub-instruction boundaries (and LAR2R where present), beside two
@@ -396,6 +409,7 @@ fn main() -> ExitCode {
         } => report::cmd_report(&project, trace, dir, &output),
         Command::Merge { dirs, out } => bench::cmd_merge(&dirs, &out),
         Command::Handoffs { paths } => handoffs::cmd_handoffs(&project, &paths),
+        Command::BudgetOuts { paths, list } => budget::cmd_budget_outs(&project, &paths, list),
         Command::Align {
             data,
             split,

@@ -323,7 +323,8 @@ fn the_r2r_commands_run_on_the_public_files() {
 }
 
 /// `handoffs` reads the same judgement from the traces that the benchmark's
-/// audit counted live: its totals equal the runs' `support` counts.
+/// audit counted live: its totals equal the runs' `support` counts; and
+/// `budget-outs` finds the same budget-outs as the scores.
 #[test]
 fn handoffs_from_the_traces_agree_with_the_audit() {
     let out = tmp("handoffs");
@@ -362,5 +363,40 @@ fn handoffs_from_the_traces_agree_with_the_audit() {
     let (code, _, err) = run(&["handoffs", "/nonexistent/traces"]);
     assert_ne!(code, 0);
     assert!(err.contains("/nonexistent/traces"), "{err}");
+
+    // `budget-outs` finds exactly the runs the bench scored as budget-outs,
+    // and puts each in one class.
+    let budget = read(&out.join("episodes.jsonl"))
+        .lines()
+        .filter(|l| l.contains(r#""outcome":"budget""#))
+        .count();
+    let (code, table, err) = run(&["budget-outs", out.join("traces").to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        table.starts_with(&format!(
+            "8 traces: {} stopped, {budget} ran out of steps",
+            8 - budget
+        )),
+        "{table}"
+    );
+    let classed: usize = table
+        .lines()
+        .filter(|l| l.starts_with("| before") || l.starts_with("| on the"))
+        .map(|l| {
+            l.split('|')
+                .nth(3)
+                .unwrap()
+                .trim()
+                .parse::<usize>()
+                .unwrap()
+        })
+        .sum();
+    assert_eq!(classed, budget, "{table}");
+    let (code, _, err) = run(&["budget-outs", "/nonexistent/traces"]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("no decision traces") || err.contains("/nonexistent/traces"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
