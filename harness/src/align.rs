@@ -138,7 +138,9 @@ pub fn teacher_forced(
         monitor: profile.monitor,
         threaded: false,
     };
-    let mut s = Session::new(engine, wf, &mut g, cfg).map_err(|e| e.to_string())?;
+    let mut s = Session::new(engine, wf, &mut g, cfg)
+        .map_err(|e| e.to_string())?
+        .with_repairer(profile.repairs.repairer(profile.reach));
     if let Some(r) = trace {
         s.record_to(r.out, r.meta).map_err(|e| e.to_string())?;
     }
