@@ -224,6 +224,7 @@ fn obs(engine: &Engine, dets: &[(&str, f64, f64)], region: &str) -> Observation 
             })
             .collect(),
         region: Some(l(region)),
+        position: None,
         summary: String::new(),
     }
 }
@@ -1091,5 +1092,65 @@ fn the_place_holds_through_flicker_and_counts_visits() {
     assert_eq!(
         (row.as_str(), update),
         ("handoff", Update::Promote { from: 0, to: 1 })
+    );
+}
+
+/// With the host's positions, walking back into the room left is a revisit
+/// (and the instantiator's "exit the bedroom … into the bedroom" stage does
+/// not hand on there); another room of the kind is not.
+#[test]
+fn a_room_walked_back_into_is_a_revisit_by_position() {
+    let engine = engine();
+    let mut m = Monitor::new(&engine.schema, &engine.ontology, MonitorConfig::default());
+    // Bedroom along x 0..2, the hall 3..5, then back to x 1 (margin 3).
+    let walk: [(&str, f64); 12] = [
+        ("bedroom", 0.0),
+        ("bedroom", 1.0),
+        ("bedroom", 2.0),
+        ("hallway", 3.0),
+        ("hallway", 3.5),
+        ("hallway", 4.0),
+        ("hallway", 5.0),
+        ("bedroom", 3.0),
+        ("bedroom", 2.5),
+        ("bedroom", 2.0),
+        ("bedroom", 1.5),
+        ("bedroom", 1.0),
+    ];
+    let mut revisited = vec![];
+    for (step, (r, x)) in walk.iter().enumerate() {
+        let p = m.ingest(StepEvents {
+            step: step as u32,
+            observation: Some(Observation {
+                position: Some([*x, 0.0]),
+                ..obs(&engine, &[], r)
+            }),
+            plan: (step == 0).then(|| plan_view(&engine)),
+            ..StepEvents::default()
+        });
+        let json = contextflow::evidence::to_json(&p.evidence, &engine.schema, &engine.ontology);
+        revisited.push(json["place_revisited"].as_bool().expect("published"));
+    }
+    // The hall is entered at step 5 (three net readings) and is new; the
+    // bedroom again at step 9, standing where the agent stood at step 2.
+    assert_eq!(revisited, [vec![false; 9], vec![true; 3]].concat());
+    let wf = contextflow::instantiate::offline::OfflineInstantiator::new(
+        &engine.schema,
+        &engine.ontology,
+    )
+    .instantiate(
+        "Exit the bedroom and walk down the hallway. Enter the bedroom and stop at the bed.",
+    )
+    .expect("instantiates")
+    .workflow;
+    let enter = wf
+        .stages
+        .iter()
+        .find(|s| s.action.as_deref() == Some("enter"))
+        .expect("an enter stage");
+    assert!(
+        enter.handoff.source.ends_with("and not place_revisited"),
+        "{}",
+        enter.handoff.source
     );
 }

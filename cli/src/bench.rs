@@ -271,9 +271,10 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
     };
     let episodes: usize = sets.iter().map(|s| s.episodes.len()).sum();
     eprintln!(
-        "bench: {episodes} episodes x {} agents on {} threads{}",
+        "bench: {episodes} episodes x {} agents on {} threads, repairs {}{}",
         agents.len(),
         opts.threads,
+        opts.repairs.name(),
         shard
             .map(|(i, n)| format!(", shard {i}/{n}"))
             .unwrap_or_default()
@@ -569,6 +570,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
             "episode": "sink-demo", "agent": agent.name(), "scene": "sim/scenes/sink_demo.yaml", "seed": a.seed,
             "start": [spec.start.x, spec.start.y, spec.start.heading.to_degrees()], "goal": [spec.goal.x, spec.goal.y],
             "sensing": sensing,
+            "repairs": spec.repairs.name(),
         });
         ("sink-demo".to_string(), "demo".to_string(), spec, meta)
     } else {
@@ -584,7 +586,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
             repairs: a.repair.repairs()?,
             ..EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?
         };
-        let meta = bench::episode_meta(&split, "shipped", &e, agent, &sensing);
+        let meta = bench::episode_meta(&split, "shipped", &e, agent, &sensing, &spec.repairs);
         (
             e.id.clone(),
             e.diagnostic.clone().unwrap_or_else(|| split.clone()),

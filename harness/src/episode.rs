@@ -233,7 +233,12 @@ impl ExecutorPort for HouseBody<'_> {
 impl Embodied for HouseBody<'_> {
     fn observe(&mut self) -> EngineObservation {
         self.perceive();
-        to_engine(&self.obs, self.engine)
+        // Where the executors believe the body is (odometry), never the truth.
+        let believed = self.senses.pose(&self.body.pose);
+        EngineObservation {
+            position: Some([believed.x as f64, believed.y as f64]),
+            ..to_engine(&self.obs, self.engine)
+        }
     }
     fn annotation(&self) -> Annotation {
         let p = &self.body.pose;

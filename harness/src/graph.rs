@@ -183,7 +183,12 @@ impl ExecutorPort for GraphEmbodied<'_> {
 impl Embodied for GraphEmbodied<'_> {
     fn observe(&mut self) -> EngineObservation {
         self.perceive();
-        graph_to_engine(&self.obs, self.engine)
+        // A body on the graph knows the viewpoint it stands on.
+        let v = &self.world.building.viewpoints[self.body.at];
+        EngineObservation {
+            position: Some([v.position[0] as f64, v.position[1] as f64]),
+            ..graph_to_engine(&self.obs, self.engine)
+        }
     }
 
     fn annotation(&self) -> Annotation {

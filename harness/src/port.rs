@@ -186,6 +186,8 @@ pub fn detections_to_engine(
             })
             .collect(),
         region: region.and_then(|r| engine.ontology.lookup(r)),
+        // The body's own belief of where it is is added by its host.
+        position: None,
         summary: String::new(),
     }
 }

@@ -287,6 +287,7 @@ pub fn run_one(
                 "split": data.split,
                 "episode": e.episode.id,
                 "agent": agent.name(),
+                "repairs": opts.repairs.name(),
                 "scan": e.episode.scan,
                 "start": b.viewpoints[e.start].id,
                 "goal": e.episode.path.last(),

@@ -624,6 +624,8 @@ impl<'a> OfflineInstantiator<'a> {
         // landmark is expected there (the cabinet "in the laundry", not the
         // one in the start room), so evidence elsewhere cannot promote to it.
         let mut room: Option<LabelId> = None;
+        // Rooms the route has exited so far.
+        let mut left: Vec<LabelId> = vec![];
         for (i, c) in clauses.iter().enumerate() {
             let terminal = i + 1 == n;
             let mut action = c.action;
@@ -642,8 +644,23 @@ impl<'a> OfflineInstantiator<'a> {
                     None
                 },
             );
-            let (mut expected, handoff, refine, carriers) =
+            let (mut expected, mut handoff, refine, carriers) =
                 self.conditions(action, target, terminal, lesson);
+            // "Exit the bedroom … into the bedroom": the second is another
+            // bedroom, so being back where the agent stood in the first does
+            // not hand the stage on (where the host gives no position,
+            // `place_revisited` is never true and this changes nothing).
+            let reentered = target
+                .is_some_and(|t| self.onto.kind(t) == Some(LabelKind::Room) && left.contains(&t));
+            if reentered && action != Action::Exit {
+                // Every room handoff is a conjunction: no parentheses needed.
+                handoff = format!("{handoff} and not place_revisited");
+            }
+            if action == Action::Exit {
+                if let Some(t) = target {
+                    left.push(t);
+                }
+            }
             let carriers = match lesson {
                 Some(l) => l.order_carriers(carriers),
                 None => carriers.to_string(),

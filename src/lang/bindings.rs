@@ -72,6 +72,7 @@ pub struct Bindings {
     pub place_held: usize,
     pub place_visits: usize,
     pub place_changed: usize,
+    pub place_revisited: usize,
     pub remembered: usize,
     pub prefix_valid: usize,
     pub stage_failures: usize,
@@ -162,6 +163,7 @@ impl Resolver<'_> {
         let place_held = self.slot("place_held", Is(Type::Int));
         let place_visits = self.slot("place_visits", Is(Type::Int));
         let place_changed = self.slot("place_changed", Is(Type::Bool));
+        let place_revisited = self.slot("place_revisited", Is(Type::Bool));
         let remembered = self.slot("memory.remembered", SetOfLabels);
         let prefix_valid = self.slot("memory.prefix_valid", Is(Type::Bool));
         let stage_failures = self.slot("memory.stage_failures", Is(Type::Int));
@@ -189,6 +191,7 @@ impl Resolver<'_> {
             place_held: place_held?,
             place_visits: place_visits?,
             place_changed: place_changed?,
+            place_revisited: place_revisited?,
             remembered: remembered?,
             prefix_valid: prefix_valid?,
             stage_failures: stage_failures?,

@@ -27,6 +27,10 @@ pub struct Observation {
     pub detections: Vec<Detection>,
     /// The perceived room type, if any.
     pub region: Option<LabelId>,
+    /// Where the body believes it is (metres, in the host's frame: odometry,
+    /// a graph's viewpoint), if the host says; used only to tell a place
+    /// visited before from a new one of its kind.
+    pub position: Option<[f64; 2]>,
     pub summary: String,
 }
 

@@ -177,7 +177,7 @@ impl SuffixRepairer for ReSearch {
 }
 
 /// The stages again from the first: it active, the rest pending, refinements cleared.
-pub fn restart(stages: &[Stage]) -> Vec<Stage> {
+fn restart(stages: &[Stage]) -> Vec<Stage> {
     stages
         .iter()
         .enumerate()

@@ -188,7 +188,14 @@ fn run_job(
         let trace = match &opts.out {
             Some(out) if opts.traces.wants(agent) => {
                 let rel = trace_rel(&j.set.split, &j.set.set, &e.id, agent);
-                let meta = episode_meta(&j.set.split, &j.set.set, e, agent, &opts.sensing);
+                let meta = episode_meta(
+                    &j.set.split,
+                    &j.set.set,
+                    e,
+                    agent,
+                    &opts.sensing,
+                    &opts.repairs,
+                );
                 let r = Recording::file(&out.join(&rel), meta)?;
                 trace_path = Some(rel);
                 Some(r)
@@ -226,8 +233,10 @@ pub fn episode_meta(
     e: &Episode,
     agent: Agent,
     sensing: &Sensing,
+    repairs: &Repairs,
 ) -> serde_json::Value {
     serde_json::json!({
+        "repairs": repairs.name(),
         "split": split,
         "set": set,
         "episode": e.id,

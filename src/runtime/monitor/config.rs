@@ -55,6 +55,10 @@ pub struct MonitorConfig {
     /// Net region readings of another room kind that move the place
     /// ([`super::place::PlaceTracker`]); 1 follows every reading.
     pub place_margin: u32,
+    /// Metres from where the agent stood in an earlier place of a kind that
+    /// make the current place of that kind a revisit (needs the host's
+    /// position, [`crate::runtime::events::Observation::position`]).
+    pub place_radius: f64,
     pub memory: MemoryConfig,
 }
 
@@ -84,6 +88,7 @@ impl Default for MonitorConfig {
             lookalike_ambiguity: 0.6,
             lookalike_ratio: 0.5,
             place_margin: 3,
+            place_radius: 0.5,
             memory: MemoryConfig::default(),
         }
     }

@@ -97,7 +97,7 @@ impl Monitor {
             stage_fresh: true,
             region_hist: VecDeque::new(),
             region_streak: 0,
-            places: PlaceTracker::new(cfg.place_margin),
+            places: PlaceTracker::new(cfg.place_margin, cfg.place_radius),
             stage_place: None,
             summary: String::new(),
             step: 0,
@@ -201,7 +201,9 @@ impl Monitor {
     fn observe(&mut self, step: u32, obs: Observation) {
         self.decay(step);
         // The place first: what is seen this step is attributed to it.
-        if let Some(v) = self.places.observe(obs.region, step) {
+        let changed = self.places.observe(obs.region, step);
+        self.places.locate(obs.position);
+        if let Some(v) = changed {
             self.memory.note(
                 step,
                 format!(

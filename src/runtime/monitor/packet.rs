@@ -99,6 +99,7 @@ impl Monitor {
             slots[b.place_held] = Val::Num(step.saturating_sub(v.entered) as f64);
         }
         slots[b.place_visits] = Val::Num(self.places.entered() as f64);
+        slots[b.place_revisited] = Val::Bool(self.places.revisited());
         slots[b.place_changed] =
             Val::Bool(self.stage_place.is_some() && self.places.index() != self.stage_place);
         let mut remembered: Vec<LabelId> = self

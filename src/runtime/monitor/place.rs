@@ -15,8 +15,14 @@
 //!
 //! Each change is a new visit: places are instances by visit, so "exit the
 //! bedroom … into the bedroom" can require a place entered after the start.
-//! (Without a map the tracker cannot tell a second visit of one room from a
-//! first visit of another of the same kind; it does not try.)
+//!
+//! Where the host reports a position (odometry, a graph's viewpoint), a visit
+//! is also matched to the places before it: it is a **revisit** once the agent
+//! has stood within `radius` of where it stood during an earlier visit of a
+//! place of the same kind (walking back through a door crosses the old trail;
+//! two bedrooms' trails are a wall apart). Without positions no visit is a
+//! revisit: a second visit of one room and a first visit of another of the
+//! same kind look alike, and the tracker does not guess.
 
 use crate::ontology::LabelId;
 
@@ -32,19 +38,50 @@ pub struct Visit {
 #[derive(Debug, Clone, Default)]
 pub struct PlaceTracker {
     margin: u32,
+    /// How close to an earlier visit's trail makes a revisit (metres).
+    radius: f64,
     /// Every place visited, in order; the last is the current one.
     visits: Vec<Visit>,
+    /// Where the agent stood during each visit (positions the host reported).
+    trails: Vec<Vec<[f64; 2]>>,
+    /// Whether the current visit has been matched to an earlier one.
+    revisit: bool,
     /// Per candidate kind, its evidence over the current place.
     scores: Vec<(LabelId, u32)>,
 }
 
 impl PlaceTracker {
-    /// `margin`: net readings a new kind needs (1: every reading moves it).
-    pub fn new(margin: u32) -> PlaceTracker {
+    /// `margin`: net readings a new kind needs (1: every reading moves it);
+    /// `radius`: how near an earlier visit's trail makes a revisit.
+    pub fn new(margin: u32, radius: f64) -> PlaceTracker {
         PlaceTracker {
             margin: margin.max(1),
+            radius,
             ..PlaceTracker::default()
         }
+    }
+
+    /// The current visit returns to a place of its kind visited before.
+    pub fn revisited(&self) -> bool {
+        self.revisit
+    }
+
+    /// Records where the agent stands, in the current visit, and matches the
+    /// visit to an earlier one of its kind it has come back to.
+    pub fn locate(&mut self, position: Option<[f64; 2]>) {
+        let (Some(p), Some(cur)) = (position, self.current()) else {
+            return;
+        };
+        let k = self.visits.len() - 1;
+        if !self.revisit {
+            let r2 = self.radius * self.radius;
+            let near = |q: &[f64; 2]| (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) <= r2;
+            self.revisit = self.visits[..k]
+                .iter()
+                .zip(&self.trails)
+                .any(|(v, trail)| v.kind == cur.kind && trail.iter().any(near));
+        }
+        self.trails[k].push(p);
     }
 
     /// The current place, if any reading has come yet.
@@ -71,6 +108,7 @@ impl PlaceTracker {
                 entered: step,
             };
             self.visits.push(v);
+            self.trails.push(vec![]);
             return None;
         };
         if r == cur.kind {
@@ -99,6 +137,8 @@ impl PlaceTracker {
             entered: step,
         };
         self.visits.push(v);
+        self.trails.push(vec![]);
+        self.revisit = false;
         Some(v)
     }
 }
@@ -121,7 +161,7 @@ mod tests {
 
     #[test]
     fn flicker_at_a_door_does_not_move_the_place() {
-        let mut t = PlaceTracker::new(4);
+        let mut t = PlaceTracker::new(4, 0.5);
         // In the bedroom by the door: every other reading is the hallway.
         let changes = run(
             &mut t,
@@ -134,7 +174,7 @@ mod tests {
 
     #[test]
     fn walking_in_moves_it_once_the_margin_is_reached() {
-        let mut t = PlaceTracker::new(4);
+        let mut t = PlaceTracker::new(4, 0.5);
         let changes = run(&mut t, &[BED, BED, HALL, BATH, HALL, HALL, HALL, HALL]);
         let at: Vec<usize> = (0..changes.len())
             .filter(|i| changes[*i].is_some())
@@ -153,7 +193,7 @@ mod tests {
 
     #[test]
     fn a_second_room_of_a_kind_is_a_new_visit() {
-        let mut t = PlaceTracker::new(2);
+        let mut t = PlaceTracker::new(2, 0.5);
         run(&mut t, &[BED, HALL, HALL, BED, BED]);
         assert_eq!(t.entered(), 2);
         assert_eq!(t.current().unwrap().kind, BED);
@@ -162,14 +202,79 @@ mod tests {
 
     #[test]
     fn margin_one_follows_every_reading() {
-        let mut t = PlaceTracker::new(1);
+        let mut t = PlaceTracker::new(1, 0.5);
         run(&mut t, &[BED, HALL, BED]);
         assert_eq!(t.entered(), 2);
     }
 
+    /// Readings with positions: (kind, x) along a corridor-like line.
+    fn walk(t: &mut PlaceTracker, steps: &[(LabelId, f64)]) -> Vec<bool> {
+        steps
+            .iter()
+            .enumerate()
+            .map(|(i, &(r, x))| {
+                t.observe(Some(r), i as u32);
+                t.locate(Some([x, 0.0]));
+                t.revisited()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn walking_back_into_a_room_is_a_revisit_and_another_of_its_kind_is_not() {
+        let mut t = PlaceTracker::new(2, 0.5);
+        // Bedroom at x 0..2, hall at 3..5, a second bedroom at 6..8.
+        let out = walk(
+            &mut t,
+            &[
+                (BED, 0.0),
+                (BED, 1.0),
+                (BED, 2.0),
+                (HALL, 3.0),
+                (HALL, 4.0),
+                (HALL, 5.0),
+                (BED, 6.0),
+                (BED, 7.0),
+            ],
+        );
+        assert_eq!(t.entered(), 2);
+        assert!(out.iter().all(|r| !r), "a new bedroom: {out:?}");
+        // Back through the hall into the first bedroom.
+        let back = walk(
+            &mut t,
+            &[
+                (HALL, 5.0),
+                (HALL, 4.0),
+                (HALL, 3.0),
+                (BED, 2.6),
+                (BED, 2.2),
+                (BED, 1.6),
+            ],
+        );
+        assert_eq!(t.current().unwrap().kind, BED);
+        assert_eq!(t.entered(), 4);
+        // Step by step: the first reading still counts for the second
+        // bedroom (the margin is two); then the hall, crossing its own old
+        // trail at once; the bedroom reading at 2.6 m is still the hall's;
+        // the bedroom entered at 2.2 m stands 0.2 m from where the agent
+        // stood in it before.
+        assert_eq!(back, vec![false, true, true, true, true, true]);
+    }
+
+    #[test]
+    fn without_positions_nothing_is_a_revisit() {
+        let mut t = PlaceTracker::new(1, 0.5);
+        for r in [BED, HALL, BED] {
+            t.observe(Some(r), 0);
+            t.locate(None);
+        }
+        assert_eq!(t.entered(), 2);
+        assert!(!t.revisited());
+    }
+
     #[test]
     fn no_reading_no_place() {
-        let mut t = PlaceTracker::new(3);
+        let mut t = PlaceTracker::new(3, 0.5);
         assert_eq!(t.observe(None, 0), None);
         assert_eq!(t.current(), None);
         assert_eq!(t.index(), None);
