@@ -75,6 +75,9 @@ fn observations(engine: &contextflow::decide::Engine) -> Vec<(Observation, Execu
                     })
                     .collect(),
                 region: Some(l(region)),
+                // A walk at 0.25 m a step, as the houses' odometry reports it:
+                // the place tracker keeps the trail and matches revisits.
+                position: Some([0.25 * t as f64, 0.0]),
                 summary: String::new(),
             };
             let rep = ExecutorReport {
