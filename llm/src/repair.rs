@@ -30,24 +30,24 @@ impl SuffixRepairer for LlmRepairer {
             OfflineInstantiator::new(&engine.schema, &engine.ontology).with_reach(self.reach);
         let lessons = learned(engine, &ctx.lessons);
         let out = llm.instantiate_noted(instruction, &note(engine, wf, ctx), &fallback, &lessons);
-        let why = match &out.source {
-            Source::Fallback { reason } => reason.clone(),
-            Source::Llm { .. } | Source::Cache => match suffix_from(wf, ctx.from, &out.workflow) {
-                Ok(stages) => {
-                    return Rewrite {
-                        stages,
-                        how: format!(
-                            "the model re-read the instruction ({})",
-                            match out.source {
-                                Source::Cache => "cached".to_string(),
-                                Source::Llm { repairs } => format!("{repairs} repair turn(s)"),
-                                Source::Fallback { .. } => unreachable!("matched above"),
-                            }
-                        ),
-                    }
+        let from_model = match &out.source {
+            Source::Fallback { reason } => Err(reason.clone()),
+            Source::Cache => Ok("cached".to_string()),
+            Source::Llm { repairs } => Ok(format!("{repairs} repair turn(s)")),
+        }
+        .and_then(|how| {
+            suffix_from(wf, ctx.from, &out.workflow)
+                .map(|stages| (stages, how))
+                .map_err(|e| format!("the model's stages do not cover the suffix: {e}"))
+        });
+        let why = match from_model {
+            Ok((stages, how)) => {
+                return Rewrite {
+                    stages,
+                    how: format!("the model re-read the instruction ({how})"),
                 }
-                Err(e) => format!("the model's stages do not cover the suffix: {e}"),
-            },
+            }
+            Err(why) => why,
         };
         let r = offline();
         Rewrite {

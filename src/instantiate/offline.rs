@@ -707,10 +707,12 @@ impl<'a> OfflineInstantiator<'a> {
         s
     }
 
-    /// The landmark a clause is about, the clause's contradicted landmarks
-    /// set aside while another remains ("through the double doors into the
-    /// bathroom", the bathroom never confirmed: the doors are what is left to
-    /// go by). With none left, the first reading stands.
+    /// The landmark a clause is about, its contradicted landmarks set aside
+    /// while another of the same kind remains ("walk to the sofa next to the
+    /// table", the sofa never confirmed: the table). A room never gives way to
+    /// a door the clause passes through: that re-reading sent the agent to the
+    /// nearest door of the kind and cost 4.6 points (tuning seeds 11-12).
+    /// With none left, the first reading stands.
     fn main_landmark_learned(
         &self,
         c: &Clause,
@@ -959,8 +961,8 @@ impl Learned {
 
     /// The lesson of `span`, created empty if there is none yet.
     pub fn at_mut(&mut self, span: (usize, usize)) -> &mut ClauseLesson {
-        match self.clauses.iter().position(|c| c.span == span) {
-            Some(k) => &mut self.clauses[k],
+        let k = match self.clauses.iter().position(|c| c.span == span) {
+            Some(k) => k,
             None => {
                 self.clauses.push(ClauseLesson {
                     span,
@@ -968,9 +970,10 @@ impl Learned {
                     failed_carriers: vec![],
                     repairs: 0,
                 });
-                self.clauses.last_mut().expect("just pushed")
+                self.clauses.len() - 1
             }
-        }
+        };
+        &mut self.clauses[k]
     }
 }
 
@@ -980,7 +983,6 @@ impl ClauseLesson {
     fn order_carriers(&self, carriers: &str) -> String {
         let last_failure = |c: &str| self.failed_carriers.iter().rposition(|f| f == c);
         let mut list: Vec<&str> = carriers.split(", ").collect();
-
         // Stable: carriers with the same history keep the instantiator's order.
         list.sort_by_key(|c| last_failure(c).map_or(0, |k| k + 1));
         list.join(", ")

@@ -1,9 +1,11 @@
 //! Repair by re-reading: a [`SuffixRepairer`] that instantiates the
-//! workflow's instruction again with what the episode has learned (the
-//! contradicted landmarks of each failed clause set aside where the clause
-//! names another, the carriers that failed there put last) and keeps the
-//! stages from the repair's start on. What a re-read changes shows in the
-//! repair's plan diff; a stage the lessons do not touch reads as before.
+//! workflow's instruction again with what the episode has learned (a failed
+//! clause's contradicted target set aside where the clause names another
+//! landmark of its kind, the carriers that failed there put last, an endpoint
+//! whose approach failed through two repairs taken at the route's tolerance)
+//! and keeps the stages from the repair's start on. What a re-read changes
+//! shows in the repair's plan diff; a stage the lessons do not touch reads as
+//! before.
 
 use super::offline::{Learned, OfflineInstantiator, Reach};
 use crate::contract::{Stage, Workflow};
@@ -110,7 +112,8 @@ pub fn suffix_from(old: &Workflow, from: usize, new: &Workflow) -> Result<Vec<St
     Ok(out)
 }
 
-/// Same stages by span, goal and target: the first reading of the instruction.
+/// Same stages by span and goal (what a re-reading never changes): `b` is
+/// the offline reading `a` of its instruction, perhaps re-read since.
 fn same_reading(a: &Workflow, b: &Workflow) -> bool {
     a.stages.len() == b.stages.len()
         && a.stages
