@@ -276,8 +276,6 @@ fn first_stage_failed(wf: &contextflow::contract::Workflow) -> RepairContext {
     RepairContext {
         step: 30,
         from: 0,
-        contradicted: lesson.contradicted.clone(),
-        failed_carrier: lesson.carrier,
         lessons: vec![lesson],
     }
 }
@@ -334,7 +332,7 @@ fn repairs_through_the_model(h: &Harness) {
         },
         false,
         30,
-        &ctx.contradicted,
+        &ctx.lessons[0].contradicted,
     );
     assert_eq!(p.workflow.stages.len(), 1);
     assert!(p.workflow.stages[0].terminal);

@@ -48,20 +48,14 @@ impl Reinstantiate {
             .instruction
             .as_deref()
             .ok_or("the workflow carries no instruction to re-read")?;
-        let offline =
-            OfflineInstantiator::new(&engine.schema, &engine.ontology).with_reach(self.reach);
-        let first = offline
-            .instantiate(instruction)
+        let again = OfflineInstantiator::new(&engine.schema, &engine.ontology)
+            .with_reach(self.reach)
+            .instantiate_learned(instruction, &learned(engine, &ctx.lessons))
             .map_err(|d| crate::diag::render_all(&d))?
             .workflow;
-        if !same_reading(&first, wf) {
+        if !same_reading(&again, wf) {
             return Err("the workflow is not the offline reading of its instruction".into());
         }
-        let learned = learned(engine, &ctx.lessons);
-        let again = offline
-            .instantiate_learned(instruction, &learned)
-            .map_err(|d| crate::diag::render_all(&d))?
-            .workflow;
         Ok(Rewrite {
             stages: suffix_from(wf, ctx.from, &again)?,
             how: describe(engine, &ctx.lessons),
@@ -112,8 +106,8 @@ pub fn suffix_from(old: &Workflow, from: usize, new: &Workflow) -> Result<Vec<St
     Ok(out)
 }
 
-/// Same stages by span and goal (what a re-reading never changes): `b` is
-/// the offline reading `a` of its instruction, perhaps re-read since.
+/// Same stages by span and goal, which lessons never change: `b` is an
+/// offline reading of its instruction, as `a` is.
 fn same_reading(a: &Workflow, b: &Workflow) -> bool {
     a.stages.len() == b.stages.len()
         && a.stages

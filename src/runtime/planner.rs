@@ -127,12 +127,15 @@ pub struct RepairContext {
     pub step: u32,
     /// First stage to rewrite (0 for a global repair).
     pub from: usize,
-    /// Labels the monitor reported as contradicted.
-    pub contradicted: Vec<LabelId>,
-    /// The executor that was carrying the stage.
-    pub failed_carrier: Option<u32>,
     /// Every lesson of the episode so far, this repair's last.
     pub lessons: Vec<Lesson>,
+}
+
+impl RepairContext {
+    /// The executor carrying the stage that failed, this time.
+    pub fn failed_carrier(&self) -> Option<u32> {
+        self.lessons.last().and_then(|l| l.carrier)
+    }
 }
 
 /// A rewritten suffix and how it was made (for the trace's repair event).
@@ -165,7 +168,7 @@ impl SuffixRepairer for ReSearch {
     fn repair(&self, _engine: &Engine, wf: &Workflow, ctx: &RepairContext) -> Rewrite {
         let mut stages = restart(&wf.stages[ctx.from..]);
         if let Some(first) = stages.first_mut() {
-            if first.carriers.len() > 1 && ctx.failed_carrier == first.carriers.first().copied() {
+            if first.carriers.len() > 1 && ctx.failed_carrier() == first.carriers.first().copied() {
                 first.carriers.rotate_left(1);
             }
         }
@@ -405,8 +408,6 @@ impl Planner {
         let ctx = RepairContext {
             step,
             from: start,
-            contradicted: contradicted.to_vec(),
-            failed_carrier: self.assignment,
             lessons: self.lessons.clone(),
         };
         let mut rewrite = self.repairer.repair(engine, &self.workflow, &ctx);
