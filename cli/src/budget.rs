@@ -25,7 +25,7 @@ use contextflow::ontology::Ontology;
 use contextflow::project::Project;
 use contextflow::runtime::trace::TraceRecord;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Fitness under which a carrier counts as making no progress (the
@@ -159,7 +159,7 @@ pub fn cmd_budget_outs(project: &Project, paths: &[PathBuf], list: bool) -> CmdR
         if list {
             lines.push(format!(
                 "{}  {}: {}{}",
-                display(f),
+                f.display(),
                 class.text().0,
                 class.text().1,
                 if met {
@@ -201,8 +201,4 @@ pub fn cmd_budget_outs(project: &Project, paths: &[PathBuf], list: bool) -> CmdR
         }
     }
     Ok(ExitCode::SUCCESS)
-}
-
-fn display(p: &Path) -> String {
-    p.display().to_string()
 }
