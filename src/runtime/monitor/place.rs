@@ -81,7 +81,10 @@ impl PlaceTracker {
                 .zip(&self.trails)
                 .any(|(v, trail)| v.kind == cur.kind && trail.iter().any(near));
         }
-        self.trails[k].push(p);
+        // Turning in place repeats a position; the trail needs it once.
+        if self.trails[k].last() != Some(&p) {
+            self.trails[k].push(p);
+        }
     }
 
     /// The current place, if any reading has come yet.
