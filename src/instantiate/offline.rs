@@ -669,6 +669,12 @@ impl<'a> OfflineInstantiator<'a> {
             if let (Some(r), false) = (room, target_is_room) {
                 let r = self.onto.name(r);
                 expected = expected.map(|e| format!("({e}) and region == {r}"));
+                // The endpoint is the instance in the room the route entered:
+                // one of its class elsewhere is a wrong stop. The place, not
+                // the per-frame reading, so a target by a door still counts.
+                if terminal {
+                    handoff = format!("({handoff}) and place == {r}");
+                }
             }
             match action {
                 Action::Exit => room = None,
@@ -847,9 +853,14 @@ impl<'a> OfflineInstantiator<'a> {
             };
         }
         match (action, target) {
+            // Out of the room, or through a door into another of its kind
+            // (two bedrooms joined by double doors both read "bedroom").
             (Action::Exit, Some(_)) if is_room => (
                 Some(format!("{} or {}", sighted("door"), out_of(&name))),
-                out_of(&name),
+                format!(
+                    "{} or (place_changed and place_through_door and place == {name} and not place_revisited)",
+                    out_of(&name)
+                ),
                 None,
                 "route_nav",
             ),

@@ -73,6 +73,7 @@ pub struct Bindings {
     pub place_visits: usize,
     pub place_changed: usize,
     pub place_revisited: usize,
+    pub place_through_door: usize,
     pub remembered: usize,
     pub prefix_valid: usize,
     pub stage_failures: usize,
@@ -164,6 +165,7 @@ impl Resolver<'_> {
         let place_visits = self.slot("place_visits", Is(Type::Int));
         let place_changed = self.slot("place_changed", Is(Type::Bool));
         let place_revisited = self.slot("place_revisited", Is(Type::Bool));
+        let place_through_door = self.slot("place_through_door", Is(Type::Bool));
         let remembered = self.slot("memory.remembered", SetOfLabels);
         let prefix_valid = self.slot("memory.prefix_valid", Is(Type::Bool));
         let stage_failures = self.slot("memory.stage_failures", Is(Type::Int));
@@ -192,6 +194,7 @@ impl Resolver<'_> {
             place_visits: place_visits?,
             place_changed: place_changed?,
             place_revisited: place_revisited?,
+            place_through_door: place_through_door?,
             remembered: remembered?,
             prefix_valid: prefix_valid?,
             stage_failures: stage_failures?,

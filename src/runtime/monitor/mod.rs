@@ -203,15 +203,24 @@ impl Monitor {
         // The place first: what is seen this step is attributed to it.
         let changed = self.places.observe(obs.region, step);
         self.places.locate(obs.position);
-        if let Some(v) = changed {
-            self.memory.note(
-                step,
-                format!(
-                    "entered the {} (place {})",
-                    self.label_name(v.kind),
-                    self.places.entered()
-                ),
-            );
+        let door = obs
+            .detections
+            .iter()
+            .filter(|d| self.kinds.get(d.label as usize) == Some(&LabelKind::Door))
+            .map(|d| d.distance)
+            .min_by(f64::total_cmp);
+        let through = self.places.pass_door(door, obs.position, step);
+        for (v, how) in [(changed, ""), (through, " through a door")] {
+            if let Some(v) = v {
+                self.memory.note(
+                    step,
+                    format!(
+                        "entered the {} (place {}){how}",
+                        self.label_name(v.kind),
+                        self.places.entered()
+                    ),
+                );
+            }
         }
         if self.stage_place.is_none() {
             self.stage_place = self.places.index();

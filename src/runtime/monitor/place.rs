@@ -16,6 +16,17 @@
 //! Each change is a new visit: places are instances by visit, so "exit the
 //! bedroom … into the bedroom" can require a place entered after the start.
 //!
+//! A door passage is a change of place too, whatever the readings say: two
+//! bedrooms joined by double doors read "bedroom" on both sides, and only
+//! the passage tells them apart. Where the host reports a position, the
+//! tracker notes where the agent stood when a door was nearest (within
+//! `DOOR_NEAR` metres: the agent is in the doorway) and where it stood last
+//! before, `DOOR_CLEAR` metres back; once it is `DOOR_CLEAR` metres from the
+//! doorway again, it passed through if it came out on the other side (the
+//! two offsets from the doorway point apart), and turned back if not. A
+//! passage that the readings already moved the place for, or that they are
+//! about to (another kind has the lead), is that change, not a second one.
+//!
 //! Where the host reports a position (odometry, a graph's viewpoint), a visit
 //! is also matched to the places before it: it is a **revisit** once the agent
 //! has stood within `radius` of where it stood during an earlier visit of a
@@ -25,6 +36,30 @@
 //! same kind look alike, and the tracker does not guess.
 
 use crate::ontology::LabelId;
+use std::collections::VecDeque;
+
+/// A door detected this close (metres) puts the agent in its doorway.
+pub const DOOR_NEAR: f64 = 0.5;
+/// How far from the doorway (metres) the agent must be, before and after,
+/// for a passage to count: a side is judged from there.
+pub const DOOR_CLEAR: f64 = 1.0;
+/// Positions kept to find where a passage began (a few metres of walking).
+const RECENT: usize = 24;
+
+/// A door the agent is passing: where it stood in the doorway and before.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Passage {
+    /// Where the agent stood when the door was nearest.
+    doorway: [f64; 2],
+    nearest: f64,
+    /// Where it stood last, `DOOR_CLEAR` back, before reaching the doorway.
+    before: [f64; 2],
+    /// The step it reached the doorway.
+    began: u32,
+    /// The length of the current place's trail then: what follows was
+    /// walked on the far side, if the agent went through.
+    trail_at_doorway: usize,
+}
 
 /// One visit of a place.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -33,6 +68,9 @@ pub struct Visit {
     pub kind: LabelId,
     /// The step it was entered (0 for the start place).
     pub entered: u32,
+    /// It was entered through a door the agent was followed passing, not
+    /// by a change of readings alone.
+    pub through_door: bool,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -48,6 +86,14 @@ pub struct PlaceTracker {
     revisit: bool,
     /// Per candidate kind, its evidence over the current place.
     scores: Vec<(LabelId, u32)>,
+    /// The latest positions, newest last (for where a passage began).
+    recent: VecDeque<[f64; 2]>,
+    /// A door passage under way.
+    passage: Option<Passage>,
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
 
 impl PlaceTracker {
@@ -87,6 +133,85 @@ impl PlaceTracker {
         }
     }
 
+    /// Follows a door passage: `door` is the distance of the nearest door
+    /// detected this step (none in view: `None`), `position` where the host
+    /// believes the agent is. Returns the new visit when the agent has come
+    /// through a door into another room that reads as the same kind.
+    pub fn pass_door(
+        &mut self,
+        door: Option<f64>,
+        position: Option<[f64; 2]>,
+        step: u32,
+    ) -> Option<Visit> {
+        let p = position?;
+        let mut entered = None;
+        if let Some(pass) = self.passage {
+            if dist(p, pass.doorway) >= DOOR_CLEAR {
+                self.passage = None;
+                let (a, b) = (pass.before, p);
+                let (d0, d1) = (
+                    [a[0] - pass.doorway[0], a[1] - pass.doorway[1]],
+                    [b[0] - pass.doorway[0], b[1] - pass.doorway[1]],
+                );
+                let through = d0[0] * d1[0] + d0[1] * d1[1] < 0.0;
+                let cur = self.current();
+                // Readings moved the place during the passage, or another
+                // kind leads them: that is this passage's change.
+                let moved = cur.is_none_or(|v| v.entered >= pass.began) || !self.scores.is_empty();
+                if through && !moved {
+                    let v = Visit {
+                        kind: cur.map(|v| v.kind)?,
+                        entered: step,
+                        through_door: true,
+                    };
+                    // The doorway and beyond belong to the room it led into.
+                    let beyond = match self.trails.last_mut() {
+                        Some(t) => t.split_off(pass.trail_at_doorway.min(t.len())),
+                        None => vec![],
+                    };
+                    self.visits.push(v);
+                    self.trails.push(beyond);
+                    self.revisit = false;
+                    entered = Some(v);
+                }
+            }
+        }
+        if let Some(d) = door.filter(|d| *d <= DOOR_NEAR) {
+            match &mut self.passage {
+                Some(pass) if d < pass.nearest => {
+                    pass.doorway = p;
+                    pass.nearest = d;
+                }
+                Some(_) => {}
+                None => {
+                    let before = self
+                        .recent
+                        .iter()
+                        .rev()
+                        .find(|q| dist(**q, p) >= DOOR_CLEAR);
+                    if let Some(before) = before.copied() {
+                        // This step's position is already on the trail.
+                        let trail = self.trails.last().map_or(0, |t| t.len().saturating_sub(1));
+                        self.passage = Some(Passage {
+                            doorway: p,
+                            nearest: d,
+                            before,
+                            began: step,
+                            trail_at_doorway: trail,
+                        });
+                    }
+                }
+            }
+        }
+        if self.recent.back() != Some(&p) {
+            if self.recent.len() == RECENT {
+                self.recent.pop_front();
+            }
+            self.recent.push_back(p);
+        }
+        entered
+    }
+
     /// The current place, if any reading has come yet.
     pub fn current(&self) -> Option<Visit> {
         self.visits.last().copied()
@@ -109,6 +234,7 @@ impl PlaceTracker {
             let v = Visit {
                 kind: r,
                 entered: step,
+                through_door: false,
             };
             self.visits.push(v);
             self.trails.push(vec![]);
@@ -138,6 +264,7 @@ impl PlaceTracker {
         let v = Visit {
             kind: r,
             entered: step,
+            through_door: false,
         };
         self.visits.push(v);
         self.trails.push(vec![]);
@@ -188,7 +315,8 @@ mod tests {
             t.current().unwrap(),
             Visit {
                 kind: HALL,
-                entered: 6
+                entered: 6,
+                through_door: false,
             }
         );
         assert_eq!(t.entered(), 1);
@@ -262,6 +390,86 @@ mod tests {
         // the bedroom entered at 2.2 m stands 0.2 m from where the agent
         // stood in it before.
         assert_eq!(back, vec![false, true, true, true, true, true]);
+    }
+
+    /// Walks along x at y = 0 reading `kind` throughout, a door at x = 2
+    /// (its detected distance is how far the agent is from it, while it is
+    /// ahead); returns the steps that entered a place.
+    fn walk_by_door(t: &mut PlaceTracker, xs: &[f64]) -> Vec<u32> {
+        let mut entered = vec![];
+        for (i, &x) in xs.iter().enumerate() {
+            let step = i as u32;
+            t.observe(Some(BED), step);
+            t.locate(Some([x, 0.0]));
+            let door = (x <= 2.0).then_some(2.0 - x);
+            if let Some(v) = t.pass_door(door, Some([x, 0.0]), step) {
+                assert!(v.through_door);
+                entered.push(step);
+            }
+        }
+        entered
+    }
+
+    #[test]
+    fn through_a_door_into_a_room_that_reads_alike_is_a_new_place() {
+        let mut t = PlaceTracker::new(3, 0.5);
+        let xs: Vec<f64> = (0..16).map(|i| i as f64 * 0.25).collect();
+        // In the doorway at x = 2 (step 8); 1 m past it at x = 3 (step 12).
+        assert_eq!(walk_by_door(&mut t, &xs), vec![12]);
+        assert_eq!(t.entered(), 1);
+        assert_eq!(t.current().unwrap().kind, BED);
+        assert!(!t.revisited());
+    }
+
+    #[test]
+    fn into_a_doorway_and_back_is_no_passage() {
+        let mut t = PlaceTracker::new(3, 0.5);
+        let xs = [
+            0.0, 0.5, 1.0, 1.5, 1.75, 2.0, 1.75, 1.5, 1.0, 0.75, 0.5, 0.25,
+        ];
+        assert_eq!(walk_by_door(&mut t, &xs), Vec::<u32>::new());
+        assert_eq!(t.entered(), 0);
+    }
+
+    #[test]
+    fn back_through_the_door_is_a_revisit_of_the_first_room() {
+        let mut t = PlaceTracker::new(3, 0.5);
+        let mut xs: Vec<f64> = (0..16).map(|i| i as f64 * 0.25).collect();
+        xs.extend((0..16).rev().map(|i| i as f64 * 0.25));
+        let entered = walk_by_door(&mut t, &xs);
+        assert_eq!(entered.len(), 2, "{entered:?}");
+        assert_eq!(t.entered(), 2);
+        assert!(t.revisited());
+    }
+
+    #[test]
+    fn a_passage_the_readings_already_moved_the_place_for_is_not_counted_twice() {
+        let mut t = PlaceTracker::new(2, 0.5);
+        let mut entered = vec![];
+        for i in 0..16u32 {
+            let x = i as f64 * 0.25;
+            let reading = if x < 2.3 { BED } else { HALL };
+            t.observe(Some(reading), i);
+            t.locate(Some([x, 0.0]));
+            if t.pass_door((x <= 2.0).then_some(2.0 - x), Some([x, 0.0]), i)
+                .is_some()
+            {
+                entered.push(i);
+            }
+        }
+        assert!(entered.is_empty());
+        assert_eq!(t.entered(), 1);
+        assert_eq!(t.current().unwrap().kind, HALL);
+    }
+
+    #[test]
+    fn no_positions_no_passage() {
+        let mut t = PlaceTracker::new(3, 0.5);
+        for i in 0..16u32 {
+            t.observe(Some(BED), i);
+            assert_eq!(t.pass_door(Some(0.1), None, i), None);
+        }
+        assert_eq!(t.entered(), 0);
     }
 
     #[test]
