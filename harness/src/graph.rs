@@ -54,6 +54,8 @@ pub fn graph_profile() -> WorldProfile {
             touch_m: 1.0,
             // Each observation is a new viewpoint: one reading is what there is.
             hold: 1,
+            // An object counts from 3 m, seen through its room's door.
+            stop_in_room: false,
         },
         repairs: Repairs::default(),
     }

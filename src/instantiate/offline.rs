@@ -170,6 +170,13 @@ pub struct Reach {
     /// from step to step (the houses' room estimate near a door), one frame
     /// is no evidence; on the graph every observation is a new viewpoint.
     pub hold: u32,
+    /// The stop stage needs the place to be of the room the route entered
+    /// ("into the bathroom … stop at the sink": a sink in the kitchen is
+    /// not the one). Right where the endpoint is within `close_m` (1 m) of
+    /// an object; on R2R's graph an object counts from 3 m, through the
+    /// door of its room, and a stop there is within the success radius
+    /// (on R2R train the requirement cost 0.9 points of SR, 18.9 -> 18.0).
+    pub stop_in_room: bool,
 }
 
 impl Default for Reach {
@@ -180,6 +187,7 @@ impl Default for Reach {
             close_m: 1.0,
             touch_m: 0.5,
             hold: 3,
+            stop_in_room: true,
         }
     }
 }
@@ -672,7 +680,7 @@ impl<'a> OfflineInstantiator<'a> {
                 // The endpoint is the instance in the room the route entered:
                 // one of its class elsewhere is a wrong stop. The place, not
                 // the per-frame reading, so a target by a door still counts.
-                if terminal {
+                if terminal && self.reach.stop_in_room {
                     handoff = format!("({handoff}) and place == {r}");
                 }
             }
