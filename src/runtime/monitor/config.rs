@@ -1,7 +1,7 @@
 //! The monitor's settings: time scales, thresholds and the weights of its
 //! estimates, every number it uses in one place.
 
-use super::MemoryConfig;
+use super::{Doorway, MemoryConfig};
 use serde::Serialize;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -59,6 +59,9 @@ pub struct MonitorConfig {
     /// make the current place of that kind a revisit (needs the host's
     /// position, [`crate::runtime::events::Observation::position`]).
     pub place_radius: f64,
+    /// How a door passage is judged: a new place where two rooms of one
+    /// kind meet ([`super::place::PlaceTracker::pass_door`]).
+    pub doorway: Doorway,
     pub memory: MemoryConfig,
 }
 
@@ -89,6 +92,7 @@ impl Default for MonitorConfig {
             lookalike_ratio: 0.5,
             place_margin: 3,
             place_radius: 0.5,
+            doorway: Doorway::default(),
             memory: MemoryConfig::default(),
         }
     }

@@ -27,7 +27,7 @@ mod place;
 
 pub use config::MonitorConfig;
 pub use delivery::{AsyncMonitor, DelayedMonitor};
-pub use place::{PlaceTracker, Visit};
+pub use place::{Doorway, PlaceTracker, Visit};
 
 /// The deterministic monitor core.
 #[derive(Debug, Clone)]
@@ -97,7 +97,7 @@ impl Monitor {
             stage_fresh: true,
             region_hist: VecDeque::new(),
             region_streak: 0,
-            places: PlaceTracker::new(cfg.place_margin, cfg.place_radius),
+            places: PlaceTracker::new(cfg.place_margin, cfg.place_radius, cfg.doorway),
             stage_place: None,
             summary: String::new(),
             step: 0,

@@ -20,8 +20,8 @@
 //! bedrooms joined by double doors read "bedroom" on both sides, and only
 //! the passage tells them apart. Where the host reports a position, the
 //! tracker notes where the agent stood when a door was nearest (within
-//! `DOOR_NEAR` metres: the agent is in the doorway) and where it stood last
-//! before, `DOOR_CLEAR` metres back; once it is `DOOR_CLEAR` metres from the
+//! [`Doorway::near`] metres: the agent is in the doorway) and where it stood
+//! last before, [`Doorway::clear`] metres back; once it is that far from the
 //! doorway again, it passed through if it came out on the other side (the
 //! two offsets from the doorway point apart), and turned back if not. A
 //! passage that the readings already moved the place for, or that they are
@@ -36,13 +36,28 @@
 //! same kind look alike, and the tracker does not guess.
 
 use crate::ontology::LabelId;
+use serde::Serialize;
 use std::collections::VecDeque;
 
-/// A door detected this close (metres) puts the agent in its doorway.
-pub const DOOR_NEAR: f64 = 0.5;
-/// How far from the doorway (metres) the agent must be, before and after,
-/// for a passage to count: a side is judged from there.
-pub const DOOR_CLEAR: f64 = 1.0;
+/// How a door passage is judged (metres).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Doorway {
+    /// A door detected this close puts the agent in its doorway.
+    pub near: f64,
+    /// How far from the doorway the agent must be, before and after, for a
+    /// passage to count: a side is judged from there.
+    pub clear: f64,
+}
+
+impl Default for Doorway {
+    fn default() -> Self {
+        Doorway {
+            near: 0.5,
+            clear: 1.0,
+        }
+    }
+}
+
 /// Positions kept to find where a passage began (a few metres of walking).
 const RECENT: usize = 24;
 
@@ -52,7 +67,7 @@ struct Passage {
     /// Where the agent stood when the door was nearest.
     doorway: [f64; 2],
     nearest: f64,
-    /// Where it stood last, `DOOR_CLEAR` back, before reaching the doorway.
+    /// Where it stood last, [`Doorway::clear`] back, before reaching the doorway.
     before: [f64; 2],
     /// The step it reached the doorway.
     began: u32,
@@ -78,6 +93,7 @@ pub struct PlaceTracker {
     margin: u32,
     /// How close to an earlier visit's trail makes a revisit (metres).
     radius: f64,
+    doorway: Doorway,
     /// Every place visited, in order; the last is the current one.
     visits: Vec<Visit>,
     /// Where the agent stood during each visit (positions the host reported).
@@ -98,11 +114,13 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 impl PlaceTracker {
     /// `margin`: net readings a new kind needs (1: every reading moves it);
-    /// `radius`: how near an earlier visit's trail makes a revisit.
-    pub fn new(margin: u32, radius: f64) -> PlaceTracker {
+    /// `radius`: how near an earlier visit's trail makes a revisit;
+    /// `doorway`: how a door passage is judged.
+    pub fn new(margin: u32, radius: f64, doorway: Doorway) -> PlaceTracker {
         PlaceTracker {
             margin: margin.max(1),
             radius,
+            doorway,
             ..PlaceTracker::default()
         }
     }
@@ -144,23 +162,18 @@ impl PlaceTracker {
         step: u32,
     ) -> Option<Visit> {
         let p = position?;
+        let Doorway { near, clear } = self.doorway;
         let mut entered = None;
-        if let Some(pass) = self.passage {
-            if dist(p, pass.doorway) >= DOOR_CLEAR {
-                self.passage = None;
-                let (a, b) = (pass.before, p);
-                let (d0, d1) = (
-                    [a[0] - pass.doorway[0], a[1] - pass.doorway[1]],
-                    [b[0] - pass.doorway[0], b[1] - pass.doorway[1]],
-                );
-                let through = d0[0] * d1[0] + d0[1] * d1[1] < 0.0;
-                let cur = self.current();
-                // Readings moved the place during the passage, or another
-                // kind leads them: that is this passage's change.
-                let moved = cur.is_none_or(|v| v.entered >= pass.began) || !self.scores.is_empty();
-                if through && !moved {
+        if let Some(pass) = self.passage.filter(|pass| dist(p, pass.doorway) >= clear) {
+            self.passage = None;
+            let (o, a, b) = (pass.doorway, pass.before, p);
+            let through = (a[0] - o[0]) * (b[0] - o[0]) + (a[1] - o[1]) * (b[1] - o[1]) < 0.0;
+            match self.current() {
+                // Unless the readings moved the place during the passage, or
+                // another kind leads them: that is this passage's change.
+                Some(cur) if through && cur.entered < pass.began && self.scores.is_empty() => {
                     let v = Visit {
-                        kind: cur.map(|v| v.kind)?,
+                        kind: cur.kind,
                         entered: step,
                         through_door: true,
                     };
@@ -174,9 +187,10 @@ impl PlaceTracker {
                     self.revisit = false;
                     entered = Some(v);
                 }
+                _ => {}
             }
         }
-        if let Some(d) = door.filter(|d| *d <= DOOR_NEAR) {
+        if let Some(d) = door.filter(|d| *d <= near) {
             match &mut self.passage {
                 Some(pass) if d < pass.nearest => {
                     pass.doorway = p;
@@ -184,11 +198,7 @@ impl PlaceTracker {
                 }
                 Some(_) => {}
                 None => {
-                    let before = self
-                        .recent
-                        .iter()
-                        .rev()
-                        .find(|q| dist(**q, p) >= DOOR_CLEAR);
+                    let before = self.recent.iter().rev().find(|q| dist(**q, p) >= clear);
                     if let Some(before) = before.copied() {
                         // This step's position is already on the trail.
                         let trail = self.trails.last().map_or(0, |t| t.len().saturating_sub(1));
@@ -291,7 +301,7 @@ mod tests {
 
     #[test]
     fn flicker_at_a_door_does_not_move_the_place() {
-        let mut t = PlaceTracker::new(4, 0.5);
+        let mut t = PlaceTracker::new(4, 0.5, Doorway::default());
         // In the bedroom by the door: every other reading is the hallway.
         let changes = run(
             &mut t,
@@ -304,7 +314,7 @@ mod tests {
 
     #[test]
     fn walking_in_moves_it_once_the_margin_is_reached() {
-        let mut t = PlaceTracker::new(4, 0.5);
+        let mut t = PlaceTracker::new(4, 0.5, Doorway::default());
         let changes = run(&mut t, &[BED, BED, HALL, BATH, HALL, HALL, HALL, HALL]);
         let at: Vec<usize> = (0..changes.len())
             .filter(|i| changes[*i].is_some())
@@ -324,7 +334,7 @@ mod tests {
 
     #[test]
     fn a_second_room_of_a_kind_is_a_new_visit() {
-        let mut t = PlaceTracker::new(2, 0.5);
+        let mut t = PlaceTracker::new(2, 0.5, Doorway::default());
         run(&mut t, &[BED, HALL, HALL, BED, BED]);
         assert_eq!(t.entered(), 2);
         assert_eq!(t.current().unwrap().kind, BED);
@@ -333,7 +343,7 @@ mod tests {
 
     #[test]
     fn margin_one_follows_every_reading() {
-        let mut t = PlaceTracker::new(1, 0.5);
+        let mut t = PlaceTracker::new(1, 0.5, Doorway::default());
         run(&mut t, &[BED, HALL, BED]);
         assert_eq!(t.entered(), 2);
     }
@@ -353,7 +363,7 @@ mod tests {
 
     #[test]
     fn walking_back_into_a_room_is_a_revisit_and_another_of_its_kind_is_not() {
-        let mut t = PlaceTracker::new(2, 0.5);
+        let mut t = PlaceTracker::new(2, 0.5, Doorway::default());
         // Bedroom at x 0..2, hall at 3..5, a second bedroom at 6..8.
         let out = walk(
             &mut t,
@@ -412,7 +422,7 @@ mod tests {
 
     #[test]
     fn through_a_door_into_a_room_that_reads_alike_is_a_new_place() {
-        let mut t = PlaceTracker::new(3, 0.5);
+        let mut t = PlaceTracker::new(3, 0.5, Doorway::default());
         let xs: Vec<f64> = (0..16).map(|i| i as f64 * 0.25).collect();
         // In the doorway at x = 2 (step 8); 1 m past it at x = 3 (step 12).
         assert_eq!(walk_by_door(&mut t, &xs), vec![12]);
@@ -423,7 +433,7 @@ mod tests {
 
     #[test]
     fn into_a_doorway_and_back_is_no_passage() {
-        let mut t = PlaceTracker::new(3, 0.5);
+        let mut t = PlaceTracker::new(3, 0.5, Doorway::default());
         let xs = [
             0.0, 0.5, 1.0, 1.5, 1.75, 2.0, 1.75, 1.5, 1.0, 0.75, 0.5, 0.25,
         ];
@@ -433,7 +443,7 @@ mod tests {
 
     #[test]
     fn back_through_the_door_is_a_revisit_of_the_first_room() {
-        let mut t = PlaceTracker::new(3, 0.5);
+        let mut t = PlaceTracker::new(3, 0.5, Doorway::default());
         let mut xs: Vec<f64> = (0..16).map(|i| i as f64 * 0.25).collect();
         xs.extend((0..16).rev().map(|i| i as f64 * 0.25));
         let entered = walk_by_door(&mut t, &xs);
@@ -444,7 +454,7 @@ mod tests {
 
     #[test]
     fn a_passage_the_readings_already_moved_the_place_for_is_not_counted_twice() {
-        let mut t = PlaceTracker::new(2, 0.5);
+        let mut t = PlaceTracker::new(2, 0.5, Doorway::default());
         let mut entered = vec![];
         for i in 0..16u32 {
             let x = i as f64 * 0.25;
@@ -464,7 +474,7 @@ mod tests {
 
     #[test]
     fn no_positions_no_passage() {
-        let mut t = PlaceTracker::new(3, 0.5);
+        let mut t = PlaceTracker::new(3, 0.5, Doorway::default());
         for i in 0..16u32 {
             t.observe(Some(BED), i);
             assert_eq!(t.pass_door(Some(0.1), None, i), None);
@@ -474,7 +484,7 @@ mod tests {
 
     #[test]
     fn without_positions_nothing_is_a_revisit() {
-        let mut t = PlaceTracker::new(1, 0.5);
+        let mut t = PlaceTracker::new(1, 0.5, Doorway::default());
         for r in [BED, HALL, BED] {
             t.observe(Some(r), 0);
             t.locate(None);
@@ -485,7 +495,7 @@ mod tests {
 
     #[test]
     fn no_reading_no_place() {
-        let mut t = PlaceTracker::new(3, 0.5);
+        let mut t = PlaceTracker::new(3, 0.5, Doorway::default());
         assert_eq!(t.observe(None, 0), None);
         assert_eq!(t.current(), None);
         assert_eq!(t.index(), None);
