@@ -1154,3 +1154,56 @@ fn a_room_walked_back_into_is_a_revisit_by_position() {
         enter.handoff.source
     );
 }
+
+/// Two bedrooms joined by double doors read "bedroom" on both sides: with
+/// the host's positions, walking through the doors is a new place
+/// (`place_through_door`), and the instantiated "exit the bedroom" hands
+/// on there; walking into the doorway and back is not a passage.
+#[test]
+fn through_double_doors_into_another_bedroom_the_exit_hands_on() {
+    let engine = engine();
+    let wf = contextflow::instantiate::offline::OfflineInstantiator::new(
+        &engine.schema,
+        &engine.ontology,
+    )
+    .instantiate("Exit the bedroom through the double doors. Stop at the mirror.")
+    .expect("instantiates")
+    .workflow;
+    let exit = &wf.stages[0];
+    assert_eq!(exit.action.as_deref(), Some("exit"));
+    // The doors at x = 2; 0.25 m a step, through them, or in and back.
+    let through: Vec<f64> = (0..16).map(|i| i as f64 * 0.25).collect();
+    let back = [
+        0.0, 0.5, 1.0, 1.5, 1.75, 2.0, 1.75, 1.5, 1.0, 0.75, 0.5, 0.25,
+    ];
+    for (xs, passes) in [(&through[..], true), (&back[..], false)] {
+        let mut m = Monitor::new(&engine.schema, &engine.ontology, MonitorConfig::default());
+        let mut handed_on_at = None;
+        for (step, x) in xs.iter().enumerate() {
+            let dets: Vec<(&str, f64, f64)> = if *x <= 2.0 {
+                vec![("double_doors", 2.0 - x, 0.9)]
+            } else {
+                vec![]
+            };
+            let p = m.ingest(StepEvents {
+                step: step as u32,
+                observation: Some(Observation {
+                    position: Some([*x, 0.0]),
+                    ..obs(&engine, &dets, "bedroom")
+                }),
+                plan: (step == 0).then(|| plan_view(&engine)),
+                ..StepEvents::default()
+            });
+            let json =
+                contextflow::evidence::to_json(&p.evidence, &engine.schema, &engine.ontology);
+            let in_new_place = json["place_through_door"].as_bool().expect("published");
+            let held = exit.handoff.ir.eval_bool(&p.evidence, &Default::default());
+            assert_eq!(held, in_new_place, "step {step}: {}", exit.handoff.source);
+            if held && handed_on_at.is_none() {
+                handed_on_at = Some(step);
+            }
+        }
+        // 1 m past the doorway (x = 3) is where the passage is judged.
+        assert_eq!(handed_on_at, passes.then_some(12), "{xs:?}");
+    }
+}
