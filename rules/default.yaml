@@ -79,9 +79,9 @@ rows:
     explain: "handoff of {active} holds; advance to {target}"
 
   - id: unobservable_endpoint
-    when: { terminal: true, handoff_met: false, executor_stopped: true, target_unseen: true, stage_failures: ">= 2" }
+    when: { terminal: true, handoff_met: false, executor_stopped: true, target_unseen: true, stage_failures: ">= 2", room_lost: false }
     update: complete
-    explain: "{executor} ended at {active} and the stage has failed twice without perception ever reporting its target: the search is exhausted, there is no evidence to wait for, and the completed route is the best support for stopping here"
+    explain: "{executor} ended at {active} and the stage has failed twice without perception ever reporting its target: the search is exhausted, there is no evidence to wait for, and the completed route is the best support for stopping here (not outside the room the route entered: there the room-lost repair goes back)"
 
   - id: repeated_claim_handoff
     when: { terminal: false, handoff_met: false, executor_succeeded: true, stage_failures: ">= 2" }
