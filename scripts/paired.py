@@ -9,7 +9,8 @@ half-width (1.96 x the standard error of the paired mean). Every agent of a
 benchmark runs every episode, so pairing removes the episodes' own spread:
 use it to compare two rule files or two builds on one set of seeds, or two
 agents of one run (pass the same file twice and name both agents).
-Defaults: both agents `contextflow`.
+Defaults: both agents `contextflow`. R2R outputs (`bench --env r2r`, no sets)
+pair on (split, episode).
 """
 import json
 import math
@@ -22,7 +23,7 @@ def load(path, agent):
         for line in f:
             r = json.loads(line)
             if r["agent"] == agent:
-                runs[(r["split"], r["set"], r["episode"])] = r["metrics"]
+                runs[(r["split"], r.get("set"), r["episode"])] = r["metrics"]
     return runs
 
 
