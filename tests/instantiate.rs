@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use contextflow::diag::SourceFile;
 use contextflow::instantiate::eval;
-use contextflow::instantiate::offline::OfflineInstantiator;
+use contextflow::instantiate::offline::{OfflineInstantiator, Reach};
 use proptest::prelude::*;
 
 fn data() -> std::path::PathBuf {
@@ -103,6 +103,43 @@ fn pass_through_landmarks_are_not_endpoints() {
         &out.workflow.instruction.as_deref().unwrap()[a..b],
         "and wait by the basin"
     );
+}
+
+/// The stop stage after a room entered needs the place to be that room (a
+/// sink in the kitchen is not the bathroom's); a world whose endpoint reach
+/// crosses doors (R2R's graph) turns it off, and a route with no room named
+/// has nothing to require.
+#[test]
+fn the_stop_stage_needs_the_room_the_route_entered() {
+    let (schema, onto) = (schema(), ontology());
+    let text = "Go into the bathroom and stop at the sink.";
+    let stop = |reach: Option<Reach>| {
+        let inst = OfflineInstantiator::new(&schema, &onto);
+        let inst = match reach {
+            Some(r) => inst.with_reach(r),
+            None => inst,
+        };
+        let out = inst.instantiate(text).expect("checks");
+        out.workflow
+            .stages
+            .last()
+            .expect("a stop stage")
+            .handoff
+            .source
+            .clone()
+    };
+    let houses = stop(None);
+    assert!(houses.ends_with("and place == bathroom"), "{houses}");
+    let graph = stop(Some(Reach {
+        stop_in_room: false,
+        ..Reach::default()
+    }));
+    assert!(!graph.contains("place =="), "{graph}");
+    let plain = OfflineInstantiator::new(&schema, &onto)
+        .instantiate("Walk past the dining table and stop at the fridge.")
+        .expect("checks");
+    let last = &plain.workflow.stages.last().expect("stop").handoff.source;
+    assert!(!last.contains("place =="), "{last}");
 }
 
 /// Route-management directives are recognised by their structure: a

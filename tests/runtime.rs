@@ -889,6 +889,71 @@ fn an_exhausted_search_for_a_never_seen_target_commits_and_nothing_less_does() {
     }
 }
 
+/// The same exhausted search outside the room the stage before entered
+/// (the bathroom entered, the agent now in the kitchen) does not stop there:
+/// the room is part of what failed, and the suffix is repaired from it.
+#[test]
+fn an_exhausted_search_outside_the_entered_room_goes_back_instead_of_stopping() {
+    let engine = engine();
+    let wf = Workflow::from_source(
+        &SourceFile::new(
+            "endpoint.cf",
+            r#"workflow endpoint {
+  stage S1 {
+    goal "go into the bathroom"
+    action enter
+    target bathroom
+    handoff region == bathroom;
+    carriers route_nav
+    status done
+  }
+  terminal stage S2 {
+    goal "stop at the sink"
+    action stop
+    target sink
+    expected seen(sink) and region == bathroom;
+    handoff near(sink, 1.0m) and confidence(sink) >= 0.6 and place == bathroom;
+    carriers endpoint_approach, local_search
+    status active
+  }
+}
+"#,
+        ),
+        &engine.schema,
+        &engine.ontology,
+    )
+    .expect("workflow checks");
+    let packet = |region: &str| {
+        let text = format!(
+            r#"{{"observation": "", "anchors": {{}}, "progress": 0.2, "stalled_steps": 0, "recovery": "none",
+ "discoveries": [], "uncertainty": 0.0, "contradiction": true, "contradicted": [], "fitness": 0.6,
+ "executor": {{"kind": "local_search", "status": "failed", "confidence": 0.3, "steps": 12}},
+ "region": "{region}", "place": "{region}", "memory": {{"remembered": [], "prefix_valid": true, "stage_failures": 2, "stage_steps": 30}}}}"#
+        );
+        contextflow::evidence::from_source(
+            &SourceFile::new("p.json", text),
+            &engine.schema,
+            &engine.ontology,
+        )
+        .expect("packet checks")
+    };
+    let row = |d: &contextflow::decide::Decision| d.row.map(|r| engine.table.rows[r].id.clone());
+    let inside = engine.decide(&wf, &packet("bathroom"));
+    assert_eq!(
+        inside.update,
+        Update::Complete { stage: 1 },
+        "{:?}",
+        row(&inside)
+    );
+    let outside = engine.decide(&wf, &packet("kitchen"));
+    assert_eq!(row(&outside).as_deref(), Some("suffix_repair_room_lost"));
+    assert!(
+        matches!(outside.update, Update::Repair { from: 0, .. }),
+        "{:?}",
+        outside.update
+    );
+}
+
 /// The engine with the shipped rules edited by `edit` (a rule-file edit, as
 /// a user would make it).
 fn engine_with(edit: impl FnOnce(&mut contextflow::rules::RuleSet)) -> Engine {
