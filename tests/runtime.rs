@@ -207,6 +207,16 @@ proptest! {
 
 // ---------------------------------------------------------------- monitor
 
+/// An evidence packet from JSON text, checked against the engine's schema.
+fn read_packet(engine: &Engine, text: String) -> contextflow::lang::eval::Evidence {
+    contextflow::evidence::from_source(
+        &SourceFile::new("p.json", text),
+        &engine.schema,
+        &engine.ontology,
+    )
+    .expect("packet checks")
+}
+
 fn plan_view(engine: &Engine) -> PlanView {
     Planner::new(sink_workflow(engine)).view()
 }
@@ -706,12 +716,7 @@ fn suffix_repair_reaches_back_to_the_room_the_failing_stage_expects() {
  "executor": {{"kind": "local_search", "status": "failed", "confidence": 0.2, "steps": 80}},
  "region": "{region}", "memory": {{"remembered": [], "prefix_valid": true, "stage_failures": 2, "stage_steps": 80}}}}"#
         );
-        contextflow::evidence::from_source(
-            &SourceFile::new("p.json", text),
-            &engine.schema,
-            &engine.ontology,
-        )
-        .expect("packet checks")
+        read_packet(&engine, text)
     };
     let in_hall = engine.decide(&wf, &packet("hallway"));
     assert_eq!(
@@ -867,12 +872,7 @@ fn an_exhausted_search_for_a_never_seen_target_commits_and_nothing_less_does() {
  "executor": {{"kind": "local_search", "status": "failed", "confidence": 0.3, "steps": 12}},
  "region": "hallway", "memory": {{"remembered": [], "prefix_valid": true, "stage_failures": {failures}, "stage_steps": 30}}}}"#
         );
-        contextflow::evidence::from_source(
-            &SourceFile::new("p.json", text),
-            &engine.schema,
-            &engine.ontology,
-        )
-        .expect("packet checks")
+        read_packet(&engine, text)
     };
     let never_seen = engine.decide(&wf, &packet("", 2));
     assert_eq!(never_seen.update, Update::Complete { stage: 1 });
@@ -930,12 +930,7 @@ fn an_exhausted_search_outside_the_entered_room_goes_back_instead_of_stopping() 
  "executor": {{"kind": "local_search", "status": "failed", "confidence": 0.3, "steps": 12}},
  "region": "{region}", "place": "{region}", "memory": {{"remembered": [], "prefix_valid": true, "stage_failures": 2, "stage_steps": 30}}}}"#
         );
-        contextflow::evidence::from_source(
-            &SourceFile::new("p.json", text),
-            &engine.schema,
-            &engine.ontology,
-        )
-        .expect("packet checks")
+        read_packet(&engine, text)
     };
     let row = |d: &contextflow::decide::Decision| d.row.map(|r| engine.table.rows[r].id.clone());
     let inside = engine.decide(&wf, &packet("bathroom"));
