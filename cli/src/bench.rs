@@ -110,6 +110,9 @@ pub struct RepairArgs {
     /// With --repair llm: seconds to wait for one reply.
     #[arg(long, default_value_t = 60)]
     pub llm_timeout: u64,
+    /// With --repair llm: how the reply is constrained (see `instantiate --help`).
+    #[arg(long, default_value = "auto", value_parser = crate::instantiate::structured_arg)]
+    pub structured: contextflow_llm::Structured,
 }
 
 impl RepairArgs {
@@ -118,6 +121,7 @@ impl RepairArgs {
             ("llm", Some(url)) => {
                 let mut cfg = contextflow_llm::LlmConfig::new(url, &self.model);
                 cfg.timeout = std::time::Duration::from_secs(self.llm_timeout);
+                cfg.structured = self.structured;
                 Ok(Repairs::Other {
                     name: "llm".into(),
                     make: std::sync::Arc::new(move |reach| {

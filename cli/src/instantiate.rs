@@ -37,6 +37,17 @@ pub fn instruction_text(arg: &str) -> Result<String, Vec<Diagnostic>> {
     Ok(text)
 }
 
+/// `--structured MODE`.
+pub fn structured_arg(name: &str) -> Result<contextflow_llm::Structured, String> {
+    contextflow_llm::Structured::parse(name).ok_or_else(|| {
+        format!(
+            "unknown mode `{name}`; expected one of {}",
+            contextflow_llm::Structured::NAMES.join(", ")
+        )
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
 pub fn cmd_instantiate(
     project: &Project,
     instruction: &str,
@@ -44,6 +55,7 @@ pub fn cmd_instantiate(
     model: &str,
     timeout: u64,
     no_cache: bool,
+    structured: contextflow_llm::Structured,
     json: bool,
 ) -> CmdResult {
     use contextflow_llm::{LlmConfig, LlmInstantiator, Source};
@@ -51,7 +63,7 @@ pub fn cmd_instantiate(
     let onto = project.ontology()?;
     let instruction = &instruction_text(instruction)?;
     let offline = contextflow::instantiate::offline::OfflineInstantiator::new(&schema, &onto);
-    let (dsl, source, workflow, clauses) = match llm {
+    let (dsl, source, workflow, clauses, reading) = match llm {
         None => {
             let out = offline.instantiate(instruction)?;
             (
@@ -59,6 +71,7 @@ pub fn cmd_instantiate(
                 serde_json::json!({"kind": "offline"}),
                 out.workflow,
                 Some(out.clauses),
+                None,
             )
         }
         Some(url) => {
@@ -67,17 +80,26 @@ pub fn cmd_instantiate(
             if no_cache {
                 cfg.cache_dir = None;
             }
+            cfg.structured = structured;
             let llm = LlmInstantiator::new(cfg, &schema, &onto);
             let out = llm.instantiate(instruction, &offline);
             if let Source::Fallback { reason } = &out.source {
                 eprintln!("note: fell back to the offline instantiator: {reason}");
             }
-            let src = serde_json::to_value(&out.source).unwrap_or_default();
-            (out.dsl, src, out.workflow, None)
+            let mut src = serde_json::to_value(&out.source).unwrap_or_default();
+            src["structured"] = out.structured.name().into();
+            let reading = out
+                .reading
+                .as_deref()
+                .and_then(|r| serde_json::from_str::<serde_json::Value>(r).ok());
+            (out.dsl, src, out.workflow, None, reading)
         }
     };
     if json {
-        let v = serde_json::json!({ "source": source, "dsl": dsl, "clauses": clauses, "workflow": workflow });
+        let mut v = serde_json::json!({ "source": source, "dsl": dsl, "clauses": clauses, "workflow": workflow });
+        if let Some(r) = reading {
+            v["reading"] = r;
+        }
         out(&format!(
             "{}\n",
             serde_json::to_string_pretty(&v).unwrap_or_default()
@@ -88,13 +110,15 @@ pub fn cmd_instantiate(
     Ok(ExitCode::SUCCESS)
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn cmd_eval_llm(
     project: &Project,
     data: &std::path::Path,
     url: &str,
     model: &str,
-    sample: usize,
+    (sample, offset): (usize, usize),
     timeout: u64,
+    structured: contextflow_llm::Structured,
     json: bool,
 ) -> CmdResult {
     use contextflow::instantiate::{eval, offline::OfflineInstantiator};
@@ -103,27 +127,69 @@ pub fn cmd_eval_llm(
     let onto = project.ontology()?;
     let all = eval::load(data).map_err(|d| vec![d])?;
     let step = (all.len() / sample.max(1)).max(1);
-    let examples: Vec<eval::Example> = all.into_iter().step_by(step).take(sample.max(1)).collect();
+    let examples: Vec<eval::Example> = all
+        .into_iter()
+        .skip(offset % step)
+        .step_by(step)
+        .take(sample.max(1))
+        .collect();
     let mut cfg = LlmConfig::new(url, model);
     cfg.timeout = std::time::Duration::from_secs(timeout.max(1));
     cfg.cache_dir = None;
+    cfg.structured = structured;
     let llm = LlmInstantiator::new(cfg, &schema, &onto);
     let offline = OfflineInstantiator::new(&schema, &onto);
-    let r = evaluate_llm(&examples, &llm, &offline, |done, total| {
-        eprint!("\r  instruction {done}/{total}")
+    let r = evaluate_llm(&examples, &llm, &offline, |done, total, secs| {
+        eprintln!("  instruction {done}/{total}: {secs:.1} s")
     });
-    eprintln!();
     if json {
         out(&format!(
             "{}\n",
             serde_json::to_string_pretty(&r).unwrap_or_default()
         ));
     } else {
-        let mut s = format!("LLM path ({url}, model {model}) on {} FGR2R instructions\n\n| outcome | count |\n|---|---:|\n", r.instructions);
-        s.push_str(&format!("| checked directly | {} |\n| checked after repair | {} |\n| fell back to offline | {} |\n", r.direct, r.repaired, r.fallback));
+        let mut s = format!(
+            "LLM path ({url}, model {model}, structured output: {}) on {} FGR2R instructions\n\n",
+            r.structured, r.instructions
+        );
+        s.push_str("| outcome | count |\n|---|---:|\n");
         s.push_str(&format!(
-            "\nboundary F1 (±1 word): {:.3} over all outputs, {:.3} over model outputs\n",
-            r.boundary_f1, r.boundary_f1_llm_only
+            "| checked directly | {} |\n| checked after repair | {} |\n| fell back to offline | {} |\n| from the cache | {} |\n",
+            r.direct, r.repaired, r.fallback, r.cached
+        ));
+        s.push_str("\n| instructions | path | boundary F1 (±1 word) | landmark recall |\n|---|---|---:|---:|\n");
+        let row = |who: &str, n: &str, f1: f64, lr: f64| {
+            format!("| {n} | {who} | {f1:.3} | {:.1}% |\n", 100.0 * lr)
+        };
+        let all = format!("all {}", r.instructions);
+        let used = format!("the model's {}", r.direct + r.repaired + r.cached);
+        s.push_str(&row(
+            "LLM path (fallbacks included)",
+            &all,
+            r.boundary_f1,
+            r.landmark_recall,
+        ));
+        s.push_str(&row(
+            "offline instantiator",
+            &all,
+            r.boundary_f1_offline,
+            r.landmark_recall_offline,
+        ));
+        s.push_str(&row(
+            "the model's readings",
+            &used,
+            r.boundary_f1_model,
+            r.landmark_recall_model,
+        ));
+        s.push_str(&row(
+            "offline instantiator",
+            &used,
+            r.boundary_f1_offline_same,
+            r.landmark_recall_offline_same,
+        ));
+        s.push_str(&format!(
+            "\nseconds per instruction: median {:.1}, max {:.1}; tokens per instruction: prompt {:.0}, reply {:.0}\n",
+            r.seconds_median, r.seconds_max, r.prompt_tokens_mean, r.completion_tokens_mean
         ));
         for reason in &r.fallback_reasons {
             s.push_str(&format!("  fallback: {reason}\n"));

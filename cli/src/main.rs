@@ -92,6 +92,11 @@ enum Command {
         /// Do not read or write the on-disk cache.
         #[arg(long)]
         no_cache: bool,
+        /// How the reply is constrained: auto (ask the server), grammar
+        /// (llama.cpp GBNF), json-schema (OpenAI response_format),
+        /// json-object (llama-cpp-python), guided-json (vLLM), prompt (none).
+        #[arg(long, default_value = "auto", value_parser = instantiate::structured_arg)]
+        structured: contextflow_llm::Structured,
         #[arg(long)]
         json: bool,
     },
@@ -111,8 +116,15 @@ enum Command {
         /// With --llm: how many instructions (evenly spaced over the file).
         #[arg(long, default_value_t = 30)]
         sample: usize,
+        /// With --llm: where the evenly spaced sample starts (another offset
+        /// draws another sample of the same size).
+        #[arg(long, default_value_t = 0)]
+        offset: usize,
         #[arg(long, default_value_t = 60)]
         timeout: u64,
+        /// With --llm: how the reply is constrained (see `instantiate --help`).
+        #[arg(long, default_value = "auto", value_parser = instantiate::structured_arg)]
+        structured: contextflow_llm::Structured,
         #[arg(long)]
         json: bool,
     },
@@ -434,6 +446,7 @@ fn main() -> ExitCode {
             model,
             timeout,
             no_cache,
+            structured,
             json,
         } => cmd_instantiate(
             &project,
@@ -442,6 +455,7 @@ fn main() -> ExitCode {
             &model,
             timeout,
             no_cache,
+            structured,
             json,
         ),
         Command::EvalInstantiate {
@@ -450,10 +464,21 @@ fn main() -> ExitCode {
             llm,
             model,
             sample,
+            offset,
             timeout,
+            structured,
             json,
         } => match llm {
-            Some(url) => cmd_eval_llm(&project, &data, &url, &model, sample, timeout, json),
+            Some(url) => cmd_eval_llm(
+                &project,
+                &data,
+                &url,
+                &model,
+                (sample, offset),
+                timeout,
+                structured,
+                json,
+            ),
             None => cmd_eval_instantiate(&project, &data, worst, json),
         },
     };

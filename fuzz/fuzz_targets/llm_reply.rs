@@ -1,16 +1,18 @@
 //! LLM replies, untrusted: a chat-completions body (or, failing that, the
-//! bytes as the message content) through DSL extraction and the contract
-//! checker, as the LLM instantiator does before it accepts a workflow. Any
-//! panic is a bug.
+//! bytes as the message content) through JSON extraction, the reading's
+//! parser and the contract builder, as the LLM instantiator does before it
+//! accepts a workflow. Any panic, or a reading that parses and then builds
+//! contracts that do not check, is a bug.
 #![no_main]
 
 mod common;
 
 use common::*;
 
-use contextflow::contract::Workflow;
 use contextflow::diag::SourceFile;
-use contextflow_llm::extract_dsl;
+use contextflow::instantiate::offline::{Learned, OfflineInstantiator};
+use contextflow::instantiate::reading::parse_reply;
+use contextflow_llm::extract_json;
 use libfuzzer_sys::fuzz_target;
 
 const INSTRUCTION: &str = "exit the closet, go straight to the double doors, turn right, and find the nearest sink";
@@ -21,9 +23,15 @@ fuzz_target!(|data: &[u8]| {
         .ok()
         .and_then(|v| v["choices"][0]["message"]["content"].as_str().map(str::to_string))
         .unwrap_or_else(|| text.to_string());
-    let dsl = extract_dsl(&content, INSTRUCTION);
+    let reply = SourceFile::new("<llm reply>", extract_json(&content).to_string());
     let (schema, onto) = defaults();
-    if let Err(ds) = Workflow::from_source(&SourceFile::new("<llm reply>", dsl), schema, onto) {
-        let _ = contextflow::diag::render_all(&ds);
+    match parse_reply(&reply, INSTRUCTION, schema, onto) {
+        Ok(clauses) => {
+            let built = OfflineInstantiator::new(schema, onto).build(INSTRUCTION, clauses, &Learned::default());
+            assert!(built.is_ok(), "a reading that parses must build contracts that check");
+        }
+        Err(ds) => {
+            let _ = contextflow::diag::render_all(&ds);
+        }
     }
 });

@@ -1,30 +1,113 @@
 //! The LLM path of contract instantiation: any OpenAI-compatible
 //! chat-completions endpoint (llama.cpp server, vLLM, Ollama, hosted APIs).
 //!
-//! The reply is untrusted. It must parse as contract DSL and type-check
-//! against the schema and ontology; if it does not, up to `repair_turns`
-//! further turns quote the checker's error back; after that the offline
-//! instantiator takes over and the reason is recorded. Transport faults
-//! (refused connection, timeouts, HTTP errors, malformed JSON) are retried a
-//! bounded number of times with backoff, then fall back the same way.
-//! Nothing here can hang past its timeouts or panic on a reply.
+//! The model's one job is a *reading* of the instruction (clauses, actions,
+//! targets; [`contextflow::instantiate::reading`]), written as JSON under a
+//! schema or grammar made from the project's own files and sent the way the
+//! server expects ([`Structured`]). The reading becomes contracts through
+//! the offline instantiator's own builder, so the model never writes
+//! condition syntax. The reply is untrusted all the same: one that does not
+//! parse or check (an unknown label past the schema, a quote that is not in
+//! the instruction, no terminal stage) gets up to `repair_turns` further
+//! turns quoting the located error; after that the offline instantiator
+//! takes over and the reason is recorded. Transport faults (refused
+//! connection, timeouts, HTTP errors, malformed JSON) are retried a bounded
+//! number of times with backoff, then fall back the same way. Nothing here
+//! can hang past its timeouts or panic on a reply.
 //!
 //! The API key is read from the environment variable named in
-//! [`LlmConfig::api_key_env`] and never logged or echoed. Successful results
-//! are cached on disk by instruction, model and prompt version.
+//! [`LlmConfig::api_key_env`] and never logged or echoed. Successful
+//! readings are cached on disk by instruction, model and prompt version.
 
 use contextflow::contract::Workflow;
 use contextflow::diag::{render_all, SourceFile};
 use contextflow::instantiate::offline::{Learned, OfflineInstantiator};
-use contextflow::lang::ast::quote;
+use contextflow::instantiate::reading::{self, Vocabulary};
 use contextflow::lang::schema::Schema;
 use contextflow::ontology::Ontology;
 use serde::Serialize;
 use std::path::PathBuf;
+use std::sync::OnceLock;
 use std::time::Duration;
 
-/// Bump when the prompt changes: it is part of the cache key.
-pub const PROMPT_VERSION: &str = "cf-prompt-1";
+/// Bump when the prompt or the reply format changes: it is part of the cache key.
+pub const PROMPT_VERSION: &str = "cf-reading-1";
+
+/// How the reply is held to the reading's shape: each family of server
+/// takes the constraint in a field of its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Structured {
+    /// Ask the server which it is (`GET /v1/models`: llama.cpp's servers
+    /// take the grammar, vLLM its guided JSON, anything else the OpenAI
+    /// JSON schema).
+    Auto,
+    /// llama.cpp's `grammar` field (llama-server and llama-cpp-python) with
+    /// the GBNF of [`reading::gbnf`] for this instruction: stage texts can
+    /// only be runs of the instruction's own words, and only the last stage
+    /// is terminal. The strongest constraint.
+    Grammar,
+    /// OpenAI's `response_format: {"type": "json_schema", ...}` with the
+    /// reading's JSON schema, strict (OpenAI, Ollama, vLLM, llama-server).
+    JsonSchema,
+    /// llama-cpp-python's `response_format: {"type": "json_object",
+    /// "schema": ...}` (its server's own spelling of a schema).
+    JsonObject,
+    /// vLLM's `guided_json` request field.
+    GuidedJson,
+    /// No constraint: the prompt alone asks for the JSON.
+    Prompt,
+}
+
+impl Structured {
+    pub const NAMES: [&'static str; 6] = [
+        "auto",
+        "grammar",
+        "json-schema",
+        "json-object",
+        "guided-json",
+        "prompt",
+    ];
+
+    pub fn parse(name: &str) -> Option<Structured> {
+        Some(match name {
+            "auto" => Structured::Auto,
+            "grammar" => Structured::Grammar,
+            "json-schema" => Structured::JsonSchema,
+            "json-object" => Structured::JsonObject,
+            "guided-json" => Structured::GuidedJson,
+            "prompt" => Structured::Prompt,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Structured::Auto => "auto",
+            Structured::Grammar => "grammar",
+            Structured::JsonSchema => "json-schema",
+            Structured::JsonObject => "json-object",
+            Structured::GuidedJson => "guided-json",
+            Structured::Prompt => "prompt",
+        }
+    }
+
+    /// The mode for a server whose `/v1/models` answered `models`.
+    pub fn detect(models: &serde_json::Value) -> Structured {
+        let owners: Vec<&str> = models["data"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|m| m["owned_by"].as_str()).collect())
+            .unwrap_or_default();
+        if owners.contains(&"vllm") {
+            Structured::GuidedJson
+        } else if owners.iter().any(|o| *o == "llamacpp" || *o == "me") {
+            // llama-server says "llamacpp"; llama-cpp-python's server "me".
+            Structured::Grammar
+        } else {
+            Structured::JsonSchema
+        }
+    }
+}
 
 #[derive(Debug, Clone)]
 pub struct LlmConfig {
@@ -41,6 +124,8 @@ pub struct LlmConfig {
     /// Turns that quote the checker's error back to the model.
     pub repair_turns: u32,
     pub max_tokens: u32,
+    /// How the reply is constrained.
+    pub structured: Structured,
     /// `None` disables the cache.
     pub cache_dir: Option<PathBuf>,
 }
@@ -57,15 +142,16 @@ impl LlmConfig {
             backoff: Duration::from_millis(250),
             repair_turns: 2,
             max_tokens: 700,
+            structured: Structured::Auto,
             cache_dir: default_cache_dir(),
         }
     }
 
-    fn endpoint(&self) -> String {
+    fn endpoint(&self, path: &str) -> String {
         if self.base_url.ends_with("/v1") {
-            format!("{}/chat/completions", self.base_url)
+            format!("{}/{path}", self.base_url)
         } else {
-            format!("{}/v1/chat/completions", self.base_url)
+            format!("{}/v1/{path}", self.base_url)
         }
     }
 }
@@ -99,14 +185,29 @@ pub struct Turn {
     pub turn: u32,
     /// `None` when the reply checked.
     pub error: Option<String>,
+    /// Tokens of the request and of the reply, as the server counted them.
+    pub prompt_tokens: Option<u64>,
+    pub completion_tokens: Option<u64>,
 }
 
 #[derive(Debug, Clone)]
 pub struct LlmOutcome {
     pub workflow: Workflow,
+    /// The contracts built, as DSL.
     pub dsl: String,
+    /// The reading they were built from (the model's reply), when the model's.
+    pub reading: Option<String>,
     pub source: Source,
     pub turns: Vec<Turn>,
+    /// The constraint the request carried (after detection).
+    pub structured: Structured,
+}
+
+/// One reply: its content and the server's token counts.
+struct Reply {
+    content: String,
+    prompt_tokens: Option<u64>,
+    completion_tokens: Option<u64>,
 }
 
 /// Why a request produced no usable reply text.
@@ -134,6 +235,8 @@ pub struct LlmInstantiator<'a> {
     pub schema: &'a Schema,
     pub onto: &'a Ontology,
     client: Result<reqwest::blocking::Client, String>,
+    /// The mode `Structured::Auto` resolved to, asked once.
+    detected: OnceLock<Structured>,
 }
 
 impl<'a> LlmInstantiator<'a> {
@@ -148,74 +251,108 @@ impl<'a> LlmInstantiator<'a> {
             schema,
             onto,
             client,
+            detected: OnceLock::new(),
         }
     }
 
-    /// The system prompt: the DSL's shape, the vocabulary, and examples.
+    /// The system prompt: the reply's fields, the closed vocabularies, and
+    /// two instructions read by the offline instantiator as examples. The
+    /// schema or grammar carries the exact shape; the prompt says what the
+    /// fields mean.
     pub fn system_prompt(&self) -> String {
+        let v = Vocabulary::new(self.schema, self.onto);
         let offline = OfflineInstantiator::new(self.schema, self.onto);
         let mut s = String::from(
-            "You turn a route instruction for a household robot into stage contracts written in the ContextFlow DSL. \
-Reply with the workflow only, inside one ```cf code block. Rules:\n\
-- `workflow instantiated { instruction \"<the instruction verbatim>\" stage ... terminal stage ... }`\n\
-- One stage per clause, in order, ids S1, S2, ...; the last stage is `terminal stage` (the stop).\n\
-- Each stage: `goal \"<clause text>\"`, `action A`, optional `target LABEL`, `span START..END` (byte offsets of the clause in the instruction), \
-`expected COND;`, `handoff COND;`, optional `refine COND;`, `carriers E1, E2`, and `status active` on the first stage only.\n\
-- Conditions use: and, or, not, ==, !=, <, <=, >, >=, numbers, lengths like 1.5m, angles like 30deg, and the calls \
-seen(L), near(L, 1.5m), confidence(L), distance(L), bearing(L), discovered(L), remembered(L), contradicted(L); \
-fields region (a room label), region_changed, progress, fitness, uncertainty, executor.status (idle|running|succeeded|failed|blocked).\n\
-- A passed landmark is not an endpoint: hand off with remembered(L) and not seen(L). The terminal stage needs near(L, 1.0m).\n",
+            "Split a robot's route instruction into stages, in order, and say what each is about. Reply with JSON only.\n\
+Each stage: text = the clause copied word for word from the instruction (the stages together cover it, one motion each); \
+action; target = the room, door or object the stage is about, or null; relation = how the motion relates to the target; \
+modifiers = words that pick out the target; executor = null; terminal = true only for the last stage, where the robot stops.\n",
         );
-        s.push_str(&format!(
-            "- Actions: {}.\n",
-            contextflow::contract::ACTIONS.join(", ")
-        ));
-        s.push_str(&format!(
-            "- Executors (carriers): {}.\n",
-            self.schema
-                .executors
-                .iter()
-                .map(|e| e.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ));
-        s.push_str(&format!(
-            "- Labels (use only these): {}.\n\nExamples:\n",
-            self.onto
-                .classes
-                .iter()
-                .map(|c| c.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ));
+        s.push_str(&format!("Actions: {}.\n", v.actions.join(", ")));
+        s.push_str(&format!("Relations: {}.\n", v.relations.join(", ")));
+        s.push_str(&format!("Targets: {}.\n\n", v.labels.join(", ")));
         for ex in [
             "Walk past the dining table and stop at the fridge.",
             "Exit the bedroom, turn left and enter the bathroom. Wait by the sink.",
         ] {
-            if let Ok(o) = offline.instantiate(ex) {
-                s.push_str(&format!("Instruction: {ex}\n```cf\n{}```\n\n", o.dsl));
-            }
+            s.push_str(&format!(
+                "Instruction: {ex}\n{}\n\n",
+                reading::to_reply(&offline.reading(ex))
+            ));
         }
         s
     }
 
-    fn chat(&self, messages: &[serde_json::Value]) -> Result<String, TransportError> {
-        let client = self
-            .client
-            .as_ref()
-            .map_err(|e| TransportError::Unreachable(e.clone()))?;
-        let body = serde_json::json!({
+    /// The structured-output mode in force: the configured one, or the one
+    /// the server's `/v1/models` suggests.
+    pub fn structured(&self) -> Structured {
+        if self.cfg.structured != Structured::Auto {
+            return self.cfg.structured;
+        }
+        *self.detected.get_or_init(|| {
+            let models = self.client.as_ref().ok().and_then(|c| {
+                let mut req = c.get(self.cfg.endpoint("models"));
+                if let Ok(key) = std::env::var(&self.cfg.api_key_env) {
+                    if !key.is_empty() {
+                        req = req.bearer_auth(key);
+                    }
+                }
+                let r = req.send().ok().filter(|r| r.status().is_success())?;
+                serde_json::from_str::<serde_json::Value>(&r.text().ok()?).ok()
+            });
+            models.map_or(Structured::JsonSchema, |m| Structured::detect(&m))
+        })
+    }
+
+    /// The request body: the messages, and the constraint where the mode
+    /// puts it.
+    pub fn request(
+        &self,
+        messages: &[serde_json::Value],
+        instruction: &str,
+        mode: Structured,
+    ) -> serde_json::Value {
+        let mut body = serde_json::json!({
             "model": self.cfg.model,
             "messages": messages,
             "temperature": 0,
             "max_tokens": self.cfg.max_tokens,
         });
+        let offline = OfflineInstantiator::new(self.schema, self.onto);
+        let v = Vocabulary::new(self.schema, self.onto).named_in(&offline, instruction);
+        match mode {
+            Structured::Grammar => {
+                body["grammar"] = reading::gbnf(&v, Some(instruction)).into();
+            }
+            Structured::JsonSchema => {
+                body["response_format"] = serde_json::json!({
+                    "type": "json_schema",
+                    "json_schema": {"name": "reading", "strict": true, "schema": reading::json_schema(&v)},
+                });
+            }
+            Structured::JsonObject => {
+                body["response_format"] =
+                    serde_json::json!({"type": "json_object", "schema": reading::json_schema(&v)});
+            }
+            Structured::GuidedJson => body["guided_json"] = reading::json_schema(&v),
+            Structured::Auto | Structured::Prompt => {}
+        }
+        body
+    }
+
+    fn chat(&self, body: &serde_json::Value) -> Result<Reply, TransportError> {
+        let client = self
+            .client
+            .as_ref()
+            .map_err(|e| TransportError::Unreachable(e.clone()))?;
         let mut last = TransportError::Timeout;
         for attempt in 0..=self.cfg.retries {
             if attempt > 0 {
                 std::thread::sleep(self.cfg.backoff * 2u32.pow(attempt - 1));
             }
-            let mut req = client.post(self.cfg.endpoint()).json(&body);
+            let mut req = client
+                .post(self.cfg.endpoint("chat/completions"))
+                .json(body);
             if let Ok(key) = std::env::var(&self.cfg.api_key_env) {
                 if !key.is_empty() {
                     req = req.bearer_auth(key);
@@ -260,7 +397,11 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
                 }
             };
             return match v["choices"][0]["message"]["content"].as_str() {
-                Some(c) => Ok(c.to_string()),
+                Some(c) => Ok(Reply {
+                    content: c.to_string(),
+                    prompt_tokens: v["usage"]["prompt_tokens"].as_u64(),
+                    completion_tokens: v["usage"]["completion_tokens"].as_u64(),
+                }),
                 None => Err(TransportError::Malformed(
                     "no choices[0].message.content string".into(),
                 )),
@@ -275,8 +416,9 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
     }
 
     /// The same, with `note` (what an episode has learned, for a repair)
-    /// after the instruction in the request; the fallback is the offline
-    /// reading with `learned`. The note is part of the cache key.
+    /// after the instruction in the request; the contracts are built with
+    /// `learned`, from the model's reading or the offline one. The note is
+    /// part of the cache key.
     pub fn instantiate_noted(
         &self,
         instruction: &str,
@@ -289,17 +431,20 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
         } else {
             format!("{instruction}\u{0}{note}")
         };
-        if let Some(hit) = self.cache_get(&key, instruction) {
+        if let Some(hit) = self.cache_get(&key, instruction, offline, learned) {
             return hit;
         }
+        let mode = self.structured();
         let fallback = |reason: String, turns: Vec<Turn>| {
             let off = offline.instantiate_learned(instruction, learned);
             match off {
                 Ok(o) => LlmOutcome {
                     workflow: o.workflow,
                     dsl: o.dsl,
+                    reading: None,
                     source: Source::Fallback { reason },
                     turns,
+                    structured: mode,
                 },
                 Err(d) => {
                     // The offline instantiator always checks; if it ever does not, say so loudly.
@@ -312,58 +457,63 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
                     LlmOutcome {
                         workflow: wf,
                         dsl: String::new(),
+                        reading: None,
                         source: Source::Fallback {
                             reason: format!("{reason}; offline failed too: {msg}"),
                         },
                         turns,
+                        structured: mode,
                     }
                 }
             }
         };
+        // One user message, the fixed text first: some chat formats drop a
+        // system role (llama-cpp-python's Gemma format does, as Gemma's own
+        // template folds it into the first user turn), and a fixed prefix
+        // is reused from the server's prompt cache.
         let mut messages = vec![
-            serde_json::json!({"role": "system", "content": self.system_prompt()}),
             serde_json::json!({"role": "user", "content": if note.is_empty() {
-                format!("Instruction: {instruction}")
+                format!("{}Instruction: {instruction}\n", self.system_prompt())
             } else {
-                format!("Instruction: {instruction}\n\n{note}")
+                format!("{}Instruction: {instruction}\n{note}\n", self.system_prompt())
             }}),
         ];
         let mut turns = vec![];
         for turn in 0..=self.cfg.repair_turns {
-            let reply = match self.chat(&messages) {
+            let reply = match self.chat(&self.request(&messages, instruction, mode)) {
                 Ok(r) => r,
                 Err(e) => return fallback(e.to_string(), turns),
             };
-            let dsl = extract_dsl(&reply, instruction);
-            let src = SourceFile::new("<llm reply>", dsl.clone());
-            match Workflow::from_source(&src, self.schema, self.onto) {
-                Ok(wf) if !wf.stages.is_empty() => {
-                    turns.push(Turn { turn, error: None });
+            let text = extract_json(&reply.content);
+            let mut record = |error: Option<String>| {
+                turns.push(Turn {
+                    turn,
+                    error,
+                    prompt_tokens: reply.prompt_tokens,
+                    completion_tokens: reply.completion_tokens,
+                })
+            };
+            match self.build(instruction, text, offline, learned) {
+                Ok((workflow, dsl)) => {
+                    record(None);
                     let out = LlmOutcome {
-                        workflow: wf,
+                        workflow,
                         dsl,
+                        reading: Some(text.to_string()),
                         source: Source::Llm { repairs: turn },
                         turns,
+                        structured: mode,
                     };
                     self.cache_put(&key, instruction, &out);
                     return out;
                 }
-                Ok(_) => {
-                    turns.push(Turn {
-                        turn,
-                        error: Some("the workflow has no stages".into()),
-                    });
-                }
-                Err(d) => {
-                    let rendered = render_all(&d[..d.len().min(3)]);
-                    turns.push(Turn {
-                        turn,
-                        error: Some(d[0].message.clone()),
-                    });
-                    messages.push(serde_json::json!({"role": "assistant", "content": reply}));
+                Err((first, rendered)) => {
+                    record(Some(first));
+                    messages
+                        .push(serde_json::json!({"role": "assistant", "content": reply.content}));
                     messages.push(serde_json::json!({
                         "role": "user",
-                        "content": format!("The checker rejected that workflow:\n{rendered}\nReply with the corrected workflow only, in one ```cf code block."),
+                        "content": format!("That reply does not check:\n{rendered}\nReply with the corrected JSON only."),
                     }));
                 }
             }
@@ -381,6 +531,29 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
         )
     }
 
+    /// A reply's reading, built into checked contracts by the offline
+    /// instantiator's builder; or the first error and the rendered ones.
+    fn build(
+        &self,
+        instruction: &str,
+        reply: &str,
+        offline: &OfflineInstantiator,
+        learned: &Learned,
+    ) -> Result<(Workflow, String), (String, String)> {
+        let src = SourceFile::new("<llm reply>", reply.to_string());
+        let fail = |d: Vec<contextflow::diag::Diagnostic>| {
+            let first = d.first().map(|d| d.message.clone()).unwrap_or_default();
+            (first, render_all(&d[..d.len().min(3)]))
+        };
+        let clauses =
+            reading::parse_reply(&src, instruction, self.schema, self.onto).map_err(fail)?;
+        let built = offline.build(instruction, clauses, learned).map_err(fail)?;
+        if built.workflow.stages.is_empty() {
+            return Err(("the workflow has no stages".into(), String::new()));
+        }
+        Ok((built.workflow, built.dsl))
+    }
+
     /// `key` is the instruction, with the note of a repair when there is one.
     fn cache_path(&self, key: &str) -> Option<PathBuf> {
         let dir = self.cfg.cache_dir.as_ref()?;
@@ -391,35 +564,40 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
         )
     }
 
-    fn cache_get(&self, key: &str, instruction: &str) -> Option<LlmOutcome> {
+    /// A cached reading, built again (the builder's reach and lessons are
+    /// this call's, not the cached call's).
+    fn cache_get(
+        &self,
+        key: &str,
+        instruction: &str,
+        offline: &OfflineInstantiator,
+        learned: &Learned,
+    ) -> Option<LlmOutcome> {
         let p = self.cache_path(key)?;
         let text = std::fs::read_to_string(&p).ok()?;
         let v: serde_json::Value = serde_json::from_str(&text).ok()?;
         // Guard against hash collisions and stale formats.
-        if v["key"].as_str().unwrap_or(v["instruction"].as_str()?) != key
+        if v["key"].as_str()? != key
             || v["instruction"].as_str()? != instruction
             || v["model"].as_str()? != self.cfg.model
             || v["prompt_version"].as_str()? != PROMPT_VERSION
         {
             return None;
         }
-        let dsl = v["dsl"].as_str()?.to_string();
-        let wf = Workflow::from_source(
-            &SourceFile::new("<llm cache>", dsl.clone()),
-            self.schema,
-            self.onto,
-        )
-        .ok()?;
+        let reading = v["reading"].as_str()?.to_string();
+        let (workflow, dsl) = self.build(instruction, &reading, offline, learned).ok()?;
         Some(LlmOutcome {
-            workflow: wf,
+            workflow,
             dsl,
+            reading: Some(reading),
             source: Source::Cache,
             turns: vec![],
+            structured: self.cfg.structured,
         })
     }
 
     fn cache_put(&self, key: &str, instruction: &str, out: &LlmOutcome) {
-        let Some(p) = self.cache_path(key) else {
+        let (Some(p), Some(reading)) = (self.cache_path(key), out.reading.as_ref()) else {
             return;
         };
         let v = serde_json::json!({
@@ -427,7 +605,7 @@ fields region (a room label), region_changed, progress, fitness, uncertainty, ex
             "instruction": instruction,
             "model": self.cfg.model,
             "prompt_version": PROMPT_VERSION,
-            "dsl": out.dsl,
+            "reading": reading,
             "source": out.source,
         });
         // Write then rename: a crash never leaves a half-written entry.
@@ -462,40 +640,11 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-/// The DSL inside a reply: the first fenced block if any, else from
-/// `workflow` to the last `}`. The instruction line is set to the real
-/// instruction so spans are measured against it.
-pub fn extract_dsl(reply: &str, instruction: &str) -> String {
-    let body = match reply.find("```") {
-        Some(a) => {
-            let rest = &reply[a + 3..];
-            let rest = rest.find('\n').map(|n| &rest[n + 1..]).unwrap_or(rest);
-            match rest.find("```") {
-                Some(b) => &rest[..b],
-                None => rest,
-            }
-        }
-        None => reply,
-    };
-    let start = body.find("workflow").unwrap_or(0);
-    let end = body.rfind('}').map(|e| e + 1).unwrap_or(body.len());
-    let text = if start < end { &body[start..end] } else { body };
-    let quoted = quote(instruction);
-    let mut out = String::new();
-    let mut replaced = false;
-    for line in text.lines() {
-        if line.trim_start().starts_with("instruction ") {
-            out.push_str(&format!("  instruction {quoted}\n"));
-            replaced = true;
-        } else {
-            out.push_str(line);
-            out.push('\n');
-        }
+/// The JSON inside a reply: all of it when unconstrained models wrap it
+/// in a fenced block or prose, from the first `{` to the last `}`.
+pub fn extract_json(reply: &str) -> &str {
+    match (reply.find('{'), reply.rfind('}')) {
+        (Some(a), Some(b)) if a < b => &reply[a..=b],
+        _ => reply.trim(),
     }
-    if !replaced {
-        if let Some(brace) = out.find('{') {
-            out.insert_str(brace + 1, &format!("\n  instruction {quoted}"));
-        }
-    }
-    out
 }

@@ -1,7 +1,7 @@
 //! The LLM path of contract instantiation, kept out of the engine so that
 //! `contextflow` builds as a library without any network stack: a client of
 //! any OpenAI-compatible chat endpoint whose untrusted replies are parsed,
-//! type-checked and repaired, falling back to the offline instantiator
+//! held to a schema or grammar, built into contracts by the offline builder, checked and repaired, falling back to the offline instantiator
 //! ([`client`]), its measurement on FGR2R ([`eval`]), and repairs that ask
 //! the model to re-read the instruction ([`repair`]).
 
@@ -9,6 +9,6 @@ pub mod client;
 pub mod eval;
 pub mod repair;
 
-pub use client::{extract_dsl, LlmConfig, LlmInstantiator, LlmOutcome, Source};
+pub use client::{extract_json, LlmConfig, LlmInstantiator, LlmOutcome, Source, Structured};
 pub use eval::{evaluate_llm, LlmEvalReport};
 pub use repair::LlmRepairer;

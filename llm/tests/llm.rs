@@ -12,7 +12,7 @@ use contextflow::ontology::Ontology;
 use contextflow::project::Project;
 use contextflow::rules::RepairScope;
 use contextflow::runtime::planner::{Lesson, Planner, RepairContext, SuffixRepairer};
-use contextflow_llm::{LlmConfig, LlmInstantiator, LlmRepairer, Source};
+use contextflow_llm::{LlmConfig, LlmInstantiator, LlmRepairer, Source, Structured};
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -73,10 +73,9 @@ fn get(url: &str) -> Option<String> {
 }
 
 fn start() -> Harness {
-    let venv = std::env::var("CONTEXTFLOW_LLM_VENV")
-        .unwrap_or_else(|_| root().join(".venv-llm").display().to_string());
+    // The environment lives outside the clone (see the script): it prints
+    // its python, then the model's path.
     let setup = Command::new(root().join("scripts/setup-llm.sh"))
-        .env("CONTEXTFLOW_LLM_VENV", &venv)
         .output()
         .expect("scripts/setup-llm.sh runs");
     assert!(
@@ -84,18 +83,18 @@ fn start() -> Harness {
         "setup-llm.sh failed:\n{}",
         String::from_utf8_lossy(&setup.stderr)
     );
-    let model = String::from_utf8_lossy(&setup.stdout)
-        .trim()
-        .lines()
-        .last()
-        .unwrap_or("")
-        .to_string();
+    let printed = String::from_utf8_lossy(&setup.stdout);
+    let lines: Vec<&str> = printed.trim().lines().collect();
+    let [.., python, model] = lines[..] else {
+        panic!("setup-llm.sh printed {printed:?}, not a python and a model path");
+    };
+    let (python, model) = (python.to_string(), model.to_string());
     let server_port = free_port();
     let log = std::fs::File::create(
         std::env::temp_dir().join(format!("contextflow-llm-server-{}.log", std::process::id())),
     )
     .expect("log");
-    let server = Command::new(format!("{venv}/bin/python"))
+    let server = Command::new(&python)
         .args([
             "-m",
             "llama_cpp.server",
@@ -156,7 +155,7 @@ fn cfg(url: String, timeout_s: u64) -> LlmConfig {
     c.retries = 1;
     c.backoff = Duration::from_millis(100);
     c.repair_turns = 1;
-    c.max_tokens = 160;
+    c.max_tokens = 200;
     c.cache_dir = None;
     c
 }
@@ -246,21 +245,74 @@ fn faults_end_in_clean_fallbacks_and_good_replies_are_cached() {
     .expect("json");
     assert_eq!(stats["fixed"], 1, "the second answer came from the cache");
 
-    // The real model, unmodified: whatever it says, the result checks.
-    let out = LlmInstantiator::new(
-        cfg(format!("http://127.0.0.1:{}", h.server_port), 120),
-        &schema,
-        &onto,
-    )
-    .instantiate(instruction, &offline);
-    assert!(!out.workflow.stages.is_empty());
-    assert!(out.workflow.stages.last().is_some_and(|s| s.terminal));
-    if let Source::Fallback { reason } = &out.source {
-        assert!(!reason.is_empty());
-    }
     let _ = std::fs::remove_dir_all(&cache);
 
+    replies_under_the_schema_check(&h);
     repairs_through_the_model(&h);
+}
+
+/// The real model, unmodified, its replies held to the reading's grammar
+/// (detected from the server: llama-cpp-python's "owned_by": "me"): they
+/// check on the first turn, and each stage quotes the instruction in order.
+/// The server's other spelling of a constraint (a JSON schema in
+/// `response_format`) is honoured too; the OpenAI spelling it refuses, and
+/// the path falls back saying so.
+fn replies_under_the_schema_check(h: &Harness) {
+    let (schema, onto) = (schema(), ontology());
+    let offline = OfflineInstantiator::new(&schema, &onto);
+    let url = format!("http://127.0.0.1:{}", h.server_port);
+    let llm = LlmInstantiator::new(cfg(url.clone(), 120), &schema, &onto);
+    assert_eq!(llm.structured(), Structured::Grammar);
+    for instruction in [
+        "Walk past the bed and stop at the door.",
+        "Exit the bedroom and turn left. Walk down the hallway and wait by the stairs.",
+    ] {
+        let out = llm.instantiate(instruction, &offline);
+        assert_eq!(
+            out.source,
+            Source::Llm { repairs: 0 },
+            "{instruction}: {:?}",
+            out.turns
+        );
+        let stages = &out.workflow.stages;
+        assert!(stages.last().is_some_and(|s| s.terminal));
+        let spans: Vec<(usize, usize)> = stages.iter().filter_map(|s| s.span).collect();
+        assert_eq!(spans.len(), stages.len(), "every stage has its span");
+        assert!(spans.windows(2).all(|w| w[0].1 <= w[1].0), "{spans:?}");
+        // A sentence's end is a stage's end.
+        if instruction.contains(". ") {
+            assert!(stages.len() >= 2, "{}", out.dsl);
+        }
+        let reading: serde_json::Value =
+            serde_json::from_str(out.reading.as_deref().expect("the model's reading"))
+                .expect("JSON");
+        assert_eq!(
+            reading["stages"].as_array().map(Vec::len),
+            Some(stages.len())
+        );
+        assert!(out.turns[0].prompt_tokens.is_some_and(|t| t > 100));
+    }
+
+    // llama-cpp-python's own schema field: JSON of the schema's shape.
+    let mut c = cfg(url.clone(), 120);
+    c.structured = Structured::JsonObject;
+    let out = LlmInstantiator::new(c, &schema, &onto)
+        .instantiate("Walk past the bed and stop at the door.", &offline);
+    let first = out.turns.first().expect("a turn");
+    if let Some(e) = &first.error {
+        assert!(
+            !e.contains("JSON") && !e.contains("json"),
+            "the reply under the schema is not JSON: {e}"
+        );
+    }
+
+    // The OpenAI spelling: this server refuses it (HTTP 422); a clean fallback.
+    let mut c = cfg(url, 120);
+    c.structured = Structured::JsonSchema;
+    let out = LlmInstantiator::new(c, &schema, &onto)
+        .instantiate("Walk past the bed and stop at the door.", &offline);
+    let r = reason(&out.source);
+    assert!(r.contains("HTTP 4"), "{r}");
 }
 
 /// A repair context at the first stage of `wf`, its target contradicted once.

@@ -480,3 +480,115 @@ pub fn chunk_boundaries(instruction: &str, chunks: &[Vec<String>]) -> Vec<usize>
     }
     starts.into_iter().skip(1).collect()
 }
+
+/// One workflow scored against one FGR2R example from its stages alone
+/// (spans, targets, conditions), so that instantiators whose analyses differ
+/// (the offline reader, a model's reading) are measured the same way.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct WorkflowScore {
+    /// Stage boundaries matching a reference one within one word.
+    pub boundary_tp: usize,
+    pub boundary_predicted: usize,
+    pub boundary_reference: usize,
+    /// Labels the reference sub-instructions name, and of those, the ones
+    /// the stage overlapping the sub-instruction most is about (as target
+    /// or in a condition).
+    pub landmarks_reference: usize,
+    pub landmarks_found: usize,
+}
+
+impl WorkflowScore {
+    pub fn add(&mut self, o: WorkflowScore) {
+        self.boundary_tp += o.boundary_tp;
+        self.boundary_predicted += o.boundary_predicted;
+        self.boundary_reference += o.boundary_reference;
+        self.landmarks_reference += o.landmarks_reference;
+        self.landmarks_found += o.landmarks_found;
+    }
+
+    /// Boundary F1 (micro-averaged when scores were added).
+    pub fn boundary_f1(&self) -> f64 {
+        let p = ratio(self.boundary_tp, self.boundary_predicted);
+        let r = ratio(self.boundary_tp, self.boundary_reference);
+        if p + r == 0.0 {
+            0.0
+        } else {
+            2.0 * p * r / (p + r)
+        }
+    }
+
+    pub fn landmark_recall(&self) -> f64 {
+        ratio(self.landmarks_found, self.landmarks_reference)
+    }
+}
+
+fn ratio(a: usize, b: usize) -> f64 {
+    if b == 0 {
+        0.0
+    } else {
+        a as f64 / b as f64
+    }
+}
+
+/// Scores `wf` (instantiated from `ex.instruction`) against `ex`.
+pub fn score_workflow(
+    ex: &Example,
+    wf: &crate::contract::Workflow,
+    onto: &Ontology,
+) -> WorkflowScore {
+    let ws = words(&ex.instruction);
+    let n = ws.len();
+    let pred = span_boundaries(wf, &ex.instruction);
+    let gold = reference_boundaries(ex);
+    let mut s = WorkflowScore {
+        boundary_tp: matched(&pred, &gold, 1),
+        boundary_predicted: pred.len(),
+        boundary_reference: gold.len(),
+        ..WorkflowScore::default()
+    };
+    // Word range of each stage, from its span.
+    let ranges: Vec<(usize, usize)> = wf
+        .stages
+        .iter()
+        .map(|st| match st.span {
+            Some((a, b)) => (
+                ws.iter().position(|t| t.end > a).unwrap_or(n),
+                ws.iter().position(|t| t.start >= b).unwrap_or(n),
+            ),
+            None => (0, 0),
+        })
+        .collect();
+    let mut starts = vec![0];
+    starts.extend(gold.iter().copied());
+    for (ci, c) in ex.chunks.iter().enumerate() {
+        let labels = labels_in(c, onto);
+        let a = starts.get(ci).copied().unwrap_or(n);
+        let b = starts.get(ci + 1).copied().unwrap_or(n).max(a + 1);
+        let best = ranges
+            .iter()
+            .enumerate()
+            .map(|(si, r)| (si, r.1.min(b).saturating_sub(r.0.max(a))))
+            .filter(|(_, ov)| *ov > 0)
+            .max_by_key(|(si, ov)| (*ov, usize::MAX - si))
+            .map(|(si, _)| &wf.stages[si]);
+        for l in labels {
+            s.landmarks_reference += 1;
+            let name = onto.name(l);
+            let mentions = |st: &crate::contract::Stage| {
+                st.target == Some(l)
+                    || [st.expected.as_ref(), Some(&st.handoff), st.refine.as_ref()]
+                        .into_iter()
+                        .flatten()
+                        .any(|c| {
+                            c.source
+                                .split(|ch: char| !(ch.is_alphanumeric() || ch == '_'))
+                                .any(|w| w == name)
+                        })
+            };
+            if best.is_some_and(mentions) {
+                s.landmarks_found += 1;
+            }
+        }
+    }
+    s
+}

@@ -1,6 +1,8 @@
 //! Contract instantiation: instruction → workflow of stage contracts.
 //!
 //! * [`offline`] — the embedded default: deterministic, no network
+//! * [`reading`] — what an instantiator decides (clauses, actions, targets),
+//!   the JSON schema and grammar a model's reply is held to, and its parser
 //! * [`repair`] — repairs that re-read the instruction with what an episode learned
 //! * [`eval`] — measuring stage splits, landmarks and stop cues against FGR2R
 //!
@@ -13,5 +15,6 @@
 mod directive;
 pub mod eval;
 pub mod offline;
+pub mod reading;
 pub mod repair;
 pub mod text;

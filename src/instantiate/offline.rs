@@ -31,6 +31,26 @@ pub enum Action {
 }
 
 impl Action {
+    /// Every action, in the order of [`crate::contract::ACTIONS`].
+    pub const ALL: [Action; 11] = [
+        Action::Exit,
+        Action::Enter,
+        Action::GoTo,
+        Action::Pass,
+        Action::Follow,
+        Action::Turn,
+        Action::Search,
+        Action::Approach,
+        Action::Stop,
+        Action::Wait,
+        Action::Cross,
+    ];
+
+    /// The action a contract names `name`.
+    pub fn from_dsl(name: &str) -> Option<Action> {
+        Action::ALL.into_iter().find(|a| a.dsl() == name)
+    }
+
     pub fn dsl(self) -> &'static str {
         match self {
             Action::Exit => "exit",
@@ -88,6 +108,10 @@ pub struct Clause {
     pub direction: Option<String>,
     pub landmarks: Vec<Landmark>,
     pub stop_cue: bool,
+    /// The executor a reading prefers for the stage, put first among its
+    /// carriers when it is one of them (the offline analysis prefers none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub carrier: Option<String>,
 }
 
 #[derive(Debug, Clone)]
@@ -112,7 +136,7 @@ const VERBS: [&str; 48] = [
 
 const SUBORDINATORS: [&str; 4] = ["once", "when", "after", "before"];
 
-const MODIFIERS: [&str; 33] = [
+pub const MODIFIERS: [&str; 33] = [
     "left", "right", "nearest", "closest", "first", "second", "third", "fourth", "last", "next",
     "double", "wooden", "wood", "glass", "open", "closed", "big", "large", "small", "white",
     "black", "red", "blue", "green", "brown", "grey", "gray", "yellow", "round", "long", "far",
@@ -245,6 +269,18 @@ impl<'a> OfflineInstantiator<'a> {
             .expected("a route instruction (R2R's longest is under 1 KB)")]);
         }
         let clauses = self.clauses(instruction);
+        self.build(instruction, clauses, learned)
+    }
+
+    /// Contracts from a reading of `instruction` (this instantiator's own
+    /// analysis, or a model's reply through [`super::reading::parse_reply`]):
+    /// the one place where clauses become conditions, reach and carriers.
+    pub fn build(
+        &self,
+        instruction: &str,
+        clauses: Vec<Clause>,
+        learned: &Learned,
+    ) -> Result<Instantiated, Vec<Diagnostic>> {
         let dsl = self.emit(instruction, &clauses, learned);
         let src = SourceFile::new("<offline instantiator>", dsl.clone());
         let workflow = Workflow::from_source(&src, self.schema, self.onto)?;
@@ -498,6 +534,7 @@ impl<'a> OfflineInstantiator<'a> {
             direction,
             landmarks,
             stop_cue,
+            carrier: None,
         }
     }
 
@@ -621,6 +658,7 @@ impl<'a> OfflineInstantiator<'a> {
                         direction: None,
                         landmarks: vec![l.clone()],
                         stop_cue: false,
+                        carrier: None,
                     });
                 }
             }
@@ -669,10 +707,18 @@ impl<'a> OfflineInstantiator<'a> {
                     left.push(t);
                 }
             }
-            let carriers = match lesson {
+            let mut carriers = match lesson {
                 Some(l) => l.order_carriers(carriers),
                 None => carriers.to_string(),
             };
+            if let Some(pref) = c.carrier.as_deref() {
+                let mut list: Vec<&str> = carriers.split(", ").collect();
+                if let Some(k) = list.iter().position(|e| *e == pref) {
+                    let first = list.remove(k);
+                    list.insert(0, first);
+                    carriers = list.join(", ");
+                }
+            }
             let target_is_room = target.and_then(|t| self.onto.kind(t)) == Some(LabelKind::Room);
             if let (Some(r), false) = (room, target_is_room) {
                 let r = self.onto.name(r);
@@ -747,7 +793,7 @@ impl<'a> OfflineInstantiator<'a> {
     }
 
     /// The landmark a clause is about, by its action and relations.
-    fn main_landmark(&self, c: &Clause, action: Action) -> Option<LabelId> {
+    pub(super) fn main_landmark(&self, c: &Clause, action: Action) -> Option<LabelId> {
         let kind = |l: &Landmark| self.onto.kind(l.label);
         let rel = |r: Relation| c.landmarks.iter().find(|l| l.relation == r);
         let pick = match action {

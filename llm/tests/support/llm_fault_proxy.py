@@ -9,9 +9,9 @@ path segment picks what the proxy does to the traffic:
   /http500/v1/...         answer 500 without forwarding
   /malformed/v1/...       forward, then cut the JSON reply in half
   /unknown_labels/v1/...  forward, then replace the reply's content with a
-                          workflow that names an unknown label and executor
+                          reading that names an unknown label and executor
   /fixed/v1/...           forward, then replace the content with a valid
-                          workflow for "Walk to the sofa." (to test caching)
+                          reading of "Walk to the sofa." (to test caching)
 
 GET /stats returns how many chat requests each mode has seen. Listens on
 127.0.0.1 only; prints "PORT <n>" once ready. Exits when stdin closes.
@@ -24,35 +24,14 @@ import time
 import urllib.request
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
-BAD = """```cf
-workflow instantiated {
-  instruction "x"
-  terminal stage S1 {
-    goal "stop at the unicorn"
-    action stop
-    target unicorn
-    handoff near(unicorn, 1.0m);
-    carriers teleporter
-    status active
-  }
-}
-```"""
+# A reading that names an unknown label and an unknown executor.
+BAD = json.dumps({"stages": [{"text": "stop at the unicorn", "action": "stop",
+                              "target": "unicorn", "executor": "teleporter",
+                              "terminal": True}]})
 
-FIXED = """```cf
-workflow instantiated {
-  instruction "Walk to the sofa."
-  terminal stage S1 {
-    goal "Walk to the sofa"
-    action stop
-    target sofa
-    span 0..16
-    expected seen(sofa);
-    handoff near(sofa, 1.0m) and confidence(sofa) >= 0.6;
-    carriers endpoint_approach, local_search
-    status active
-  }
-}
-```"""
+# A reading of "Walk to the sofa." that checks.
+FIXED = json.dumps({"stages": [{"text": "Walk to the sofa", "action": "go_to",
+                                "target": "sofa", "terminal": True}]})
 
 STATS = {}
 LOCK = threading.Lock()
