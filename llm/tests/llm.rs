@@ -254,9 +254,10 @@ fn faults_end_in_clean_fallbacks_and_good_replies_are_cached() {
 /// The real model, unmodified, its replies held to the reading's grammar
 /// (detected from the server: llama-cpp-python's "owned_by": "me"): they
 /// check on the first turn, and each stage quotes the instruction in order.
-/// The server's other spelling of a constraint (a JSON schema in
-/// `response_format`) is honoured too; the OpenAI spelling it refuses, and
-/// the path falls back saying so.
+/// The OpenAI spelling of a constraint this server refuses, and the path
+/// falls back saying so. (Its own `json_object` spelling with this schema
+/// ends the server process in llama-cpp-python 0.3.36: not tested here;
+/// see docs/llm.md.)
 fn replies_under_the_schema_check(h: &Harness) {
     let (schema, onto) = (schema(), ontology());
     let offline = OfflineInstantiator::new(&schema, &onto);
@@ -293,26 +294,14 @@ fn replies_under_the_schema_check(h: &Harness) {
         assert!(out.turns[0].prompt_tokens.is_some_and(|t| t > 100));
     }
 
-    // llama-cpp-python's own schema field: JSON of the schema's shape.
-    let mut c = cfg(url.clone(), 120);
-    c.structured = Structured::JsonObject;
-    let out = LlmInstantiator::new(c, &schema, &onto)
-        .instantiate("Walk past the bed and stop at the door.", &offline);
-    let first = out.turns.first().expect("a turn");
-    if let Some(e) = &first.error {
-        assert!(
-            !e.contains("JSON") && !e.contains("json"),
-            "the reply under the schema is not JSON: {e}"
-        );
-    }
-
-    // The OpenAI spelling: this server refuses it (HTTP 422); a clean fallback.
+    // The OpenAI spelling: this server refuses it (HTTP 500, a validation
+    // error naming `json_schema`); a clean fallback.
     let mut c = cfg(url, 120);
     c.structured = Structured::JsonSchema;
     let out = LlmInstantiator::new(c, &schema, &onto)
         .instantiate("Walk past the bed and stop at the door.", &offline);
     let r = reason(&out.source);
-    assert!(r.contains("HTTP 4"), "{r}");
+    assert!(r.contains("HTTP 500") && r.contains("json_schema"), "{r}");
 }
 
 /// A repair context at the first stage of `wf`, its target contradicted once.

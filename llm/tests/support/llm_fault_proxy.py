@@ -25,7 +25,7 @@ import urllib.request
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 # A reading that names an unknown label and an unknown executor.
-BAD = json.dumps({"stages": [{"text": "stop at the unicorn", "action": "stop",
+BAD = json.dumps({"stages": [{"text": "Walk past the bed and stop at the door", "action": "stop",
                               "target": "unicorn", "executor": "teleporter",
                               "terminal": True}]})
 
