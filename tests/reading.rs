@@ -146,21 +146,20 @@ fn the_schema_and_grammar_come_from_the_projects_files() {
     let v = Vocabulary::new(&schema, &onto);
     let s = json_schema(&v);
     let stage = &s["properties"]["stages"]["items"]["properties"];
-    let labels: Vec<&str> = stage["target"]["anyOf"][0]["enum"]
-        .as_array()
-        .expect("label enum")
-        .iter()
-        .filter_map(|l| l.as_str())
-        .collect();
+    // The closed list of a nullable field.
+    let names = |key: &str| -> Vec<String> {
+        stage[key]["anyOf"][0]["enum"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{key} enum"))
+            .iter()
+            .filter_map(|l| l.as_str().map(str::to_string))
+            .collect()
+    };
+    let labels = names("target");
     assert_eq!(labels.len(), onto.classes.len());
-    assert!(labels.contains(&"double_doors"));
-    let executors: Vec<&str> = stage["executor"]["anyOf"][0]["enum"]
-        .as_array()
-        .expect("executor enum")
-        .iter()
-        .filter_map(|l| l.as_str())
-        .collect();
-    let declared: Vec<&str> = schema.executors.iter().map(|e| e.name.as_str()).collect();
+    assert!(labels.iter().any(|l| l == "double_doors"));
+    let executors = names("executor");
+    let declared: Vec<String> = schema.executors.iter().map(|e| e.name.clone()).collect();
     assert_eq!(executors, declared);
     assert_eq!(s["properties"]["stages"]["maxItems"], MAX_STAGES);
 

@@ -42,7 +42,9 @@ pub fn structured_arg(name: &str) -> Result<contextflow_llm::Structured, String>
     contextflow_llm::Structured::parse(name).ok_or_else(|| {
         format!(
             "unknown mode `{name}`; expected one of {}",
-            contextflow_llm::Structured::NAMES.join(", ")
+            contextflow_llm::Structured::names()
+                .collect::<Vec<_>>()
+                .join(", ")
         )
     })
 }

@@ -60,36 +60,33 @@ pub enum Structured {
 }
 
 impl Structured {
-    pub const NAMES: [&'static str; 6] = [
-        "auto",
-        "grammar",
-        "json-schema",
-        "json-object",
-        "guided-json",
-        "prompt",
+    /// Every mode with its flag name, the one list `parse`, `name` and
+    /// `--help` read.
+    const ALL: [(&'static str, Structured); 6] = [
+        ("auto", Structured::Auto),
+        ("grammar", Structured::Grammar),
+        ("json-schema", Structured::JsonSchema),
+        ("json-object", Structured::JsonObject),
+        ("guided-json", Structured::GuidedJson),
+        ("prompt", Structured::Prompt),
     ];
 
+    pub fn names() -> impl Iterator<Item = &'static str> {
+        Structured::ALL.iter().map(|(n, _)| *n)
+    }
+
     pub fn parse(name: &str) -> Option<Structured> {
-        Some(match name {
-            "auto" => Structured::Auto,
-            "grammar" => Structured::Grammar,
-            "json-schema" => Structured::JsonSchema,
-            "json-object" => Structured::JsonObject,
-            "guided-json" => Structured::GuidedJson,
-            "prompt" => Structured::Prompt,
-            _ => return None,
-        })
+        Structured::ALL
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, m)| *m)
     }
 
     pub fn name(self) -> &'static str {
-        match self {
-            Structured::Auto => "auto",
-            Structured::Grammar => "grammar",
-            Structured::JsonSchema => "json-schema",
-            Structured::JsonObject => "json-object",
-            Structured::GuidedJson => "guided-json",
-            Structured::Prompt => "prompt",
-        }
+        Structured::ALL
+            .iter()
+            .find(|(_, m)| *m == self)
+            .map_or("auto", |(n, _)| n)
     }
 
     /// The mode for a server whose `/v1/models` answered `models`.
@@ -237,6 +234,8 @@ pub struct LlmInstantiator<'a> {
     client: Result<reqwest::blocking::Client, String>,
     /// The mode `Structured::Auto` resolved to, asked once.
     detected: OnceLock<Structured>,
+    /// The prompt's fixed part, made once.
+    prompt: OnceLock<String>,
 }
 
 impl<'a> LlmInstantiator<'a> {
@@ -252,6 +251,7 @@ impl<'a> LlmInstantiator<'a> {
             onto,
             client,
             detected: OnceLock::new(),
+            prompt: OnceLock::new(),
         }
     }
 
@@ -259,7 +259,11 @@ impl<'a> LlmInstantiator<'a> {
     /// two instructions read by the offline instantiator as examples. The
     /// schema or grammar carries the exact shape; the prompt says what the
     /// fields mean.
-    pub fn system_prompt(&self) -> String {
+    pub fn system_prompt(&self) -> &str {
+        self.prompt.get_or_init(|| self.make_prompt())
+    }
+
+    fn make_prompt(&self) -> String {
         let v = Vocabulary::new(self.schema, self.onto);
         let offline = OfflineInstantiator::new(self.schema, self.onto);
         let mut s = String::from(
@@ -291,12 +295,7 @@ modifiers = words that pick out the target; executor = null; terminal = true onl
         }
         *self.detected.get_or_init(|| {
             let models = self.client.as_ref().ok().and_then(|c| {
-                let mut req = c.get(self.cfg.endpoint("models"));
-                if let Ok(key) = std::env::var(&self.cfg.api_key_env) {
-                    if !key.is_empty() {
-                        req = req.bearer_auth(key);
-                    }
-                }
+                let req = self.authorised(c.get(self.cfg.endpoint("models")));
                 let r = req.send().ok().filter(|r| r.status().is_success())?;
                 serde_json::from_str::<serde_json::Value>(&r.text().ok()?).ok()
             });
@@ -304,13 +303,62 @@ modifiers = words that pick out the target; executor = null; terminal = true onl
         })
     }
 
-    /// The request body: the messages, and the constraint where the mode
-    /// puts it.
-    pub fn request(
+    /// The request's bearer token, when the key's variable is set.
+    fn authorised(
         &self,
-        messages: &[serde_json::Value],
+        req: reqwest::blocking::RequestBuilder,
+    ) -> reqwest::blocking::RequestBuilder {
+        match std::env::var(&self.cfg.api_key_env) {
+            Ok(key) if !key.is_empty() => req.bearer_auth(key),
+            _ => req,
+        }
+    }
+
+    /// The request fields that carry the constraint for `instruction` in
+    /// `mode` (made once per instruction, sent on every turn).
+    pub fn constraint(
+        &self,
         instruction: &str,
         mode: Structured,
+    ) -> serde_json::Map<String, serde_json::Value> {
+        let offline = OfflineInstantiator::new(self.schema, self.onto);
+        let v = Vocabulary::new(self.schema, self.onto).named_in(&offline, instruction);
+        let mut fields = serde_json::Map::new();
+        match mode {
+            Structured::Grammar => {
+                fields.insert(
+                    "grammar".into(),
+                    reading::gbnf(&v, Some(instruction)).into(),
+                );
+            }
+            Structured::JsonSchema => {
+                fields.insert(
+                    "response_format".into(),
+                    serde_json::json!({
+                        "type": "json_schema",
+                        "json_schema": {"name": "reading", "strict": true, "schema": reading::json_schema(&v)},
+                    }),
+                );
+            }
+            Structured::JsonObject => {
+                fields.insert(
+                    "response_format".into(),
+                    serde_json::json!({"type": "json_object", "schema": reading::json_schema(&v)}),
+                );
+            }
+            Structured::GuidedJson => {
+                fields.insert("guided_json".into(), reading::json_schema(&v));
+            }
+            Structured::Auto | Structured::Prompt => {}
+        }
+        fields
+    }
+
+    /// The request body: the messages and the constraint's fields.
+    fn request(
+        &self,
+        messages: &[serde_json::Value],
+        constraint: &serde_json::Map<String, serde_json::Value>,
     ) -> serde_json::Value {
         let mut body = serde_json::json!({
             "model": self.cfg.model,
@@ -318,24 +366,8 @@ modifiers = words that pick out the target; executor = null; terminal = true onl
             "temperature": 0,
             "max_tokens": self.cfg.max_tokens,
         });
-        let offline = OfflineInstantiator::new(self.schema, self.onto);
-        let v = Vocabulary::new(self.schema, self.onto).named_in(&offline, instruction);
-        match mode {
-            Structured::Grammar => {
-                body["grammar"] = reading::gbnf(&v, Some(instruction)).into();
-            }
-            Structured::JsonSchema => {
-                body["response_format"] = serde_json::json!({
-                    "type": "json_schema",
-                    "json_schema": {"name": "reading", "strict": true, "schema": reading::json_schema(&v)},
-                });
-            }
-            Structured::JsonObject => {
-                body["response_format"] =
-                    serde_json::json!({"type": "json_object", "schema": reading::json_schema(&v)});
-            }
-            Structured::GuidedJson => body["guided_json"] = reading::json_schema(&v),
-            Structured::Auto | Structured::Prompt => {}
+        for (k, v) in constraint {
+            body[k] = v.clone();
         }
         body
     }
@@ -350,14 +382,11 @@ modifiers = words that pick out the target; executor = null; terminal = true onl
             if attempt > 0 {
                 std::thread::sleep(self.cfg.backoff * 2u32.pow(attempt - 1));
             }
-            let mut req = client
-                .post(self.cfg.endpoint("chat/completions"))
-                .json(body);
-            if let Ok(key) = std::env::var(&self.cfg.api_key_env) {
-                if !key.is_empty() {
-                    req = req.bearer_auth(key);
-                }
-            }
+            let req = self.authorised(
+                client
+                    .post(self.cfg.endpoint("chat/completions"))
+                    .json(body),
+            );
             let resp = match req.send() {
                 Ok(r) => r,
                 Err(e) => {
@@ -478,9 +507,10 @@ modifiers = words that pick out the target; executor = null; terminal = true onl
                 format!("{}Instruction: {instruction}\n{note}\n", self.system_prompt())
             }}),
         ];
+        let constraint = self.constraint(instruction, mode);
         let mut turns = vec![];
         for turn in 0..=self.cfg.repair_turns {
-            let reply = match self.chat(&self.request(&messages, instruction, mode)) {
+            let reply = match self.chat(&self.request(&messages, &constraint)) {
                 Ok(r) => r,
                 Err(e) => return fallback(e.to_string(), turns),
             };

@@ -427,20 +427,19 @@ pub fn evaluate(
             }
         }
     }
-    let f = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
-    r.clean_share = f(r.clean, r.instructions);
-    r.boundary_precision = f(r.boundary_tp, r.boundary_predicted);
-    r.boundary_recall = f(r.boundary_tp, r.boundary_reference);
+    r.clean_share = ratio(r.clean, r.instructions);
+    r.boundary_precision = ratio(r.boundary_tp, r.boundary_predicted);
+    r.boundary_recall = ratio(r.boundary_tp, r.boundary_reference);
     r.boundary_f1 = if r.boundary_precision + r.boundary_recall == 0.0 {
         0.0
     } else {
         2.0 * r.boundary_precision * r.boundary_recall / (r.boundary_precision + r.boundary_recall)
     };
-    r.stage_count_error = f(count_err, r.instructions);
-    r.mean_stages = f(stages_total, r.instructions);
-    r.mean_reference_stages = f(ref_total, r.instructions);
-    r.landmark_recall = f(r.landmarks_found, r.landmarks_reference);
-    r.stop_cue_recall = f(r.stop_cue_found, r.stop_cue_instructions);
+    r.stage_count_error = ratio(count_err, r.instructions);
+    r.mean_stages = ratio(stages_total, r.instructions);
+    r.mean_reference_stages = ratio(ref_total, r.instructions);
+    r.landmark_recall = ratio(r.landmarks_found, r.landmarks_reference);
+    r.stop_cue_recall = ratio(r.stop_cue_found, r.stop_cue_instructions);
     worst.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.path_id.cmp(&b.1.path_id)));
     r.worst = worst.into_iter().take(12).map(|(_, w)| w).collect();
     r

@@ -446,15 +446,7 @@ impl<'a> OfflineInstantiator<'a> {
         let verb = verb_pos.map(|i| lem[i].as_str()).unwrap_or("");
         let after_verb = verb_pos.and_then(|i| ws.get(i + 1).copied()).unwrap_or("");
         let landmarks = self.landmarks(words, a, b, verb_pos.map(|i| i + a));
-        let direction = ws
-            .iter()
-            .position(|w| *w == "left" || *w == "right")
-            .filter(|&i| {
-                // A direction, not a landmark side ("the door on the left" still counts).
-                let _ = i;
-                true
-            })
-            .map(|i| ws[i].to_string());
+        let direction = direction(&ws);
         let first_room = landmarks
             .iter()
             .find(|l| self.onto.kind(l.label) == Some(LabelKind::Room));
@@ -965,9 +957,16 @@ impl<'a> OfflineInstantiator<'a> {
     }
 }
 
-/// Phrases that say how to manage the route rather than where to go ("treat
-/// the doors as an intermediate point, not the endpoint", "repair only the
-/// next turn if needed"): (first words, last words) of each.
+/// A clause's turn direction: its first "left" or "right" (a landmark's
+/// side, "the door on the left", counts too).
+pub(super) fn direction(words: &[&str]) -> Option<String> {
+    words
+        .iter()
+        .find(|w| matches!(**w, "left" | "right"))
+        .map(|w| w.to_string())
+}
+
+/// The spatial relation a landmark has, from the words before it.
 fn relation_before(before: &[&str]) -> Relation {
     let n = before.len();
     let last = |k: usize| if k <= n { before[n - k] } else { "" };

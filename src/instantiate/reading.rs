@@ -21,7 +21,9 @@
 //! stage's span, located in order (a quote is what a model copies reliably;
 //! byte offsets are not). Exactly the last stage is `"terminal": true`.
 
-use super::offline::{Action, Clause, Landmark, OfflineInstantiator, Relation, MODIFIERS};
+use super::offline::{
+    direction, Action, Clause, Landmark, OfflineInstantiator, Relation, MODIFIERS,
+};
 use super::text::words;
 use crate::contract::ACTIONS;
 use crate::diag::{did_you_mean, Diagnostic, SourceFile};
@@ -133,21 +135,10 @@ pub fn json_schema(v: &Vocabulary) -> Value {
     })
 }
 
-/// A GBNF literal (llama.cpp's grammar format) that matches `s` exactly.
+/// A GBNF literal (llama.cpp's grammar format) that matches `s` exactly:
+/// its escapes are the DSL's own.
 fn lit(s: &str) -> String {
-    let mut out = String::from("\"");
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\r' => out.push_str("\\r"),
-            '\t' => out.push_str("\\t"),
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
+    crate::lang::ast::quote(s)
 }
 
 /// `s` as a JSON string literal.
@@ -605,7 +596,12 @@ pub fn parse_reply(
             text: instruction[start..end].to_string(),
             words: (first, past.max(first)),
             action,
-            direction: direction(&instruction[start..end]),
+            direction: direction(
+                &ws[first..past.max(first)]
+                    .iter()
+                    .map(|w| w.text.as_str())
+                    .collect::<Vec<_>>(),
+            ),
             landmarks,
             // The terminal stage is the stop the instruction asks for.
             stop_cue: last,
@@ -617,19 +613,6 @@ pub fn parse_reply(
     } else {
         Err(diags)
     }
-}
-
-/// A turn's direction word in a clause, as the offline analysis records it.
-fn direction(text: &str) -> Option<String> {
-    let lower = text.to_lowercase();
-    ["left", "right", "around"]
-        .iter()
-        .find(|d| {
-            lower
-                .split(|c: char| !c.is_alphanumeric())
-                .any(|w| w == **d)
-        })
-        .map(|d| d.to_string())
 }
 
 fn field<'n>(node: &'n JNode, key: &str) -> Option<&'n JNode> {
