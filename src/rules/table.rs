@@ -74,15 +74,7 @@ impl DecisionTable {
         atoms: Vec<Atom>,
         rows: Vec<CompiledRow>,
     ) -> DecisionTable {
-        let dense = (atoms.len() <= DENSE_ATOMS).then(|| {
-            (0..1u64 << atoms.len())
-                .map(|bits| {
-                    rows.iter()
-                        .position(|r| bits & r.care == r.want)
-                        .map_or(NO_ROW, |r| r as u16)
-                })
-                .collect()
-        });
+        let dense = (atoms.len() <= DENSE_ATOMS).then(|| dense_lookup(atoms.len(), &rows));
         DecisionTable {
             name,
             hit_policy,
@@ -155,6 +147,83 @@ impl DecisionTable {
 
     pub fn factor(&self, name: &str) -> Option<usize> {
         self.factors.iter().position(|f| f.name == name)
+    }
+}
+
+/// The first matching row of every atom pattern. Patterns are filled as
+/// the leaves of a binary tree over the atoms, lowest atom first (rows
+/// number their atoms in the order they first test them, so the early,
+/// decisive rows test the low ones): each node narrows the set of rows
+/// still matching (a bitset) by the rows its atom's value allows, and a
+/// node whose first remaining row tests none of the atoms not yet fixed
+/// fills all its patterns with that row at once.
+fn dense_lookup(n_atoms: usize, rows: &[CompiledRow]) -> Vec<u16> {
+    let words = rows.len().div_ceil(64).max(1);
+    // allow[atom][value]: the rows whose test on that atom the value passes.
+    let allow: Vec<[Vec<u64>; 2]> = (0..n_atoms)
+        .map(|a| {
+            let bit = 1u64 << a;
+            [false, true].map(|on| {
+                let mut set = vec![0u64; words];
+                for (r, row) in rows.iter().enumerate() {
+                    if row.care & bit == 0 || (row.want & bit != 0) == on {
+                        set[r / 64] |= 1 << (r % 64);
+                    }
+                }
+                set
+            })
+        })
+        .collect();
+    // scratch[level]: the rows matching the atoms below `level` as fixed.
+    let mut scratch = vec![vec![0u64; words]; n_atoms + 1];
+    for r in 0..rows.len() {
+        scratch[0][r / 64] |= 1 << (r % 64);
+    }
+    let mut out = vec![NO_ROW; 1usize << n_atoms];
+    let cares: Vec<u64> = rows.iter().map(|r| r.care).collect();
+    Fill {
+        n_atoms,
+        allow: &allow,
+        cares: &cares,
+        out: &mut out,
+    }
+    .node(0, &mut scratch, 0);
+    out
+}
+
+struct Fill<'a> {
+    n_atoms: usize,
+    allow: &'a [[Vec<u64>; 2]],
+    cares: &'a [u64],
+    out: &'a mut [u16],
+}
+
+impl Fill<'_> {
+    /// Fills the patterns whose atoms below `level` are those of `base`,
+    /// where the rows in `scratch[level]` still match.
+    fn node(&mut self, level: usize, scratch: &mut [Vec<u64>], base: usize) {
+        let set = &scratch[level];
+        let first = set
+            .iter()
+            .position(|w| *w != 0)
+            .map(|w| w * 64 + set[w].trailing_zeros() as usize);
+        let Some(r) = first else {
+            return; // already NO_ROW
+        };
+        if level == self.n_atoms || self.cares[r] >> level == 0 {
+            for high in 0..1usize << (self.n_atoms - level) {
+                self.out[base | high << level] = r as u16;
+            }
+            return;
+        }
+        for on in [false, true] {
+            let (upto, above) = scratch.split_at_mut(level + 1);
+            let allowed = &self.allow[level][on as usize];
+            for ((next, acc), a) in above[0].iter_mut().zip(&upto[level]).zip(allowed) {
+                *next = acc & a;
+            }
+            self.node(level + 1, scratch, base | (on as usize) << level);
+        }
     }
 }
 
