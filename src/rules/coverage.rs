@@ -401,12 +401,12 @@ fn find(space: &Space, table: &DecisionTable) -> Result<Findings, TooLarge> {
     let gap = minus(space.full(), &all)?;
     let mut overlaps = vec![];
     if table.hit_policy == HitPolicy::Unique {
-        for f in 0..n {
-            for later in f + 1..n {
+        for (f, fired_here) in firing.iter().enumerate() {
+            for (later, cube) in cubes.iter().enumerate().skip(f + 1) {
                 if table.rows[f].update == table.rows[later].update {
                     continue;
                 }
-                if let Some(s) = firing[f].intersect(&cubes[later]).first() {
+                if let Some(s) = fired_here.intersect(cube).first() {
                     overlaps.push((f, later, s));
                 }
             }
