@@ -112,13 +112,30 @@ fn main() {
     };
 
     // Per-step time: run whole 500-step episodes, divide by steps taken.
-    let episode = |threaded: bool, traced: bool| -> (f64, usize) {
+    let trace_file =
+        std::env::temp_dir().join(format!("cf-step-bench-{}.jsonl", std::process::id()));
+    // Where the trace goes: nowhere, serialised and dropped, or a file.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Trace {
+        Off,
+        Serialised,
+        File,
+    }
+    let episode = |threaded: bool, trace: Trace| -> (f64, usize) {
         let cfg = SessionConfig { threaded, ..cfg };
         let mut s =
             Session::new(&engine, wf.clone(), LoggingPort::default(), cfg).expect("session");
-        if traced {
-            s.record_to(Box::new(std::io::sink()), serde_json::Value::Null)
-                .expect("header");
+        match trace {
+            Trace::Off => {}
+            Trace::Serialised => s
+                .record_to(Box::new(std::io::sink()), serde_json::Value::Null)
+                .expect("header"),
+            Trace::File => s
+                .record_to(
+                    contextflow::runtime::trace::create_file(&trace_file).expect("trace file"),
+                    serde_json::Value::Null,
+                )
+                .expect("header"),
         }
         let t0 = Instant::now();
         let mut n = 0;
@@ -134,15 +151,18 @@ fn main() {
         black_box(s.finish());
         (ns, n)
     };
-    let median_of = |runs: usize, threaded: bool, traced: bool| {
-        let mut v: Vec<f64> = (0..runs).map(|_| episode(threaded, traced).0).collect();
+    let median_of = |runs: usize, threaded: bool, trace: Trace| {
+        let mut v: Vec<f64> = (0..runs).map(|_| episode(threaded, trace).0).collect();
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    let steps_taken = episode(false, false).1;
-    let median = median_of(31, false, false);
-    let threaded_median = median_of(11, true, false);
-    let traced_median = median_of(11, false, true);
+    let steps_taken = episode(false, Trace::Off).1;
+    let median = median_of(31, false, Trace::Off);
+    let threaded_median = median_of(11, true, Trace::Off);
+    let traced_median = median_of(31, false, Trace::Serialised);
+    let file_median = median_of(31, false, Trace::File);
+    let trace_bytes = std::fs::metadata(&trace_file).map(|m| m.len()).unwrap_or(0);
+    std::fs::remove_file(&trace_file).ok();
 
     // Memory held by one running episode after every step of the stream.
     let before = LIVE.load(Ordering::Relaxed);
@@ -178,6 +198,17 @@ fn main() {
     println!(
         "| inline, with the decision trace serialised | {:.0} |",
         traced_median
+    );
+    println!(
+        "| inline, with the trace written to a file (one write + flush per record) | {:.0} |",
+        file_median
+    );
+    println!(
+        "\ntrace cost: {:.1}x the step serialised, {:.1}x written to a file ({:.1} KiB for {steps_taken} records, {:.0} bytes a record)",
+        traced_median / median,
+        file_median / median,
+        trace_bytes as f64 / 1024.0,
+        trace_bytes as f64 / steps_taken as f64
     );
     println!(
         "\nmemory per running episode: {:.1} KiB held after the episode, {:.1} KiB peak",

@@ -2,7 +2,11 @@
 """Compares two output folders of scripts/outputs.sh: every file byte for
 byte, except decision traces, which are compared record by record as JSON
 with the trace version set aside (and trace v1's fields mapped onto v2's:
-`update_text` dropped, the repair's `kept`, the reassignment as an object),
+`update_text` dropped, the repair's `kept`, the reassignment as an object;
+trace v3's records made whole: a field v3 leaves out is the record
+before's; v3 writes no `rows_tried`, which its reader words from the
+header's `rows` and the factors, tested against `explain` in
+tests/runtime.rs, so they are compared only where both traces have them),
 and the HTML reports, which embed paths.
 
     scripts/compare_outputs.py OLD NEW
@@ -22,18 +26,34 @@ def v2(r):
     u = dict(r['update']); u.pop('kept', None); r['update'] = u
     return r
 
+# The fields a v3 record leaves out when they repeat the record before.
+CARRIED = ('state', 'packet', 'memory', 'context', 'factors', 'explanation')
+
+def whole(records):
+    last = {}
+    for r in records:
+        if r.get('v', 0) >= 3:
+            for k in CARRIED:
+                if k not in r:
+                    r[k] = last[k]
+        last = r
+    return records
+
 def cmp_trace(a, b):
     la, lb = open(a).read().splitlines(), open(b).read().splitlines()
     if len(la) != len(lb):
         return f'{len(la)} lines against {len(lb)}'
     ha, hb = json.loads(la[0]), json.loads(lb[0])
     ha['version'] = hb['version'] = None
+    ha.pop('rows', None); hb.pop('rows', None)
     if ha != hb:
         return 'header'
-    for i, (x, y) in enumerate(zip(la[1:], lb[1:])):
-        rx, ry = json.loads(x), json.loads(y)
+    ra, rb = whole([json.loads(x) for x in la[1:]]), whole([json.loads(y) for y in lb[1:]])
+    for i, (rx, ry) in enumerate(zip(ra, rb)):
         rx = v1_to_v2(rx) if rx.get('v') == 1 else v2(rx)
         ry = v1_to_v2(ry) if ry.get('v') == 1 else v2(ry)
+        if 'rows_tried' not in rx or 'rows_tried' not in ry:
+            rx.pop('rows_tried', None); ry.pop('rows_tried', None)
         if rx != ry:
             return f'record {i + 1}: ' + ', '.join(k for k in rx if rx.get(k) != ry.get(k))
     return None

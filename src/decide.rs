@@ -567,22 +567,8 @@ impl Engine {
                 source: v.doc().to_string(),
             })
             .collect();
-        let last = d.row.unwrap_or(self.table.rows.len().saturating_sub(1));
-        let rows_tried = (0..=last.min(self.table.rows.len().saturating_sub(1)))
-            .filter(|_| !self.table.rows.is_empty())
-            .map(|r| {
-                let failed = self.table.failed_conditions(r, fv);
-                RowTrial {
-                    row: self.table.rows[r].id.clone(),
-                    matched: failed.is_empty(),
-                    failed,
-                }
-            })
-            .collect();
-        let explanation = match d.row {
-            Some(r) => self.render_template(&self.table.rows[r].explain, wf, ev, d),
-            None => "no row matched; continuing".into(),
-        };
+        let rows_tried = self.rows_tried(d.row, fv);
+        let explanation = self.explanation(wf, ev, d);
         Explained {
             active: wf.active().map(|k| wf.stages[k].id.clone()),
             executor: self
@@ -594,6 +580,34 @@ impl Engine {
             fired: d.row.map(|r| self.table.rows[r].id.clone()),
             update: self.record(&d.update, wf),
             explanation,
+        }
+    }
+
+    /// Each row tried, in order, up to the one that fired (every row when
+    /// none did), with the conditions that failed. A function of the
+    /// factor values alone: a trace writes it only when they change.
+    pub fn rows_tried(&self, fired: Option<usize>, fv: &FactorValues) -> Vec<RowTrial> {
+        let Some(last_row) = self.table.rows.len().checked_sub(1) else {
+            return vec![];
+        };
+        (0..=fired.unwrap_or(last_row).min(last_row))
+            .map(|r| {
+                let failed = self.table.failed_conditions(r, fv);
+                RowTrial {
+                    row: self.table.rows[r].id.clone(),
+                    matched: failed.is_empty(),
+                    failed,
+                }
+            })
+            .collect()
+    }
+
+    /// The fired row's explanation, its placeholders filled from the
+    /// workflow the decision was taken in.
+    pub fn explanation(&self, wf: &Workflow, ev: &Evidence, d: &Decision) -> String {
+        match d.row {
+            Some(r) => self.render_template(&self.table.rows[r].explain, wf, ev, d),
+            None => "no row matched; continuing".into(),
         }
     }
 

@@ -1267,3 +1267,141 @@ fn through_double_doors_into_another_bedroom_the_exit_hands_on() {
         assert_eq!(handed_on_at, passes.then_some(12), "{xs:?}");
     }
 }
+
+/// Trace v3 leaves out what the record before said; read back, every
+/// record must be the whole record: what `explain` says of the decision,
+/// in the workflow it was taken in. Each packet is fed twice, so that
+/// whole records repeat and the writer has something to leave out.
+#[test]
+fn a_trace_read_back_is_whole_record_by_record() {
+    use contextflow::runtime::trace::StageState;
+    let engine = engine();
+    for name in CASES {
+        let seq = fixture::read(&fixture_path(name), &engine).expect("fixture reads");
+        let wf = Workflow::load(&seq.workflow, &engine.schema, &engine.ontology).expect("wf");
+        let mut s = Session::without_monitor(&engine, wf, LoggingPort::default());
+        let buf = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        struct Shared(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+        impl Write for Shared {
+            fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+                self.0.lock().expect("lock").extend_from_slice(b);
+                Ok(b.len())
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                Ok(())
+            }
+        }
+        s.record_to(Box::new(Shared(buf.clone())), serde_json::Value::Null)
+            .expect("header");
+        let mut expected = vec![];
+        let mut step = 0;
+        'feed: for p in &seq.packets {
+            for _ in 0..2 {
+                let mut p = p.clone();
+                p.step = step;
+                step += 1;
+                let wf = s.planner.workflow.clone();
+                let d = engine.decide(&wf, &p.evidence);
+                let ex = engine.explain(&wf, &p.evidence, &d);
+                let o = s.decide_on(p.step, &p).expect("decide");
+                if o.decided {
+                    let state: Vec<StageState> = wf
+                        .stages
+                        .iter()
+                        .map(|st| StageState {
+                            id: st.id.clone(),
+                            status: st.status,
+                            refined: st.refined,
+                        })
+                        .collect();
+                    let map = |items: &[contextflow::decide::FactorReport]| {
+                        items
+                            .iter()
+                            .map(|f| (f.name.clone(), f.value))
+                            .collect::<std::collections::BTreeMap<_, _>>()
+                    };
+                    expected.push((
+                        p.step,
+                        state,
+                        contextflow::evidence::to_json(
+                            &p.evidence,
+                            &engine.schema,
+                            &engine.ontology,
+                        ),
+                        map(&ex.context),
+                        map(&ex.factors),
+                        ex.rows_tried
+                            .iter()
+                            .map(|r| (r.row.clone(), r.matched, r.failed.clone()))
+                            .collect::<Vec<_>>(),
+                        ex.fired.clone(),
+                        ex.update.clone(),
+                        ex.explanation.clone(),
+                        ex.active.clone(),
+                    ));
+                }
+                if o.stop {
+                    break 'feed;
+                }
+            }
+        }
+        let text = String::from_utf8(buf.lock().expect("lock").clone()).expect("utf-8");
+        // Something was left out: the repeated packets' records are short.
+        let lines: Vec<&str> = text.lines().skip(1).collect();
+        assert!(
+            lines.iter().any(|l| !l.contains("\"packet\"")),
+            "{name}: no record left its packet out"
+        );
+        let t = trace::read(&SourceFile::new("t.jsonl", text.clone())).expect("reads");
+        assert_eq!(t.records.len(), expected.len(), "{name}");
+        for (r, e) in t.records.iter().zip(&expected) {
+            let got = (
+                r.step,
+                r.state.clone(),
+                r.packet.clone(),
+                r.context.clone(),
+                r.factors.clone(),
+                r.rows_tried
+                    .iter()
+                    .map(|t| (t.row.clone(), t.matched, t.failed.clone()))
+                    .collect::<Vec<_>>(),
+                r.fired.clone(),
+                r.update.clone(),
+                r.explanation.clone(),
+                r.active.clone(),
+            );
+            assert_eq!(&got, e, "{name}, step {}", r.step);
+        }
+    }
+}
+
+/// A record may leave a field out only when one before it gives it.
+#[test]
+fn a_trace_whose_first_record_leaves_a_field_out_is_refused_at_its_line() {
+    let engine = engine();
+    let seq = fixture::read(&fixture_path("normal_progress"), &engine).expect("fixture");
+    let wf = Workflow::load(&seq.workflow, &engine.schema, &engine.ontology).expect("wf");
+    let mut s = Session::without_monitor(&engine, wf, LoggingPort::default());
+    let path = std::env::temp_dir().join(format!("cf-omit-{}.jsonl", std::process::id()));
+    s.record_to(
+        Box::new(std::fs::File::create(&path).expect("create")),
+        serde_json::Value::Null,
+    )
+    .expect("header");
+    fixture::follow(&mut s, &seq).expect("follow");
+    drop(s);
+    let text = std::fs::read_to_string(&path).expect("trace");
+    std::fs::remove_file(&path).ok();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut first: serde_json::Value = serde_json::from_str(&lines[1]).expect("record");
+    first.as_object_mut().expect("object").remove("factors");
+    lines[1] = first.to_string();
+    let err =
+        trace::read(&SourceFile::new("cut.jsonl", lines.join("\n") + "\n")).expect_err("refused");
+    assert_eq!(err.location.as_ref().map(|l| l.line), Some(2));
+    assert!(
+        err.message.contains("leaves out `factors`"),
+        "{}",
+        err.message
+    );
+}

@@ -47,7 +47,7 @@ pub struct FactorDef {
 }
 
 /// One cell of a row: a test on one factor.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub enum CondSpec {
     Is(bool),
     Cmp(CmpOp, f64, Option<Unit>),
@@ -65,6 +65,22 @@ impl CondSpec {
                 };
                 format!("{} {}{unit}", op.symbol(), crate::lang::ast::fmt_num(*v))
             }
+        }
+    }
+
+    /// Why the test fails on factor `name` whose value is `flag` (a bool
+    /// factor) or `x` (a numeric one); `None` when it holds. Explanations,
+    /// boards and the trace reader word a failed condition with this.
+    pub fn failure(&self, name: &str, flag: bool, x: f64) -> Option<String> {
+        match self {
+            CondSpec::Is(b) => (flag != *b).then(|| format!("{name} is {flag}, row needs {b}")),
+            s => (!s.holds_num(x)).then(|| {
+                format!(
+                    "{name} = {}, row needs {}",
+                    crate::lang::ast::fmt_num(x),
+                    s.render()
+                )
+            }),
         }
     }
 

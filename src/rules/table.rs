@@ -124,24 +124,10 @@ impl DecisionTable {
 
     /// The conditions of `row` that fail for these values, rendered.
     pub fn failed_conditions(&self, row: usize, fv: &FactorValues) -> Vec<String> {
-        let r = &self.rows[row];
-        r.conds
+        self.rows[row]
+            .conds
             .iter()
-            .filter(|(f, spec)| match spec {
-                CondSpec::Is(b) => fv.bools[*f] != *b,
-                s => !s.holds_num(fv.nums[*f]),
-            })
-            .map(|(f, spec)| {
-                let name = &self.factors[*f].name;
-                match spec {
-                    CondSpec::Is(b) => format!("{name} is {}, row needs {b}", fv.bools[*f]),
-                    s => format!(
-                        "{name} = {}, row needs {}",
-                        crate::lang::ast::fmt_num(fv.nums[*f]),
-                        s.render()
-                    ),
-                }
-            })
+            .filter_map(|(f, spec)| spec.failure(&self.factors[*f].name, fv.bools[*f], fv.nums[*f]))
             .collect()
     }
 

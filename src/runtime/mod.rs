@@ -8,6 +8,7 @@
 //!   on its own thread ([`monitor::AsyncMonitor`]) with latency counted in steps
 //! * [`planner`] — holds the workflow and applies scoped updates as plan diffs
 //! * [`trace`] — the versioned, line-by-line decision trace and its reader
+//! * [`trace_writer`] — writes it from the engine's own values, each field only when it changed
 //! * [`session`] — one episode: monitor → decision → planner → port → trace
 //! * [`replay`] — re-decides a recorded trace with edited rules
 
@@ -26,5 +27,7 @@ pub mod replay;
 pub mod session;
 #[allow(missing_docs)]
 pub mod trace;
+#[allow(missing_docs)]
+pub mod trace_writer;
 #[allow(missing_docs)]
 pub mod view;

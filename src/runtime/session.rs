@@ -4,16 +4,13 @@
 //! and the decision is appended to the trace.
 
 use super::events::{Observation, Packet, StageEvent, StepEvents};
-use super::memory::MemoryCue;
 use super::monitor::{AsyncMonitor, DelayedMonitor, Monitor, MonitorConfig};
 use super::planner::{Applied, PlanDiff, Planner, PortAction};
 use super::port::{Embodied, ExecutorPort};
-use super::trace::{
-    Annotation, CueRecord, RowTrialRecord, StageState, TraceHeader, TraceRecord, TraceWriter,
-    TRACE_FORMAT, TRACE_VERSION,
-};
-use crate::contract::{StageStatus, Workflow};
-use crate::decide::{Decision, Engine, FactorReport, Update};
+use super::trace::{Annotation, TraceHeader, TRACE_FORMAT, TRACE_VERSION};
+use super::trace_writer::{Decided, TraceWriter};
+use crate::contract::Workflow;
+use crate::decide::{Engine, Update};
 use crate::lang::eval::{CtxVar, Val};
 use serde_json::Value;
 use std::io::Write;
@@ -217,6 +214,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             rules: self.engine.table.name.clone(),
             latency: self.latency,
             meta,
+            rows: Some(super::trace::RowTests::of(&self.engine.table)),
         }
     }
 
@@ -296,13 +294,17 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             return Ok(StepOutcome::idle(step, false));
         }
         let engine = self.engine;
-        let state_before = self.trace.as_ref().map(|_| self.state());
         let executor_before = self.planner.assignment;
         let decision = engine.decide(&self.planner.workflow, &packet.evidence);
-        let explained = self
-            .trace
-            .as_ref()
-            .map(|_| engine.explain(&self.planner.workflow, &packet.evidence, &decision));
+        // What the record names from the workflow the decision was taken in.
+        let named = self.trace.as_mut().map(|t| {
+            let wf = &self.planner.workflow;
+            t.before(wf);
+            (
+                engine.record(&decision.update, wf),
+                engine.explanation(wf, &packet.evidence, &decision),
+            )
+        });
         let contradicted = match packet
             .evidence
             .slots
@@ -316,19 +318,26 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             .planner
             .apply(engine, &decision.update, handoff, step, &contradicted);
         self.carry_out(step, &applied);
-        if let (Some(state), Some(ex)) = (state_before, explained) {
-            let record = self.record(
+        if let (Some(t), Some((update, explanation))) = (self.trace.as_mut(), named) {
+            let repaired = matches!(decision.update, Update::Repair { .. });
+            let workflow_after = repaired.then(|| {
+                self.planner
+                    .workflow
+                    .to_dsl(&engine.schema, &engine.ontology)
+            });
+            t.record(&Decided {
+                engine,
                 step,
                 packet,
-                state,
+                decision: &decision,
+                update: &update,
+                explanation: &explanation,
                 executor_before,
-                &decision,
-                ex,
-                &applied,
-            );
-            if let Some(t) = self.trace.as_mut() {
-                t.record(&record)?;
-            }
+                plan_diff: &applied.diff,
+                executor_after: self.planner.assignment,
+                workflow_after: workflow_after.as_deref(),
+                annotation: &self.annotation,
+            })?;
         }
         Ok(StepOutcome {
             step,
@@ -356,72 +365,6 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         self.pending.extend(applied.stage_events.iter().cloned());
         if applied.stop {
             self.finished = true;
-        }
-    }
-
-    fn state(&self) -> Vec<StageState> {
-        self.planner
-            .workflow
-            .stages
-            .iter()
-            .map(|s| StageState {
-                id: s.id.clone(),
-                status: s.status,
-                refined: s.refined,
-            })
-            .collect()
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn record(
-        &self,
-        step: u32,
-        packet: &Packet,
-        state: Vec<StageState>,
-        executor_before: Option<u32>,
-        decision: &Decision,
-        ex: crate::decide::Explained,
-        applied: &Applied,
-    ) -> TraceRecord {
-        let engine = self.engine;
-        let to_map =
-            |items: &[FactorReport]| items.iter().map(|f| (f.name.clone(), f.value)).collect();
-        let name = |e: Option<u32>| e.map(|e| engine.executor_name(e).to_string());
-        let repaired = matches!(decision.update, Update::Repair { .. });
-        TraceRecord {
-            v: TRACE_VERSION,
-            step,
-            packet_step: packet.step,
-            active: state
-                .iter()
-                .find(|s| s.status == StageStatus::Active)
-                .map(|s| s.id.clone()),
-            state,
-            executor: name(executor_before),
-            packet: crate::evidence::to_json(&packet.evidence, &engine.schema, &engine.ontology),
-            memory: packet.cues.iter().map(|c| cue_record(c, engine)).collect(),
-            context: to_map(&ex.context),
-            factors: to_map(&ex.factors),
-            rows_tried: ex
-                .rows_tried
-                .into_iter()
-                .map(|r| RowTrialRecord {
-                    row: r.row,
-                    matched: r.matched,
-                    failed: r.failed,
-                })
-                .collect(),
-            fired: ex.fired,
-            update: ex.update,
-            explanation: ex.explanation,
-            plan_diff: applied.diff.clone(),
-            executor_after: name(self.planner.assignment),
-            workflow_after: repaired.then(|| {
-                self.planner
-                    .workflow
-                    .to_dsl(&engine.schema, &engine.ontology)
-            }),
-            annotation: self.annotation.clone(),
         }
     }
 
@@ -472,15 +415,5 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             let _ = m.finish();
         }
         (self.planner, self.port, self.trace)
-    }
-}
-
-fn cue_record(c: &MemoryCue, engine: &Engine) -> CueRecord {
-    CueRecord {
-        kind: c.kind,
-        step: c.step,
-        stage: c.stage,
-        label: c.label.map(|l| engine.ontology.name(l).to_string()),
-        text: c.text.clone(),
     }
 }

@@ -1,23 +1,34 @@
 //! The decision trace: the audit log, one JSON record per decision, written
-//! line by line and flushed, so a crash loses at most the record being
-//! written. The first line is a header carrying the workflow as contract DSL;
-//! each record carries the workflow state it was decided in, so a trace can be
-//! replayed against edited rules (see [`super::replay`]).
+//! line by line and flushed ([`super::trace_writer`]), so a crash loses at
+//! most the record being written. The first line is a header carrying the
+//! workflow as contract DSL; each record carries the workflow state it was
+//! decided in, so a trace can be replayed against edited rules (see
+//! [`super::replay`]). On disk a record leaves out what the record before
+//! it said; read back, every record is whole.
 
 use super::memory::CueKind;
 use super::planner::PlanDiff;
 use crate::contract::StageStatus;
 use crate::decide::{FactorValue, UpdateRecord};
 use crate::diag::{Diagnostic, SourceFile};
+use crate::rules::compile::DecisionTable;
+use crate::rules::CondSpec;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::io::Write;
 
 pub const TRACE_FORMAT: &str = "contextflow-trace";
 /// 2: typed records (stage statuses, updates with `kept`, plan diffs with a
 /// `reassigned` object, typed memory cues and annotation; no `update_text`).
-pub const TRACE_VERSION: u32 = 2;
+/// 3: a record leaves out `state`, `packet`, `memory`, `context`,
+/// `factors` and `explanation` when they equal the last record's (readers
+/// carry them forward), and `rows_tried` always: the header lists the
+/// table's rows (`rows`) and readers word the rows tried from the factors.
+pub const TRACE_VERSION: u32 = 3;
+
+/// The oldest version this reader reads: a version 2 record is a version 3
+/// record with every field present.
+pub const OLDEST_TRACE_VERSION: u32 = 2;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TraceHeader {
@@ -32,6 +43,78 @@ pub struct TraceHeader {
     /// Free-form run metadata (episode, agent, seed...).
     #[serde(default)]
     pub meta: Value,
+    /// The decision table's rows and their tests, from which the reader
+    /// words each record's `rows_tried` (a function of the factor values
+    /// alone). Since version 3; version 2 wrote `rows_tried` out.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rows: Option<Vec<RowTests>>,
+}
+
+/// One row of the decision table, as a trace header carries it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RowTests {
+    pub id: String,
+    /// (factor, test) in the order written.
+    pub tests: Vec<(String, CondSpec)>,
+}
+
+impl RowTests {
+    /// The rows of a compiled table.
+    pub fn of(table: &DecisionTable) -> Vec<RowTests> {
+        table
+            .rows
+            .iter()
+            .map(|r| RowTests {
+                id: r.id.clone(),
+                tests: r
+                    .conds
+                    .iter()
+                    .map(|(f, spec)| (table.factors[*f].name.clone(), *spec))
+                    .collect(),
+            })
+            .collect()
+    }
+}
+
+/// Each row tried up to the fired one (every row when none fired), worded
+/// from the factor values as [`crate::decide::Engine::rows_tried`] words
+/// them; `Err` names a factor the record does not give or a fired row the
+/// header does not list.
+fn rows_tried(
+    rows: &[RowTests],
+    factors: &BTreeMap<String, FactorValue>,
+    fired: Option<&str>,
+) -> Result<Vec<RowTrialRecord>, String> {
+    let last = match fired {
+        Some(id) => rows
+            .iter()
+            .position(|r| r.id == id)
+            .ok_or_else(|| format!("the fired row `{id}` is not among the header's rows"))?,
+        None => rows.len().saturating_sub(1),
+    };
+    rows.iter()
+        .take(last + 1)
+        .map(|r| {
+            let failed = r
+                .tests
+                .iter()
+                .map(|(name, spec)| {
+                    let (flag, x) = match factors.get(name) {
+                        Some(FactorValue::Bool(b)) => (*b, f64::NAN),
+                        Some(FactorValue::Num(x)) => (false, *x),
+                        None => return Err(format!("the record gives no factor `{name}`")),
+                    };
+                    Ok(spec.failure(name, flag, x))
+                })
+                .filter_map(Result::transpose)
+                .collect::<Result<Vec<String>, String>>()?;
+            Ok(RowTrialRecord {
+                row: r.id.clone(),
+                matched: failed.is_empty(),
+                failed,
+            })
+        })
+        .collect()
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -119,36 +202,69 @@ pub struct TraceRecord {
     pub annotation: Annotation,
 }
 
-/// Writes a trace: the header at creation, then one flushed line per record.
-pub struct TraceWriter<W: Write> {
-    out: W,
-    records: usize,
+/// A record as it is on disk: since version 3 the fields that repeat the
+/// record before are left out.
+#[derive(Deserialize)]
+struct StoredRecord {
+    v: u32,
+    step: u32,
+    packet_step: u32,
+    state: Option<Vec<StageState>>,
+    active: Option<String>,
+    executor: Option<String>,
+    packet: Option<Value>,
+    memory: Option<Vec<CueRecord>>,
+    context: Option<BTreeMap<String, FactorValue>>,
+    factors: Option<BTreeMap<String, FactorValue>>,
+    rows_tried: Option<Vec<RowTrialRecord>>,
+    fired: Option<String>,
+    update: UpdateRecord,
+    explanation: Option<String>,
+    plan_diff: PlanDiff,
+    executor_after: Option<String>,
+    #[serde(default)]
+    workflow_after: Option<String>,
+    #[serde(default)]
+    annotation: Annotation,
 }
 
-impl<W: Write> TraceWriter<W> {
-    pub fn new(mut out: W, header: &TraceHeader) -> std::io::Result<Self> {
-        serde_json::to_writer(&mut out, header)?;
-        out.write_all(b"\n")?;
-        out.flush()?;
-        Ok(TraceWriter { out, records: 0 })
-    }
-
-    pub fn record(&mut self, r: &TraceRecord) -> std::io::Result<()> {
-        let mut line = serde_json::to_vec(r)?;
-        line.push(b'\n');
-        // One write per record: a reader never sees half of an earlier one.
-        self.out.write_all(&line)?;
-        self.out.flush()?;
-        self.records += 1;
-        Ok(())
-    }
-
-    pub fn records(&self) -> usize {
-        self.records
-    }
-
-    pub fn into_inner(self) -> W {
-        self.out
+impl StoredRecord {
+    /// The whole record: each field left out is the last record's (but
+    /// `rows_tried`, which the reader words from the header's rows). `Err`
+    /// names a field neither this record nor one before it gives.
+    fn whole(self, last: Option<&TraceRecord>) -> Result<TraceRecord, &'static str> {
+        fn carry<T: Clone>(
+            v: Option<T>,
+            last: Option<&T>,
+            name: &'static str,
+        ) -> Result<T, &'static str> {
+            v.or_else(|| last.cloned()).ok_or(name)
+        }
+        Ok(TraceRecord {
+            v: self.v,
+            step: self.step,
+            packet_step: self.packet_step,
+            state: carry(self.state, last.map(|l| &l.state), "state")?,
+            active: self.active,
+            executor: self.executor,
+            packet: carry(self.packet, last.map(|l| &l.packet), "packet")?,
+            memory: carry(self.memory, last.map(|l| &l.memory), "memory")?,
+            context: carry(self.context, last.map(|l| &l.context), "context")?,
+            factors: carry(self.factors, last.map(|l| &l.factors), "factors")?,
+            // Filled in from the header's rows when left out.
+            rows_tried: self.rows_tried.unwrap_or_default(),
+            fired: self.fired,
+            update: self.update,
+            explanation: carry(
+                self.explanation,
+                last.map(|l| &l.explanation),
+                "explanation",
+            )?,
+            plan_diff: self.plan_diff,
+            executor_after: self.executor_after,
+            workflow_after: self.workflow_after,
+            annotation: self.annotation,
+        })
     }
 }
 
@@ -197,6 +313,8 @@ pub struct TraceStream<R> {
     /// (1-based line, bytes present) of a record cut off at the end.
     pub truncated: Option<(usize, usize)>,
     done: bool,
+    /// The last record read, whose fields the next one may leave out.
+    last: Option<TraceRecord>,
 }
 
 /// One line of the input: its bytes (newline removed) and whether it ended
@@ -221,11 +339,13 @@ impl<R: std::io::BufRead> TraceStream<R> {
                 rules: String::new(),
                 latency: 0,
                 meta: Value::Null,
+                rows: None,
             },
             line: 0,
             buf: vec![],
             truncated: None,
             done: false,
+            last: None,
         };
         match s.next_line()? {
             Line::Complete => {}
@@ -246,7 +366,7 @@ impl<R: std::io::BufRead> TraceStream<R> {
             .in_file(name)
             .expected(format!("format `{TRACE_FORMAT}`")));
         }
-        if s.header.version != TRACE_VERSION {
+        if !(OLDEST_TRACE_VERSION..=TRACE_VERSION).contains(&s.header.version) {
             let what = if s.header.version < TRACE_VERSION {
                 "an older contextflow wrote it; record the run again with this one (`contextflow run ... --trace FILE`, or `bench`)"
             } else {
@@ -255,12 +375,12 @@ impl<R: std::io::BufRead> TraceStream<R> {
             return Err(Diagnostic::error(
                 "trace",
                 format!(
-                    "trace version {} cannot be read by this contextflow (it reads version {TRACE_VERSION})",
+                    "trace version {} cannot be read by this contextflow (it reads versions {OLDEST_TRACE_VERSION} to {TRACE_VERSION})",
                     s.header.version
                 ),
             )
             .in_file(name)
-            .expected(format!("a version {TRACE_VERSION} trace"))
+            .expected(format!("a version {OLDEST_TRACE_VERSION} to {TRACE_VERSION} trace"))
             .help(what));
         }
         Ok(s)
@@ -307,6 +427,50 @@ impl<R: std::io::BufRead> TraceStream<R> {
         }
     }
 
+    /// The current line as a whole record.
+    fn parse_record(&mut self) -> Result<TraceRecord, Diagnostic> {
+        let stored: StoredRecord =
+            serde_json::from_slice(&self.buf).map_err(|e| self.located_serde(&e))?;
+        // Version 2 wrote every field in every record.
+        let last = (self.header.version >= 3)
+            .then_some(self.last.as_ref())
+            .flatten();
+        let derive_rows = stored.rows_tried.is_none();
+        let mut record = stored.whole(last).map_err(|field| {
+            self.at_line(
+                format!("the record leaves out `{field}`, and no record before it gives one"),
+                &format!("`{field}` in this record or an earlier one"),
+            )
+        })?;
+        if derive_rows {
+            let worded = match &self.header.rows {
+                Some(rows) => rows_tried(rows, &record.factors, record.fired.as_deref()),
+                None => Err("the record leaves out `rows_tried`, and the header lists no rows to word them from".into()),
+            };
+            record.rows_tried = worded
+                .map_err(|msg| self.at_line(msg, "a record the header's rows can explain"))?;
+        }
+        self.last = Some(record.clone());
+        Ok(record)
+    }
+
+    /// An error about the current line as a whole.
+    fn at_line(&self, msg: String, expected: &str) -> Diagnostic {
+        let text = String::from_utf8_lossy(&self.buf);
+        let src = SourceFile::new(self.name.clone(), text.into_owned());
+        let mut d = Diagnostic::error("trace", msg)
+            .at(&src, 0, 1)
+            .expected(expected);
+        if let Some(loc) = &mut d.location {
+            loc.line = self.line;
+        }
+        d
+    }
+
+    fn located_serde(&self, e: &serde_json::Error) -> Diagnostic {
+        self.located(e, "a trace record")
+    }
+
     /// A serde error in the current line, located in the file.
     fn located(&self, e: &serde_json::Error, what: &str) -> Diagnostic {
         let text = String::from_utf8_lossy(&self.buf);
@@ -340,18 +504,17 @@ impl<R: std::io::BufRead> Iterator for TraceStream<R> {
                 Line::End => self.done = true,
                 _ if self.buf.iter().all(u8::is_ascii_whitespace) => {}
                 Line::Complete => {
-                    return Some(serde_json::from_slice(&self.buf).map_err(|e| {
-                        self.done = true;
-                        self.located(&e, "a trace record")
-                    }))
+                    let r = self.parse_record();
+                    self.done = r.is_err();
+                    return Some(r);
                 }
                 Line::Cut => {
                     self.done = true;
                     // A complete record whose newline was lost is still whole.
-                    match serde_json::from_slice(&self.buf) {
-                        Ok(r) => return Some(Ok(r)),
-                        Err(_) => self.truncated = Some((self.line, self.buf.len())),
+                    if serde_json::from_slice::<StoredRecord>(&self.buf).is_ok() {
+                        return Some(self.parse_record());
                     }
+                    self.truncated = Some((self.line, self.buf.len()));
                 }
             }
         }
@@ -361,7 +524,7 @@ impl<R: std::io::BufRead> Iterator for TraceStream<R> {
 
 /// Creates a trace file (and its directory) for a session to write its
 /// header and records into ([`super::session::Session::record_to`]).
-pub fn create_file(path: &std::path::Path) -> std::io::Result<Box<dyn Write + Send>> {
+pub fn create_file(path: &std::path::Path) -> std::io::Result<Box<dyn std::io::Write + Send>> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
