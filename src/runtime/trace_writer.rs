@@ -57,6 +57,9 @@ struct Written {
 }
 
 /// Writes a trace: the header at creation, then one flushed line per record.
+/// Per decision, [`TraceWriter::before`] takes the workflow it is decided in
+/// and [`TraceWriter::record`] the decision once applied (a
+/// [`super::session::Session`] does both).
 pub struct TraceWriter<W: Write> {
     out: W,
     records: usize,
