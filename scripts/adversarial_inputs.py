@@ -68,15 +68,31 @@ write("scene_100_rooms.yaml", "\n".join(lines) + "\n")
 sentence = "Walk past the bed and leave the bedroom through the door, then turn left into the hallway. "
 write("instruction_1mb.txt", sentence * ((1 << 20) // len(sentence) + 1))
 
-# A 1,000,000-record trace: the header and a short record of a real trace, repeated.
+# A 1,000,000-record trace: the header and a short record of a real trace,
+# repeated. Since trace version 3 a record leaves out the fields that repeat
+# the record before (the reader carries them forward): the records are made
+# whole first, the shortest is written whole once, and its repeats leave out
+# what it said, as the writer does for a robot standing still.
+CARRIED = ("state", "packet", "memory", "context", "factors", "explanation")
 if trace_template:
     with open(trace_template) as f:
         header = f.readline()
         records = [json.loads(line) for line in f if line.strip()]
+    last = {}
+    for r in records:
+        for k in CARRIED:
+            if k not in r and k in last:
+                r[k] = last[k]
+        last = r
     shortest = min(records, key=lambda r: len(json.dumps(r)))
     line = json.dumps(shortest, separators=(",", ":")) + "\n"
+    if json.loads(header).get("version", 0) >= 3:
+        repeat = {k: v for k, v in shortest.items() if k not in CARRIED}
+        again = json.dumps(repeat, separators=(",", ":")) + "\n"
+    else:
+        again = line
     with open(os.path.join(out, "trace_1m.jsonl"), "w") as f:
         f.write(header)
-        chunk = line * 10_000
-        for _ in range(100):
-            f.write(chunk)
+        f.write(line)
+        for i in range(100):
+            f.write(again * (9_999 if i == 0 else 10_000))
