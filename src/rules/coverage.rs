@@ -6,7 +6,7 @@
 //! situations a row matches form a *cube*: per factor, the set of cases its
 //! conditions accept. The situations where a row fires are its cube minus the
 //! cubes of the rows above it; the uncovered ones are the whole space minus
-//! every cube. Both are computed as lists of disjoint cubes (the "sharp"
+//! every cube (one sweep down the rows computes both). Both are computed as lists of disjoint cubes (the "sharp"
 //! operation), so their emptiness, their size and their first situation in
 //! enumeration order are exact without visiting one situation at a time: the
 //! default table is checked in microseconds, and a table of 40 tests in well
@@ -357,20 +357,6 @@ struct Findings {
     overlaps: Vec<(usize, usize, Vec<usize>)>,
 }
 
-/// `region` minus the given cubes, the largest first: a catch-all row
-/// empties it at once instead of after every narrower row has split it.
-fn minus(mut region: Region, cubes: &[&Region]) -> Result<Region, TooLarge> {
-    let mut order: Vec<&Region> = cubes.to_vec();
-    order.sort_by_key(|c| std::cmp::Reverse(c.count()));
-    for c in order {
-        if region.is_empty() {
-            break;
-        }
-        region.subtract(c)?;
-    }
-    Ok(region)
-}
-
 fn find(space: &Space, table: &DecisionTable) -> Result<Findings, TooLarge> {
     let cubes: Vec<Region> = table
         .rows
@@ -378,11 +364,16 @@ fn find(space: &Space, table: &DecisionTable) -> Result<Findings, TooLarge> {
         .map(|r| space.row_cube(r.care, r.want))
         .collect();
     let n = cubes.len();
-    // Where each row fires: its cube minus every cube above it.
+    // One sweep down the rows: `uncovered` is what no row above has taken,
+    // so where a row fires is its cube inside it; what is left at the end
+    // is what no row covers.
+    let mut uncovered = space.full();
     let mut firing: Vec<Region> = Vec::with_capacity(n);
-    for r in 0..n {
-        let above: Vec<&Region> = cubes[..r].iter().collect();
-        firing.push(minus(cubes[r].clone(), &above)?);
+    for cube in &cubes {
+        firing.push(uncovered.intersect(cube));
+        if !uncovered.is_empty() {
+            uncovered.subtract(cube)?;
+        }
     }
     let fires: Vec<bool> = firing.iter().map(|f| !f.is_empty()).collect();
     let shadowed_by = (0..n)
@@ -391,14 +382,14 @@ fn find(space: &Space, table: &DecisionTable) -> Result<Findings, TooLarge> {
                 return vec![];
             }
             let mut by: Vec<(Vec<usize>, usize)> = (0..r)
+                .filter(|&q| fires[q])
                 .filter_map(|q| firing[q].intersect(&cubes[r]).first().map(|s| (s, q)))
                 .collect();
             by.sort_by(|a, b| a.0.iter().rev().cmp(b.0.iter().rev()));
             by.into_iter().map(|(_, q)| q).collect()
         })
         .collect();
-    let all: Vec<&Region> = cubes.iter().collect();
-    let gap = minus(space.full(), &all)?;
+    let gap = uncovered;
     let mut overlaps = vec![];
     if table.hit_policy == HitPolicy::Unique {
         for (f, fired_here) in firing.iter().enumerate() {
