@@ -392,6 +392,27 @@ fn monitor_notes_discoveries_for_later_stages_only() {
 
 /// A scripted stream of observations and executor reports, as a harness
 /// would feed them, for determinism checks.
+/// A trace sink in memory that the test keeps a handle on while the session
+/// owns the writer.
+#[derive(Clone, Default)]
+struct SharedBuf(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+
+impl SharedBuf {
+    fn bytes(&self) -> Vec<u8> {
+        self.0.lock().expect("lock").clone()
+    }
+}
+
+impl Write for SharedBuf {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().expect("lock").extend_from_slice(b);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
 fn run_scripted(engine: &Engine, threaded: bool, latency: u32) -> Vec<u8> {
     let cfg = SessionConfig {
         monitor: MonitorConfig {
@@ -402,18 +423,8 @@ fn run_scripted(engine: &Engine, threaded: bool, latency: u32) -> Vec<u8> {
     };
     let mut s =
         Session::new(engine, sink_workflow(engine), LoggingPort::default(), cfg).expect("session");
-    let buf = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-    struct Shared(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
-    impl Write for Shared {
-        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
-            self.0.lock().expect("lock").extend_from_slice(b);
-            Ok(b.len())
-        }
-        fn flush(&mut self) -> std::io::Result<()> {
-            Ok(())
-        }
-    }
-    s.record_to(Box::new(Shared(buf.clone())), serde_json::Value::Null)
+    let buf = SharedBuf::default();
+    s.record_to(Box::new(buf.clone()), serde_json::Value::Null)
         .expect("header");
     for step in 0..80u32 {
         let (dets, region): (Vec<(&str, f64, f64)>, &str) = match step {
@@ -442,8 +453,7 @@ fn run_scripted(engine: &Engine, threaded: bool, latency: u32) -> Vec<u8> {
         }
     }
     let (_, _, _) = s.finish();
-    let out = buf.lock().expect("lock").clone();
-    out
+    buf.bytes()
 }
 
 #[test]
@@ -1280,18 +1290,8 @@ fn a_trace_read_back_is_whole_record_by_record() {
         let seq = fixture::read(&fixture_path(name), &engine).expect("fixture reads");
         let wf = Workflow::load(&seq.workflow, &engine.schema, &engine.ontology).expect("wf");
         let mut s = Session::without_monitor(&engine, wf, LoggingPort::default());
-        let buf = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-        struct Shared(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
-        impl Write for Shared {
-            fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
-                self.0.lock().expect("lock").extend_from_slice(b);
-                Ok(b.len())
-            }
-            fn flush(&mut self) -> std::io::Result<()> {
-                Ok(())
-            }
-        }
-        s.record_to(Box::new(Shared(buf.clone())), serde_json::Value::Null)
+        let buf = SharedBuf::default();
+        s.record_to(Box::new(buf.clone()), serde_json::Value::Null)
             .expect("header");
         let mut expected = vec![];
         let mut step = 0;
@@ -1345,7 +1345,7 @@ fn a_trace_read_back_is_whole_record_by_record() {
                 }
             }
         }
-        let text = String::from_utf8(buf.lock().expect("lock").clone()).expect("utf-8");
+        let text = String::from_utf8(buf.bytes()).expect("utf-8");
         // Something was left out: the repeated packets' records are short.
         let lines: Vec<&str> = text.lines().skip(1).collect();
         assert!(

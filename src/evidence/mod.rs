@@ -6,9 +6,10 @@ use crate::json::{self, JKind, JNode};
 use crate::lang::eval::{AnchorEntry, Evidence, Val};
 use crate::lang::schema::{FieldDecl, Schema, Type};
 use crate::ontology::Ontology;
-use serde_json::{json, Map, Value};
+use serde_json::Value;
 
 pub(crate) mod fast;
+pub mod write;
 
 /// Reads a packet file (at most [`crate::limits::MAX_PACKET_BYTES`]).
 pub fn read(
@@ -362,72 +363,14 @@ fn merge_anchor(out: &mut Vec<AnchorEntry>, label: u32, fields: Vec<Val>) {
 
 /// Evidence back to JSON with names; the inverse of [`from_source`].
 pub fn to_json(ev: &Evidence, schema: &Schema, onto: &Ontology) -> Value {
-    let mut root = Map::new();
-    for (slot, v) in schema.slots.iter().zip(&ev.slots) {
-        if matches!(v, Val::Absent) {
-            continue;
-        }
-        let jv = val_json(v, &slot.ty, schema, onto);
-        let mut parts: Vec<&str> = slot.path.split('.').collect();
-        let last = parts.pop().unwrap_or("");
-        let mut cur = &mut root;
-        for p in parts {
-            cur = cur
-                .entry(p.to_string())
-                .or_insert_with(|| Value::Object(Map::new()))
-                .as_object_mut()
-                .expect("paths nest objects");
-        }
-        cur.insert(last.to_string(), jv);
-    }
-    Value::Object(root)
-}
-
-fn sym_name(s: u32, ty: &Type, schema: &Schema, onto: &Ontology) -> String {
-    match ty {
-        Type::Label => onto.name(s).to_string(),
-        Type::Executor => schema
-            .executors
-            .get(s as usize)
-            .map(|e| e.name.clone())
-            .unwrap_or_default(),
-        Type::Enum(e) => schema.enums[*e]
-            .variants
-            .get(s as usize)
-            .cloned()
-            .unwrap_or_default(),
-        _ => s.to_string(),
-    }
-}
-
-fn val_json(v: &Val, ty: &Type, schema: &Schema, onto: &Ontology) -> Value {
-    match (v, ty) {
-        (Val::Absent, _) => Value::Null,
-        (Val::Bool(b), _) => json!(b),
-        (Val::Num(n), Type::Int) => json!(*n as i64),
-        (Val::Num(n), _) => json!(n),
-        (Val::Sym(s), t) => json!(sym_name(*s, t, schema, onto)),
-        (Val::Text(t), _) => json!(t),
-        (Val::Set(items), Type::Set(elem)) => Value::Array(
-            items
-                .iter()
-                .map(|s| json!(sym_name(*s, elem, schema, onto)))
-                .collect(),
-        ),
-        (Val::Map(entries), Type::Map(rec)) => {
-            let fields = &schema.records[*rec].fields;
-            let mut m = Map::new();
-            for e in entries {
-                let mut o = Map::new();
-                for (f, fv) in fields.iter().zip(&e.fields) {
-                    if !matches!(fv, Val::Absent) {
-                        o.insert(f.name.clone(), val_json(fv, &f.ty, schema, onto));
-                    }
-                }
-                m.insert(onto.name(e.label).to_string(), Value::Object(o));
-            }
-            Value::Object(m)
-        }
-        _ => Value::Null,
-    }
+    let paths = write::slot_paths(schema);
+    let packet = write::PacketJson {
+        ev,
+        schema,
+        onto,
+        paths: &paths,
+    };
+    // Serialising into a value fails only on a map key that is not a
+    // string; every key here is a field or label name.
+    serde_json::to_value(packet).unwrap_or(Value::Null)
 }

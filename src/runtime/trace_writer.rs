@@ -18,8 +18,9 @@ use super::planner::PlanDiff;
 use super::trace::{Annotation, CueRecord, StageState, TraceHeader, TRACE_VERSION};
 use crate::contract::{StageStatus, Workflow};
 use crate::decide::{Decision, Engine, FactorValue, UpdateRecord};
-use crate::lang::eval::{Context, CtxVar, Evidence, Val};
-use crate::lang::schema::{Schema, Type};
+use crate::evidence::write::{slot_paths, PacketJson};
+use crate::lang::eval::{Context, CtxVar, Evidence};
+use crate::lang::schema::Type;
 use crate::ontology::Ontology;
 use crate::rules::compile::{FactorKind, FactorValues};
 use serde::ser::{SerializeMap, SerializeSeq, Serializer};
@@ -133,12 +134,7 @@ impl<W: Write> TraceWriter<W> {
         let factors_changed = first || w.factors.as_ref() != Some(&d.decision.factors);
         let explanation_changed = first || w.explanation.as_deref() != Some(d.explanation);
         if self.paths.len() != engine.schema.slots.len() {
-            self.paths = engine
-                .schema
-                .slots
-                .iter()
-                .map(|s| s.path.split('.').map(str::to_string).collect())
-                .collect();
+            self.paths = slot_paths(&engine.schema);
         }
         let executor = |e: Option<u32>| e.map(|e| engine.executor_name(e));
         let out = RecordOut {
@@ -249,181 +245,6 @@ struct RecordOut<'a> {
     workflow_after: Option<&'a str>,
     #[serde(skip_serializing_if = "Annotation::is_empty")]
     annotation: &'a Annotation,
-}
-
-/// The packet in its JSON form, written from the slots: the same object
-/// [`crate::evidence::to_json`] builds (records nest by path, absent
-/// fields are left out), without building it. Slots of one record are
-/// contiguous (the schema flattens records depth first), so nesting
-/// follows the path prefixes of consecutive present slots.
-struct PacketJson<'a> {
-    ev: &'a Evidence,
-    schema: &'a Schema,
-    onto: &'a Ontology,
-    /// Each slot's path, split at its dots.
-    paths: &'a [Vec<String>],
-}
-
-impl Serialize for PacketJson<'_> {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let present: Vec<usize> = (0..self.schema.slots.len())
-            .filter(|&i| !matches!(self.ev.slots.get(i), None | Some(Val::Absent)))
-            .collect();
-        Level {
-            packet: self,
-            slots: &present,
-            depth: 0,
-        }
-        .serialize(s)
-    }
-}
-
-/// The present slots sharing the first `depth` parts of their paths,
-/// written as one object.
-struct Level<'a> {
-    packet: &'a PacketJson<'a>,
-    slots: &'a [usize],
-    depth: usize,
-}
-
-impl Level<'_> {
-    fn part(&self, slot: usize) -> &str {
-        self.packet.paths[slot]
-            .get(self.depth)
-            .map_or("", String::as_str)
-    }
-    fn is_leaf(&self, slot: usize) -> bool {
-        self.packet.paths[slot].len() == self.depth + 1
-    }
-}
-
-impl Serialize for Level<'_> {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let mut map = s.serialize_map(None)?;
-        let mut i = 0;
-        while i < self.slots.len() {
-            let slot = self.slots[i];
-            let key = self.part(slot);
-            if self.is_leaf(slot) {
-                let p = self.packet;
-                let ty = &p.schema.slots[slot].ty;
-                map.serialize_entry(
-                    key,
-                    &ValJson {
-                        v: &p.ev.slots[slot],
-                        ty,
-                        p,
-                    },
-                )?;
-                i += 1;
-            } else {
-                let end = i + self.slots[i..]
-                    .iter()
-                    .take_while(|&&o| !self.is_leaf(o) && self.part(o) == key)
-                    .count();
-                map.serialize_entry(
-                    key,
-                    &Level {
-                        packet: self.packet,
-                        slots: &self.slots[i..end],
-                        depth: self.depth + 1,
-                    },
-                )?;
-                i = end;
-            }
-        }
-        map.end()
-    }
-}
-
-struct ValJson<'a> {
-    v: &'a Val,
-    ty: &'a Type,
-    p: &'a PacketJson<'a>,
-}
-
-impl ValJson<'_> {
-    fn sym(&self, s: u32, ty: &Type) -> &str {
-        let schema = self.p.schema;
-        match ty {
-            Type::Label => self.p.onto.name(s),
-            Type::Executor => schema
-                .executors
-                .get(s as usize)
-                .map_or("", |e| e.name.as_str()),
-            Type::Enum(e) => schema.enums[*e]
-                .variants
-                .get(s as usize)
-                .map_or("", String::as_str),
-            _ => "",
-        }
-    }
-}
-
-impl Serialize for ValJson<'_> {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        match (self.v, self.ty) {
-            (Val::Absent, _) => s.serialize_none(),
-            (Val::Bool(b), _) => s.serialize_bool(*b),
-            (Val::Num(n), Type::Int) => s.serialize_i64(*n as i64),
-            // As `json!(f64)`: a non-finite number is null.
-            (Val::Num(n), _) if n.is_finite() => s.serialize_f64(*n),
-            (Val::Num(_), _) => s.serialize_none(),
-            (Val::Sym(v), Type::Executor | Type::Label | Type::Enum(_)) => {
-                s.serialize_str(self.sym(*v, self.ty))
-            }
-            (Val::Sym(v), _) => s.serialize_str(&v.to_string()),
-            (Val::Text(t), _) => s.serialize_str(t),
-            (Val::Set(items), Type::Set(elem)) => {
-                let mut seq = s.serialize_seq(Some(items.len()))?;
-                for i in items {
-                    seq.serialize_element(self.sym(*i, elem))?;
-                }
-                seq.end()
-            }
-            (Val::Map(entries), Type::Map(rec)) => {
-                let fields = &self.p.schema.records[*rec].fields;
-                let mut map = s.serialize_map(Some(entries.len()))?;
-                for e in entries {
-                    map.serialize_entry(
-                        self.p.onto.name(e.label),
-                        &EntryJson {
-                            fields,
-                            vals: &e.fields,
-                            p: self.p,
-                        },
-                    )?;
-                }
-                map.end()
-            }
-            _ => s.serialize_none(),
-        }
-    }
-}
-
-struct EntryJson<'a> {
-    fields: &'a [crate::lang::schema::FieldDecl],
-    vals: &'a [Val],
-    p: &'a PacketJson<'a>,
-}
-
-impl Serialize for EntryJson<'_> {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let mut map = s.serialize_map(None)?;
-        for (f, v) in self.fields.iter().zip(self.vals) {
-            if !matches!(v, Val::Absent) {
-                map.serialize_entry(
-                    &f.name,
-                    &ValJson {
-                        v,
-                        ty: &f.ty,
-                        p: self.p,
-                    },
-                )?;
-            }
-        }
-        map.end()
-    }
 }
 
 struct CuesJson<'a> {
