@@ -336,6 +336,21 @@ impl Engine {
         }
     }
 
+    /// Compiles `rules` against this engine's schema and ontology and, when
+    /// they compile, swaps the new table in (with its warnings); when they
+    /// do not, the table in force stays and the errors are returned. `Ok`
+    /// says whether the table's behaviour changed (its digest).
+    pub fn reload(&mut self, rules: &RuleSet) -> Result<bool, Vec<Diagnostic>> {
+        let compiled = compile(rules, &self.schema, &self.ontology);
+        let Some(table) = compiled.table else {
+            return Err(compiled.diagnostics);
+        };
+        let changed = table.digest != self.table.digest;
+        self.table = table;
+        self.warnings = compiled.diagnostics;
+        Ok(changed)
+    }
+
     /// The executor the packet says carries the active stage.
     pub fn current_executor(&self, ev: &Evidence) -> Option<u32> {
         match ev.slots.get(self.schema.bindings.executor_kind) {
@@ -539,7 +554,8 @@ impl Engine {
             .unwrap_or("?")
     }
 
-    fn factor_value(&self, fv: &FactorValues, i: usize) -> FactorValue {
+    /// Factor `i`'s value in `fv`, typed.
+    pub fn factor_value(&self, fv: &FactorValues, i: usize) -> FactorValue {
         match self.table.factors[i].kind {
             FactorKind::Bool => FactorValue::Bool(fv.bools[i]),
             FactorKind::Num => FactorValue::Num(fv.nums[i]),

@@ -18,7 +18,9 @@
 //! * run a session between a planner and executors — [`Session`],
 //!   [`SessionConfig`], [`ExecutorPort`], [`Embodied`];
 //! * read a decision trace and replay it against edited rules — [`Trace`],
-//!   [`replay`].
+//!   [`replay`];
+//! * change the rules while agents run — [`Engine::reload`], [`LiveEngine`],
+//!   [`RuleWatch`], [`Session::follow`].
 //!
 //! The modules below hold the rest, grouped as the pipeline is:
 //!
@@ -72,7 +74,9 @@ pub use ontology::Ontology;
 pub use project::{check, Project};
 pub use rules::compile::compile;
 pub use rules::RuleSet;
+pub use runtime::live::{EngineRef, LiveEngine};
 pub use runtime::port::{Embodied, ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
 pub use runtime::replay::{replay, ReplayReport};
 pub use runtime::session::{RunEnd, Session, SessionConfig};
 pub use runtime::trace::{Trace, TraceHeader, TraceRecord};
+pub use runtime::watch::{Reload, ReloadOutcome, RuleWatch};

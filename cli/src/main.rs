@@ -14,6 +14,7 @@ mod error;
 mod handoffs;
 mod instantiate;
 mod report;
+mod serve;
 
 use authoring::{cmd_check, cmd_decide, cmd_follow, cmd_replay, cmd_table};
 use instantiate::{cmd_eval_instantiate, cmd_eval_llm, cmd_instantiate};
@@ -306,6 +307,28 @@ enum Command {
         #[arg(long, default_value = "target/bench-merged")]
         out: PathBuf,
     },
+    /// Serve the engine as a JSON-lines protocol (docs/serve.md): on standard
+    /// input and output, or over TCP on loopback with --listen. Sessions are
+    /// opened with a workflow or an instruction and fed packets, or
+    /// observations and executor reports; each message gets one reply.
+    Serve {
+        /// Listen on this loopback address (127.0.0.1:7878; port 0 picks
+        /// one and the first line printed names it) instead of stdio.
+        #[arg(long)]
+        listen: Option<String>,
+        #[arg(long)]
+        rules: Option<PathBuf>,
+        /// Re-check the rule and contract files when they change and swap
+        /// in a table that checks, between two decisions.
+        #[arg(long)]
+        watch: bool,
+        /// With --watch: milliseconds between two looks at the files.
+        #[arg(long, default_value_t = 200)]
+        poll_ms: u64,
+        /// Longest message accepted, in bytes.
+        #[arg(long, default_value_t = 1 << 20)]
+        max_message: usize,
+    },
     /// Re-decide every packet of a trace with the current rules; exit 1 when
     /// any decision would change (gate rule edits in CI).
     Replay {
@@ -336,6 +359,22 @@ fn main() -> ExitCode {
             json,
         } => cmd_follow(&project, sequence, rules, trace, json),
         Command::Replay { trace, rules, json } => cmd_replay(&project, trace, rules, json),
+        Command::Serve {
+            listen,
+            rules,
+            watch,
+            poll_ms,
+            max_message,
+        } => serve::cmd_serve(
+            &project,
+            serve::ServeArgs {
+                listen,
+                rules,
+                watch,
+                poll_ms,
+                max_message,
+            },
+        ),
         Command::Split {
             split,
             count,

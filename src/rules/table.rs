@@ -57,8 +57,39 @@ pub struct DecisionTable {
     pub factors: Vec<CompiledFactor>,
     pub atoms: Vec<Atom>,
     pub rows: Vec<CompiledRow>,
+    /// What identifies this table's behaviour: a hash of its factors, atoms
+    /// and rows as compiled (not of the files' text, so a comment or a
+    /// reformatting leaves it alone). Traces name the table each decision
+    /// was taken with by it; hot reload compares it.
+    pub digest: String,
     #[serde(skip)]
     dense: Option<Vec<u16>>,
+}
+
+/// 64-bit FNV-1a over the table's compiled form as JSON, in hex: stable
+/// across runs, platforms and builds (std's hashers promise none of that).
+fn digest_of(
+    hit_policy: &HitPolicy,
+    factors: &[CompiledFactor],
+    atoms: &[Atom],
+    rows: &[CompiledRow],
+) -> String {
+    struct Fnv(u64);
+    impl std::io::Write for Fnv {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            for b in buf {
+                self.0 = (self.0 ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3);
+            }
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+    // Serialising plain data into a hasher cannot fail.
+    let _ = serde_json::to_writer(&mut h, &(hit_policy, factors, atoms, rows));
+    format!("{:016x}", h.0)
 }
 
 /// A dense slot no row covers.
@@ -75,12 +106,14 @@ impl DecisionTable {
         rows: Vec<CompiledRow>,
     ) -> DecisionTable {
         let dense = (atoms.len() <= DENSE_ATOMS).then(|| dense_lookup(atoms.len(), &rows));
+        let digest = digest_of(&hit_policy, &factors, &atoms, &rows);
         DecisionTable {
             name,
             hit_policy,
             factors,
             atoms,
             rows,
+            digest,
             dense,
         }
     }

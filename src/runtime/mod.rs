@@ -9,13 +9,16 @@
 //! * [`planner`] — holds the workflow and applies scoped updates as plan diffs
 //! * [`trace`] — the versioned, line-by-line decision trace and its reader
 //! * [`trace_writer`] — writes it from the engine's own values, each field only when it changed
+//! * [`live`] — the engine in force, swapped between two decisions on a reload
 //! * [`session`] — one episode: monitor → decision → planner → port → trace
 //! * [`replay`] — re-decides a recorded trace with edited rules
+//! * [`watch`] — hot reload: re-checks edited rule and contract files and swaps the table
 
 #[allow(missing_docs)]
 pub mod events;
 #[allow(missing_docs)]
 pub mod fixture;
+pub mod live;
 #[allow(missing_docs)]
 pub mod memory;
 #[allow(missing_docs)]
@@ -31,3 +34,4 @@ pub mod trace;
 pub mod trace_writer;
 #[allow(missing_docs)]
 pub mod view;
+pub mod watch;

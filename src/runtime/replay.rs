@@ -40,6 +40,24 @@ pub struct ReplayReport {
     pub changes: Vec<Change>,
     /// How many decisions changed in all.
     pub changed: usize,
+    /// The rule sets the trace was decided with, in order: one, unless the
+    /// rules were reloaded while it was recorded.
+    pub segments: Vec<RulesSegment>,
+}
+
+/// A run of records decided with one rule set.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RulesSegment {
+    /// The rule set's digest (none in traces before version 4).
+    pub digest: Option<String>,
+    /// The step of its first record.
+    pub first_step: u32,
+    /// Its records.
+    pub records: usize,
+    /// How many of them the rules replayed with decide differently.
+    pub changed: usize,
+    /// It is the rule set replayed with (same digest).
+    pub replayed_with: bool,
 }
 
 /// Changed decisions a report lists; the rest are counted in `changed`.
@@ -91,9 +109,21 @@ fn replay_records(
     let mut changes = vec![];
     let mut changed = 0;
     let mut count = 0;
+    let mut segments: Vec<RulesSegment> = vec![];
     for (i, r) in records.enumerate() {
         let r = r.map_err(|d| vec![d])?;
         count += 1;
+        if segments.last().is_none_or(|s| s.digest != r.digest) {
+            segments.push(RulesSegment {
+                replayed_with: r.digest.as_deref() == Some(engine.table.digest.as_str()),
+                digest: r.digest.clone(),
+                first_step: r.step,
+                records: 0,
+                changed: 0,
+            });
+        }
+        let segment = segments.last_mut().expect("pushed above");
+        segment.records += 1;
         for st in &r.state {
             let Some(s) = wf.stages.iter_mut().find(|s| s.id == st.id) else {
                 return Err(vec![Diagnostic::error(
@@ -118,6 +148,7 @@ fn replay_records(
         let new_update = engine.record(&d.update, &wf);
         if new_row != r.fired || new_update != r.update {
             changed += 1;
+            segment.changed += 1;
         }
         if (new_row != r.fired || new_update != r.update) && changes.len() < MAX_CHANGES_LISTED {
             changes.push(Change {
@@ -140,6 +171,7 @@ fn replay_records(
         truncated: None,
         changes,
         changed,
+        segments,
     })
 }
 
@@ -186,6 +218,26 @@ pub fn render(report: &ReplayReport) -> String {
             "{} of {} decision(s) would change\n",
             report.changed, report.records
         ));
+    }
+    if report.segments.len() > 1 {
+        s.push_str(&format!(
+            "the rules were reloaded while the trace was recorded: {} rule sets\n",
+            report.segments.len()
+        ));
+        for seg in &report.segments {
+            s.push_str(&format!(
+                "  from step {:>5}  rules {}  {} decision(s), {} would change{}\n",
+                seg.first_step,
+                seg.digest.as_deref().unwrap_or("(unnamed)"),
+                seg.records,
+                seg.changed,
+                if seg.replayed_with {
+                    "  (the rules replayed with)"
+                } else {
+                    ""
+                }
+            ));
+        }
     }
     if let Some((line, bytes)) = report.truncated {
         s.push_str(&format!("note: the trace ends inside line {line} ({bytes} bytes); replayed up to the last whole record\n"));

@@ -4,13 +4,14 @@
 //! and the decision is appended to the trace.
 
 use super::events::{Observation, Packet, StageEvent, StepEvents};
+use super::live::{EngineRef, LiveEngine};
 use super::monitor::{AsyncMonitor, DelayedMonitor, Monitor, MonitorConfig};
 use super::planner::{Applied, PlanDiff, Planner, PortAction};
 use super::port::{Embodied, ExecutorPort};
 use super::trace::{Annotation, TraceHeader, TRACE_FORMAT, TRACE_VERSION};
 use super::trace_writer::{Decided, TraceWriter};
 use crate::contract::Workflow;
-use crate::decide::{Engine, Update};
+use crate::decide::{Engine, Update, UpdateRecord};
 use crate::lang::eval::{CtxVar, Val};
 use serde_json::Value;
 use std::io::Write;
@@ -48,6 +49,12 @@ pub struct StepOutcome {
     pub diff: Option<PlanDiff>,
     /// The terminal stage was accepted: the agent should stop.
     pub stop: bool,
+    /// The update named in the workflow it was decided in (stage ids,
+    /// executor names), when the session names its outcomes
+    /// ([`Session::name_outcomes`]) or records a trace.
+    pub record: Option<UpdateRecord>,
+    /// The fired row's explanation, when the session explains its outcomes.
+    pub explanation: Option<String>,
 }
 
 impl StepOutcome {
@@ -60,6 +67,8 @@ impl StepOutcome {
             update: Update::Continue,
             diff: None,
             stop,
+            record: None,
+            explanation: None,
         }
     }
 }
@@ -67,7 +76,9 @@ impl StepOutcome {
 /// One episode of alignment: the engine, the planner holding the workflow,
 /// the executor port, the monitor and, when recording, the trace.
 pub struct Session<'e, P: ExecutorPort> {
-    engine: &'e Engine,
+    engine: EngineRef<'e>,
+    /// The live engine this session follows, and the generation of it in use.
+    live: Option<(LiveEngine, u64)>,
     /// The workflow and its current assignment.
     pub planner: Planner,
     /// The executors, behind the port.
@@ -85,6 +96,9 @@ pub struct Session<'e, P: ExecutorPort> {
     changed_at: Option<u32>,
     /// The caller's note for the next record (a pose, say), for viewers.
     annotation: Annotation,
+    /// Outcomes carry the update's outside form, and with `.1` the
+    /// explanation ([`Session::name_outcomes`]).
+    naming: (bool, bool),
     /// The executor ended on the last turn and the session has seen it.
     ended: bool,
 }
@@ -136,11 +150,12 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
     /// A session whose monitor runs inline or on its own thread; the first
     /// stage's first carrier is started at once.
     pub fn new(
-        engine: &'e Engine,
+        engine: impl Into<EngineRef<'e>>,
         workflow: Workflow,
         port: P,
         cfg: SessionConfig,
     ) -> std::io::Result<Self> {
+        let engine = engine.into();
         let core = Monitor::new(&engine.schema, &engine.ontology, cfg.monitor);
         let monitor = if cfg.threaded {
             MonitorHandle::Threaded(AsyncMonitor::spawn(core)?)
@@ -149,6 +164,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         };
         let mut s = Session {
             engine,
+            live: None,
             planner: Planner::new(workflow),
             port,
             monitor: Some(monitor),
@@ -160,6 +176,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             latency: cfg.monitor.latency,
             changed_at: None,
             annotation: Annotation::default(),
+            naming: (false, false),
             ended: false,
         };
         if let Some(k) = s.planner.workflow.active() {
@@ -179,9 +196,10 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
     }
 
     /// A session fed packets directly (hand-made evidence, replay): no monitor.
-    pub fn without_monitor(engine: &'e Engine, workflow: Workflow, port: P) -> Self {
+    pub fn without_monitor(engine: impl Into<EngineRef<'e>>, workflow: Workflow, port: P) -> Self {
         let mut s = Session {
-            engine,
+            engine: engine.into(),
+            live: None,
             planner: Planner::new(workflow),
             port,
             monitor: None,
@@ -193,6 +211,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             latency: 0,
             changed_at: None,
             annotation: Annotation::default(),
+            naming: (false, false),
             ended: false,
         };
         if let (Some(k), Some(e)) = (s.planner.workflow.active(), s.planner.assignment) {
@@ -215,6 +234,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             latency: self.latency,
             meta,
             rows: Some(super::trace::RowTests::of(&self.engine.table)),
+            digest: Some(self.engine.table.digest.clone()),
         }
     }
 
@@ -250,8 +270,36 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
     }
 
     /// The engine that decides.
-    pub fn engine(&self) -> &'e Engine {
-        self.engine
+    pub fn engine(&self) -> &Engine {
+        &self.engine
+    }
+
+    /// Decides from now on with whatever engine `live` has in force, picking
+    /// up each new one between two decisions. `live` must share this
+    /// session's schema and ontology (a [`LiveEngine::reload`] keeps them).
+    pub fn follow(&mut self, live: LiveEngine) {
+        self.engine = EngineRef::Shared(live.current());
+        self.live = Some((live.clone(), live.generation()));
+    }
+
+    /// Decides from now on with `engine` (same schema and ontology), from
+    /// the next decision on.
+    pub fn use_engine(&mut self, engine: impl Into<EngineRef<'e>>) {
+        self.engine = engine.into();
+        self.live = None;
+    }
+
+    /// The engine in force for the next decision: a newer one from the
+    /// live engine followed, if one was published.
+    fn engine_for_decision(&mut self) -> EngineRef<'e> {
+        if let Some((live, seen)) = &mut self.live {
+            let generation = live.generation();
+            if generation != *seen {
+                self.engine = EngineRef::Shared(live.current());
+                *seen = generation;
+            }
+        }
+        self.engine.clone()
     }
 
     /// One step: feed this step's observation, decide on the delivered packet.
@@ -284,6 +332,14 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         }
     }
 
+    /// Every outcome from now on carries its update named in the workflow
+    /// it was decided in ([`StepOutcome::record`]), and with `explain` the
+    /// fired row's explanation: what a caller outside Rust reads, where the
+    /// workflow has moved on by the time it looks.
+    pub fn name_outcomes(&mut self, explain: bool) {
+        self.naming = (true, explain);
+    }
+
     /// Decides on one packet and applies the update.
     pub fn decide_on(&mut self, step: u32, packet: &Packet) -> std::io::Result<StepOutcome> {
         if self.finished {
@@ -293,18 +349,19 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             // Delivered late (monitor latency): it predates the last update.
             return Ok(StepOutcome::idle(step, false));
         }
-        let engine = self.engine;
+        let engine_ref = self.engine_for_decision();
+        let engine: &Engine = &engine_ref;
         let executor_before = self.planner.assignment;
         let decision = engine.decide(&self.planner.workflow, &packet.evidence);
         // What the record names from the workflow the decision was taken in.
-        let named = self.trace.as_mut().map(|t| {
-            let wf = &self.planner.workflow;
+        let wf = &self.planner.workflow;
+        let tracing = self.trace.is_some();
+        let named = (tracing || self.naming.0).then(|| engine.record(&decision.update, wf));
+        let explanation =
+            (tracing || self.naming.1).then(|| engine.explanation(wf, &packet.evidence, &decision));
+        if let Some(t) = self.trace.as_mut() {
             t.before(wf);
-            (
-                engine.record(&decision.update, wf),
-                engine.explanation(wf, &packet.evidence, &decision),
-            )
-        });
+        }
         let contradicted = match packet
             .evidence
             .slots
@@ -318,7 +375,9 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             .planner
             .apply(engine, &decision.update, handoff, step, &contradicted);
         self.carry_out(step, &applied);
-        if let (Some(t), Some((update, explanation))) = (self.trace.as_mut(), named) {
+        if let (Some(t), Some(update), Some(explanation)) =
+            (self.trace.as_mut(), &named, &explanation)
+        {
             let repaired = matches!(decision.update, Update::Repair { .. });
             let workflow_after = repaired.then(|| {
                 self.planner
@@ -330,8 +389,8 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
                 step,
                 packet,
                 decision: &decision,
-                update: &update,
-                explanation: &explanation,
+                update,
+                explanation,
                 executor_before,
                 plan_diff: &applied.diff,
                 executor_after: self.planner.assignment,
@@ -346,6 +405,8 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             update: decision.update,
             diff: Some(applied.diff),
             stop: applied.stop,
+            record: named.filter(|_| self.naming.0),
+            explanation: explanation.filter(|_| self.naming.1),
         })
     }
 

@@ -24,7 +24,11 @@ pub const TRACE_FORMAT: &str = "contextflow-trace";
 /// `factors` and `explanation` when they equal the last record's (readers
 /// carry them forward), and `rows_tried` always: the header lists the
 /// table's rows (`rows`) and readers word the rows tried from the factors.
-pub const TRACE_VERSION: u32 = 3;
+/// 4: the header names the rule set's digest (`digest`); a record decided
+/// with another table than the record before it (a hot reload) says so in
+/// `rules` (name, digest, rows), and from it on readers word the rows tried
+/// from those rows.
+pub const TRACE_VERSION: u32 = 4;
 
 /// The oldest version this reader reads: a version 2 record is a version 3
 /// record with every field present.
@@ -48,6 +52,22 @@ pub struct TraceHeader {
     /// alone). Since version 3; version 2 wrote `rows_tried` out.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rows: Option<Vec<RowTests>>,
+    /// The digest of the rule set the first decision was taken with
+    /// ([`DecisionTable::digest`]). Since version 4.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub digest: Option<String>,
+}
+
+/// The rule set a record was decided with, written in the first record
+/// decided with it when it is not the one before (a hot reload).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RulesChange {
+    /// The rule set's name.
+    pub name: String,
+    /// Its digest ([`DecisionTable::digest`]).
+    pub digest: String,
+    /// Its rows, from which readers word `rows_tried` from here on.
+    pub rows: Vec<RowTests>,
 }
 
 /// One row of the decision table, as a trace header carries it.
@@ -200,6 +220,10 @@ pub struct TraceRecord {
     pub workflow_after: Option<String>,
     #[serde(default, skip_serializing_if = "Annotation::is_empty")]
     pub annotation: Annotation,
+    /// The digest of the rule set that decided (none in traces before
+    /// version 4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub digest: Option<String>,
 }
 
 /// A record as it is on disk: since version 3 the fields that repeat the
@@ -226,6 +250,8 @@ struct StoredRecord {
     workflow_after: Option<String>,
     #[serde(default)]
     annotation: Annotation,
+    #[serde(default)]
+    rules: Option<RulesChange>,
 }
 
 impl StoredRecord {
@@ -264,6 +290,8 @@ impl StoredRecord {
             executor_after: self.executor_after,
             workflow_after: self.workflow_after,
             annotation: self.annotation,
+            // Filled in by the reader from the rule set in force.
+            digest: None,
         })
     }
 }
@@ -315,6 +343,10 @@ pub struct TraceStream<R> {
     done: bool,
     /// The last record read, whose fields the next one may leave out.
     last: Option<TraceRecord>,
+    /// The rows and digest of the rule set in force: the header's, then
+    /// those of the last record that named a new one.
+    rows: Option<Vec<RowTests>>,
+    digest: Option<String>,
 }
 
 /// One line of the input: its bytes (newline removed) and whether it ended
@@ -340,12 +372,15 @@ impl<R: std::io::BufRead> TraceStream<R> {
                 latency: 0,
                 meta: Value::Null,
                 rows: None,
+                digest: None,
             },
             line: 0,
             buf: vec![],
             truncated: None,
             done: false,
             last: None,
+            rows: None,
+            digest: None,
         };
         match s.next_line()? {
             Line::Complete => {}
@@ -383,6 +418,8 @@ impl<R: std::io::BufRead> TraceStream<R> {
             .expected(format!("a version {OLDEST_TRACE_VERSION} to {TRACE_VERSION} trace"))
             .help(what));
         }
+        s.rows = s.header.rows.clone();
+        s.digest = s.header.digest.clone();
         Ok(s)
     }
 
@@ -429,21 +466,27 @@ impl<R: std::io::BufRead> TraceStream<R> {
 
     /// The current line as a whole record.
     fn parse_record(&mut self) -> Result<TraceRecord, Diagnostic> {
-        let stored: StoredRecord =
+        let mut stored: StoredRecord =
             serde_json::from_slice(&self.buf).map_err(|e| self.located_serde(&e))?;
         // Version 2 wrote every field in every record.
         let last = (self.header.version >= 3)
             .then_some(self.last.as_ref())
             .flatten();
         let derive_rows = stored.rows_tried.is_none();
+        let change = stored.rules.take();
         let mut record = stored.whole(last).map_err(|field| {
             self.at_line(
                 format!("the record leaves out `{field}`, and no record before it gives one"),
                 &format!("`{field}` in this record or an earlier one"),
             )
         })?;
+        if let Some(change) = change {
+            self.rows = Some(change.rows);
+            self.digest = Some(change.digest);
+        }
+        record.digest.clone_from(&self.digest);
         if derive_rows {
-            let worded = match &self.header.rows {
+            let worded = match &self.rows {
                 Some(rows) => rows_tried(rows, &record.factors, record.fired.as_deref()),
                 None => Err("the record leaves out `rows_tried`, and the header lists no rows to word them from".into()),
             };

@@ -15,7 +15,9 @@
 use super::events::Packet;
 use super::memory::MemoryCue;
 use super::planner::PlanDiff;
-use super::trace::{Annotation, CueRecord, StageState, TraceHeader, TRACE_VERSION};
+use super::trace::{
+    Annotation, CueRecord, RowTests, RulesChange, StageState, TraceHeader, TRACE_VERSION,
+};
 use crate::contract::{StageStatus, Workflow};
 use crate::decide::{Decision, Engine, FactorValue, UpdateRecord};
 use crate::evidence::write::{slot_paths, PacketJson};
@@ -72,6 +74,8 @@ pub struct TraceWriter<W: Write> {
     active: Option<String>,
     /// Each slot's path split at its dots, once.
     paths: Vec<Vec<String>>,
+    /// The digest of the rule set the last record (or the header) names.
+    digest: String,
 }
 
 impl<W: Write> TraceWriter<W> {
@@ -87,6 +91,7 @@ impl<W: Write> TraceWriter<W> {
             state_changed: true,
             active: None,
             paths: vec![],
+            digest: header.digest.clone().unwrap_or_default(),
         })
     }
 
@@ -127,7 +132,10 @@ impl<W: Write> TraceWriter<W> {
         let engine = d.engine;
         let ev = &d.packet.evidence;
         let w = &mut self.written;
-        let first = self.records == 0;
+        // A record decided with another table than the last is written
+        // whole: its factors and context need not mean what they did.
+        let rules_changed = engine.table.digest != self.digest;
+        let first = self.records == 0 || rules_changed;
         let packet_changed = first || w.evidence.as_ref() != Some(ev);
         let cues_changed = first || w.cues.as_deref() != Some(d.packet.cues.as_slice());
         let context_changed = first || w.context.as_ref() != Some(&d.decision.context);
@@ -141,7 +149,7 @@ impl<W: Write> TraceWriter<W> {
             v: TRACE_VERSION,
             step: d.step,
             packet_step: d.packet.step,
-            state: self.state_changed.then_some(w.state.as_slice()),
+            state: (self.state_changed || rules_changed).then_some(w.state.as_slice()),
             active: self.active.as_deref(),
             executor: executor(d.executor_before),
             packet: packet_changed.then_some(PacketJson {
@@ -166,6 +174,11 @@ impl<W: Write> TraceWriter<W> {
             executor_after: executor(d.executor_after),
             workflow_after: d.workflow_after,
             annotation: d.annotation,
+            rules: rules_changed.then(|| RulesChange {
+                name: engine.table.name.clone(),
+                digest: engine.table.digest.clone(),
+                rows: RowTests::of(&engine.table),
+            }),
         };
         self.line.clear();
         serde_json::to_writer(&mut self.line, &out)?;
@@ -175,6 +188,9 @@ impl<W: Write> TraceWriter<W> {
         self.out.flush()?;
         self.records += 1;
         self.state_changed = false;
+        if rules_changed {
+            self.digest.clone_from(&engine.table.digest);
+        }
         if packet_changed {
             clone_into(&mut w.evidence, ev);
         }
@@ -245,6 +261,8 @@ struct RecordOut<'a> {
     workflow_after: Option<&'a str>,
     #[serde(skip_serializing_if = "Annotation::is_empty")]
     annotation: &'a Annotation,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rules: Option<RulesChange>,
 }
 
 struct CuesJson<'a> {

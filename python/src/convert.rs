@@ -1,0 +1,314 @@
+//! Between Python values and the engine's: JSON values both ways, packets
+//! from dicts, observations and executor reports, and diagnostics as
+//! `ContextFlowError`.
+
+use contextflow::diag::{render_all, Diagnostic};
+use contextflow::runtime::events::{Detection, Observation};
+use contextflow::runtime::port::{ExecStatus, ExecutorReport};
+use contextflow::Engine;
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use serde_json::Value;
+use std::fmt::Write;
+
+pyo3::create_exception!(
+    _contextflow,
+    ContextFlowError,
+    PyException,
+    "Bad input: a file, packet, observation or reply that does not check. `diagnostics` lists every problem found (each with `file`, `line`, `column`, `code`, `message`, `expected`, `help`); `file`, `line` and `column` are the first one's; `str(err)` is the rendering `contextflow check` prints."
+);
+
+/// Diagnostics as a `ContextFlowError` carrying them.
+pub fn error(py: Python<'_>, diags: &[Diagnostic]) -> PyErr {
+    let rendered = render_all(diags);
+    let err = ContextFlowError::new_err(rendered.trim_end().to_string());
+    let value = err.value(py);
+    let first = diags.first().and_then(|d| d.location.as_ref());
+    let listed: Vec<Bound<'_, PyAny>> = diags
+        .iter()
+        .filter_map(|d| json_to_py(py, &serde_json::to_value(d).unwrap_or_default()).ok())
+        .collect();
+    let set = || -> PyResult<()> {
+        value.setattr("diagnostics", PyList::new(py, listed)?)?;
+        value.setattr("file", first.map(|l| l.file.clone()))?;
+        value.setattr("line", first.map(|l| l.line))?;
+        value.setattr("column", first.map(|l| l.column))?;
+        value.setattr("rendered", rendered.clone())?;
+        Ok(())
+    };
+    match set() {
+        Ok(()) => err,
+        Err(e) => e,
+    }
+}
+
+/// A plain error with a message and what was expected, as a diagnostic.
+pub fn usage(py: Python<'_>, code: &'static str, msg: String, expected: &str) -> PyErr {
+    error(py, &[Diagnostic::error(code, msg).expected(expected.to_string())])
+}
+
+/// A JSON value as the Python value `json.loads` would give.
+pub fn json_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any(),
+        Value::Number(n) => match (n.as_i64(), n.as_u64()) {
+            (Some(i), _) => i.into_pyobject(py)?.into_any(),
+            (None, Some(u)) => u.into_pyobject(py)?.into_any(),
+            _ => PyFloat::new(py, n.as_f64().unwrap_or(f64::NAN)).into_any(),
+        },
+        Value::String(s) => PyString::new(py, s).into_any(),
+        Value::Array(items) => {
+            let list = PyList::empty(py);
+            for i in items {
+                list.append(json_to_py(py, i)?)?;
+            }
+            list.into_any()
+        }
+        Value::Object(map) => {
+            let d = PyDict::new(py);
+            for (k, v) in map {
+                d.set_item(k, json_to_py(py, v)?)?;
+            }
+            d.into_any()
+        }
+    })
+}
+
+/// JSON text of a Python value made of dicts (string keys), lists, tuples,
+/// strings, numbers, booleans and None: what `json.dumps` writes, without
+/// a round trip through the json module.
+pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyResult<()> {
+    let py = obj.py();
+    if depth > contextflow::limits::MAX_JSON_DEPTH {
+        return Err(usage(
+            py,
+            "too-deep",
+            format!(
+                "the value nests deeper than {} levels",
+                contextflow::limits::MAX_JSON_DEPTH
+            ),
+            "a packet as JSON would carry it",
+        ));
+    }
+    if obj.is_none() {
+        out.push_str("null");
+    } else if let Ok(b) = obj.cast::<PyBool>() {
+        out.push_str(if b.is_true() { "true" } else { "false" });
+    } else if obj.cast::<PyInt>().is_ok() {
+        let i: i64 = obj.extract()?;
+        let _ = write!(out, "{i}");
+    } else if let Ok(f) = obj.cast::<PyFloat>() {
+        let x = f.value();
+        if !x.is_finite() {
+            return Err(usage(
+                py,
+                "evidence-type",
+                format!("{x} is not a number JSON can carry"),
+                "a finite number",
+            ));
+        }
+        out.push_str(&serde_json::to_string(&x).unwrap_or_default());
+    } else if let Ok(s) = obj.cast::<PyString>() {
+        out.push_str(&serde_json::to_string(s.to_str()?).unwrap_or_default());
+    } else if let Ok(d) = obj.cast::<PyDict>() {
+        out.push('{');
+        for (i, (k, v)) in d.iter().enumerate() {
+            if i > 0 {
+                out.push(',');
+            }
+            let Ok(k) = k.cast::<PyString>() else {
+                return Err(usage(
+                    py,
+                    "evidence-type",
+                    format!("a dict key is {}, not a string", k.get_type().name()?),
+                    "string keys",
+                ));
+            };
+            out.push_str(&serde_json::to_string(k.to_str()?).unwrap_or_default());
+            out.push(':');
+            py_to_json(&v, out, depth + 1)?;
+        }
+        out.push('}');
+    } else if obj.cast::<PyList>().is_ok() || obj.cast::<PyTuple>().is_ok() {
+        out.push('[');
+        for (i, v) in obj.try_iter()?.enumerate() {
+            if i > 0 {
+                out.push(',');
+            }
+            py_to_json(&v?, out, depth + 1)?;
+        }
+        out.push(']');
+    } else {
+        return Err(usage(
+            py,
+            "evidence-type",
+            format!("a {} cannot be read as JSON", obj.get_type().name()?),
+            "dicts, lists, strings, numbers, booleans and None",
+        ));
+    }
+    Ok(())
+}
+
+fn field<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
+    Ok(d.get_item(key)?.filter(|v| !v.is_none()))
+}
+
+fn number(py: Python<'_>, v: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
+    v.extract::<f64>().map_err(|_| {
+        usage(
+            py,
+            "observation",
+            format!("`{what}` must be a number"),
+            "a float or an int",
+        )
+    })
+}
+
+fn only_keys(py: Python<'_>, d: &Bound<'_, PyDict>, allowed: &[&str], what: &str) -> PyResult<()> {
+    for k in d.keys() {
+        let k: String = k.extract()?;
+        if !allowed.contains(&k.as_str()) {
+            return Err(error(
+                py,
+                &[Diagnostic::error("unknown-field", format!("unknown key `{k}` in {what}"))
+                    .expected(allowed.join(", "))
+                    .maybe_help(contextflow::diag::did_you_mean(&k, allowed.iter().copied()))],
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn label(py: Python<'_>, engine: &Engine, v: &Bound<'_, PyAny>) -> PyResult<contextflow::ontology::LabelId> {
+    let name: String = v.extract()?;
+    engine.ontology.lookup(&name).ok_or_else(|| {
+        error(
+            py,
+            &[Diagnostic::error("unknown-label", format!("`{name}` is not a label of the ontology"))
+                .expected("an object, room or landmark of contracts/ontology.yaml")
+                .maybe_help(engine.ontology.suggest(&name))],
+        )
+    })
+}
+
+/// An observation from a dict: `detections` (dicts of `label`, `distance`,
+/// `bearing`, `confidence`), `region`, `position`, `summary`.
+pub fn observation(py: Python<'_>, engine: &Engine, obj: &Bound<'_, PyAny>) -> PyResult<Observation> {
+    let d = obj.cast::<PyDict>().map_err(|_| {
+        usage(
+            py,
+            "observation",
+            "an observation is a dict".into(),
+            "{\"detections\": [...], \"region\": ..., \"position\": [x, y]}",
+        )
+    })?;
+    only_keys(py, d, &["detections", "region", "position", "summary"], "an observation")?;
+    let mut detections = vec![];
+    if let Some(list) = field(d, "detections")? {
+        for det in list.try_iter()? {
+            let det = det?;
+            let det = det.cast::<PyDict>().map_err(|_| {
+                usage(
+                    py,
+                    "observation",
+                    "a detection is a dict".into(),
+                    "{\"label\", \"distance\", \"bearing\", \"confidence\"}",
+                )
+            })?;
+            only_keys(py, det, &["label", "distance", "bearing", "confidence"], "a detection")?;
+            let get = |k: &str| -> PyResult<Bound<'_, PyAny>> {
+                field(det, k)?.ok_or_else(|| {
+                    usage(
+                        py,
+                        "observation",
+                        format!("a detection needs `{k}`"),
+                        "label, distance and confidence (bearing defaults to 0)",
+                    )
+                })
+            };
+            detections.push(Detection {
+                label: label(py, engine, &get("label")?)?,
+                distance: number(py, &get("distance")?, "distance")?,
+                bearing: match field(det, "bearing")? {
+                    Some(b) => number(py, &b, "bearing")?,
+                    None => 0.0,
+                },
+                confidence: number(py, &get("confidence")?, "confidence")?,
+            });
+        }
+    }
+    Ok(Observation {
+        detections,
+        region: match field(d, "region")? {
+            Some(r) => Some(label(py, engine, &r)?),
+            None => None,
+        },
+        position: match field(d, "position")? {
+            Some(p) => Some(p.extract::<[f64; 2]>().map_err(|_| {
+                usage(py, "observation", "`position` must be two numbers".into(), "[x, y]")
+            })?),
+            None => None,
+        },
+        summary: match field(d, "summary")? {
+            Some(s) => s.extract()?,
+            None => String::new(),
+        },
+    })
+}
+
+/// An executor's report from a dict: `status` (idle, running, succeeded,
+/// failed, blocked), `progress`, `confidence`, `recovering`.
+pub fn report(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<ExecutorReport> {
+    const ALL: [ExecStatus; 5] = [
+        ExecStatus::Idle,
+        ExecStatus::Running,
+        ExecStatus::Succeeded,
+        ExecStatus::Failed,
+        ExecStatus::Blocked,
+    ];
+    let d = obj.cast::<PyDict>().map_err(|_| {
+        usage(
+            py,
+            "report",
+            "an executor's report is a dict".into(),
+            "{\"status\": \"running\", \"progress\": 0.3, \"confidence\": 0.8}",
+        )
+    })?;
+    only_keys(py, d, &["status", "progress", "confidence", "recovering"], "an executor's report")?;
+    let status: String = match field(d, "status")? {
+        Some(s) => s.extract()?,
+        None => {
+            return Err(usage(
+                py,
+                "report",
+                "an executor's report needs `status`".into(),
+                "idle, running, succeeded, failed or blocked",
+            ))
+        }
+    };
+    let Some(status) = ALL.into_iter().find(|s| s.name() == status) else {
+        return Err(error(
+            py,
+            &[Diagnostic::error("report", format!("unknown executor status `{status}`"))
+                .expected("idle, running, succeeded, failed or blocked")
+                .maybe_help(contextflow::diag::did_you_mean(&status, ALL.iter().map(|s| s.name())))],
+        ));
+    };
+    Ok(ExecutorReport {
+        status,
+        progress: match field(d, "progress")? {
+            Some(p) => number(py, &p, "progress")?,
+            None => 0.0,
+        },
+        confidence: match field(d, "confidence")? {
+            Some(c) => number(py, &c, "confidence")?,
+            None => 1.0,
+        },
+        recovering: match field(d, "recovering")? {
+            Some(r) => r.extract()?,
+            None => false,
+        },
+    })
+}
