@@ -68,6 +68,26 @@ fn main() {
     println!("| engine from the embedded defaults | {load_embedded:.2} |");
     println!("| engine from the project's files | {load_files:.2} |");
 
+    // Hot reload: the rules read, compiled, checked and published on a live
+    // engine; alternating two rule sets so every reload swaps.
+    let live = contextflow::LiveEngine::new(embedded.engine(None).expect("loads"));
+    let edited = RuleSet::from_sources(vec![SourceFile::new(
+        "edited.yaml",
+        default_text.replace("  - id: handoff\n", "  - id: handoff_edited\n"),
+    )])
+    .expect("edited rules parse");
+    let shipped = embedded.rules(None).expect("rules");
+    let mut flip = false;
+    let reload = median_ms(41, || {
+        flip = !flip;
+        let rs = if flip { &edited } else { &shipped };
+        assert!(
+            live.reload(black_box(rs)).expect("reloads"),
+            "the table swaps"
+        );
+    });
+    println!("| hot reload: compile, check and publish (LiveEngine::reload) | {reload:.2} |");
+
     println!("\nstatic checks (compile + coverage, reachability, overlap) of larger tables\n");
     println!("| table | tests (atoms) | rows | median ms | checked |");
     println!("|---|---:|---:|---:|---|");

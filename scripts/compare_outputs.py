@@ -6,8 +6,10 @@ with the trace version set aside (and trace v1's fields mapped onto v2's:
 trace v3's records made whole: a field v3 leaves out is the record
 before's; v3 writes no `rows_tried`, which its reader words from the
 header's `rows` and the factors, tested against `explain` in
-tests/runtime.rs, so they are compared only where both traces have them),
-and the HTML reports, which embed paths.
+tests/runtime.rs, so they are compared only where both traces have them;
+v4's header `digest` and a record's `rules`, which name the rule set that
+decided, are set aside: a digest says nothing a v3 trace can be compared
+on), and the HTML reports, which embed paths.
 
     scripts/compare_outputs.py OLD NEW
 """
@@ -45,13 +47,15 @@ def cmp_trace(a, b):
         return f'{len(la)} lines against {len(lb)}'
     ha, hb = json.loads(la[0]), json.loads(lb[0])
     ha['version'] = hb['version'] = None
-    ha.pop('rows', None); hb.pop('rows', None)
+    for h in (ha, hb):
+        h.pop('rows', None); h.pop('digest', None)
     if ha != hb:
         return 'header'
     ra, rb = whole([json.loads(x) for x in la[1:]]), whole([json.loads(y) for y in lb[1:]])
     for i, (rx, ry) in enumerate(zip(ra, rb)):
         rx = v1_to_v2(rx) if rx.get('v') == 1 else v2(rx)
         ry = v1_to_v2(ry) if ry.get('v') == 1 else v2(ry)
+        rx.pop('rules', None); ry.pop('rules', None)
         if 'rows_tried' not in rx or 'rows_tried' not in ry:
             rx.pop('rows_tried', None); ry.pop('rows_tried', None)
         if rx != ry:

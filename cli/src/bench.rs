@@ -8,7 +8,7 @@ use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
 use contextflow_harness::r2r::{self, R2rData, R2rOptions};
 use contextflow_harness::repairs::Repairs;
 use contextflow_harness::splits::{find_episode, shipped, split_kinds};
-use contextflow_harness::{run_episode, Agent, Engines, EpisodeSpec, Recording};
+use contextflow_harness::{Agent, Engines, EpisodeSpec, Recording};
 use contextflow_sim::episodes::{draw, Split, SplitKind};
 use contextflow_sim::graph::data::DataDir;
 use contextflow_sim::mapping::{MapSource, OdometryNoise, Sensing};
@@ -425,6 +425,7 @@ pub struct RunArgs {
     pub agent: String,
     pub trace: Option<PathBuf>,
     pub rules: Option<PathBuf>,
+    pub watch: bool,
     pub json: bool,
     pub board: bool,
     pub delay_ms: u64,
@@ -433,8 +434,66 @@ pub struct RunArgs {
     pub repair: RepairArgs,
 }
 
+/// `run --watch`: the live engine the episode follows and the thread that
+/// reloads it, reporting each reload on standard error.
+fn watch_rules(
+    project: &Project,
+    rules: Option<&std::path::Path>,
+    engine: &contextflow::Engine,
+    agent: Agent,
+) -> Result<
+    (
+        Option<contextflow::LiveEngine>,
+        Option<contextflow::runtime::watch::Watching>,
+    ),
+    Vec<contextflow::Diagnostic>,
+> {
+    if agent.name() != "contextflow" {
+        return Err(fail(
+            "usage",
+            format!(
+                "--watch reloads the rule files as written, which would undo what `{}` changes in them; run it with --agent contextflow",
+                agent.name()
+            ),
+        ));
+    }
+    let live = contextflow::LiveEngine::new(engine.clone());
+    let watch = contextflow::RuleWatch::new(project, rules, &[]).map_err(|d| vec![d])?;
+    eprintln!(
+        "run: watching {} for changes",
+        watch
+            .files()
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let watching = watch
+        .spawn(live.clone(), std::time::Duration::from_millis(100), |r| {
+            let what = match &r.outcome {
+                contextflow::ReloadOutcome::Swapped { digest } => {
+                    format!("swapped in rules {digest}")
+                }
+                contextflow::ReloadOutcome::Unchanged => "unchanged (same table)".into(),
+                contextflow::ReloadOutcome::Refused => "refused: the table in force stays".into(),
+            };
+            eprintln!("run: reload {what}");
+            if !r.diagnostics.is_empty() {
+                eprint!("{}", contextflow::diag::render_all(&r.diagnostics));
+            }
+        })
+        .map_err(|e| fail("io", format!("cannot start the watcher: {e}")))?;
+    Ok((Some(live), Some(watching)))
+}
+
 /// `run --env r2r`: one R2R instruction for one agent.
 fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
+    if a.watch {
+        return Err(fail(
+            "usage",
+            "--watch goes with --env houses (an R2R episode is over before an edit lands; replay its trace instead)",
+        ));
+    }
     let Some(data) = a.data.as_deref() else {
         return Err(fail(
             "usage",
@@ -608,6 +667,11 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         ));
     }
     let workflow = spec.workflow(engine).map_err(|m| fail("instantiate", m))?;
+    let (live, _watching) = if a.watch {
+        watch_rules(project, a.rules.as_deref(), engine, agent)?
+    } else {
+        (None, None)
+    };
     let file: Option<Box<dyn std::io::Write + Send>> = match &a.trace {
         Some(p) => Some(
             contextflow::runtime::trace::create_file(p)
@@ -634,7 +698,9 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         // The session writes the header first: the file and the live board
         // both get it.
         let recording = sink.map(|out| Recording { out, meta });
-        let o = run_episode(engine, &classes, &spec, &workflow, agent, recording);
+        let o = contextflow_harness::episode::run_episode_following(
+            engine, live, &classes, &spec, &workflow, agent, recording,
+        );
         let shown = board.map(|h| {
             h.join()
                 .unwrap_or_else(|_| Err("the live board crashed".into()))

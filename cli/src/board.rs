@@ -324,7 +324,6 @@ pub fn live(
 ) -> Result<(), String> {
     use std::io::IsTerminal;
     let tty = std::io::stdout().is_terminal();
-    let mut builder: Option<contextflow::runtime::view::BoardBuilder> = None;
     let mut view = BoardView {
         instruction: String::new(),
         rules: String::new(),
@@ -332,43 +331,88 @@ pub fn live(
         steps: vec![],
     };
     let mut out = std::io::stdout();
-    for line in rx {
-        match &mut builder {
-            None => {
-                let h: contextflow::runtime::trace::TraceHeader = serde_json::from_str(&line)
-                    .map_err(|e| format!("live board: bad trace header: {e}"))?;
-                view.instruction = h.instruction.clone().unwrap_or_default();
-                view.rules = h.rules.clone();
-                view.meta = h.meta.clone();
-                builder = Some(
-                    contextflow::runtime::view::BoardBuilder::new(engine, &h, "live")
-                        .map_err(|d| contextflow::diag::render_all(&d))?,
-                );
-            }
-            Some(b) => {
-                let r: contextflow::runtime::trace::TraceRecord = serde_json::from_str(&line)
-                    .map_err(|e| format!("live board: bad trace record: {e}"))?;
-                let s = b.push(&r).map_err(|d| contextflow::diag::render_all(&d))?;
-                let show = tty || s.update != UpdateKind::Continue || view.steps.is_empty();
-                view.steps.push(s);
-                let k = view.steps.len() - 1;
-                if tty {
-                    let text = render(&view, k, Style { colour: true });
-                    let _ = write!(out, "\x1b[2J\x1b[H{text}");
-                    let _ = out.flush();
-                    std::thread::sleep(delay);
-                } else if show {
-                    let _ = writeln!(
-                        out,
-                        "{}{}",
-                        render(&view, k, Style { colour: false }),
-                        "-".repeat(72)
-                    );
-                }
-            }
+    // The records come as the trace writer writes them (version 4 leaves
+    // out what the record before said): read them through the trace reader.
+    let mut stream = contextflow::runtime::trace::TraceStream::new("live", Lines::new(rx))
+        .map_err(|d| format!("live board: {}", contextflow::diag::render_all(&[d])))?;
+    let h = stream.header.clone();
+    view.instruction = h.instruction.clone().unwrap_or_default();
+    view.rules = h.rules.clone();
+    view.meta = h.meta.clone();
+    let mut builder = contextflow::runtime::view::BoardBuilder::new(engine, &h, "live")
+        .map_err(|d| contextflow::diag::render_all(&d))?;
+    for r in stream.by_ref() {
+        let r = r.map_err(|d| format!("live board: {}", contextflow::diag::render_all(&[d])))?;
+        let s = builder.push(&r).map_err(|d| contextflow::diag::render_all(&d))?;
+        let show = tty || s.update != UpdateKind::Continue || view.steps.is_empty();
+        view.steps.push(s);
+        let k = view.steps.len() - 1;
+        if tty {
+            let text = render(&view, k, Style { colour: true });
+            let _ = write!(out, "\x1b[2J\x1b[H{text}");
+            let _ = out.flush();
+            std::thread::sleep(delay);
+        } else if show {
+            let _ = writeln!(
+                out,
+                "{}{}",
+                render(&view, k, Style { colour: false }),
+                "-".repeat(72)
+            );
         }
     }
     Ok(())
+}
+
+/// The lines a [`LiveSink`] sends, as a byte stream (one line each, with
+/// its newline), for the trace reader.
+struct Lines {
+    rx: std::sync::mpsc::Receiver<String>,
+    buf: Vec<u8>,
+    pos: usize,
+}
+
+impl Lines {
+    fn new(rx: std::sync::mpsc::Receiver<String>) -> Self {
+        Lines {
+            rx,
+            buf: vec![],
+            pos: 0,
+        }
+    }
+}
+
+impl std::io::Read for Lines {
+    fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+        use std::io::BufRead;
+        let n = {
+            let have = self.fill_buf()?;
+            let n = have.len().min(out.len());
+            out[..n].copy_from_slice(&have[..n]);
+            n
+        };
+        self.consume(n);
+        Ok(n)
+    }
+}
+
+impl std::io::BufRead for Lines {
+    fn fill_buf(&mut self) -> std::io::Result<&[u8]> {
+        if self.pos == self.buf.len() {
+            // A closed channel is the end of the trace.
+            if let Ok(line) = self.rx.recv() {
+                self.buf = line.into_bytes();
+                if self.buf.last() != Some(&b'\n') {
+                    self.buf.push(b'\n');
+                }
+                self.pos = 0;
+            }
+        }
+        Ok(&self.buf[self.pos..])
+    }
+    fn consume(&mut self, n: usize) {
+        self.pos = (self.pos + n).min(self.buf.len());
+    }
 }
 
 pub fn cmd_board(project: &Project, trace: &Path, plain: bool, step: Option<u32>) -> CmdResult {

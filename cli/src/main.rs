@@ -232,6 +232,11 @@ enum Command {
         trace: Option<PathBuf>,
         #[arg(long)]
         rules: Option<PathBuf>,
+        /// Re-check the rule files while the episode runs and decide with
+        /// each edit that checks from the next step on (houses; best with
+        /// --board, whose delay leaves time to edit).
+        #[arg(long)]
+        watch: bool,
         #[arg(long)]
         json: bool,
         #[command(flatten)]
@@ -430,6 +435,7 @@ fn main() -> ExitCode {
             agent,
             trace,
             rules,
+            watch,
             json,
             sensing,
             repair,
@@ -444,6 +450,7 @@ fn main() -> ExitCode {
                 agent,
                 trace,
                 rules,
+                watch,
                 json,
                 board,
                 delay_ms: delay,

@@ -162,3 +162,14 @@ fn replay_gates_a_rule_edit_with_its_exit_code_and_a_side_by_side_report() {
     ]);
     snapshot!("replay_edited_stage_lock", text);
 }
+
+#[test]
+fn the_live_board_reads_the_trace_as_it_is_written() {
+    // The live board reads the records through the trace reader: a record
+    // leaves out what the one before said, and the board must carry it on.
+    let (code, stdout, stderr) = run(&["run", "--demo", "--board"]);
+    assert_eq!(code, 0, "{stderr}");
+    let frames = stdout.matches(&"-".repeat(72)).count();
+    assert!(frames >= 3, "one frame per update expected, got {frames}:\n{stdout}");
+    assert!(stdout.contains("promote"), "{stdout}");
+}

@@ -113,6 +113,10 @@ pub struct WorldProfile {
     pub reach: Reach,
     /// How an aligned agent's repairs rewrite the suffix (a run setting).
     pub repairs: Repairs,
+    /// An aligned agent decides with whatever table this live engine has in
+    /// force (`run --watch`), taking each reload between two decisions;
+    /// `None`: with its own engine throughout.
+    pub live: Option<contextflow::LiveEngine>,
 }
 
 impl WorldProfile {
@@ -123,6 +127,7 @@ impl WorldProfile {
             monitor: MonitorConfig::default(),
             reach: Reach::default(),
             repairs: Repairs::default(),
+            live: None,
         }
     }
 }
@@ -344,6 +349,20 @@ pub fn run_episode(
     agent: Agent,
     trace: Option<Recording>,
 ) -> Result<EpisodeOutcome, String> {
+    run_episode_following(engine, None, classes, spec, workflow, agent, trace)
+}
+
+/// [`run_episode`], an aligned agent deciding with the table `live` has in
+/// force at each step (hot reload while it runs).
+pub fn run_episode_following(
+    engine: &Engine,
+    live: Option<contextflow::LiveEngine>,
+    classes: &ClassTable,
+    spec: &EpisodeSpec,
+    workflow: &Workflow,
+    agent: Agent,
+    trace: Option<Recording>,
+) -> Result<EpisodeOutcome, String> {
     let mut house = HouseBody::new(engine, classes, spec)?;
     let d = drive(
         engine,
@@ -352,6 +371,7 @@ pub fn run_episode(
         &mut house,
         &WorldProfile {
             repairs: spec.repairs.clone(),
+            live,
             ..WorldProfile::house(spec.budget)
         },
         trace,
@@ -386,6 +406,9 @@ fn run_aligned<E: Embodiment>(
     let mut s = Session::new(engine, wf, body, cfg)
         .map_err(|e| e.to_string())?
         .with_repairer(profile.repairs.repairer(profile.reach));
+    if let Some(live) = &profile.live {
+        s.follow(live.clone());
+    }
     // The truth goes into the records only when there are records.
     let recording = trace.is_some();
     if let Some(r) = trace {

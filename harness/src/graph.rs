@@ -58,6 +58,7 @@ pub fn graph_profile() -> WorldProfile {
             stop_in_room: false,
         },
         repairs: Repairs::default(),
+        live: None,
     }
 }
 

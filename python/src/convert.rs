@@ -45,7 +45,10 @@ pub fn error(py: Python<'_>, diags: &[Diagnostic]) -> PyErr {
 
 /// A plain error with a message and what was expected, as a diagnostic.
 pub fn usage(py: Python<'_>, code: &'static str, msg: String, expected: &str) -> PyErr {
-    error(py, &[Diagnostic::error(code, msg).expected(expected.to_string())])
+    error(
+        py,
+        &[Diagnostic::error(code, msg).expected(expected.to_string())],
+    )
 }
 
 /// A JSON value as the Python value `json.loads` would give.
@@ -94,13 +97,31 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyR
     }
     if obj.is_none() {
         out.push_str("null");
-    } else if let Ok(b) = obj.cast::<PyBool>() {
-        out.push_str(if b.is_true() { "true" } else { "false" });
-    } else if obj.cast::<PyInt>().is_ok() {
-        let i: i64 = obj.extract()?;
-        let _ = write!(out, "{i}");
-    } else if let Ok(f) = obj.cast::<PyFloat>() {
-        let x = f.value();
+    } else if obj.is_instance_of::<PyString>() {
+        push_json(out, obj.cast::<PyString>()?.to_str()?);
+    } else if obj.is_instance_of::<PyDict>() {
+        out.push('{');
+        for (i, (k, v)) in obj.cast::<PyDict>()?.iter().enumerate() {
+            if i > 0 {
+                out.push(',');
+            }
+            if !k.is_instance_of::<PyString>() {
+                return Err(usage(
+                    py,
+                    "evidence-type",
+                    format!("a dict key is {}, not a string", k.get_type().name()?),
+                    "string keys",
+                ));
+            }
+            push_json(out, k.cast::<PyString>()?.to_str()?);
+            out.push(':');
+            py_to_json(&v, out, depth + 1)?;
+        }
+        out.push('}');
+    } else if obj.is_instance_of::<PyBool>() {
+        out.push_str(if obj.is_truthy()? { "true" } else { "false" });
+    } else if obj.is_instance_of::<PyFloat>() {
+        let x: f64 = obj.extract()?;
         if !x.is_finite() {
             return Err(usage(
                 py,
@@ -109,29 +130,11 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyR
                 "a finite number",
             ));
         }
-        out.push_str(&serde_json::to_string(&x).unwrap_or_default());
-    } else if let Ok(s) = obj.cast::<PyString>() {
-        out.push_str(&serde_json::to_string(s.to_str()?).unwrap_or_default());
-    } else if let Ok(d) = obj.cast::<PyDict>() {
-        out.push('{');
-        for (i, (k, v)) in d.iter().enumerate() {
-            if i > 0 {
-                out.push(',');
-            }
-            let Ok(k) = k.cast::<PyString>() else {
-                return Err(usage(
-                    py,
-                    "evidence-type",
-                    format!("a dict key is {}, not a string", k.get_type().name()?),
-                    "string keys",
-                ));
-            };
-            out.push_str(&serde_json::to_string(k.to_str()?).unwrap_or_default());
-            out.push(':');
-            py_to_json(&v, out, depth + 1)?;
-        }
-        out.push('}');
-    } else if obj.cast::<PyList>().is_ok() || obj.cast::<PyTuple>().is_ok() {
+        push_json(out, &x);
+    } else if obj.is_instance_of::<PyInt>() {
+        let i: i64 = obj.extract()?;
+        let _ = write!(out, "{i}");
+    } else if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
         out.push('[');
         for (i, v) in obj.try_iter()?.enumerate() {
             if i > 0 {
@@ -149,6 +152,28 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyR
         ));
     }
     Ok(())
+}
+
+/// Appends `v` as JSON to `out`, with no allocation of its own.
+fn push_json<T: serde::Serialize + ?Sized>(out: &mut String, v: &T) {
+    // serde_json writes only valid UTF-8; writing into a String's bytes
+    // through a Vec would need unsafe, so go through a fmt adapter.
+    struct Adapter<'a>(&'a mut String);
+    impl std::io::Write for Adapter<'_> {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            match std::str::from_utf8(buf) {
+                Ok(s) => {
+                    self.0.push_str(s);
+                    Ok(buf.len())
+                }
+                Err(e) => Err(std::io::Error::new(std::io::ErrorKind::InvalidData, e)),
+            }
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let _ = serde_json::to_writer(Adapter(out), v);
 }
 
 fn field<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
@@ -172,30 +197,43 @@ fn only_keys(py: Python<'_>, d: &Bound<'_, PyDict>, allowed: &[&str], what: &str
         if !allowed.contains(&k.as_str()) {
             return Err(error(
                 py,
-                &[Diagnostic::error("unknown-field", format!("unknown key `{k}` in {what}"))
-                    .expected(allowed.join(", "))
-                    .maybe_help(contextflow::diag::did_you_mean(&k, allowed.iter().copied()))],
+                &[
+                    Diagnostic::error("unknown-field", format!("unknown key `{k}` in {what}"))
+                        .expected(allowed.join(", "))
+                        .maybe_help(contextflow::diag::did_you_mean(&k, allowed.iter().copied())),
+                ],
             ));
         }
     }
     Ok(())
 }
 
-fn label(py: Python<'_>, engine: &Engine, v: &Bound<'_, PyAny>) -> PyResult<contextflow::ontology::LabelId> {
+fn label(
+    py: Python<'_>,
+    engine: &Engine,
+    v: &Bound<'_, PyAny>,
+) -> PyResult<contextflow::ontology::LabelId> {
     let name: String = v.extract()?;
     engine.ontology.lookup(&name).ok_or_else(|| {
         error(
             py,
-            &[Diagnostic::error("unknown-label", format!("`{name}` is not a label of the ontology"))
-                .expected("an object, room or landmark of contracts/ontology.yaml")
-                .maybe_help(engine.ontology.suggest(&name))],
+            &[Diagnostic::error(
+                "unknown-label",
+                format!("`{name}` is not a label of the ontology"),
+            )
+            .expected("an object, room or landmark of contracts/ontology.yaml")
+            .maybe_help(engine.ontology.suggest(&name))],
         )
     })
 }
 
 /// An observation from a dict: `detections` (dicts of `label`, `distance`,
 /// `bearing`, `confidence`), `region`, `position`, `summary`.
-pub fn observation(py: Python<'_>, engine: &Engine, obj: &Bound<'_, PyAny>) -> PyResult<Observation> {
+pub fn observation(
+    py: Python<'_>,
+    engine: &Engine,
+    obj: &Bound<'_, PyAny>,
+) -> PyResult<Observation> {
     let d = obj.cast::<PyDict>().map_err(|_| {
         usage(
             py,
@@ -204,7 +242,12 @@ pub fn observation(py: Python<'_>, engine: &Engine, obj: &Bound<'_, PyAny>) -> P
             "{\"detections\": [...], \"region\": ..., \"position\": [x, y]}",
         )
     })?;
-    only_keys(py, d, &["detections", "region", "position", "summary"], "an observation")?;
+    only_keys(
+        py,
+        d,
+        &["detections", "region", "position", "summary"],
+        "an observation",
+    )?;
     let mut detections = vec![];
     if let Some(list) = field(d, "detections")? {
         for det in list.try_iter()? {
@@ -217,7 +260,12 @@ pub fn observation(py: Python<'_>, engine: &Engine, obj: &Bound<'_, PyAny>) -> P
                     "{\"label\", \"distance\", \"bearing\", \"confidence\"}",
                 )
             })?;
-            only_keys(py, det, &["label", "distance", "bearing", "confidence"], "a detection")?;
+            only_keys(
+                py,
+                det,
+                &["label", "distance", "bearing", "confidence"],
+                "a detection",
+            )?;
             let get = |k: &str| -> PyResult<Bound<'_, PyAny>> {
                 field(det, k)?.ok_or_else(|| {
                     usage(
@@ -247,7 +295,12 @@ pub fn observation(py: Python<'_>, engine: &Engine, obj: &Bound<'_, PyAny>) -> P
         },
         position: match field(d, "position")? {
             Some(p) => Some(p.extract::<[f64; 2]>().map_err(|_| {
-                usage(py, "observation", "`position` must be two numbers".into(), "[x, y]")
+                usage(
+                    py,
+                    "observation",
+                    "`position` must be two numbers".into(),
+                    "[x, y]",
+                )
             })?),
             None => None,
         },
@@ -276,7 +329,12 @@ pub fn report(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<ExecutorReport
             "{\"status\": \"running\", \"progress\": 0.3, \"confidence\": 0.8}",
         )
     })?;
-    only_keys(py, d, &["status", "progress", "confidence", "recovering"], "an executor's report")?;
+    only_keys(
+        py,
+        d,
+        &["status", "progress", "confidence", "recovering"],
+        "an executor's report",
+    )?;
     let status: String = match field(d, "status")? {
         Some(s) => s.extract()?,
         None => {
@@ -291,9 +349,14 @@ pub fn report(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<ExecutorReport
     let Some(status) = ALL.into_iter().find(|s| s.name() == status) else {
         return Err(error(
             py,
-            &[Diagnostic::error("report", format!("unknown executor status `{status}`"))
-                .expected("idle, running, succeeded, failed or blocked")
-                .maybe_help(contextflow::diag::did_you_mean(&status, ALL.iter().map(|s| s.name())))],
+            &[
+                Diagnostic::error("report", format!("unknown executor status `{status}`"))
+                    .expected("idle, running, succeeded, failed or blocked")
+                    .maybe_help(contextflow::diag::did_you_mean(
+                        &status,
+                        ALL.iter().map(|s| s.name()),
+                    )),
+            ],
         ));
     };
     Ok(ExecutorReport {

@@ -56,16 +56,26 @@ impl Project {
     /// grammar, contracts and rules), as `contextflow check` does. Returns
     /// every diagnostic (errors and warnings) as dicts; empty when clean.
     #[pyo3(signature = (paths=None))]
-    fn check<'py>(&self, py: Python<'py>, paths: Option<Vec<PathBuf>>) -> PyResult<Bound<'py, PyAny>> {
+    fn check<'py>(
+        &self,
+        py: Python<'py>,
+        paths: Option<Vec<PathBuf>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let report = project::check(&self.inner, &paths.unwrap_or_default());
-        json_to_py(py, &serde_json::to_value(&report.diagnostics).unwrap_or_default())
+        json_to_py(
+            py,
+            &serde_json::to_value(&report.diagnostics).unwrap_or_default(),
+        )
     }
 
     /// The engine: schema, ontology and the rules at `rules` (a file or a
     /// directory of *.yaml; default: the project's) compiled into a table.
     #[pyo3(signature = (rules=None))]
     fn engine(&self, py: Python<'_>, rules: Option<PathBuf>) -> PyResult<Engine> {
-        let engine = self.inner.engine(rules.as_deref()).map_err(|d| error(py, &d))?;
+        let engine = self
+            .inner
+            .engine(rules.as_deref())
+            .map_err(|d| error(py, &d))?;
         Ok(Engine {
             live: LiveEngine::new(engine),
             project: self.inner.clone(),
@@ -117,7 +127,8 @@ impl Workflow {
 
     /// The workflow as contract DSL.
     fn to_dsl(&self) -> String {
-        self.inner.to_dsl(&self.engine.schema, &self.engine.ontology)
+        self.inner
+            .to_dsl(&self.engine.schema, &self.engine.ontology)
     }
 
     fn __repr__(&self) -> String {
@@ -153,7 +164,11 @@ struct Watch {
 }
 
 /// A packet argument: a dict, JSON text, or a `Packet` read before.
-pub(crate) fn evidence_of(py: Python<'_>, engine: &RsEngine, packet: &Bound<'_, PyAny>) -> PyResult<Evidence> {
+pub(crate) fn evidence_of(
+    py: Python<'_>,
+    engine: &RsEngine,
+    packet: &Bound<'_, PyAny>,
+) -> PyResult<Evidence> {
     if let Ok(p) = packet.cast::<Packet>() {
         return Ok(p.get().evidence.clone());
     }
@@ -164,7 +179,10 @@ pub(crate) fn evidence_of(py: Python<'_>, engine: &RsEngine, packet: &Bound<'_, 
                 return Err(usage(
                     py,
                     "evidence-type",
-                    format!("a packet is a dict, JSON text or a Packet, not a {}", packet.get_type().name()?),
+                    format!(
+                        "a packet is a dict, JSON text or a Packet, not a {}",
+                        packet.get_type().name()?
+                    ),
                     "the fields of grammar/evidence.cfs",
                 ));
             }
@@ -195,19 +213,29 @@ impl Engine {
     /// The table's row ids, in order.
     #[getter]
     fn rows(&self) -> Vec<String> {
-        self.live.current().table.rows.iter().map(|r| r.id.clone()).collect()
+        self.live
+            .current()
+            .table
+            .rows
+            .iter()
+            .map(|r| r.id.clone())
+            .collect()
     }
 
     /// The compiler's warnings, as dicts.
     #[getter]
     fn warnings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        json_to_py(py, &serde_json::to_value(&self.live.current().warnings).unwrap_or_default())
+        json_to_py(
+            py,
+            &serde_json::to_value(&self.live.current().warnings).unwrap_or_default(),
+        )
     }
 
     /// A workflow from a contract file (.cf).
     fn workflow(&self, py: Python<'_>, path: PathBuf) -> PyResult<Workflow> {
         let engine = self.live.current();
-        let inner = RsWorkflow::load(&path, &engine.schema, &engine.ontology).map_err(|d| error(py, &d))?;
+        let inner =
+            RsWorkflow::load(&path, &engine.schema, &engine.ontology).map_err(|d| error(py, &d))?;
         Ok(Workflow { inner, engine })
     }
 
@@ -216,17 +244,21 @@ impl Engine {
     fn workflow_from_text(&self, py: Python<'_>, text: &str, name: &str) -> PyResult<Workflow> {
         let engine = self.live.current();
         let src = contextflow::diag::SourceFile::new(name, text);
-        let inner = RsWorkflow::from_source(&src, &engine.schema, &engine.ontology).map_err(|d| error(py, &d))?;
+        let inner = RsWorkflow::from_source(&src, &engine.schema, &engine.ontology)
+            .map_err(|d| error(py, &d))?;
         Ok(Workflow { inner, engine })
     }
 
     /// A workflow from a route instruction, by the offline instantiator.
     fn instantiate(&self, py: Python<'_>, instruction: &str) -> PyResult<Workflow> {
         let engine = self.live.current();
-        let inner = contextflow::instantiate::offline::OfflineInstantiator::new(&engine.schema, &engine.ontology)
-            .instantiate(instruction)
-            .map_err(|d| error(py, &d))?
-            .workflow;
+        let inner = contextflow::instantiate::offline::OfflineInstantiator::new(
+            &engine.schema,
+            &engine.ontology,
+        )
+        .instantiate(instruction)
+        .map_err(|d| error(py, &d))?
+        .workflow;
         Ok(Workflow { inner, engine })
     }
 
@@ -269,7 +301,10 @@ impl Engine {
     /// with the located errors when they do not compile (the table in force
     /// stays).
     fn reload(&self, py: Python<'_>) -> PyResult<bool> {
-        let rs = self.project.rules(self.rules.as_deref()).map_err(|d| error(py, &d))?;
+        let rs = self
+            .project
+            .rules(self.rules.as_deref())
+            .map_err(|d| error(py, &d))?;
         self.live.reload(&rs).map_err(|d| error(py, &d))
     }
 
@@ -278,33 +313,58 @@ impl Engine {
     /// `unwatch()`. `reloads()` returns what happened since it was last
     /// asked.
     #[pyo3(signature = (contracts=None, interval=0.2))]
-    fn watch(&self, py: Python<'_>, contracts: Option<Vec<PathBuf>>, interval: f64) -> PyResult<()> {
-        let watch = RuleWatch::new(&self.project, self.rules.as_deref(), &contracts.unwrap_or_default())
-            .map_err(|d| error(py, &[d]))?;
+    fn watch(
+        &self,
+        py: Python<'_>,
+        contracts: Option<Vec<PathBuf>>,
+        interval: f64,
+    ) -> PyResult<()> {
+        let watch = RuleWatch::new(
+            &self.project,
+            self.rules.as_deref(),
+            &contracts.unwrap_or_default(),
+        )
+        .map_err(|d| error(py, &[d]))?;
         let events = Arc::new(Mutex::new(vec![]));
         let sink = events.clone();
         let thread = watch
-            .spawn(self.live.clone(), std::time::Duration::from_secs_f64(interval.max(0.001)), move |r| {
-                let outcome = match &r.outcome {
-                    ReloadOutcome::Swapped { .. } => "swapped",
-                    ReloadOutcome::Unchanged => "unchanged",
-                    ReloadOutcome::Refused => "refused",
-                };
-                let digest = match &r.outcome {
-                    ReloadOutcome::Swapped { digest } => Some(digest.clone()),
-                    _ => None,
-                };
-                let event = serde_json::json!({
-                    "outcome": outcome,
-                    "rules": digest,
-                    "took_ms": r.took.as_secs_f64() * 1e3,
-                    "rendered": contextflow::diag::render_all(&r.diagnostics),
-                    "diagnostics": r.diagnostics,
-                });
-                sink.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(event);
-            })
-            .map_err(|e| usage(py, "io", format!("cannot start the watcher: {e}"), "a thread"))?;
-        *self.watching.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(Watch {
+            .spawn(
+                self.live.clone(),
+                std::time::Duration::from_secs_f64(interval.max(0.001)),
+                move |r| {
+                    let outcome = match &r.outcome {
+                        ReloadOutcome::Swapped { .. } => "swapped",
+                        ReloadOutcome::Unchanged => "unchanged",
+                        ReloadOutcome::Refused => "refused",
+                    };
+                    let digest = match &r.outcome {
+                        ReloadOutcome::Swapped { digest } => Some(digest.clone()),
+                        _ => None,
+                    };
+                    let event = serde_json::json!({
+                        "outcome": outcome,
+                        "rules": digest,
+                        "took_ms": r.took.as_secs_f64() * 1e3,
+                        "rendered": contextflow::diag::render_all(&r.diagnostics),
+                        "diagnostics": r.diagnostics,
+                    });
+                    sink.lock()
+                        .unwrap_or_else(std::sync::PoisonError::into_inner)
+                        .push(event);
+                },
+            )
+            .map_err(|e| {
+                usage(
+                    py,
+                    "io",
+                    format!("cannot start the watcher: {e}"),
+                    "a thread",
+                )
+            })?;
+        *self
+            .watching
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(Watch {
             _thread: thread,
             events,
         });
@@ -313,7 +373,11 @@ impl Engine {
 
     /// Stops watching.
     fn unwatch(&self, py: Python<'_>) {
-        let w = self.watching.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take();
+        let w = self
+            .watching
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .take();
         // Joining the thread may wait for one poll: let other threads run.
         py.detach(move || drop(w));
     }
@@ -322,8 +386,17 @@ impl Engine {
     /// unchanged, refused), rules (the new digest), took_ms, rendered,
     /// diagnostics.
     fn reloads<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let taken = match &*self.watching.lock().unwrap_or_else(std::sync::PoisonError::into_inner) {
-            Some(w) => std::mem::take(&mut *w.events.lock().unwrap_or_else(std::sync::PoisonError::into_inner)),
+        let taken = match &*self
+            .watching
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+        {
+            Some(w) => std::mem::take(
+                &mut *w
+                    .events
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner),
+            ),
             None => vec![],
         };
         json_to_py(py, &serde_json::Value::Array(taken))
@@ -331,7 +404,12 @@ impl Engine {
 
     fn __repr__(&self) -> String {
         let e = self.live.current();
-        format!("<Engine rules={} digest={} rows={}>", e.table.name, e.table.digest, e.table.rows.len())
+        format!(
+            "<Engine rules={} digest={} rows={}>",
+            e.table.name,
+            e.table.digest,
+            e.table.rows.len()
+        )
     }
 }
 
@@ -344,7 +422,11 @@ pub struct Decision {
     explanation: Option<String>,
 }
 
-pub(crate) fn factors_dict<'py>(py: Python<'py>, engine: &RsEngine, d: &RsDecision) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn factors_dict<'py>(
+    py: Python<'py>,
+    engine: &RsEngine,
+    d: &RsDecision,
+) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     for (i, f) in engine.table.factors.iter().enumerate() {
         let v = serde_json::to_value(engine.factor_value(&d.factors, i)).unwrap_or_default();
@@ -359,7 +441,9 @@ impl Decision {
     /// decide` prints.
     #[getter]
     fn row(&self) -> Option<&str> {
-        self.decision.row.map(|r| self.engine.table.rows[r].id.as_str())
+        self.decision
+            .row
+            .map(|r| self.engine.table.rows[r].id.as_str())
     }
 
     /// The update as a dict (`kind` and its stages), as traces carry it.
@@ -402,7 +486,10 @@ impl Decision {
                 Type::Bool => FactorValue::Bool(cx.get_bool(v)),
                 _ => FactorValue::Num(cx.nums[v.index()]),
             };
-            out.set_item(v.path(), json_to_py(py, &serde_json::to_value(value).unwrap_or_default())?)?;
+            out.set_item(
+                v.path(),
+                json_to_py(py, &serde_json::to_value(value).unwrap_or_default())?,
+            )?;
         }
         Ok(out)
     }
@@ -414,7 +501,11 @@ impl Decision {
     }
 
     fn __repr__(&self) -> String {
-        format!("<Decision row={} {}>", self.row().unwrap_or("-"), self.update)
+        format!(
+            "<Decision row={} {}>",
+            self.row().unwrap_or("-"),
+            self.update
+        )
     }
 }
 
@@ -426,9 +517,55 @@ impl Decision {
 fn replay<'py>(py: Python<'py>, engine: &Engine, trace: PathBuf) -> PyResult<Bound<'py, PyAny>> {
     let e = engine.live.current();
     let stream = contextflow::runtime::trace::open(&trace).map_err(|d| error(py, &[d]))?;
-    let report = contextflow::runtime::replay::replay_stream(&e, stream, &trace.display().to_string())
-        .map_err(|d| error(py, &d))?;
+    let report =
+        contextflow::runtime::replay::replay_stream(&e, stream, &trace.display().to_string())
+            .map_err(|d| error(py, &d))?;
     json_to_py(py, &serde_json::to_value(&report).unwrap_or_default())
+}
+
+/// For the benchmark (`python/bench/decide_bench.py`): the same decision
+/// timed inside Rust, in this process, on the same packet (JSON text), so
+/// the binding's cost can be read off side by side. Returns the median over
+/// seven batches of the nanoseconds per call of `parse_and_decide` (reading
+/// the packet, then deciding) and of `decide` (on the packet read once).
+#[pyfunction]
+fn bench_rust_decide<'py>(
+    py: Python<'py>,
+    engine: &Engine,
+    workflow: &Workflow,
+    packet: &str,
+    iterations: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let e = engine.live.current();
+    let read =
+        |text: &str| contextflow::evidence::from_str("<packet>", text, &e.schema, &e.ontology);
+    let ev = read(packet).map_err(|d| error(py, &d))?;
+    let per_batch = (iterations / 7).max(1);
+    let median = |f: &dyn Fn()| {
+        let mut ns: Vec<f64> = (0..7)
+            .map(|_| {
+                let t = std::time::Instant::now();
+                for _ in 0..per_batch {
+                    f();
+                }
+                t.elapsed().as_nanos() as f64 / per_batch as f64
+            })
+            .collect();
+        ns.sort_by(f64::total_cmp);
+        ns[3]
+    };
+    let both = median(&|| {
+        if let Ok(ev) = read(std::hint::black_box(packet)) {
+            std::hint::black_box(e.decide(&workflow.inner, &ev));
+        }
+    });
+    let decide = median(&|| {
+        std::hint::black_box(e.decide(&workflow.inner, std::hint::black_box(&ev)));
+    });
+    let out = PyDict::new(py);
+    out.set_item("parse_and_decide_ns", both)?;
+    out.set_item("decide_ns", decide)?;
+    Ok(out)
 }
 
 #[pymodule]
@@ -441,6 +578,7 @@ fn _contextflow(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<session::Session>()?;
     m.add_class::<session::Outcome>()?;
     m.add_function(wrap_pyfunction!(replay, m)?)?;
+    m.add_function(wrap_pyfunction!(bench_rust_decide, m)?)?;
     m.add("ContextFlowError", m.py().get_type::<ContextFlowError>())?;
     m.add("TRACE_VERSION", contextflow::runtime::trace::TRACE_VERSION)?;
     Ok(())

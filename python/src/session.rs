@@ -59,7 +59,11 @@ impl ExecutorPort for Port {
 }
 
 /// The stages of `wf` as dicts.
-pub fn stages<'py>(py: Python<'py>, engine: &RsEngine, wf: &RsWorkflow) -> PyResult<Bound<'py, PyList>> {
+pub fn stages<'py>(
+    py: Python<'py>,
+    engine: &RsEngine,
+    wf: &RsWorkflow,
+) -> PyResult<Bound<'py, PyList>> {
     let list = PyList::empty(py);
     for s in &wf.stages {
         let d = PyDict::new(py);
@@ -69,7 +73,10 @@ pub fn stages<'py>(py: Python<'py>, engine: &RsEngine, wf: &RsWorkflow) -> PyRes
         d.set_item("target", s.target.map(|t| engine.ontology.name(t)))?;
         d.set_item(
             "carriers",
-            s.carriers.iter().map(|c| engine.executor_name(*c)).collect::<Vec<_>>(),
+            s.carriers
+                .iter()
+                .map(|c| engine.executor_name(*c))
+                .collect::<Vec<_>>(),
         )?;
         d.set_item("status", s.status.name())?;
         d.set_item("terminal", s.terminal)?;
@@ -132,8 +139,14 @@ impl Session {
                     },
                     threaded: false,
                 };
-                RsSession::new(current, wf, Port::default(), cfg)
-                    .map_err(|e| usage(py, "io", format!("cannot start the monitor: {e}"), "a session"))?
+                RsSession::new(current, wf, Port::default(), cfg).map_err(|e| {
+                    usage(
+                        py,
+                        "io",
+                        format!("cannot start the monitor: {e}"),
+                        "a session",
+                    )
+                })?
             }
             other => {
                 return Err(usage(
@@ -150,7 +163,14 @@ impl Session {
             let meta = serde_json::json!({"python": true});
             contextflow::runtime::trace::create_file(path)
                 .and_then(|w| inner.record_to(w, meta))
-                .map_err(|e| usage(py, "io", format!("cannot write the trace `{}`: {e}", path.display()), "a writable path"))?;
+                .map_err(|e| {
+                    usage(
+                        py,
+                        "io",
+                        format!("cannot write the trace `{}`: {e}", path.display()),
+                        "a writable path",
+                    )
+                })?;
         }
         let mut s = Session {
             inner: Some(inner),
@@ -191,15 +211,25 @@ impl Session {
         if let Some(r) = report {
             session.port.report = r;
         }
-        let o = session
-            .step(step, Some(obs))
-            .map_err(|e| usage(py, "io", format!("cannot write the trace: {e}"), "a writable trace"))?;
+        let o = session.step(step, Some(obs)).map_err(|e| {
+            usage(
+                py,
+                "io",
+                format!("cannot write the trace: {e}"),
+                "a writable trace",
+            )
+        })?;
         self.outcome(py, o)
     }
 
     /// One decision of a packets session on an evidence packet (a dict,
     /// JSON text or a Packet). Returns the Outcome.
-    fn decide(&mut self, py: Python<'_>, step: u32, packet: &Bound<'_, PyAny>) -> PyResult<Outcome> {
+    fn decide(
+        &mut self,
+        py: Python<'_>,
+        step: u32,
+        packet: &Bound<'_, PyAny>,
+    ) -> PyResult<Outcome> {
         if !self.packets {
             return Err(usage(
                 py,
@@ -215,9 +245,14 @@ impl Session {
             evidence,
             cues: vec![],
         };
-        let o = session
-            .decide_on(step, &p)
-            .map_err(|e| usage(py, "io", format!("cannot write the trace: {e}"), "a writable trace"))?;
+        let o = session.decide_on(step, &p).map_err(|e| {
+            usage(
+                py,
+                "io",
+                format!("cannot write the trace: {e}"),
+                "a writable trace",
+            )
+        })?;
         self.outcome(py, o)
     }
 
@@ -243,7 +278,12 @@ impl Session {
         slf
     }
 
-    fn __exit__(&mut self, _a: Option<Py<PyAny>>, _b: Option<Py<PyAny>>, _c: Option<Py<PyAny>>) -> bool {
+    fn __exit__(
+        &mut self,
+        _a: Option<Py<PyAny>>,
+        _b: Option<Py<PyAny>>,
+        _c: Option<Py<PyAny>>,
+    ) -> bool {
         self.close();
         false
     }
@@ -251,9 +291,14 @@ impl Session {
 
 impl Session {
     fn open(&mut self, py: Python<'_>) -> PyResult<&mut RsSession<'static, Port>> {
-        self.inner
-            .as_mut()
-            .ok_or_else(|| usage(py, "session", "the session is closed".into(), "an open session"))
+        self.inner.as_mut().ok_or_else(|| {
+            usage(
+                py,
+                "session",
+                "the session is closed".into(),
+                "an open session",
+            )
+        })
     }
 
     /// The port calls made since the last dispatch, handed to the executor
@@ -279,7 +324,11 @@ impl Session {
             match c {
                 Call::Start(e, g) | Call::Reassign(e, g) => {
                     let name = engine.executor_name(*e);
-                    let kind = if matches!(c, Call::Start(..)) { "start" } else { "reassign" };
+                    let kind = if matches!(c, Call::Start(..)) {
+                        "start"
+                    } else {
+                        "reassign"
+                    };
                     d.set_item("call", kind)?;
                     d.set_item("executor", name)?;
                     let gd = goal(g)?;
@@ -377,7 +426,10 @@ impl Outcome {
     /// The update as a dict (`kind` and its stages), None when not decided.
     #[getter]
     fn update<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
-        self.update.as_ref().map(|(v, _)| json_to_py(py, v)).transpose()
+        self.update
+            .as_ref()
+            .map(|(v, _)| json_to_py(py, v))
+            .transpose()
     }
 
     /// The update as one line (`promote C1 -> C2`).

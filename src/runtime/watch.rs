@@ -2,7 +2,7 @@
 //!
 //! [`RuleWatch::poll`] notices that a watched file changed (by content, not
 //! by timestamp, so an edit within the clock's resolution is still seen),
-//! re-checks, and publishes the new table on the [`LiveEngine`] when it
+//! waits one poll for the change to settle, re-checks, and publishes the new table on the [`LiveEngine`] when it
 //! compiles; when it does not, the located errors are reported and the
 //! table in force stays. Sessions following the live engine take the new
 //! table between two decisions. Contract files are re-checked and their
@@ -61,6 +61,8 @@ pub struct RuleWatch {
     /// last seen; the last of them is the one the engine was built with.
     seen: [u64; 3],
     base: u64,
+    /// Fingerprints of a change noticed on the last poll and not taken yet.
+    settling: Option<[u64; 3]>,
 }
 
 impl RuleWatch {
@@ -115,6 +117,7 @@ impl RuleWatch {
             fixed,
             seen: [0; 3],
             base: 0,
+            settling: None,
         };
         w.seen = w.fingerprints();
         w.base = w.seen[2];
@@ -144,13 +147,21 @@ impl RuleWatch {
     }
 
     /// Looks at the files once: `None` when none changed since the last
-    /// poll; otherwise re-checks them and, when the rules compile, publishes
-    /// the new table on `live`.
+    /// reload, or when they changed since the last poll (an editor's save
+    /// is often several writes: a change is taken once the files have
+    /// stayed the same for one poll); otherwise re-checks them and, when the
+    /// rules compile, publishes the new table on `live`.
     pub fn poll(&mut self, live: &LiveEngine) -> Option<Reload> {
         let now = self.fingerprints();
         if now == self.seen {
+            self.settling = None;
             return None;
         }
+        if self.settling != Some(now) {
+            self.settling = Some(now);
+            return None;
+        }
+        self.settling = None;
         let started = Instant::now();
         self.seen = now;
         if now[2] != self.base {
