@@ -19,18 +19,87 @@ pyo3::create_exception!(
     "Bad input: a file, packet, observation or reply that does not check. `diagnostics` lists every problem found (each with `file`, `line`, `column`, `code`, `message`, `expected`, `help`); `file`, `line` and `column` are the first one's; `str(err)` is the rendering `contextflow check` prints."
 );
 
+/// One problem found in an input: where, what, what was expected.
+#[pyclass(frozen, module = "contextflow", name = "Diagnostic")]
+pub struct PyDiagnostic {
+    /// `error` or `warning`.
+    #[pyo3(get)]
+    severity: &'static str,
+    /// The class of problem, kebab-case (`unknown-label`).
+    #[pyo3(get)]
+    code: &'static str,
+    #[pyo3(get)]
+    message: String,
+    /// The file (or packet, or message) it is in, if located.
+    #[pyo3(get)]
+    file: Option<String>,
+    /// 1-based line.
+    #[pyo3(get)]
+    line: Option<usize>,
+    /// 1-based column, in characters.
+    #[pyo3(get)]
+    column: Option<usize>,
+    #[pyo3(get)]
+    expected: Option<String>,
+    /// A suggestion ("did you mean `sink`?").
+    #[pyo3(get)]
+    help: Option<String>,
+    rendered: String,
+}
+
+#[pymethods]
+impl PyDiagnostic {
+    /// Rendered as `contextflow check` prints it.
+    fn __str__(&self) -> &str {
+        &self.rendered
+    }
+
+    fn __repr__(&self) -> String {
+        let at = match (&self.file, self.line, self.column) {
+            (Some(f), Some(l), Some(c)) => format!(" at {f}:{l}:{c}"),
+            _ => String::new(),
+        };
+        format!(
+            "<Diagnostic {}[{}]{at}: {}>",
+            self.severity, self.code, self.message
+        )
+    }
+}
+
+impl From<&Diagnostic> for PyDiagnostic {
+    fn from(d: &Diagnostic) -> Self {
+        let loc = d.location.as_ref();
+        PyDiagnostic {
+            severity: if d.is_error() { "error" } else { "warning" },
+            code: d.code,
+            message: d.message.clone(),
+            file: loc.map(|l| l.file.clone()),
+            line: loc.map(|l| l.line),
+            column: loc.map(|l| l.column),
+            expected: d.expected.clone(),
+            help: d.help.clone(),
+            rendered: d.to_string(),
+        }
+    }
+}
+
+/// Diagnostics as a list of `Diagnostic`.
+pub fn diagnostics<'py>(py: Python<'py>, diags: &[Diagnostic]) -> PyResult<Bound<'py, PyList>> {
+    let list = PyList::empty(py);
+    for d in diags {
+        list.append(Bound::new(py, PyDiagnostic::from(d))?)?;
+    }
+    Ok(list)
+}
+
 /// Diagnostics as a `ContextFlowError` carrying them.
 pub fn error(py: Python<'_>, diags: &[Diagnostic]) -> PyErr {
     let rendered = render_all(diags);
     let err = ContextFlowError::new_err(rendered.trim_end().to_string());
     let value = err.value(py);
     let first = diags.first().and_then(|d| d.location.as_ref());
-    let listed: Vec<Bound<'_, PyAny>> = diags
-        .iter()
-        .filter_map(|d| json_to_py(py, &serde_json::to_value(d).unwrap_or_default()).ok())
-        .collect();
     let set = || -> PyResult<()> {
-        value.setattr("diagnostics", PyList::new(py, listed)?)?;
+        value.setattr("diagnostics", diagnostics(py, diags)?)?;
         value.setattr("file", first.map(|l| l.file.clone()))?;
         value.setattr("line", first.map(|l| l.line))?;
         value.setattr("column", first.map(|l| l.column))?;

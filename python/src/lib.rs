@@ -22,6 +22,26 @@ use std::sync::{Arc, Mutex};
 #[pyclass(frozen, module = "contextflow")]
 pub struct Project {
     inner: RsProject,
+    /// The project's own engine, made on first need, for the workflows it
+    /// reads (they are checked against its schema and ontology).
+    default_engine: std::sync::OnceLock<Arc<RsEngine>>,
+}
+
+impl Project {
+    fn new(inner: RsProject) -> Project {
+        Project {
+            inner,
+            default_engine: std::sync::OnceLock::new(),
+        }
+    }
+
+    fn own_engine(&self, py: Python<'_>) -> PyResult<Arc<RsEngine>> {
+        if let Some(e) = self.default_engine.get() {
+            return Ok(e.clone());
+        }
+        let e = Arc::new(self.inner.engine(None).map_err(|d| error(py, &d))?);
+        Ok(self.default_engine.get_or_init(|| e).clone())
+    }
 }
 
 #[pymethods]
@@ -31,9 +51,7 @@ impl Project {
     #[staticmethod]
     #[pyo3(signature = (root=None))]
     fn load(root: Option<PathBuf>) -> Project {
-        Project {
-            inner: RsProject { root },
-        }
+        Project::new(RsProject { root })
     }
 
     /// As the command line finds one: $CONTEXTFLOW_ROOT, else the nearest
@@ -41,9 +59,7 @@ impl Project {
     /// the embedded defaults.
     #[staticmethod]
     fn locate() -> Project {
-        Project {
-            inner: RsProject::locate(None),
-        }
+        Project::new(RsProject::locate(None))
     }
 
     /// The project's root, or None on the embedded defaults.
@@ -54,18 +70,37 @@ impl Project {
 
     /// Parses, type-checks and lints `paths` (default: the project's
     /// grammar, contracts and rules), as `contextflow check` does. Returns
-    /// every diagnostic (errors and warnings) as dicts; empty when clean.
+    /// every `Diagnostic` (errors and warnings); empty when clean.
     #[pyo3(signature = (paths=None))]
     fn check<'py>(
         &self,
         py: Python<'py>,
         paths: Option<Vec<PathBuf>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
+    ) -> PyResult<Bound<'py, PyList>> {
         let report = project::check(&self.inner, &paths.unwrap_or_default());
-        json_to_py(
-            py,
-            &serde_json::to_value(&report.diagnostics).unwrap_or_default(),
+        convert::diagnostics(py, &report.diagnostics)
+    }
+
+    /// A workflow from a contract file (.cf), checked against the project's
+    /// schema and ontology.
+    fn workflow(&self, py: Python<'_>, path: PathBuf) -> PyResult<Workflow> {
+        let engine = self.own_engine(py)?;
+        let inner =
+            RsWorkflow::load(&path, &engine.schema, &engine.ontology).map_err(|d| error(py, &d))?;
+        Ok(Workflow { inner, engine })
+    }
+
+    /// A workflow from a route instruction, by the offline instantiator.
+    fn instantiate(&self, py: Python<'_>, instruction: &str) -> PyResult<Workflow> {
+        let engine = self.own_engine(py)?;
+        let inner = contextflow::instantiate::offline::OfflineInstantiator::new(
+            &engine.schema,
+            &engine.ontology,
         )
+        .instantiate(instruction)
+        .map_err(|d| error(py, &d))?
+        .workflow;
+        Ok(Workflow { inner, engine })
     }
 
     /// The engine: schema, ontology and the rules at `rules` (a file or a
@@ -222,13 +257,10 @@ impl Engine {
             .collect()
     }
 
-    /// The compiler's warnings, as dicts.
+    /// The compiler's warnings, as `Diagnostic`s.
     #[getter]
-    fn warnings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        json_to_py(
-            py,
-            &serde_json::to_value(&self.live.current().warnings).unwrap_or_default(),
-        )
+    fn warnings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        convert::diagnostics(py, &self.live.current().warnings)
     }
 
     /// A workflow from a contract file (.cf).
@@ -575,6 +607,7 @@ fn _contextflow(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Workflow>()?;
     m.add_class::<Packet>()?;
     m.add_class::<Decision>()?;
+    m.add_class::<convert::PyDiagnostic>()?;
     m.add_class::<session::Session>()?;
     m.add_class::<session::Outcome>()?;
     m.add_function(wrap_pyfunction!(replay, m)?)?;

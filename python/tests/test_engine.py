@@ -22,9 +22,11 @@ def test_check_returns_located_diagnostics(repo):
     diags = cf.Project.load(repo).check([bad])
     assert diags, "a rule file with an unreachable row must not check clean"
     first = diags[0]
-    assert first["location"]["file"].endswith("rules_unreachable.yaml")
-    assert first["location"]["line"] == 9 and first["location"]["column"] == 9
-    assert first["code"] and first["message"]
+    assert isinstance(first, cf.Diagnostic)
+    assert first.file.endswith("rules_unreachable.yaml")
+    assert (first.line, first.column) == (9, 9)
+    assert first.severity in ("error", "warning") and first.code and first.message
+    assert str(first).startswith(f"{first.severity}[{first.code}]")
 
 
 def test_decide_gives_the_row_and_update_contextflow_decide_prints(repo, cli):
@@ -56,7 +58,7 @@ def test_a_bad_packet_raises_a_located_error():
         engine.decide(wf, {"region": "kitchn"})
     err = e.value
     assert (err.line, err.column) == (1, 11)
-    assert err.diagnostics[0]["help"] == "did you mean `kitchen`?"
+    assert err.diagnostics[0].help == "did you mean `kitchen`?"
     assert "expected a class of the label ontology" in str(err)
     for bad, words in [
         ({"progress": "far"}, "must be a prob"),
@@ -76,7 +78,17 @@ def test_contracts_with_an_error_say_where_in_the_text():
         engine.workflow_from_text(text, name="mine.cf")
     assert e.value.file == "mine.cf" and e.value.line == 2
     assert e.value.rendered.startswith("error[")
-    assert e.value.diagnostics[0]["location"]["column"] >= 1
+    assert e.value.diagnostics[0].column >= 1
+
+
+def test_a_project_reads_workflows_against_its_own_schema(repo):
+    project = cf.Project.load(repo)
+    wf = project.workflow(repo / "contracts" / "examples" / "sink_trace.cf")
+    assert [s["id"] for s in wf.stages] == ["C1", "C2", "C3", "C4"]
+    engine = project.engine()
+    assert engine.decide(wf, {"region": "closet"}).row
+    assert len(project.instantiate("Walk out of the bedroom and stop at the sink.")) == 2
+    assert engine.warnings == []
 
 
 def test_a_missing_file_is_an_error_not_a_crash(tmp_path):
