@@ -1405,3 +1405,97 @@ fn a_trace_whose_first_record_leaves_a_field_out_is_refused_at_its_line() {
         err.message
     );
 }
+
+/// The shipped rules with the `handoff` row renamed: the same decisions
+/// under another row id, so another digest.
+fn renamed_handoff_rules(new_id: &str) -> contextflow::RuleSet {
+    let text = std::fs::read_to_string(root().join("rules/default.yaml")).expect("rules");
+    contextflow::RuleSet::from_sources(vec![SourceFile::new(
+        "renamed.yaml",
+        text.replace("  - id: handoff\n", &format!("  - id: {new_id}\n")),
+    )])
+    .expect("renamed rules parse")
+}
+
+#[test]
+fn a_session_following_a_live_engine_takes_a_reload_between_two_decisions() {
+    let engine = engine();
+    let before = engine.table.digest.clone();
+    let live = contextflow::LiveEngine::new(engine.clone());
+    let seq = fixture::read(&fixture_path("normal_progress"), &engine).expect("fixture");
+    let wf = Workflow::load(&seq.workflow, &engine.schema, &engine.ontology).expect("workflow");
+    let mut s = Session::without_monitor(&engine, wf, LoggingPort::default());
+    s.follow(live.clone());
+    let buf = SharedBuf::default();
+    s.record_to(Box::new(buf.clone()), serde_json::Value::Null)
+        .expect("header");
+    let mut rows = vec![];
+    for (i, p) in seq.packets.iter().enumerate() {
+        if i == 2 {
+            // Rules that parse but do not compile (a factor over a field the
+            // schema lacks) are refused, and the table in force stays.
+            let broken = contextflow::RuleSet::from_sources(vec![SourceFile::new(
+                "broken.yaml",
+                "version: 1\nname: broken\nhit_policy: first\nfactors:\n  f:\n    expr: no_such_field\nrows:\n  - id: r\n    when: { f: true }\n    update: continue\n    explain: \"x\"\n",
+            )])
+            .expect("the broken rules parse");
+            let errors = live.reload(&broken).expect_err("they do not compile");
+            assert!(
+                errors
+                    .iter()
+                    .any(|d| d.location.as_ref().is_some_and(|l| l.file == "broken.yaml")),
+                "{errors:?}"
+            );
+            assert_eq!(live.current().table.digest, before);
+            assert!(live
+                .reload(&renamed_handoff_rules("handoff_live"))
+                .expect("reloads"));
+            // The same rules again change nothing and publish nothing.
+            let generation = live.generation();
+            assert!(!live
+                .reload(&renamed_handoff_rules("handoff_live"))
+                .expect("reloads"));
+            assert_eq!(live.generation(), generation);
+        }
+        let o = s.decide_on(p.step, p).expect("decides");
+        if o.decided {
+            rows.push((p.step, o.fired.map(|r| s.engine().table.rows[r].id.clone())));
+        }
+    }
+    let handoffs: Vec<_> = rows
+        .iter()
+        .filter(|(_, r)| r.as_deref().is_some_and(|r| r.starts_with("handoff")))
+        .collect();
+    assert_eq!(handoffs.len(), 3, "{rows:?}");
+    assert_eq!(
+        handoffs[0].1.as_deref(),
+        Some("handoff"),
+        "before the reload"
+    );
+    assert!(handoffs[1..]
+        .iter()
+        .all(|(_, r)| r.as_deref() == Some("handoff_live")));
+    // Read back, each record names the rule set that decided it, and the
+    // rows tried are worded from that rule set's rows.
+    drop(s);
+    let src = SourceFile::new("live.jsonl", String::from_utf8(buf.bytes()).expect("utf-8"));
+    let t = trace::read(&src).expect("trace reads");
+    assert_eq!(t.header.digest.as_deref(), Some(before.as_str()));
+    let after = live.current().table.digest.clone();
+    assert_eq!(t.records[0].digest.as_deref(), Some(before.as_str()));
+    assert_eq!(
+        t.records.last().and_then(|r| r.digest.as_deref()),
+        Some(after.as_str())
+    );
+    for r in &t.records {
+        let last_tried = r.rows_tried.last().map(|x| x.row.clone());
+        assert_eq!(last_tried, r.fired, "step {}", r.step);
+    }
+    let report = replay::replay(&live.current(), &t, "live.jsonl").expect("replays");
+    assert_eq!(report.segments.len(), 2);
+    assert_eq!(
+        report.changed, 1,
+        "only the first handoff was decided by the old row id"
+    );
+    assert!(report.segments[1].replayed_with);
+}

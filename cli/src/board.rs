@@ -343,7 +343,9 @@ pub fn live(
         .map_err(|d| contextflow::diag::render_all(&d))?;
     for r in stream.by_ref() {
         let r = r.map_err(|d| format!("live board: {}", contextflow::diag::render_all(&[d])))?;
-        let s = builder.push(&r).map_err(|d| contextflow::diag::render_all(&d))?;
+        let s = builder
+            .push(&r)
+            .map_err(|d| contextflow::diag::render_all(&d))?;
         let show = tty || s.update != UpdateKind::Continue || view.steps.is_empty();
         view.steps.push(s);
         let k = view.steps.len() - 1;

@@ -170,6 +170,9 @@ fn the_live_board_reads_the_trace_as_it_is_written() {
     let (code, stdout, stderr) = run(&["run", "--demo", "--board"]);
     assert_eq!(code, 0, "{stderr}");
     let frames = stdout.matches(&"-".repeat(72)).count();
-    assert!(frames >= 3, "one frame per update expected, got {frames}:\n{stdout}");
+    assert!(
+        frames >= 3,
+        "one frame per update expected, got {frames}:\n{stdout}"
+    );
     assert!(stdout.contains("promote"), "{stdout}");
 }

@@ -548,3 +548,78 @@ fn a_hundred_tcp_sessions_of_a_thousand_packets_lose_and_reorder_nothing() {
     assert_eq!(total, CLIENTS * PACKETS);
     drop(server);
 }
+
+#[test]
+fn mutated_messages_each_get_one_reply_and_never_stop_the_server() {
+    let (wf, packets) = sequence("normal_progress.json");
+    let valid: Vec<String> = std::iter::once(json!({"op": "open", "session": "m", "workflow": wf}))
+        .chain(
+            packets
+                .iter()
+                .map(|(step, p)| json!({"op": "decide", "session": "m", "step": step, "packet": p})),
+        )
+        .chain([
+            json!({"op": "open", "session": "o", "mode": "observations", "instruction": "walk to the sink"}),
+            json!({"op": "step", "session": "o", "step": 1, "observation": {"region": "hallway", "detections": [{"label": "sink", "distance": 2, "confidence": 0.8}]}, "report": {"status": "running"}}),
+            json!({"op": "status"}),
+            json!({"op": "close", "session": "m"}),
+        ])
+        .map(|v| v.to_string())
+        .collect();
+    // A fixed-seed generator: the same mutations every run.
+    let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let mut s = Stdio_::start(&["--max-message", "65536"]);
+    let mut ok = 0;
+    for i in 0..1_500 {
+        let base = valid[(next() as usize) % valid.len()].as_bytes().to_vec();
+        let mut m = base.clone();
+        match next() % 5 {
+            0 => {
+                let at = next() as usize % m.len();
+                m.truncate(at);
+            }
+            1 => {
+                for _ in 0..1 + next() % 4 {
+                    let at = next() as usize % m.len();
+                    let alphabet = b" {}[]\",:0-9aez\\";
+                    m[at] = alphabet[next() as usize % alphabet.len()];
+                }
+            }
+            2 => {
+                let at = next() as usize % m.len();
+                let from = next() as usize % base.len();
+                let len = (next() as usize % 40).min(base.len() - from);
+                m.splice(at..at, base[from..from + len].iter().copied());
+            }
+            3 => {
+                let at = next() as usize % m.len();
+                m.insert(at, (next() % 256) as u8);
+            }
+            _ => {}
+        }
+        // One message per line: a newline inside it would make two.
+        m.retain(|b| *b != b'\n' && *b != b'\r');
+        let line = String::from_utf8_lossy(&m).into_owned();
+        if line.trim().is_empty() {
+            continue;
+        }
+        let r = s.send_line(&line);
+        assert!(r["ok"].is_boolean(), "message {i}: {r}");
+        if r["ok"] == json!(true) {
+            ok += 1;
+        } else {
+            assert!(
+                r["error"]["line"].as_u64().is_some() || r["error"]["file"].is_string(),
+                "{r}"
+            );
+        }
+    }
+    assert!(ok > 100, "some mutations stay valid ({ok})");
+    s.finish();
+}

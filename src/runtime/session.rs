@@ -282,13 +282,6 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         self.live = Some((live.clone(), live.generation()));
     }
 
-    /// Decides from now on with `engine` (same schema and ontology), from
-    /// the next decision on.
-    pub fn use_engine(&mut self, engine: impl Into<EngineRef<'e>>) {
-        self.engine = engine.into();
-        self.live = None;
-    }
-
     /// The engine in force for the next decision: a newer one from the
     /// live engine followed, if one was published.
     fn engine_for_decision(&mut self) -> EngineRef<'e> {
