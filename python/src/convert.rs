@@ -383,13 +383,6 @@ pub fn observation(
 /// An executor's report from a dict: `status` (idle, running, succeeded,
 /// failed, blocked), `progress`, `confidence`, `recovering`.
 pub fn report(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<ExecutorReport> {
-    const ALL: [ExecStatus; 5] = [
-        ExecStatus::Idle,
-        ExecStatus::Running,
-        ExecStatus::Succeeded,
-        ExecStatus::Failed,
-        ExecStatus::Blocked,
-    ];
     let d = obj.cast::<PyDict>().map_err(|_| {
         usage(
             py,
@@ -415,7 +408,7 @@ pub fn report(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<ExecutorReport
             ))
         }
     };
-    let Some(status) = ALL.into_iter().find(|s| s.name() == status) else {
+    let Some(status) = ExecStatus::parse(&status) else {
         return Err(error(
             py,
             &[
@@ -423,7 +416,7 @@ pub fn report(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<ExecutorReport
                     .expected("idle, running, succeeded, failed or blocked")
                     .maybe_help(contextflow::diag::did_you_mean(
                         &status,
-                        ALL.iter().map(|s| s.name()),
+                        ExecStatus::ALL.map(ExecStatus::name),
                     )),
             ],
         ));

@@ -84,23 +84,12 @@ impl Project {
     /// A workflow from a contract file (.cf), checked against the project's
     /// schema and ontology.
     fn workflow(&self, py: Python<'_>, path: PathBuf) -> PyResult<Workflow> {
-        let engine = self.own_engine(py)?;
-        let inner =
-            RsWorkflow::load(&path, &engine.schema, &engine.ontology).map_err(|d| error(py, &d))?;
-        Ok(Workflow { inner, engine })
+        load_workflow(py, self.own_engine(py)?, &path)
     }
 
     /// A workflow from a route instruction, by the offline instantiator.
     fn instantiate(&self, py: Python<'_>, instruction: &str) -> PyResult<Workflow> {
-        let engine = self.own_engine(py)?;
-        let inner = contextflow::instantiate::offline::OfflineInstantiator::new(
-            &engine.schema,
-            &engine.ontology,
-        )
-        .instantiate(instruction)
-        .map_err(|d| error(py, &d))?
-        .workflow;
-        Ok(Workflow { inner, engine })
+        instantiate_with(py, self.own_engine(py)?, instruction)
     }
 
     /// The engine: schema, ontology and the rules at `rules` (a file or a
@@ -198,6 +187,33 @@ struct Watch {
     events: Arc<Mutex<Vec<serde_json::Value>>>,
 }
 
+/// A workflow from a contract file, checked against `engine`'s schema.
+fn load_workflow(
+    py: Python<'_>,
+    engine: Arc<RsEngine>,
+    path: &std::path::Path,
+) -> PyResult<Workflow> {
+    let inner =
+        RsWorkflow::load(path, &engine.schema, &engine.ontology).map_err(|d| error(py, &d))?;
+    Ok(Workflow { inner, engine })
+}
+
+/// A workflow from an instruction, by the offline instantiator.
+fn instantiate_with(
+    py: Python<'_>,
+    engine: Arc<RsEngine>,
+    instruction: &str,
+) -> PyResult<Workflow> {
+    let inner = contextflow::instantiate::offline::OfflineInstantiator::new(
+        &engine.schema,
+        &engine.ontology,
+    )
+    .instantiate(instruction)
+    .map_err(|d| error(py, &d))?
+    .workflow;
+    Ok(Workflow { inner, engine })
+}
+
 /// A packet argument: a dict, JSON text, or a `Packet` read before.
 pub(crate) fn evidence_of(
     py: Python<'_>,
@@ -265,10 +281,7 @@ impl Engine {
 
     /// A workflow from a contract file (.cf).
     fn workflow(&self, py: Python<'_>, path: PathBuf) -> PyResult<Workflow> {
-        let engine = self.live.current();
-        let inner =
-            RsWorkflow::load(&path, &engine.schema, &engine.ontology).map_err(|d| error(py, &d))?;
-        Ok(Workflow { inner, engine })
+        load_workflow(py, self.live.current(), &path)
     }
 
     /// A workflow from contract DSL text; `name` is how errors name it.
@@ -283,15 +296,7 @@ impl Engine {
 
     /// A workflow from a route instruction, by the offline instantiator.
     fn instantiate(&self, py: Python<'_>, instruction: &str) -> PyResult<Workflow> {
-        let engine = self.live.current();
-        let inner = contextflow::instantiate::offline::OfflineInstantiator::new(
-            &engine.schema,
-            &engine.ontology,
-        )
-        .instantiate(instruction)
-        .map_err(|d| error(py, &d))?
-        .workflow;
-        Ok(Workflow { inner, engine })
+        instantiate_with(py, self.live.current(), instruction)
     }
 
     /// Reads and checks a packet once (a dict or JSON text).

@@ -25,6 +25,20 @@ pub enum ExecStatus {
 }
 
 impl ExecStatus {
+    /// Every status, in the schema's order.
+    pub const ALL: [ExecStatus; 5] = [
+        ExecStatus::Idle,
+        ExecStatus::Running,
+        ExecStatus::Succeeded,
+        ExecStatus::Failed,
+        ExecStatus::Blocked,
+    ];
+
+    /// The status named `name` (`running`), as [`ExecStatus::name`] gives it.
+    pub fn parse(name: &str) -> Option<ExecStatus> {
+        ExecStatus::ALL.into_iter().find(|s| s.name() == name)
+    }
+
     /// Variant names as declared by `enum ExecutorStatus` in the schema.
     pub fn name(self) -> &'static str {
         match self {

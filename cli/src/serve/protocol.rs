@@ -180,14 +180,22 @@ pub struct RemotePort {
     report: ExecutorReport,
 }
 
-impl ExecutorPort for RemotePort {
-    fn start(&mut self, executor: u32, goal: &StageGoal) {
+impl RemotePort {
+    /// A newly assigned executor is running, as far as the engine knows,
+    /// until the client reports otherwise.
+    fn assigned(&mut self, executor: u32) {
         self.current = Some(executor);
         self.report = ExecutorReport {
             status: ExecStatus::Running,
             confidence: 1.0,
             ..ExecutorReport::default()
         };
+    }
+}
+
+impl ExecutorPort for RemotePort {
+    fn start(&mut self, executor: u32, goal: &StageGoal) {
+        self.assigned(executor);
         self.calls.push(PortCall::Start(executor, goal.clone()));
     }
     fn stop(&mut self) {
@@ -195,12 +203,7 @@ impl ExecutorPort for RemotePort {
         self.calls.push(PortCall::Stop);
     }
     fn reassign(&mut self, executor: u32, goal: &StageGoal) {
-        self.current = Some(executor);
-        self.report = ExecutorReport {
-            status: ExecStatus::Running,
-            confidence: 1.0,
-            ..ExecutorReport::default()
-        };
+        self.assigned(executor);
         self.calls.push(PortCall::Reassign(executor, goal.clone()));
     }
     fn restart(&mut self) {
@@ -694,17 +697,10 @@ impl<'s> Connection<'s> {
     }
 
     fn status_of(&self, text: &str, name: &str) -> Result<ExecStatus, Vec<Diagnostic>> {
-        const ALL: [ExecStatus; 5] = [
-            ExecStatus::Idle,
-            ExecStatus::Running,
-            ExecStatus::Succeeded,
-            ExecStatus::Failed,
-            ExecStatus::Blocked,
-        ];
-        ALL.into_iter().find(|s| s.name() == name).ok_or_else(|| {
+        ExecStatus::parse(name).ok_or_else(|| {
             let d = Diagnostic::error("message", format!("unknown executor status `{name}`"))
                 .expected("idle, running, succeeded, failed or blocked")
-                .maybe_help(did_you_mean(name, ALL.iter().map(|s| s.name())));
+                .maybe_help(did_you_mean(name, ExecStatus::ALL.map(ExecStatus::name)));
             vec![self.locate_text(d, text, "\"status\"")]
         })
     }
