@@ -167,7 +167,7 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyR
     if obj.is_none() {
         out.push_str("null");
     } else if obj.is_instance_of::<PyString>() {
-        push_json(out, obj.cast::<PyString>()?.to_str()?);
+        push_json_str(out, obj.cast::<PyString>()?.to_str()?);
     } else if obj.is_instance_of::<PyDict>() {
         out.push('{');
         for (i, (k, v)) in obj.cast::<PyDict>()?.iter().enumerate() {
@@ -182,7 +182,7 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyR
                     "string keys",
                 ));
             }
-            push_json(out, k.cast::<PyString>()?.to_str()?);
+            push_json_str(out, k.cast::<PyString>()?.to_str()?);
             out.push(':');
             py_to_json(&v, out, depth + 1)?;
         }
@@ -199,7 +199,7 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyR
                 "a finite number",
             ));
         }
-        push_json(out, &x);
+        push_json_f64(out, x);
     } else if obj.is_instance_of::<PyInt>() {
         let i: i64 = obj.extract()?;
         let _ = write!(out, "{i}");
@@ -223,26 +223,38 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyR
     Ok(())
 }
 
-/// Appends `v` as JSON to `out`, with no allocation of its own.
-fn push_json<T: serde::Serialize + ?Sized>(out: &mut String, v: &T) {
-    // serde_json writes only valid UTF-8; writing into a String's bytes
-    // through a Vec would need unsafe, so go through a fmt adapter.
-    struct Adapter<'a>(&'a mut String);
-    impl std::io::Write for Adapter<'_> {
-        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-            match std::str::from_utf8(buf) {
-                Ok(s) => {
-                    self.0.push_str(s);
-                    Ok(buf.len())
+/// Appends `s` to `out` as a JSON string.
+fn push_json_str(out: &mut String, s: &str) {
+    out.push('"');
+    if !s.bytes().any(|b| b == b'"' || b == b'\\' || b < 0x20) {
+        out.push_str(s);
+    } else {
+        for c in s.chars() {
+            match c {
+                '"' => out.push_str("\\\""),
+                '\\' => out.push_str("\\\\"),
+                '\n' => out.push_str("\\n"),
+                '\r' => out.push_str("\\r"),
+                '\t' => out.push_str("\\t"),
+                c if (c as u32) < 0x20 => {
+                    let _ = write!(out, "\\u{:04x}", c as u32);
                 }
-                Err(e) => Err(std::io::Error::new(std::io::ErrorKind::InvalidData, e)),
+                c => out.push(c),
             }
         }
-        fn flush(&mut self) -> std::io::Result<()> {
-            Ok(())
-        }
     }
-    let _ = serde_json::to_writer(Adapter(out), v);
+    out.push('"');
+}
+
+/// Appends a finite `x` to `out` as a JSON number that reads back as the
+/// same float (Rust's shortest round-trip form; `.0` kept on integral
+/// values so the number stays a float).
+fn push_json_f64(out: &mut String, x: f64) {
+    let start = out.len();
+    let _ = write!(out, "{x}");
+    if !out[start..].contains(['.', 'e', 'E']) {
+        out.push_str(".0");
+    }
 }
 
 fn field<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<Bound<'py, PyAny>>> {

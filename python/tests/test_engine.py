@@ -108,3 +108,14 @@ def test_factors_and_context_are_typed():
     assert isinstance(d.context["active.handoff"], bool)
     assert d.kind in {"continue", "refine", "transfer", "promote", "repair", "complete"}
     assert not any(isinstance(v, float) and math.isnan(v) for v in d.factors.values())
+
+
+def test_a_dict_reads_as_its_json_text_does(repo):
+    engine = cf.Project.load(repo).engine()
+    wf = engine.workflow(repo / "tests" / "fixtures" / "decide" / "sink_c3_active.cf")
+    packet = json.loads((repo / "contracts" / "examples" / "evidence" / "sink_search_in_view.json").read_text())
+    for observation in ['a "quoted" basin\\ on the\nright\t', "évier à droite ✓", "\x01\x1f"]:
+        for progress in (1, 1.0, 0.1 + 0.2, 1e-7, 0):
+            p = dict(packet, observation=observation, progress=progress)
+            a, b = engine.decide(wf, p), engine.decide(wf, json.dumps(p))
+            assert (a.row, a.update, a.factors) == (b.row, b.update, b.factors), p
