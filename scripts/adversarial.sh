@@ -2,7 +2,7 @@
 # The adversarial-size suite: every reader fed an input 10x to 100x past
 # normal, each run timed and its peak memory measured, against a stated
 # budget: at most max(1 s, 1 s per MB of input) and 200 MB. Prints a table
-# (pasted into the README) and exits 1 if any input is over budget or any
+# (pasted into docs/bad-input.md) and exits 1 if any input is over budget or any
 # command ends other than as expected (a panic, a crash, the wrong exit code).
 #
 #   scripts/adversarial.sh            # build, generate inputs in a temporary folder, measure
