@@ -3,6 +3,7 @@
 
 use crate::agents::Agent;
 use crate::audit::{StageAudit, Support, Truth};
+pub use crate::embodiment::Embodiment;
 use crate::port::{to_engine, SimPort};
 use crate::repairs::Repairs;
 use contextflow::contract::{StageStatus, Workflow};
@@ -158,22 +159,6 @@ impl Recording {
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         Ok(Recording { out, meta })
     }
-}
-
-/// What an agent's loop drives: a body in a world, its perception, and the
-/// executors behind the engine's port ([`Embodied`], what a session drives),
-/// plus what only the harness may know. The houses and the navigation graphs
-/// each implement it once; the agents' logic below is written once for both.
-pub trait Embodiment: Embodied {
-    /// Perceives where the body is now, without turning it into the
-    /// engine's terms (the baselines read no evidence).
-    fn perceive(&mut self);
-    /// The landmark instance the current executor committed to is not used
-    /// again by any executor this episode (a stage failed on it).
-    fn exclude_committed(&mut self);
-    /// The truth where the body is, for judging handoffs ([`StageAudit`]);
-    /// the engine never reads it.
-    fn truth(&self) -> Truth;
 }
 
 /// The house world as an [`Embodiment`].

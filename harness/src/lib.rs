@@ -17,6 +17,7 @@ pub mod agents;
 pub mod align;
 pub mod audit;
 pub mod bench;
+pub mod embodiment;
 pub mod episode;
 pub mod graph;
 pub mod port;
