@@ -58,6 +58,16 @@ impl ExecutorPort for Port {
     }
 }
 
+/// A session's trace could not be written (the decision was taken).
+fn trace_error(py: Python<'_>, e: std::io::Error) -> PyErr {
+    usage(
+        py,
+        "io",
+        format!("cannot write the trace: {e}"),
+        "a writable trace",
+    )
+}
+
 /// The stages of `wf` as dicts.
 pub fn stages<'py>(
     py: Python<'py>,
@@ -211,14 +221,9 @@ impl Session {
         if let Some(r) = report {
             session.port.report = r;
         }
-        let o = session.step(step, Some(obs)).map_err(|e| {
-            usage(
-                py,
-                "io",
-                format!("cannot write the trace: {e}"),
-                "a writable trace",
-            )
-        })?;
+        let o = session
+            .step(step, Some(obs))
+            .map_err(|e| trace_error(py, e))?;
         self.outcome(py, o)
     }
 
@@ -245,14 +250,9 @@ impl Session {
             evidence,
             cues: vec![],
         };
-        let o = session.decide_on(step, &p).map_err(|e| {
-            usage(
-                py,
-                "io",
-                format!("cannot write the trace: {e}"),
-                "a writable trace",
-            )
-        })?;
+        let o = session
+            .decide_on(step, &p)
+            .map_err(|e| trace_error(py, e))?;
         self.outcome(py, o)
     }
 

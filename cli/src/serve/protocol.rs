@@ -618,12 +618,7 @@ impl<'s> Connection<'s> {
             evidence,
             cues: vec![],
         };
-        let outcome = open.session.decide_on(step, &packet).map_err(|e| {
-            vec![Diagnostic::error(
-                "io",
-                format!("cannot write the trace: {e}"),
-            )]
-        })?;
+        let outcome = open.session.decide_on(step, &packet).map_err(trace_error)?;
         open.decisions += u64::from(outcome.decided);
         Ok(outcome_reply(&id, &mut open.session, &outcome))
     }
@@ -669,12 +664,10 @@ impl<'s> Connection<'s> {
         if let Some(r) = report {
             open.session.port.report = r;
         }
-        let outcome = open.session.step(step, Some(observation)).map_err(|e| {
-            vec![Diagnostic::error(
-                "io",
-                format!("cannot write the trace: {e}"),
-            )]
-        })?;
+        let outcome = open
+            .session
+            .step(step, Some(observation))
+            .map_err(trace_error)?;
         open.decisions += u64::from(outcome.decided);
         Ok(outcome_reply(&id, &mut open.session, &outcome))
     }
@@ -749,6 +742,14 @@ impl<'s> Connection<'s> {
         );
         reply
     }
+}
+
+/// A session's trace could not be written (the decision was taken).
+fn trace_error(e: std::io::Error) -> Vec<Diagnostic> {
+    vec![Diagnostic::error(
+        "io",
+        format!("cannot write the trace: {e}"),
+    )]
 }
 
 fn fields_text(required: &[&str], optional: &[&str]) -> String {
