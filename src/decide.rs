@@ -8,6 +8,7 @@ use crate::lang::schema::{Schema, Type};
 use crate::ontology::{LabelId, Ontology};
 use crate::rules::compile::{compile, DecisionTable, FactorKind, FactorValues};
 use crate::rules::{PromoteTarget, RepairScope, RepairStart, RuleSet, UpdateSpec};
+use crate::runtime::belief::{reads_perception, BeliefView};
 use serde::{Deserialize, Serialize};
 
 /// Schema, ontology and compiled table: everything a decision needs.
@@ -391,9 +392,26 @@ impl Engine {
         })
     }
 
-    /// Computes the engine context variables for the active stage.
+    /// Computes the engine context variables for the active stage, without
+    /// a stage belief (its variables read 0).
     pub fn context(&self, wf: &Workflow, ev: &Evidence) -> Context {
+        self.context_with(wf, ev, None)
+    }
+
+    /// Computes the engine context variables for the active stage, the
+    /// belief's among them when there is one.
+    pub fn context_with(
+        &self,
+        wf: &Workflow,
+        ev: &Evidence,
+        belief: Option<&BeliefView>,
+    ) -> Context {
         let mut cx = Context::default();
+        if let Some(b) = belief {
+            cx.set_num(CtxVar::ActiveDoneP, b.done_p);
+            cx.set_num(CtxVar::DownstreamP, b.downstream_p);
+            cx.set_num(CtxVar::BeliefEntropy, b.entropy);
+        }
         let Some(k) = wf.active() else {
             return cx;
         };
@@ -443,15 +461,29 @@ impl Engine {
             CtxVar::ActiveTargetUnseen,
             st.target.is_some_and(|t| self.unseen(t, ev)),
         );
+        cx.set_bool(
+            CtxVar::ActiveHandoffObservable,
+            reads_perception(&st.handoff, &self.schema),
+        );
         cx.set_num(CtxVar::ActiveIndex, k as f64);
         cx.set_num(CtxVar::WorkflowRemaining, (wf.stages.len() - k - 1) as f64);
         cx
     }
 
-    /// The per-step decision.
+    /// The per-step decision (without a stage belief).
     pub fn decide(&self, wf: &Workflow, ev: &Evidence) -> Decision {
+        self.decide_with(wf, ev, None)
+    }
+
+    /// The per-step decision, with what the stage belief says.
+    pub fn decide_with(
+        &self,
+        wf: &Workflow,
+        ev: &Evidence,
+        belief: Option<&BeliefView>,
+    ) -> Decision {
         let mut fv = FactorValues::default();
-        let (row, update, context) = self.decide_into(wf, ev, &mut fv);
+        let (row, update, context) = self.decide_into_with(wf, ev, belief, &mut fv);
         Decision {
             row,
             update,
@@ -467,7 +499,18 @@ impl Engine {
         ev: &Evidence,
         fv: &mut FactorValues,
     ) -> (Option<usize>, Update, Context) {
-        let cx = self.context(wf, ev);
+        self.decide_into_with(wf, ev, None, fv)
+    }
+
+    /// [`Engine::decide_into`] with what the stage belief says.
+    pub fn decide_into_with(
+        &self,
+        wf: &Workflow,
+        ev: &Evidence,
+        belief: Option<&BeliefView>,
+        fv: &mut FactorValues,
+    ) -> (Option<usize>, Update, Context) {
+        let cx = self.context_with(wf, ev, belief);
         self.table.factor_values_into(ev, &cx, fv);
         let row = self.table.select(fv);
         let update = match row {

@@ -1301,9 +1301,10 @@ fn a_trace_read_back_is_whole_record_by_record() {
                 p.step = step;
                 step += 1;
                 let wf = s.planner.workflow.clone();
-                let d = engine.decide(&wf, &p.evidence);
-                let ex = engine.explain(&wf, &p.evidence, &d);
                 let o = s.decide_on(p.step, &p).expect("decide");
+                // The decision as the session took it: with its belief.
+                let d = engine.decide_with(&wf, &p.evidence, s.belief());
+                let ex = engine.explain(&wf, &p.evidence, &d);
                 if o.decided {
                     let state: Vec<StageState> = wf
                         .stages

@@ -3,6 +3,7 @@
 use crate::error::{fail, out, CmdResult};
 use contextflow::diag::Diagnostic;
 use contextflow::project::Project;
+use contextflow::runtime::belief::BeliefConfig;
 use contextflow_harness::align;
 use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
 use contextflow_harness::r2r::{self, R2rData, R2rOptions};
@@ -364,6 +365,7 @@ pub struct AlignArgs {
     pub limit: Option<usize>,
     pub rules: Option<PathBuf>,
     pub traces: Option<PathBuf>,
+    pub belief: Option<PathBuf>,
     pub json: bool,
 }
 
@@ -377,10 +379,20 @@ pub fn cmd_align(project: &Project, a: AlignArgs) -> CmdResult {
         std::fs::create_dir_all(t)
             .map_err(|e| fail("io", format!("cannot create {}: {e}", t.display())))?;
     }
+    let belief = match &a.belief {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| fail("io", format!("cannot read {}: {e}", p.display())))?;
+            BeliefConfig::from_json(&text)
+                .map_err(|e| fail("belief", format!("{}: {e}", p.display())))?
+        }
+        None => BeliefConfig::default(),
+    };
     let report = align::align(
         engines.get(Agent::ContextFlow),
         &set,
         &dir,
+        &belief,
         a.traces.as_deref(),
     )
     .map_err(|e| fail("align", e))?;

@@ -303,6 +303,10 @@ enum Command {
         /// Write each teacher-forced run's decision trace into this folder.
         #[arg(long)]
         traces: Option<PathBuf>,
+        /// The stage belief's parameters: a JSON object overriding the
+        /// defaults (docs/belief.md), e.g. {"per_word_m": 0.4}.
+        #[arg(long)]
+        belief: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -474,6 +478,7 @@ fn main() -> ExitCode {
             limit,
             rules,
             traces,
+            belief,
             json,
         } => bench::cmd_align(
             &project,
@@ -483,6 +488,7 @@ fn main() -> ExitCode {
                 limit,
                 rules,
                 traces,
+                belief,
                 json,
             },
         ),

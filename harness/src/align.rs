@@ -21,6 +21,7 @@ use crate::r2r::{GraphEpisode, R2rData};
 use contextflow::decide::Engine;
 use contextflow::instantiate::eval::chunk_boundaries;
 use contextflow::instantiate::text::words;
+use contextflow::runtime::belief::{BeliefConfig, BeliefSources};
 use contextflow::runtime::port::Embodied;
 use contextflow::runtime::session::{Session, SessionConfig};
 use contextflow_sim::graph::data::{load_landmark_alignment, DataDir, LandmarkAlignment};
@@ -116,6 +117,7 @@ pub fn teacher_forced(
     engine: &Engine,
     data: &R2rData,
     e: &GraphEpisode,
+    belief: &BeliefConfig,
     trace: Option<Recording>,
 ) -> Result<Segmentation, String> {
     let world = data.world(e);
@@ -140,7 +142,8 @@ pub fn teacher_forced(
     };
     let mut s = Session::new(engine, wf, &mut g, cfg)
         .map_err(|e| e.to_string())?
-        .with_repairer(profile.repairs.repairer(profile.reach));
+        .with_repairer(profile.repairs.repairer(profile.reach))
+        .with_belief(belief.clone());
     if let Some(r) = trace {
         s.record_to(r.out, r.meta).map_err(|e| e.to_string())?;
     }
@@ -267,8 +270,8 @@ fn score(seg: &Segmentation, g: &Gold, row: &mut TimingRow) {
 
 /// A reference timing over the gold sub-instructions: `end_of(k)` is the
 /// path index where sub-instruction k is taken to end.
-fn reference(g: &Gold, n: usize, end_of: impl Fn(usize) -> usize) -> Segmentation {
-    let k = g.starts.len();
+fn reference(starts: &[usize], n: usize, end_of: impl Fn(usize) -> usize) -> Segmentation {
+    let k = starts.len();
     let promoted: Vec<Option<usize>> = (0..k.saturating_sub(1))
         .map(|j| Some(end_of(j).min(n - 1)))
         .collect();
@@ -281,21 +284,23 @@ fn reference(g: &Gold, n: usize, end_of: impl Fn(usize) -> usize) -> Segmentatio
         })
         .collect();
     Segmentation {
-        starts: g.starts.clone(),
+        starts: starts.to_vec(),
         promoted,
         stage_at,
     }
 }
 
-fn proportional(g: &Gold, n: usize) -> Segmentation {
-    reference(g, n, |k| {
-        let upto = g.starts.get(k + 1).copied().unwrap_or(g.words);
-        ((upto as f64 / g.words.max(1) as f64) * (n - 1) as f64).round() as usize
+/// Segment k ends after the share of the path its words reach (told the
+/// path's length, which the layer never is).
+fn proportional(starts: &[usize], words: usize, n: usize) -> Segmentation {
+    reference(starts, n, |k| {
+        let upto = starts.get(k + 1).copied().unwrap_or(words);
+        ((upto as f64 / words.max(1) as f64) * (n - 1) as f64).round() as usize
     })
 }
 
-fn per_step(g: &Gold, n: usize) -> Segmentation {
-    reference(g, n, |k| k + 1)
+fn per_step(starts: &[usize], n: usize) -> Segmentation {
+    reference(starts, n, |k| k + 1)
 }
 
 /// LAR2R's tokens: `re.findall(r"\w+|[^\w\s]", text.lower())`, with their
@@ -374,70 +379,132 @@ fn score_lar2r(
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AlignReport {
     pub split: String,
+    /// Instructions scored against FGR2R (0 on a split it did not annotate).
     pub instructions: usize,
+    /// Instructions scored against LAR2R.
+    pub lar2r_instructions: usize,
     pub fgr2r: Vec<TimingRow>,
     pub lar2r: Vec<TimingRow>,
 }
 
-/// Teacher-forced timing of the layer and the two references on every
-/// instruction of the split that FGR2R annotated.
-/// `traces`: a folder to write each teacher-forced run's decision trace in
-/// (`<dir>/<episode>.jsonl`).
+/// The layer's rows of an align report: the shipped layer (its stage
+/// belief on both sources), the layer without a belief (as it was before
+/// it had one), and the belief's two ablations.
+pub const LAYER_ROWS: [(&str, BeliefSources); 4] = [
+    ("contextflow", BeliefSources::Both),
+    ("contextflow without belief", BeliefSources::Off),
+    ("belief: prior only", BeliefSources::Prior),
+    ("belief: evidence only", BeliefSources::Evidence),
+];
+/// The references that look at no evidence.
+pub const REFERENCE_ROWS: [&str; 2] = ["proportional", "one per step"];
+
+/// Teacher-forced timing of the layer (with its belief, without, and the
+/// belief's ablations) and the two references on every instruction of the
+/// split. Against FGR2R where it annotated the instruction (the references
+/// then cut at its sub-instructions); against LAR2R where present (on a
+/// split FGR2R did not annotate, the references cut at the layer's stages).
+/// `belief`: the parameters the belief rows run with (their sources are
+/// each row's). `traces`: a folder to write the shipped layer's decision
+/// trace of each run in (`<dir>/<episode>.jsonl`).
 pub fn align(
     engine: &Engine,
     data: &R2rData,
     dir: &DataDir,
+    belief: &BeliefConfig,
     traces: Option<&Path>,
 ) -> Result<AlignReport, String> {
     let lar = match dir.landmark_alignment(&data.split) {
         Some(p) => Some(load_landmark_alignment(&p).map_err(|e| e.to_string())?),
         None => None,
     };
-    let names = ["contextflow", "proportional", "one per step"];
-    let per: Vec<([TimingRow; 3], [TimingRow; 3])> = data
+    let names: Vec<&str> = LAYER_ROWS
+        .iter()
+        .map(|(n, _)| *n)
+        .chain(REFERENCE_ROWS)
+        .collect();
+    let rows = || {
+        names
+            .iter()
+            .map(|n| TimingRow::named(n))
+            .collect::<Vec<_>>()
+    };
+    type PerEpisode = (Option<Vec<TimingRow>>, Option<Vec<TimingRow>>);
+    let per: Vec<PerEpisode> = data
         .episodes
         .par_iter()
-        .filter_map(|e| gold(e).map(|g| (e, g)))
-        .map(|(e, g)| {
+        .map(|e| {
+            let g = gold(e);
+            let scored_lar = lar
+                .as_ref()
+                .is_some_and(|l| l.contains_key(&e.episode.path_id));
+            if g.is_none() && !scored_lar {
+                return Ok((None, None));
+            }
             let n = e.reference.len();
-            let trace = match traces {
-                Some(d) => {
-                    let path = d.join(format!("{}.jsonl", e.episode.id));
-                    let meta = serde_json::json!({
-                        "env": "r2r-teacher-forced",
-                        "split": data.split,
-                        "episode": e.episode.id,
-                        "scan": e.episode.scan,
-                        "start": e.episode.path.first(),
-                        "goal": e.episode.path.last(),
-                        "data": data.root.display().to_string(),
-                    });
-                    Some(Recording::file(&path, meta)?)
-                }
-                None => None,
+            let mut segs = vec![];
+            for (k, (_, sources)) in LAYER_ROWS.iter().enumerate() {
+                let trace = match (traces, k) {
+                    (Some(d), 0) => {
+                        let path = d.join(format!("{}.jsonl", e.episode.id));
+                        let meta = serde_json::json!({
+                            "env": "r2r-teacher-forced",
+                            "split": data.split,
+                            "episode": e.episode.id,
+                            "scan": e.episode.scan,
+                            "start": e.episode.path.first(),
+                            "goal": e.episode.path.last(),
+                            "data": data.root.display().to_string(),
+                        });
+                        Some(Recording::file(&path, meta)?)
+                    }
+                    _ => None,
+                };
+                let cfg = BeliefConfig {
+                    sources: *sources,
+                    ..belief.clone()
+                };
+                segs.push(teacher_forced(engine, data, e, &cfg, trace)?);
+            }
+            let words = words(&e.episode.instruction).len();
+            let starts = match &g {
+                Some(g) => g.starts.clone(),
+                None => segs[0].starts.clone(),
             };
-            let segs = [
-                teacher_forced(engine, data, e, trace)?,
-                proportional(&g, n),
-                per_step(&g, n),
-            ];
-            let mut fg = names.map(TimingRow::named);
-            let mut la = names.map(TimingRow::named);
-            for (k, seg) in segs.iter().enumerate() {
-                score(seg, &g, &mut fg[k]);
-                if let Some(l) = &lar {
+            segs.push(proportional(&starts, words, n));
+            segs.push(per_step(&starts, n));
+            let fg = g.as_ref().map(|g| {
+                let mut fg = rows();
+                for (k, seg) in segs.iter().enumerate() {
+                    score(seg, g, &mut fg[k]);
+                }
+                fg
+            });
+            let la = lar.as_ref().filter(|_| scored_lar).map(|l| {
+                let mut la = rows();
+                for (k, seg) in segs.iter().enumerate() {
                     score_lar2r(seg, e, data, l, &mut la[k]);
                 }
-            }
+                la
+            });
             Ok((fg, la))
         })
         .collect::<Result<_, String>>()?;
-    let mut fgr2r = names.map(TimingRow::named).to_vec();
-    let mut lar2r = names.map(TimingRow::named).to_vec();
+    let mut fgr2r = rows();
+    let mut lar2r = rows();
+    let (mut n_fg, mut n_la) = (0, 0);
     for (fg, la) in &per {
-        for k in 0..3 {
-            fgr2r[k].merge(&fg[k]);
-            lar2r[k].merge(&la[k]);
+        if let Some(fg) = fg {
+            n_fg += 1;
+            for (acc, r) in fgr2r.iter_mut().zip(fg) {
+                acc.merge(r);
+            }
+        }
+        if let Some(la) = la {
+            n_la += 1;
+            for (acc, r) in lar2r.iter_mut().zip(la) {
+                acc.merge(r);
+            }
         }
     }
     if lar.is_none() {
@@ -445,7 +512,8 @@ pub fn align(
     }
     Ok(AlignReport {
         split: data.split.clone(),
-        instructions: per.len(),
+        instructions: n_fg,
+        lar2r_instructions: n_la,
         fgr2r,
         lar2r,
     })
@@ -461,8 +529,8 @@ fn share(x: usize, n: usize) -> String {
 impl AlignReport {
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "### Handoff timing on R2R {} ({} instructions with FGR2R alignment; teacher-forced)\n\n",
-            self.split, self.instructions
+            "### Handoff timing on R2R {} ({} instructions with FGR2R alignment, {} with LAR2R; teacher-forced)\n\n",
+            self.split, self.instructions, self.lar2r_instructions
         );
         let table = |rows: &[TimingRow], title: &str, acc: bool| {
             let mut t = format!(
@@ -489,11 +557,13 @@ impl AlignReport {
             t.push('\n');
             t
         };
-        s.push_str(&table(
-            &self.fgr2r,
-            "Against FGR2R sub-instruction boundaries (chunk_view)",
-            true,
-        ));
+        if self.instructions > 0 {
+            s.push_str(&table(
+                &self.fgr2r,
+                "Against FGR2R sub-instruction boundaries (chunk_view)",
+                true,
+            ));
+        }
         if !self.lar2r.is_empty() {
             s.push_str(&table(
                 &self.lar2r,

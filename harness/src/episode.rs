@@ -9,6 +9,7 @@ use crate::repairs::Repairs;
 use contextflow::contract::{StageStatus, Workflow};
 use contextflow::decide::{Engine, UpdateKind};
 use contextflow::instantiate::offline::{OfflineInstantiator, Reach};
+use contextflow::runtime::belief::BeliefConfig;
 use contextflow::runtime::events::Observation as EngineObservation;
 use contextflow::runtime::monitor::MonitorConfig;
 use contextflow::runtime::port::{Embodied, ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
@@ -118,6 +119,8 @@ pub struct WorldProfile {
     /// force (`run --watch`), taking each reload between two decisions;
     /// `None`: with its own engine throughout.
     pub live: Option<contextflow::LiveEngine>,
+    /// The stage belief an aligned agent's session runs.
+    pub belief: BeliefConfig,
 }
 
 impl WorldProfile {
@@ -129,6 +132,7 @@ impl WorldProfile {
             reach: Reach::default(),
             repairs: Repairs::default(),
             live: None,
+            belief: BeliefConfig::house(),
         }
     }
 }
@@ -390,7 +394,8 @@ fn run_aligned<E: Embodiment>(
     };
     let mut s = Session::new(engine, wf, body, cfg)
         .map_err(|e| e.to_string())?
-        .with_repairer(profile.repairs.repairer(profile.reach));
+        .with_repairer(profile.repairs.repairer(profile.reach))
+        .with_belief(profile.belief.clone());
     if let Some(live) = &profile.live {
         s.follow(live.clone());
     }

@@ -59,6 +59,7 @@ pub fn graph_profile() -> WorldProfile {
         },
         repairs: Repairs::default(),
         live: None,
+        belief: contextflow::runtime::belief::BeliefConfig::default(),
     }
 }
 

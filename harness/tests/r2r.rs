@@ -2,6 +2,7 @@
 //! houses; the teacher-forced timing. Reads `../shared/data`.
 
 use contextflow::project::Project;
+use contextflow::runtime::belief::BeliefConfig;
 use contextflow::runtime::replay::replay_stream;
 use contextflow_harness::agents::{Agent, Engines};
 use contextflow_harness::align::{align, classify, Timing};
@@ -130,7 +131,14 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
     assert_eq!(classify(None, 3), Timing::Never);
     let (engines, data) = setup(&[Agent::ContextFlow], 30);
     let dir = DataDir::open(&data_dir()).unwrap();
-    let report = align(engines.get(Agent::ContextFlow), &data, &dir, None).unwrap();
+    let report = align(
+        engines.get(Agent::ContextFlow),
+        &data,
+        &dir,
+        &BeliefConfig::default(),
+        None,
+    )
+    .unwrap();
     assert_eq!(report.instructions, 30);
     let gold_boundaries: usize = data
         .episodes
@@ -150,15 +158,38 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
         );
         assert!(r.stage_correct <= r.viewpoints);
     }
-    let proportional = &report.fgr2r[1];
+    let proportional = report
+        .fgr2r
+        .iter()
+        .find(|r| r.name == "proportional")
+        .unwrap();
     assert_eq!(
         proportional.never, 0,
         "a reference timing promotes every boundary"
     );
     assert!(!report.lar2r.is_empty(), "val_seen has LAR2R");
+    let names: Vec<&str> = report.fgr2r.iter().map(|r| r.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "contextflow",
+            "contextflow without belief",
+            "belief: prior only",
+            "belief: evidence only",
+            "proportional",
+            "one per step"
+        ]
+    );
     // Same inputs, same report.
     assert_eq!(
         report,
-        align(engines.get(Agent::ContextFlow), &data, &dir, None).unwrap()
+        align(
+            engines.get(Agent::ContextFlow),
+            &data,
+            &dir,
+            &BeliefConfig::default(),
+            None
+        )
+        .unwrap()
     );
 }

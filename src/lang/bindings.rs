@@ -74,6 +74,7 @@ pub struct Bindings {
     pub place_changed: usize,
     pub place_revisited: usize,
     pub place_through_door: usize,
+    pub travelled: usize,
     pub remembered: usize,
     pub prefix_valid: usize,
     pub stage_failures: usize,
@@ -99,6 +100,9 @@ impl Want {
                 Type::Text => "text",
                 Type::Label => "label",
                 Type::Executor => "executor",
+                Type::Length => "length",
+                Type::Angle => "angle",
+                Type::Number => "number",
                 _ => "?",
             }
             .to_string(),
@@ -166,6 +170,7 @@ impl Resolver<'_> {
         let place_changed = self.slot("place_changed", Is(Type::Bool));
         let place_revisited = self.slot("place_revisited", Is(Type::Bool));
         let place_through_door = self.slot("place_through_door", Is(Type::Bool));
+        let travelled = self.slot("travelled", Is(Type::Length));
         let remembered = self.slot("memory.remembered", SetOfLabels);
         let prefix_valid = self.slot("memory.prefix_valid", Is(Type::Bool));
         let stage_failures = self.slot("memory.stage_failures", Is(Type::Int));
@@ -195,6 +200,7 @@ impl Resolver<'_> {
             place_changed: place_changed?,
             place_revisited: place_revisited?,
             place_through_door: place_through_door?,
+            travelled: travelled?,
             remembered: remembered?,
             prefix_valid: prefix_valid?,
             stage_failures: stage_failures?,

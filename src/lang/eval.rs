@@ -51,114 +51,96 @@ impl Evidence {
     }
 }
 
-/// Values the engine computes from the workflow for rule files.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub enum CtxVar {
-    ActiveHandoff,
-    ActiveExpected,
-    ActiveRefinement,
-    ActiveRefined,
-    ActiveCanRefine,
-    ActiveTerminal,
-    ActiveCarrierOk,
-    ActiveHasAlternative,
-    DownstreamExpected,
-    DownstreamHandoff,
-    ActiveTargetUnseen,
-    DownstreamPastExit,
-    ActiveRoomLost,
-    ActiveIndex,
-    WorkflowRemaining,
+/// Declares the engine context variables once: each one's enum variant,
+/// rule path, type and doc. The enum, [`CtxVar::ALL`], the slot counts and
+/// [`CtxVar::index`] all derive from this list, so adding a variable is one
+/// line here and its computation in [`crate::decide::Engine::context`].
+/// Booleans come first and numbers after: each kind is indexed from 0 into
+/// its own array of [`Context`].
+macro_rules! context_variables {
+    (
+        bools { $($b:ident $bpath:literal $bdoc:literal,)* }
+        nums { $($n:ident $npath:literal $nty:ident $ndoc:literal,)* }
+    ) => {
+        /// Values the engine computes from the workflow (and the stage
+        /// belief) for rule files.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+        pub enum CtxVar {
+            $($b,)*
+            $($n,)*
+        }
+
+        /// How many boolean context variables there are.
+        pub const N_CTX_BOOLS: usize = [$(CtxVar::$b),*].len();
+        /// How many numeric context variables there are.
+        pub const N_CTX_NUMS: usize = [$(CtxVar::$n),*].len();
+
+        impl CtxVar {
+            /// Every variable, booleans first, in declaration order.
+            pub const ALL: [CtxVar; N_CTX_BOOLS + N_CTX_NUMS] = [$(CtxVar::$b,)* $(CtxVar::$n,)*];
+
+            /// The name a rule or contract reads it by.
+            pub fn path(self) -> &'static str {
+                match self {
+                    $(CtxVar::$b => $bpath,)*
+                    $(CtxVar::$n => $npath,)*
+                }
+            }
+
+            /// What it says, for `explain`, the checker and the docs.
+            pub fn doc(self) -> &'static str {
+                match self {
+                    $(CtxVar::$b => $bdoc,)*
+                    $(CtxVar::$n => $ndoc,)*
+                }
+            }
+
+            /// Its type for the checker.
+            pub fn ty(self) -> Type {
+                match self {
+                    $(CtxVar::$b => Type::Bool,)*
+                    $(CtxVar::$n => Type::$nty,)*
+                }
+            }
+
+            /// Index into [`Context::bools`] or [`Context::nums`].
+            pub fn index(self) -> usize {
+                let i = self as usize;
+                if i < N_CTX_BOOLS { i } else { i - N_CTX_BOOLS }
+            }
+        }
+    };
 }
 
-pub const N_CTX_BOOLS: usize = 13;
-pub const N_CTX_NUMS: usize = 2;
+context_variables! {
+    bools {
+        ActiveHandoff "active.handoff" "the active stage's handoff condition holds",
+        ActiveExpected "active.expected" "the active stage's expected evidence holds",
+        ActiveRefinement "active.refinement" "the active stage's sharper (refine) requirement holds",
+        ActiveRefined "active.refined" "the active stage has already been refined",
+        ActiveCanRefine "active.can_refine" "the active stage has a refine requirement not yet applied",
+        ActiveTerminal "active.terminal" "the active stage is the terminal (stop) stage",
+        ActiveCarrierOk "active.carrier_ok" "the current executor is among the active stage's carriers",
+        ActiveHasAlternative "active.has_alternative" "another compatible carrier exists for the active stage",
+        DownstreamExpected "downstream.expected" "a later stage's expected evidence already holds",
+        DownstreamHandoff "downstream.handoff" "a later stage's handoff condition already holds",
+        ActiveTargetUnseen "active.target_unseen" "the active stage names a target that perception is not tracking (never seen, or faded) and that is not the current region",
+        DownstreamPastExit "downstream.past_exit" "the first later stage whose expected evidence holds lies past an exit not yet made, out of a room of a kind the route enters again (\"exit the bedroom ... into the bedroom\"): being in such a room says nothing for it",
+        ActiveRoomLost "active.room_lost" "the active stage expects the room the completed stage before it entered, and the agent is in neither: that room is part of what failed",
+        ActiveHandoffObservable "active.handoff_observable" "the active stage's handoff reads what perception reports (anchors, region, place), not only the executor's own claim",
+    }
+    nums {
+        ActiveIndex "active.index" Int "0-based index of the active stage",
+        WorkflowRemaining "workflow.remaining" Int "number of stages after the active one",
+        ActiveDoneP "active.done_p" Prob "the stage belief's probability that the active stage is done: that a later stage is the one in progress (0 without a belief)",
+        DownstreamP "downstream.p" Prob "the stage belief's probability that a stage past the next one is in progress: the plan lags by more than one stage (0 without a belief)",
+        BeliefEntropy "belief.entropy" Prob "entropy of the stage belief over the workflow's stages, normalised to [0, 1] (0: certain, or no belief)",
+    }
+}
 
 impl CtxVar {
-    pub const ALL: [CtxVar; 15] = [
-        CtxVar::ActiveHandoff,
-        CtxVar::ActiveExpected,
-        CtxVar::ActiveRefinement,
-        CtxVar::ActiveRefined,
-        CtxVar::ActiveCanRefine,
-        CtxVar::ActiveTerminal,
-        CtxVar::ActiveCarrierOk,
-        CtxVar::ActiveHasAlternative,
-        CtxVar::DownstreamExpected,
-        CtxVar::DownstreamHandoff,
-        CtxVar::ActiveTargetUnseen,
-        CtxVar::DownstreamPastExit,
-        CtxVar::ActiveRoomLost,
-        CtxVar::ActiveIndex,
-        CtxVar::WorkflowRemaining,
-    ];
-
-    pub fn path(self) -> &'static str {
-        match self {
-            CtxVar::ActiveHandoff => "active.handoff",
-            CtxVar::ActiveExpected => "active.expected",
-            CtxVar::ActiveRefinement => "active.refinement",
-            CtxVar::ActiveRefined => "active.refined",
-            CtxVar::ActiveCanRefine => "active.can_refine",
-            CtxVar::ActiveTerminal => "active.terminal",
-            CtxVar::ActiveCarrierOk => "active.carrier_ok",
-            CtxVar::ActiveHasAlternative => "active.has_alternative",
-            CtxVar::DownstreamExpected => "downstream.expected",
-            CtxVar::DownstreamHandoff => "downstream.handoff",
-            CtxVar::ActiveTargetUnseen => "active.target_unseen",
-            CtxVar::DownstreamPastExit => "downstream.past_exit",
-            CtxVar::ActiveRoomLost => "active.room_lost",
-            CtxVar::ActiveIndex => "active.index",
-            CtxVar::WorkflowRemaining => "workflow.remaining",
-        }
-    }
-
-    pub fn doc(self) -> &'static str {
-        match self {
-            CtxVar::ActiveHandoff => "the active stage's handoff condition holds",
-            CtxVar::ActiveExpected => "the active stage's expected evidence holds",
-            CtxVar::ActiveRefinement => "the active stage's sharper (refine) requirement holds",
-            CtxVar::ActiveRefined => "the active stage has already been refined",
-            CtxVar::ActiveCanRefine => "the active stage has a refine requirement not yet applied",
-            CtxVar::ActiveTerminal => "the active stage is the terminal (stop) stage",
-            CtxVar::ActiveCarrierOk => "the current executor is among the active stage's carriers",
-            CtxVar::ActiveHasAlternative => {
-                "another compatible carrier exists for the active stage"
-            }
-            CtxVar::DownstreamExpected => "a later stage's expected evidence already holds",
-            CtxVar::DownstreamHandoff => "a later stage's handoff condition already holds",
-            CtxVar::ActiveTargetUnseen => {
-                "the active stage names a target that perception is not tracking (never seen, or faded) and that is not the current region"
-            }
-            CtxVar::DownstreamPastExit => {
-                "the first later stage whose expected evidence holds lies past an exit not yet made, out of a room of a kind the route enters again (\"exit the bedroom ... into the bedroom\"): being in such a room says nothing for it"
-            }
-            CtxVar::ActiveRoomLost => {
-                "the active stage expects the room the completed stage before it entered, and the agent is in neither: that room is part of what failed"
-            }
-            CtxVar::ActiveIndex => "0-based index of the active stage",
-            CtxVar::WorkflowRemaining => "number of stages after the active one",
-        }
-    }
-
     pub fn from_path(p: &str) -> Option<CtxVar> {
         CtxVar::ALL.iter().copied().find(|v| v.path() == p)
-    }
-
-    pub fn ty(self) -> Type {
-        match self {
-            CtxVar::ActiveIndex | CtxVar::WorkflowRemaining => Type::Int,
-            _ => Type::Bool,
-        }
-    }
-
-    /// Index into [`Context::bools`] or [`Context::nums`].
-    pub fn index(self) -> usize {
-        match self {
-            CtxVar::ActiveIndex => 0,
-            CtxVar::WorkflowRemaining => 1,
-            v => v as usize,
-        }
     }
 }
 
@@ -178,6 +160,9 @@ impl Context {
     }
     pub fn get_bool(&self, v: CtxVar) -> bool {
         self.bools[v.index()]
+    }
+    pub fn get_num(&self, v: CtxVar) -> f64 {
+        self.nums[v.index()]
     }
 }
 
@@ -221,6 +206,10 @@ pub enum Ir {
 }
 
 const ABSENT_SYM: u32 = u32::MAX;
+
+/// The smallest logistic scale [`Ir::eval_grade`] uses, so that a threshold
+/// of 0 still grades.
+pub const GRADE_MIN_SCALE: f64 = 0.05;
 
 /// What an anchor reading is when the label is not tracked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -292,6 +281,63 @@ impl Ir {
             }
             Ir::CmpBool(eq, a, b) => (a.eval_bool(ev, cx) == b.eval_bool(ev, cx)) == *eq,
             Ir::Num(_) | Ir::Sym(_) | Ir::SlotNum(_) | Ir::SlotSym(_) | Ir::AnchorNum { .. } => false,
+        }
+    }
+
+    /// A graded reading of a boolean expression in [0, 1], for the stage
+    /// belief: a numeric comparison gives a logistic of its margin instead
+    /// of a step (at the threshold 0.5; `softness` of the threshold's size,
+    /// at least [`GRADE_MIN_SCALE`], moves it to 1/(1+e) ≈ 0.27 or 0.73),
+    /// `near` the same over its radius; `and` multiplies, `or` takes the
+    /// largest, `not` complements. Everything else reads as 0 or 1, exactly
+    /// as [`Ir::eval_bool`] does: where the schema has no confidence,
+    /// distance or count there is nothing to grade.
+    pub fn eval_grade(&self, ev: &Evidence, cx: &Context, softness: f64) -> f64 {
+        let logistic = |margin: f64, threshold: f64| {
+            let scale = (threshold.abs() * softness).max(GRADE_MIN_SCALE);
+            1.0 / (1.0 + (-margin / scale).exp())
+        };
+        match self {
+            Ir::Near {
+                map,
+                label,
+                visible,
+                distance,
+                radius,
+            } => match ev.anchor(*map, *label) {
+                Some(a) if matches!(a.fields.get(*visible as usize), Some(Val::Bool(true))) => {
+                    match a.fields.get(*distance as usize) {
+                        Some(Val::Num(d)) => logistic(radius - d, *radius),
+                        _ => 0.0,
+                    }
+                }
+                _ => 0.0,
+            },
+            Ir::Not(e) => 1.0 - e.eval_grade(ev, cx, softness),
+            Ir::And(es) => es.iter().map(|e| e.eval_grade(ev, cx, softness)).product(),
+            Ir::Or(es) => es
+                .iter()
+                .map(|e| e.eval_grade(ev, cx, softness))
+                .fold(0.0, f64::max),
+            Ir::CmpNum(op @ (CmpOp::Lt | CmpOp::Le | CmpOp::Gt | CmpOp::Ge), a, b) => {
+                let (x, y) = (a.eval_num(ev, cx), b.eval_num(ev, cx));
+                if !x.is_finite() || !y.is_finite() {
+                    return if op.holds(x, y) { 1.0 } else { 0.0 };
+                }
+                let margin = if matches!(op, CmpOp::Gt | CmpOp::Ge) {
+                    x - y
+                } else {
+                    y - x
+                };
+                logistic(margin, y)
+            }
+            e => {
+                if e.eval_bool(ev, cx) {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
         }
     }
 

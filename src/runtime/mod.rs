@@ -4,6 +4,7 @@
 //! * [`events`] — the vocabulary: observations, detections, stage events, plan view, packets
 //! * [`port`] — how the engine drives an executor it does not see inside
 //! * [`memory`] — short-term (active stage) and long-term (task) memory
+//! * [`belief`] — the stage belief: which stage is in progress, and whether the active one is done
 //! * [`monitor`] — turns observations and executor status into evidence packets,
 //!   on its own thread ([`monitor::AsyncMonitor`]) with latency counted in steps
 //! * [`planner`] — holds the workflow and applies scoped updates as plan diffs
@@ -14,6 +15,7 @@
 //! * [`replay`] — re-decides a recorded trace with edited rules
 //! * [`watch`] — hot reload: re-checks edited rule and contract files and swaps the table
 
+pub mod belief;
 #[allow(missing_docs)]
 pub mod events;
 #[allow(missing_docs)]

@@ -2,6 +2,7 @@
 //! (possibly edited) rules, in the workflow state it was recorded in, and
 //! report which steps now decide differently. Used to gate rule edits.
 
+use super::belief::StageBelief;
 use super::trace::{Trace, TraceHeader, TraceRecord};
 use crate::contract::Workflow;
 use crate::decide::{Engine, UpdateRecord};
@@ -43,6 +44,10 @@ pub struct ReplayReport {
     /// The rule sets the trace was decided with, in order: one, unless the
     /// rules were reloaded while it was recorded.
     pub segments: Vec<RulesSegment>,
+    /// The stage belief recomputed from the header's parameters and each
+    /// record's packet (none when the trace was recorded without one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub belief: Option<BeliefCheck>,
 }
 
 /// A run of records decided with one rule set.
@@ -58,6 +63,18 @@ pub struct RulesSegment {
     pub changed: usize,
     /// It is the rule set replayed with (same digest).
     pub replayed_with: bool,
+}
+
+/// The stage belief as a replay recomputed it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+pub struct BeliefCheck {
+    /// Records whose belief was recomputed and compared.
+    pub records: usize,
+    /// How many of them the recomputation does not reproduce exactly (0:
+    /// the belief replays byte for byte).
+    pub differ: usize,
+    /// The step of the first that differs.
+    pub first_differing_step: Option<u32>,
 }
 
 /// Changed decisions a report lists; the rest are counted in `changed`.
@@ -110,6 +127,11 @@ fn replay_records(
     let mut changed = 0;
     let mut count = 0;
     let mut segments: Vec<RulesSegment> = vec![];
+    let mut belief = header
+        .belief
+        .clone()
+        .map(|cfg| StageBelief::new(cfg, &engine.schema, &wf));
+    let mut check = belief.as_ref().map(|_| BeliefCheck::default());
     for (i, r) in records.enumerate() {
         let r = r.map_err(|d| vec![d])?;
         count += 1;
@@ -143,7 +165,15 @@ fn replay_records(
             &engine.schema,
             &engine.ontology,
         )?;
-        let d = engine.decide(&wf, &ev);
+        let view = belief.as_mut().map(|b| b.update(&wf, &ev).clone());
+        if let (Some(c), Some(v)) = (check.as_mut(), &view) {
+            c.records += 1;
+            if r.belief.as_deref() != Some(v.p.as_slice()) {
+                c.differ += 1;
+                c.first_differing_step.get_or_insert(r.step);
+            }
+        }
+        let d = engine.decide_with(&wf, &ev, view.as_ref());
         let new_row = d.row.map(|k| engine.table.rows[k].id.clone());
         let new_update = engine.record(&d.update, &wf);
         if new_row != r.fired || new_update != r.update {
@@ -172,6 +202,7 @@ fn replay_records(
         changes,
         changed,
         segments,
+        belief: check,
     })
 }
 
@@ -236,6 +267,21 @@ pub fn render(report: &ReplayReport) -> String {
                 } else {
                     ""
                 }
+            ));
+        }
+    }
+    if let Some(b) = &report.belief {
+        if b.differ == 0 {
+            s.push_str(&format!(
+                "stage belief recomputed on {} record(s): identical\n",
+                b.records
+            ));
+        } else {
+            s.push_str(&format!(
+                "stage belief recomputed on {} record(s): {} differ, the first at step {}\n",
+                b.records,
+                b.differ,
+                b.first_differing_step.unwrap_or(0)
             ));
         }
     }

@@ -3,6 +3,7 @@
 //! decides, the planner applies the scoped update, the port carries it out,
 //! and the decision is appended to the trace.
 
+use super::belief::{BeliefConfig, BeliefSources, BeliefView, StageBelief};
 use super::events::{Observation, Packet, StageEvent, StepEvents};
 use super::live::{EngineRef, LiveEngine};
 use super::monitor::{AsyncMonitor, DelayedMonitor, Monitor, MonitorConfig};
@@ -101,6 +102,8 @@ pub struct Session<'e, P: ExecutorPort> {
     naming: (bool, bool),
     /// The executor ended on the last turn and the session has seen it.
     ended: bool,
+    /// The stage belief, updated once per packet decided on.
+    belief: Option<StageBelief>,
 }
 
 /// Where a [`Session::run`] is within a step, for whoever watches it (the
@@ -178,7 +181,13 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             annotation: Annotation::default(),
             naming: (false, false),
             ended: false,
+            belief: None,
         };
+        s.belief = Some(StageBelief::new(
+            BeliefConfig::default(),
+            &s.engine.schema,
+            &s.planner.workflow,
+        ));
         if let Some(k) = s.planner.workflow.active() {
             s.pending.push(StageEvent::Activated { stage: k });
             if let Some(e) = s.planner.assignment {
@@ -187,6 +196,19 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             }
         }
         Ok(s)
+    }
+
+    /// The stage belief runs with `cfg` (sources `off`: no belief, the
+    /// layer as it was before it had one). Call before recording a trace.
+    pub fn with_belief(mut self, cfg: BeliefConfig) -> Self {
+        self.belief = (cfg.sources != BeliefSources::Off)
+            .then(|| StageBelief::new(cfg, &self.engine.schema, &self.planner.workflow));
+        self
+    }
+
+    /// What the stage belief said after the last packet, if there is one.
+    pub fn belief(&self) -> Option<&BeliefView> {
+        self.belief.as_ref().map(|b| b.view())
     }
 
     /// Repairs rewrite the suffix with `r` instead of [`super::planner::ReSearch`].
@@ -213,7 +235,13 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             annotation: Annotation::default(),
             naming: (false, false),
             ended: false,
+            belief: None,
         };
+        s.belief = Some(StageBelief::new(
+            BeliefConfig::default(),
+            &s.engine.schema,
+            &s.planner.workflow,
+        ));
         if let (Some(k), Some(e)) = (s.planner.workflow.active(), s.planner.assignment) {
             let goal = s.planner.goal(k);
             s.port.start(e, &goal);
@@ -235,6 +263,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             meta,
             rows: Some(super::trace::RowTests::of(&self.engine.table)),
             digest: Some(self.engine.table.digest.clone()),
+            belief: self.belief.as_ref().map(|b| b.config().clone()),
         }
     }
 
@@ -345,7 +374,11 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         let engine_ref = self.engine_for_decision();
         let engine: &Engine = &engine_ref;
         let executor_before = self.planner.assignment;
-        let decision = engine.decide(&self.planner.workflow, &packet.evidence);
+        let view = self
+            .belief
+            .as_mut()
+            .map(|b| b.update(&self.planner.workflow, &packet.evidence).clone());
+        let decision = engine.decide_with(&self.planner.workflow, &packet.evidence, view.as_ref());
         // What the record names from the workflow the decision was taken in.
         let wf = &self.planner.workflow;
         let tracing = self.trace.is_some();
@@ -389,6 +422,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
                 executor_after: self.planner.assignment,
                 workflow_after: workflow_after.as_deref(),
                 annotation: &self.annotation,
+                belief: view.as_ref().map(|v| v.p.as_slice()),
             })?;
         }
         Ok(StepOutcome {

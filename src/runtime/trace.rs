@@ -13,6 +13,7 @@ use crate::decide::{FactorValue, UpdateRecord};
 use crate::diag::{Diagnostic, SourceFile};
 use crate::rules::compile::DecisionTable;
 use crate::rules::CondSpec;
+use crate::runtime::belief::BeliefConfig;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -56,6 +57,11 @@ pub struct TraceHeader {
     /// ([`DecisionTable::digest`]). Since version 4.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub digest: Option<String>,
+    /// The stage belief's parameters, when the session ran one
+    /// ([`crate::runtime::belief`]): a replay recomputes the belief with
+    /// them and checks it against each record's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub belief: Option<BeliefConfig>,
 }
 
 /// The rule set a record was decided with, written in the first record
@@ -224,6 +230,10 @@ pub struct TraceRecord {
     /// version 4).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub digest: Option<String>,
+    /// P(stage j is in progress) per stage, by the stage belief, after this
+    /// record's packet (none without a belief).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub belief: Option<Vec<f64>>,
 }
 
 /// A record as it is on disk: since version 3 the fields that repeat the
@@ -252,6 +262,8 @@ struct StoredRecord {
     annotation: Annotation,
     #[serde(default)]
     rules: Option<RulesChange>,
+    #[serde(default)]
+    belief: Option<Vec<f64>>,
 }
 
 impl StoredRecord {
@@ -292,6 +304,10 @@ impl StoredRecord {
             annotation: self.annotation,
             // Filled in by the reader from the rule set in force.
             digest: None,
+            belief: match self.belief {
+                Some(b) => Some(b),
+                None => last.and_then(|l| l.belief.clone()),
+            },
         })
     }
 }
@@ -373,6 +389,7 @@ impl<R: std::io::BufRead> TraceStream<R> {
                 meta: Value::Null,
                 rows: None,
                 digest: None,
+                belief: None,
             },
             line: 0,
             buf: vec![],

@@ -46,6 +46,8 @@ pub struct Decided<'a> {
     /// The whole workflow after a repair, as contract DSL.
     pub workflow_after: Option<&'a str>,
     pub annotation: &'a Annotation,
+    /// The stage belief after this packet, if the session runs one.
+    pub belief: Option<&'a [f64]>,
 }
 
 /// What the last record written said, field by field.
@@ -57,6 +59,7 @@ struct Written {
     context: Option<Context>,
     factors: Option<FactorValues>,
     explanation: Option<String>,
+    belief: Option<Vec<f64>>,
 }
 
 /// Writes a trace: the header at creation, then one flushed line per record.
@@ -141,6 +144,7 @@ impl<W: Write> TraceWriter<W> {
         let context_changed = first || w.context.as_ref() != Some(&d.decision.context);
         let factors_changed = first || w.factors.as_ref() != Some(&d.decision.factors);
         let explanation_changed = first || w.explanation.as_deref() != Some(d.explanation);
+        let belief_changed = d.belief.is_some() && (first || w.belief.as_deref() != d.belief);
         if self.paths.len() != engine.schema.slots.len() {
             self.paths = slot_paths(&engine.schema);
         }
@@ -174,6 +178,7 @@ impl<W: Write> TraceWriter<W> {
             executor_after: executor(d.executor_after),
             workflow_after: d.workflow_after,
             annotation: d.annotation,
+            belief: d.belief.filter(|_| belief_changed),
             rules: rules_changed.then(|| RulesChange {
                 name: engine.table.name.clone(),
                 digest: engine.table.digest.clone(),
@@ -199,6 +204,15 @@ impl<W: Write> TraceWriter<W> {
         }
         if context_changed {
             w.context = Some(d.decision.context);
+        }
+        if let (true, Some(b)) = (belief_changed, d.belief) {
+            match &mut w.belief {
+                Some(v) => {
+                    v.clear();
+                    v.extend_from_slice(b);
+                }
+                none => *none = Some(b.to_vec()),
+            }
         }
         if factors_changed {
             clone_into(&mut w.factors, &d.decision.factors);
@@ -261,6 +275,8 @@ struct RecordOut<'a> {
     workflow_after: Option<&'a str>,
     #[serde(skip_serializing_if = "Annotation::is_empty")]
     annotation: &'a Annotation,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    belief: Option<&'a [f64]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     rules: Option<RulesChange>,
 }

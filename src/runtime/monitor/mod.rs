@@ -62,6 +62,9 @@ pub struct Monitor {
     /// Consecutive observations with the current region estimate.
     region_streak: u32,
     places: PlaceTracker,
+    /// The host's last position, and metres moved from the one before it.
+    last_position: Option<[f64; 2]>,
+    travelled: f64,
     /// The visit index of the place the active stage began in.
     stage_place: Option<usize>,
     summary: String,
@@ -97,6 +100,8 @@ impl Monitor {
             stage_fresh: true,
             region_hist: VecDeque::new(),
             region_streak: 0,
+            last_position: None,
+            travelled: 0.0,
             places: PlaceTracker::new(cfg.place_margin, cfg.place_radius, cfg.doorway),
             stage_place: None,
             summary: String::new(),
@@ -137,6 +142,7 @@ impl Monitor {
         if let Some(obs) = ev.observation {
             self.observe(step, obs);
         } else {
+            self.travelled = 0.0;
             self.decay(step);
         }
         if let Some((exec, report, steps)) = ev.executor {
@@ -203,6 +209,13 @@ impl Monitor {
         // The place first: what is seen this step is attributed to it.
         let changed = self.places.observe(obs.region, step);
         self.places.locate(obs.position);
+        self.travelled = match (self.last_position, obs.position) {
+            (Some([x0, y0]), Some([x1, y1])) => (x1 - x0).hypot(y1 - y0),
+            _ => 0.0,
+        };
+        if obs.position.is_some() {
+            self.last_position = obs.position;
+        }
         let door = obs
             .detections
             .iter()

@@ -102,6 +102,7 @@ impl Monitor {
         slots[b.place_revisited] = Val::Bool(self.places.revisited());
         slots[b.place_through_door] =
             Val::Bool(self.places.current().is_some_and(|v| v.through_door));
+        slots[b.travelled] = Val::Num(self.travelled);
         slots[b.place_changed] =
             Val::Bool(self.stage_place.is_some() && self.places.index() != self.stage_place);
         let mut remembered: Vec<LabelId> = self

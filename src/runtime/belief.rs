@@ -1,0 +1,593 @@
+//! The stage belief: an online filter over the workflow's stages that says,
+//! after every packet, how likely each stage is to be the one in progress
+//! and so how likely the active one is to be done.
+//!
+//! It is an explicit-duration hidden Markov model. The hidden state is the
+//! stage in progress and the distance walked in it (in bins of
+//! [`BeliefConfig::bin_m`]). Two sources move it, each switchable for
+//! ablation ([`BeliefSources`]):
+//!
+//! * the **duration prior**: how far a stage of this action and length of
+//!   wording goes before it ends (an Erlang distribution over metres, with
+//!   a point mass at zero for stages done where they begin, such as a turn),
+//!   advanced by the metres the host reports moving (`travelled`);
+//! * the **evidence likelihood**: how well this packet fits each stage
+//!   being in progress, from the contracts' own compiled conditions read
+//!   graded ([`crate::lang::eval::Ir::eval_grade`]) — a stage's handoff
+//!   holding says the stage after it is in progress, its expected evidence
+//!   that it is — with the executor's success claim as a weaker cue.
+//!
+//! The planner's own state is a hard observation: stages it has completed
+//! are not in progress. `docs/belief.md` has the equations. The filter is a
+//! pure function of its configuration, the workflow and the packets, so the
+//! same run gives the same belief, byte for byte, and a replay recomputes it.
+
+use crate::contract::{Condition, StageStatus, Workflow};
+use crate::lang::bindings::Bindings;
+use crate::lang::eval::{Context, Evidence, Val};
+use crate::lang::schema::Schema;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Which sources drive the belief.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BeliefSources {
+    /// No belief: the context variables it feeds read 0.
+    Off,
+    /// The duration prior alone; the packet is read only for `travelled`.
+    Prior,
+    /// The evidence alone, over a memoryless duration that knows nothing
+    /// of the stage (one mean for every stage, no zero-length mass).
+    Evidence,
+    /// Both (the default).
+    #[default]
+    Both,
+}
+
+impl BeliefSources {
+    /// Every setting, for ablations.
+    pub const ALL: [BeliefSources; 4] = [
+        BeliefSources::Off,
+        BeliefSources::Prior,
+        BeliefSources::Evidence,
+        BeliefSources::Both,
+    ];
+
+    /// The name flags and configs use (`off`, `prior`, `evidence`, `both`).
+    pub fn name(self) -> &'static str {
+        match self {
+            BeliefSources::Off => "off",
+            BeliefSources::Prior => "prior",
+            BeliefSources::Evidence => "evidence",
+            BeliefSources::Both => "both",
+        }
+    }
+
+    /// The setting named `s`.
+    pub fn parse(s: &str) -> Option<BeliefSources> {
+        BeliefSources::ALL.into_iter().find(|b| b.name() == s)
+    }
+
+    fn prior(self) -> bool {
+        matches!(self, BeliefSources::Prior | BeliefSources::Both)
+    }
+
+    fn evidence(self) -> bool {
+        matches!(self, BeliefSources::Evidence | BeliefSources::Both)
+    }
+}
+
+/// How far a stage of one action goes before it is done.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageDuration {
+    /// Mean metres walked in a stage of this action, before its words add
+    /// [`BeliefConfig::per_word_m`] each.
+    pub mean_m: f64,
+    /// Probability that the stage is done where it begins (a turn, a stop).
+    pub zero_p: f64,
+}
+
+/// The filter's parameters. Defaults were chosen on R2R train against LAR2R
+/// (`contextflow align --split train`) and on house seeds of our own; see
+/// `docs/belief.md`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BeliefConfig {
+    /// Which sources drive the belief (`off` for the layer without one).
+    pub sources: BeliefSources,
+    /// The world's step scale: metres of one move (about 2 m between
+    /// viewpoints of the R2R graph). Evidence read after moving less than
+    /// this counts for the share moved (consecutive views of one place are
+    /// not independent), and at least [`BeliefConfig::evidence_floor`].
+    pub move_m: f64,
+    /// Resolution of the distance walked in a stage.
+    pub bin_m: f64,
+    /// Longest stage the filter represents; mass there ends at the next bin.
+    pub horizon_m: f64,
+    /// Shape of the Erlang distribution of a stage's length (1: memoryless).
+    pub shape: u32,
+    /// Per action (`exit`, `turn`, … as contracts name them).
+    pub durations: BTreeMap<String, StageDuration>,
+    /// A stage whose action is not listed (or has none).
+    pub default_duration: StageDuration,
+    /// Metres each word of a stage's goal adds to its mean.
+    pub per_word_m: f64,
+    /// With the prior off, the one mean every stage gets.
+    pub memoryless_mean_m: f64,
+    /// P(a stage's handoff reads true | the stage after it is in progress).
+    pub handoff_hit: f64,
+    /// P(a stage's handoff reads true | that stage or an earlier one is).
+    pub handoff_false: f64,
+    /// P(a stage's expected evidence reads true | that stage is in progress).
+    pub expected_hit: f64,
+    /// P(it reads true | another stage is).
+    pub expected_false: f64,
+    /// P(the executor claims success | the active stage is done).
+    pub report_hit: f64,
+    /// P(the executor claims success | it is not).
+    pub report_false: f64,
+    /// Softness of graded comparisons, as a share of the threshold.
+    pub softness: f64,
+    /// The least weight a packet's evidence gets (a look without moving).
+    pub evidence_floor: f64,
+}
+
+impl Default for BeliefConfig {
+    fn default() -> Self {
+        let d = |mean_m: f64, zero_p: f64| StageDuration { mean_m, zero_p };
+        // Chosen on R2R train against LAR2R (docs/belief.md): people's
+        // stages there mostly end within a move or two of where they begin.
+        let durations = [
+            ("exit", d(0.8, 0.1)),
+            ("enter", d(1.2, 0.1)),
+            ("go_to", d(1.6, 0.05)),
+            ("pass", d(1.2, 0.05)),
+            ("follow", d(2.0, 0.0)),
+            ("turn", d(0.4, 0.6)),
+            ("search", d(1.2, 0.1)),
+            ("approach", d(0.8, 0.2)),
+            ("stop", d(0.0, 1.0)),
+            ("wait", d(0.0, 1.0)),
+            ("cross", d(1.6, 0.0)),
+        ]
+        .into_iter()
+        .map(|(a, d)| (a.to_string(), d))
+        .collect();
+        BeliefConfig {
+            sources: BeliefSources::Both,
+            move_m: 2.0,
+            bin_m: 0.5,
+            horizon_m: 40.0,
+            shape: 2,
+            durations,
+            default_duration: d(1.2, 0.1),
+            per_word_m: 0.05,
+            memoryless_mean_m: 1.6,
+            handoff_hit: 0.8,
+            handoff_false: 0.1,
+            expected_hit: 0.6,
+            expected_false: 0.3,
+            report_hit: 0.6,
+            report_false: 0.3,
+            softness: 0.25,
+            evidence_floor: 0.1,
+        }
+    }
+}
+
+impl BeliefConfig {
+    /// The houses: every mean is [`HOUSE_STAGE_SCALE`] times R2R's; with 0.25 m steps a step's
+    /// evidence counts for a share of a move's, as `move_m` says.
+    pub fn house() -> BeliefConfig {
+        let mut cfg = BeliefConfig::default();
+        cfg.scale_durations(HOUSE_STAGE_SCALE);
+        cfg
+    }
+
+    /// Multiplies every stage's mean length (and the per-word share) by `k`.
+    pub fn scale_durations(&mut self, k: f64) {
+        for d in self.durations.values_mut() {
+            d.mean_m *= k;
+        }
+        self.default_duration.mean_m *= k;
+        self.per_word_m *= k;
+        self.memoryless_mean_m *= k;
+    }
+
+    /// Reads overrides of the defaults from JSON (`{"sources": "prior"}`).
+    pub fn from_json(text: &str) -> Result<BeliefConfig, String> {
+        serde_json::from_str(text).map_err(|e| {
+            format!(
+                "line {}, column {}: {e} (expected the fields of BeliefConfig, see docs/belief.md)",
+                e.line(),
+                e.column()
+            )
+        })
+    }
+}
+
+/// How much longer the houses' stage means are than R2R's, chosen on house
+/// seeds of our own (901, 902; docs/belief.md). At 4 to 16 the prior ends
+/// house stages while their executors still make progress and SR falls;
+/// at 30 the prior is slow there and the evidence and claims lead.
+pub const HOUSE_STAGE_SCALE: f64 = 30.0;
+
+/// What the belief says after a packet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct BeliefView {
+    /// P(stage j is in progress), per stage of the workflow.
+    pub p: Vec<f64>,
+    /// P(a stage after the active one is in progress).
+    pub done_p: f64,
+    /// P(a stage past the next one is in progress).
+    pub downstream_p: f64,
+    /// Entropy of `p`, normalised to [0, 1].
+    pub entropy: f64,
+}
+
+/// The slots that carry the executor's own account of itself: a condition
+/// that reads only these is a claim, not evidence.
+fn claim_slots(b: &Bindings) -> [usize; 7] {
+    [
+        b.executor_kind,
+        b.executor_status.slot,
+        b.executor_confidence,
+        b.executor_steps,
+        b.progress,
+        b.stalled_steps,
+        b.fitness,
+    ]
+}
+
+/// Whether `c` reads what perception reports (any packet field but the
+/// executor's account of itself): a condition that does not is a claim.
+pub fn reads_perception(c: &Condition, schema: &Schema) -> bool {
+    let claims = claim_slots(&schema.bindings);
+    (0..schema.slots.len()).any(|s| !claims.contains(&s) && c.ir.reads_slot(s))
+}
+
+/// Per bin d, the chance a stage that lasted past d ends at d + 1.
+fn hazards(pmf: &[f64]) -> Vec<f64> {
+    let n = pmf.len();
+    // Survival: P(length >= d).
+    let mut surv = vec![0.0; n + 1];
+    for d in (0..n).rev() {
+        surv[d] = surv[d + 1] + pmf[d];
+    }
+    (0..n)
+        .map(|d| {
+            if d + 1 >= n || surv[d + 1] <= 0.0 {
+                1.0
+            } else {
+                (pmf[d + 1] / surv[d + 1]).clamp(0.0, 1.0)
+            }
+        })
+        .collect()
+}
+
+/// One stage as the filter models it.
+#[derive(Debug, Clone)]
+struct StageModel {
+    id: String,
+    /// P(length = d bins), d = 0..=bins; the last bin takes the tail.
+    pmf: Vec<f64>,
+    /// hazard[d]: P(it ends after d + 1 bins | it lasted past d).
+    hazard: Vec<f64>,
+    handoff_observable: bool,
+    expected_observable: bool,
+}
+
+/// The filter.
+#[derive(Debug, Clone)]
+pub struct StageBelief {
+    cfg: BeliefConfig,
+    bindings: Bindings,
+    /// Slots of a packet.
+    width: usize,
+    stages: Vec<StageModel>,
+    /// alpha[j][d]: P(stage j in progress, d bins walked in it).
+    alpha: Vec<Vec<f64>>,
+    /// Metres moved not yet a whole bin.
+    carry_m: f64,
+    view: BeliefView,
+}
+
+impl StageBelief {
+    /// A belief over `wf`'s stages: all mass on the active stage, walked 0 m.
+    pub fn new(cfg: BeliefConfig, schema: &Schema, wf: &Workflow) -> StageBelief {
+        let mut b = StageBelief {
+            cfg,
+            bindings: schema.bindings,
+            width: schema.slots.len(),
+            stages: vec![],
+            alpha: vec![],
+            carry_m: 0.0,
+            view: BeliefView::default(),
+        };
+        b.rebuild(wf);
+        b
+    }
+
+    /// Its parameters.
+    pub fn config(&self) -> &BeliefConfig {
+        &self.cfg
+    }
+
+    /// What the belief said after the last update.
+    pub fn view(&self) -> &BeliefView {
+        &self.view
+    }
+
+    fn bins(&self) -> usize {
+        ((self.cfg.horizon_m / self.cfg.bin_m).ceil() as usize).max(1)
+    }
+
+    fn duration(&self, action: Option<&str>, words: usize) -> StageDuration {
+        if !self.cfg.sources.prior() {
+            return StageDuration {
+                mean_m: self.cfg.memoryless_mean_m,
+                zero_p: 0.0,
+            };
+        }
+        let base = action
+            .and_then(|a| self.cfg.durations.get(a))
+            .copied()
+            .unwrap_or(self.cfg.default_duration);
+        StageDuration {
+            mean_m: base.mean_m + self.cfg.per_word_m * words as f64,
+            zero_p: base.zero_p,
+        }
+    }
+
+    /// The length distribution over bins: `zero_p` at 0, the rest an
+    /// Erlang(shape, mean) discretised to bins 1..=bins (memoryless, shape
+    /// 1, when the prior is off).
+    fn pmf(&self, d: StageDuration) -> Vec<f64> {
+        let n = self.bins();
+        let mut pmf = vec![0.0; n + 1];
+        let zero = d.zero_p.clamp(0.0, 1.0);
+        pmf[0] = zero;
+        let shape = if self.cfg.sources.prior() {
+            self.cfg.shape.max(1)
+        } else {
+            1
+        };
+        let mean = d.mean_m.max(self.cfg.bin_m * 0.5);
+        let theta = mean / shape as f64;
+        let cdf = |x: f64| {
+            let z = x / theta;
+            let mut term = 1.0;
+            let mut sum = 1.0;
+            for k in 1..shape {
+                term *= z / k as f64;
+                sum += term;
+            }
+            1.0 - (-z).exp() * sum
+        };
+        let rest = 1.0 - zero;
+        let mut prev = 0.0;
+        for (i, slot) in pmf.iter_mut().enumerate().skip(1) {
+            let c = if i == n {
+                1.0
+            } else {
+                cdf(i as f64 * self.cfg.bin_m)
+            };
+            *slot = rest * (c - prev);
+            prev = c;
+        }
+        pmf
+    }
+
+    /// Models the workflow's stages afresh, keeping the mass of stages that
+    /// are still there (by id); all mass on the active stage if none is.
+    fn rebuild(&mut self, wf: &Workflow) {
+        let claims = claim_slots(&self.bindings);
+        let observable =
+            |c: &Condition| (0..self.width).any(|s| !claims.contains(&s) && c.ir.reads_slot(s));
+        let old: Vec<(String, Vec<f64>)> = self
+            .stages
+            .iter()
+            .map(|s| s.id.clone())
+            .zip(std::mem::take(&mut self.alpha))
+            .collect();
+        self.stages = wf
+            .stages
+            .iter()
+            .map(|s| {
+                let words = s.goal.split_whitespace().count();
+                let pmf = self.pmf(self.duration(s.action.as_deref(), words));
+                StageModel {
+                    id: s.id.clone(),
+                    hazard: hazards(&pmf),
+                    pmf,
+                    handoff_observable: observable(&s.handoff),
+                    expected_observable: s.expected.as_ref().is_some_and(observable),
+                }
+            })
+            .collect();
+        let n = self.bins();
+        self.alpha = self
+            .stages
+            .iter()
+            .map(|s| {
+                old.iter()
+                    .find(|(id, _)| *id == s.id)
+                    .map(|(_, a)| a.clone())
+                    .unwrap_or_else(|| vec![0.0; n + 1])
+            })
+            .collect();
+        if self.total() <= 0.0 {
+            let start = wf.active().unwrap_or(0);
+            self.enter(start, 1.0);
+        }
+        self.normalise();
+    }
+
+    fn total(&self) -> f64 {
+        self.alpha.iter().flatten().sum()
+    }
+
+    fn normalise(&mut self) {
+        let t = self.total();
+        if t > 0.0 {
+            for a in self.alpha.iter_mut().flatten() {
+                *a /= t;
+            }
+        }
+    }
+
+    /// `mass` begins stage `j`: what its zero-length share says is done at
+    /// once begins the next, and so on; the last stage keeps what reaches it.
+    fn enter(&mut self, mut j: usize, mut mass: f64) {
+        let last = self.stages.len().saturating_sub(1);
+        while j < last {
+            let z = self.stages[j].pmf[0];
+            self.alpha[j][0] += mass * (1.0 - z);
+            mass *= z;
+            j += 1;
+        }
+        if let Some(a) = self.alpha.get_mut(last) {
+            a[0] += mass;
+        }
+    }
+
+    /// Walks every stage's mass one bin on: each ends with its hazard there.
+    fn advance_bin(&mut self) {
+        let n = self.bins();
+        let last = self.stages.len().saturating_sub(1);
+        let mut ended = vec![0.0; self.stages.len()];
+        for (j, (row, st)) in self.alpha.iter_mut().zip(&self.stages).enumerate() {
+            // Walk from the far end so that each bin moves once.
+            if j == last {
+                row[n] += row[n - 1];
+                for d in (1..n).rev() {
+                    row[d] = row[d - 1];
+                }
+                row[0] = 0.0;
+                continue;
+            }
+            ended[j] += row[n];
+            row[n] = 0.0;
+            for d in (0..n).rev() {
+                let m = row[d];
+                row[d] = 0.0;
+                if m != 0.0 {
+                    ended[j] += m * st.hazard[d];
+                    row[d + 1] += m * (1.0 - st.hazard[d]);
+                }
+            }
+        }
+        for (j, m) in ended.into_iter().enumerate() {
+            if m > 0.0 {
+                self.enter(j + 1, m);
+            }
+        }
+    }
+
+    /// The likelihood of the packet with stage `s` in progress (before
+    /// weighting), up to a constant, from every stage's observable
+    /// conditions. Each cue is one-sided: a condition that holds (graded
+    /// `g`) multiplies the stages it supports by `1 + g (hit/false - 1)`; one
+    /// that does not says nothing, since a handoff stops holding once the
+    /// agent walks on (a landmark passed, a door left behind), and expected
+    /// evidence is often out of view in the stage it belongs to.
+    fn likelihoods(&self, wf: &Workflow, ev: &Evidence) -> Vec<f64> {
+        let k = self.stages.len();
+        let mut l = vec![1.0; k];
+        let cx = Context::default();
+        let c = &self.cfg;
+        let boost = |g: f64, hit: f64, false_: f64| 1.0 + g * (hit / false_.max(1e-6) - 1.0);
+        for (j, (st, m)) in wf.stages.iter().zip(&self.stages).enumerate() {
+            if m.handoff_observable {
+                let g = st.handoff.ir.eval_grade(ev, &cx, c.softness);
+                let f = boost(g, c.handoff_hit, c.handoff_false);
+                // Stage j's handoff: j is done, a later stage is in progress.
+                l.iter_mut().skip(j + 1).for_each(|x| *x *= f);
+            }
+            if m.expected_observable {
+                if let Some(e) = &st.expected {
+                    let g = e.ir.eval_grade(ev, &cx, c.softness);
+                    if let Some(x) = l.get_mut(j) {
+                        *x *= boost(g, c.expected_hit, c.expected_false);
+                    }
+                }
+            }
+        }
+        let b = &self.bindings;
+        let claimed = matches!(ev.slots.get(b.executor_status.slot),
+            Some(Val::Sym(v)) if *v == b.executor_status.variants[2]);
+        if let (true, Some(active)) = (claimed, wf.active()) {
+            let f = boost(1.0, c.report_hit, c.report_false);
+            l.iter_mut().skip(active + 1).for_each(|x| *x *= f);
+        }
+        l
+    }
+
+    /// Takes one packet: the planner's state, the metres moved, the evidence.
+    pub fn update(&mut self, wf: &Workflow, ev: &Evidence) -> &BeliefView {
+        if self.cfg.sources == BeliefSources::Off {
+            return &self.view;
+        }
+        if wf.stages.len() != self.stages.len()
+            || wf
+                .stages
+                .iter()
+                .zip(&self.stages)
+                .any(|(s, m)| s.id != m.id)
+        {
+            self.rebuild(wf);
+        }
+        // The planner's completions are facts: drop the mass before them.
+        let active = wf.active();
+        if let Some(a) = active {
+            for (j, st) in wf.stages.iter().enumerate().take(a) {
+                if st.status != StageStatus::Pending {
+                    self.alpha[j].iter_mut().for_each(|m| *m = 0.0);
+                }
+            }
+            if self.total() <= 0.0 {
+                self.enter(a, 1.0);
+            }
+            self.normalise();
+        }
+        let moved = match ev.slots.get(self.bindings.travelled) {
+            Some(Val::Num(m)) if m.is_finite() && *m > 0.0 => *m,
+            _ => 0.0,
+        };
+        self.carry_m += moved;
+        let bins = (self.carry_m / self.cfg.bin_m).floor();
+        self.carry_m -= bins * self.cfg.bin_m;
+        for _ in 0..bins as usize {
+            self.advance_bin();
+        }
+        if self.cfg.sources.evidence() {
+            let weight = (moved / self.cfg.move_m).clamp(self.cfg.evidence_floor, 1.0);
+            let l = self.likelihoods(wf, ev);
+            for (row, ls) in self.alpha.iter_mut().zip(l) {
+                let w = ls.max(1e-12).powf(weight);
+                row.iter_mut().for_each(|m| *m *= w);
+            }
+        }
+        self.normalise();
+        let p: Vec<f64> = self.alpha.iter().map(|r| r.iter().sum()).collect();
+        let k = active.unwrap_or(0);
+        let entropy = if p.len() > 1 {
+            -p.iter()
+                .filter(|&&x| x > 0.0)
+                .map(|x| x * x.ln())
+                .sum::<f64>()
+                / (p.len() as f64).ln()
+        } else {
+            0.0
+        };
+        self.view = BeliefView {
+            done_p: p.iter().skip(k + 1).sum::<f64>().clamp(0.0, 1.0),
+            downstream_p: p.iter().skip(k + 2).sum::<f64>().clamp(0.0, 1.0),
+            entropy: entropy.clamp(0.0, 1.0),
+            p,
+        };
+        &self.view
+    }
+}
