@@ -63,9 +63,6 @@ factors:
   stage_failures:
     expr: memory.stage_failures
     doc: Failures recorded for the active stage (its carriers ending short).
-  belief_done:
-    expr: active.done_p
-    doc: The stage belief's probability that the active stage is done (a later stage is in progress), from the duration prior and the evidence.
   target_unseen:
     expr: active.target_unseen
     doc: Perception has nothing on the active stage's target (no tracked anchor, not the current region), so its handoff can be neither supported nor contradicted.
@@ -105,16 +102,6 @@ rows:
     when: { suffix_contradicted: true, prefix_valid: false }
     update: { repair: global }
     explain: "the contradiction also invalidates completed stages; replan the whole workflow"
-
-  - id: belief_backs_claim
-    when: { terminal: false, handoff_met: false, executor_stopped: true, belief_done: ">= 0.5" }
-    update: { promote: next }
-    explain: "{executor} ended {active} and the stage belief agrees it is done (p {belief_done}): the distance walked for a stage of its kind and the evidence for the stages after it back the claim its unmet handoff cannot; advance to {target}"
-
-  - id: belief_handoff
-    when: { terminal: false, handoff_met: false, belief_done: ">= 0.8" }
-    update: { promote: next }
-    explain: "the stage belief is sure {active} is done (p {belief_done}) though its handoff is unmet and its executor still runs: the distance walked is well past a stage of its kind and the evidence favours the stages after it; advance to {target}"
 
   - id: stage_lock
     when: { handoff_met: false, downstream_supported: true, supported_past_exit: false }

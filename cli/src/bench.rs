@@ -406,7 +406,7 @@ pub fn cmd_align(project: &Project, a: AlignArgs) -> CmdResult {
     }
     eprintln!(
         "aligned {} instructions in {:.1} s",
-        report.instructions,
+        report.instructions.max(report.lar2r_instructions),
         t0.elapsed().as_secs_f64()
     );
     Ok(ExitCode::SUCCESS)
