@@ -151,6 +151,10 @@ fn main() {
             "workflow.remaining".to_string(),
             IVal::Num((wf.stages.len() - k - 1) as f64),
         );
+        // Without a stage belief its variables read 0.
+        for v in ["active.done_p", "downstream.p", "belief.entropy"] {
+            m.insert(v.to_string(), IVal::Num(0.0));
+        }
         m
     };
 

@@ -8,7 +8,7 @@ use crate::lang::schema::{Schema, Type};
 use crate::ontology::{LabelId, Ontology};
 use crate::rules::compile::{compile, DecisionTable, FactorKind, FactorValues};
 use crate::rules::{PromoteTarget, RepairScope, RepairStart, RuleSet, UpdateSpec};
-use crate::runtime::belief::{reads_perception, BeliefView};
+use crate::runtime::belief::BeliefView;
 use serde::{Deserialize, Serialize};
 
 /// Schema, ontology and compiled table: everything a decision needs.
@@ -460,10 +460,6 @@ impl Engine {
         cx.set_bool(
             CtxVar::ActiveTargetUnseen,
             st.target.is_some_and(|t| self.unseen(t, ev)),
-        );
-        cx.set_bool(
-            CtxVar::ActiveHandoffObservable,
-            reads_perception(&st.handoff, &self.schema),
         );
         cx.set_num(CtxVar::ActiveIndex, k as f64);
         cx.set_num(CtxVar::WorkflowRemaining, (wf.stages.len() - k - 1) as f64);

@@ -127,7 +127,6 @@ context_variables! {
         ActiveTargetUnseen "active.target_unseen" "the active stage names a target that perception is not tracking (never seen, or faded) and that is not the current region",
         DownstreamPastExit "downstream.past_exit" "the first later stage whose expected evidence holds lies past an exit not yet made, out of a room of a kind the route enters again (\"exit the bedroom ... into the bedroom\"): being in such a room says nothing for it",
         ActiveRoomLost "active.room_lost" "the active stage expects the room the completed stage before it entered, and the agent is in neither: that room is part of what failed",
-        ActiveHandoffObservable "active.handoff_observable" "the active stage's handoff reads what perception reports (anchors, region, place), not only the executor's own claim",
     }
     nums {
         ActiveIndex "active.index" Int "0-based index of the active stage",

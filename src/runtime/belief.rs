@@ -241,13 +241,6 @@ fn claim_slots(b: &Bindings) -> [usize; 7] {
     ]
 }
 
-/// Whether `c` reads what perception reports (any packet field but the
-/// executor's account of itself): a condition that does not is a claim.
-pub fn reads_perception(c: &Condition, schema: &Schema) -> bool {
-    let claims = claim_slots(&schema.bindings);
-    (0..schema.slots.len()).any(|s| !claims.contains(&s) && c.ir.reads_slot(s))
-}
-
 /// Per bin d, the chance a stage that lasted past d ends at d + 1.
 fn hazards(pmf: &[f64]) -> Vec<f64> {
     let n = pmf.len();
