@@ -151,9 +151,13 @@ fn main() {
             "workflow.remaining".to_string(),
             IVal::Num((wf.stages.len() - k - 1) as f64),
         );
-        // Without a stage belief its variables read 0.
-        for v in ["active.done_p", "downstream.p", "belief.entropy"] {
-            m.insert(v.to_string(), IVal::Num(0.0));
+        // Without a stage belief nothing is held back.
+        for (v, x) in [
+            ("active.done_p", 1.0),
+            ("downstream.p", 1.0),
+            ("belief.entropy", 0.0),
+        ] {
+            m.insert(v.to_string(), IVal::Num(x));
         }
         m
     };

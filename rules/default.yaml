@@ -63,6 +63,9 @@ factors:
   stage_failures:
     expr: memory.stage_failures
     doc: Failures recorded for the active stage (its carriers ending short).
+  belief_done:
+    expr: active.done_p
+    doc: The stage belief's probability that the active stage is done (a later stage is in progress), from the distance walked for a stage of its kind and the evidence; 1 without a belief.
   target_unseen:
     expr: active.target_unseen
     doc: Perception has nothing on the active stage's target (no tracked anchor, not the current region), so its handoff can be neither supported nor contradicted.
@@ -104,9 +107,9 @@ rows:
     explain: "the contradiction also invalidates completed stages; replan the whole workflow"
 
   - id: stage_lock
-    when: { handoff_met: false, downstream_supported: true, supported_past_exit: false }
+    when: { handoff_met: false, downstream_supported: true, supported_past_exit: false, belief_done: ">= 0.9" }
     update: { promote: supported }
-    explain: "evidence for a later stage ({target}) is already grounded while {active} is still active; promote the frontier"
+    explain: "evidence for a later stage ({target}) is already grounded while {active} is still active, and the stage belief puts {active} done (p {belief_done}); promote the frontier"
 
   - id: wrong_carrier
     when: { carrier_compatible: false, alternative_carrier: true }

@@ -407,11 +407,15 @@ impl Engine {
         belief: Option<&BeliefView>,
     ) -> Context {
         let mut cx = Context::default();
-        if let Some(b) = belief {
-            cx.set_num(CtxVar::ActiveDoneP, b.done_p);
-            cx.set_num(CtxVar::DownstreamP, b.downstream_p);
-            cx.set_num(CtxVar::BeliefEntropy, b.entropy);
-        }
+        // Without a belief nothing is held back: a row that waits for the
+        // belief to agree decides as it did before there was one.
+        let (done, downstream, entropy) = match belief {
+            Some(b) => (b.done_p, b.downstream_p, b.entropy),
+            None => (1.0, 1.0, 0.0),
+        };
+        cx.set_num(CtxVar::ActiveDoneP, done);
+        cx.set_num(CtxVar::DownstreamP, downstream);
+        cx.set_num(CtxVar::BeliefEntropy, entropy);
         let Some(k) = wf.active() else {
             return cx;
         };

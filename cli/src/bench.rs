@@ -383,7 +383,8 @@ pub fn cmd_align(project: &Project, a: AlignArgs) -> CmdResult {
         Some(p) => {
             let text = std::fs::read_to_string(p)
                 .map_err(|e| fail("io", format!("cannot read {}: {e}", p.display())))?;
-            BeliefConfig::from_json(&text)
+            BeliefConfig::default()
+                .with_overrides(&text)
                 .map_err(|e| fail("belief", format!("{}: {e}", p.display())))?
         }
         None => BeliefConfig::default(),

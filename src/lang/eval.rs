@@ -131,8 +131,8 @@ context_variables! {
     nums {
         ActiveIndex "active.index" Int "0-based index of the active stage",
         WorkflowRemaining "workflow.remaining" Int "number of stages after the active one",
-        ActiveDoneP "active.done_p" Prob "the stage belief's probability that the active stage is done: that a later stage is the one in progress (0 without a belief)",
-        DownstreamP "downstream.p" Prob "the stage belief's probability that a stage past the next one is in progress: the plan lags by more than one stage (0 without a belief)",
+        ActiveDoneP "active.done_p" Prob "the stage belief's probability that the active stage is done: that a later stage is the one in progress (1 without a belief: nothing is held back)",
+        DownstreamP "downstream.p" Prob "the stage belief's probability that a stage past the next one is in progress: the plan lags by more than one stage (1 without a belief)",
         BeliefEntropy "belief.entropy" Prob "entropy of the stage belief over the workflow's stages, normalised to [0, 1] (0: certain, or no belief)",
     }
 }

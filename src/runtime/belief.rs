@@ -196,32 +196,53 @@ impl BeliefConfig {
         self.memoryless_mean_m *= k;
     }
 
-    /// Reads overrides of the defaults from JSON (`{"sources": "prior"}`).
-    pub fn from_json(text: &str) -> Result<BeliefConfig, String> {
-        serde_json::from_str(text).map_err(|e| {
+    /// These parameters with the fields a JSON object gives replaced
+    /// (`{"sources": "prior"}`; `durations` entries replace one action each).
+    pub fn with_overrides(&self, text: &str) -> Result<BeliefConfig, String> {
+        let located = |e: serde_json::Error| {
             format!(
                 "line {}, column {}: {e} (expected the fields of BeliefConfig, see docs/belief.md)",
                 e.line(),
                 e.column()
             )
-        })
+        };
+        let given: serde_json::Value = serde_json::from_str(text).map_err(located)?;
+        let serde_json::Value::Object(given) = given else {
+            return Err("expected a JSON object of BeliefConfig fields".into());
+        };
+        let mut merged = serde_json::to_value(self).map_err(|e| e.to_string())?;
+        for (k, v) in given {
+            match (merged.get_mut(&k), v) {
+                (Some(serde_json::Value::Object(old)), serde_json::Value::Object(new))
+                    if k == "durations" =>
+                {
+                    old.extend(new);
+                }
+                (_, v) => {
+                    merged[k.as_str()] = v;
+                }
+            }
+        }
+        serde_json::from_value(merged)
+            .map_err(|e| format!("{e} (expected the fields of BeliefConfig, see docs/belief.md)"))
     }
 }
 
-/// How much longer the houses' stage means are than R2R's, chosen on house
-/// seeds of our own (901, 902; docs/belief.md). At 4 to 16 the prior ends
-/// house stages while their executors still make progress and SR falls;
-/// at 30 the prior is slow there and the evidence and claims lead.
-pub const HOUSE_STAGE_SCALE: f64 = 30.0;
+/// How much longer the houses' stage means are than R2R's: their stages
+/// run room to room (a 16 m route in four stages). 4 and 30 did the same on
+/// house seeds of our own (901–905; docs/belief.md); 4 is the one that
+/// matches the houses' geometry.
+pub const HOUSE_STAGE_SCALE: f64 = 4.0;
 
 /// What the belief says after a packet.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct BeliefView {
     /// P(stage j is in progress), per stage of the workflow.
     pub p: Vec<f64>,
-    /// P(a stage after the active one is in progress).
+    /// P(a stage after the active one is in progress); 1 when the packet
+    /// has no `travelled` (no clock: nothing is held back).
     pub done_p: f64,
-    /// P(a stage past the next one is in progress).
+    /// P(a stage past the next one is in progress); 1 without a clock.
     pub downstream_p: f64,
     /// Entropy of `p`, normalised to [0, 1].
     pub entropy: f64,
@@ -545,9 +566,12 @@ impl StageBelief {
             }
             self.normalise();
         }
-        let moved = match ev.slots.get(self.bindings.travelled) {
-            Some(Val::Num(m)) if m.is_finite() && *m > 0.0 => *m,
-            _ => 0.0,
+        // No `travelled` (a host without positions, hand-made packets): the
+        // belief has no clock, so it neither walks nor weighs evidence, and
+        // holds nothing back.
+        let (clocked, moved) = match ev.slots.get(self.bindings.travelled) {
+            Some(Val::Num(m)) if m.is_finite() => (true, m.max(0.0)),
+            _ => (false, 0.0),
         };
         self.carry_m += moved;
         let bins = (self.carry_m / self.cfg.bin_m).floor();
@@ -555,7 +579,7 @@ impl StageBelief {
         for _ in 0..bins as usize {
             self.advance_bin();
         }
-        if self.cfg.sources.evidence() {
+        if clocked && self.cfg.sources.evidence() {
             let weight = (moved / self.cfg.move_m).clamp(self.cfg.evidence_floor, 1.0);
             let l = self.likelihoods(wf, ev);
             for (row, ls) in self.alpha.iter_mut().zip(l) {
@@ -575,9 +599,13 @@ impl StageBelief {
         } else {
             0.0
         };
+        let held = |from: usize| match clocked {
+            true => p.iter().skip(from).sum::<f64>().clamp(0.0, 1.0),
+            false => 1.0,
+        };
         self.view = BeliefView {
-            done_p: p.iter().skip(k + 1).sum::<f64>().clamp(0.0, 1.0),
-            downstream_p: p.iter().skip(k + 2).sum::<f64>().clamp(0.0, 1.0),
+            done_p: held(k + 1),
+            downstream_p: held(k + 2),
             entropy: entropy.clamp(0.0, 1.0),
             p,
         };

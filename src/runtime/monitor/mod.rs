@@ -62,9 +62,10 @@ pub struct Monitor {
     /// Consecutive observations with the current region estimate.
     region_streak: u32,
     places: PlaceTracker,
-    /// The host's last position, and metres moved from the one before it.
+    /// The host's last position, and metres moved from the one before it
+    /// (none while the host gives no position).
     last_position: Option<[f64; 2]>,
-    travelled: f64,
+    travelled: Option<f64>,
     /// The visit index of the place the active stage began in.
     stage_place: Option<usize>,
     summary: String,
@@ -101,7 +102,7 @@ impl Monitor {
             region_hist: VecDeque::new(),
             region_streak: 0,
             last_position: None,
-            travelled: 0.0,
+            travelled: None,
             places: PlaceTracker::new(cfg.place_margin, cfg.place_radius, cfg.doorway),
             stage_place: None,
             summary: String::new(),
@@ -142,7 +143,7 @@ impl Monitor {
         if let Some(obs) = ev.observation {
             self.observe(step, obs);
         } else {
-            self.travelled = 0.0;
+            self.travelled = self.travelled.map(|_| 0.0);
             self.decay(step);
         }
         if let Some((exec, report, steps)) = ev.executor {
@@ -210,8 +211,9 @@ impl Monitor {
         let changed = self.places.observe(obs.region, step);
         self.places.locate(obs.position);
         self.travelled = match (self.last_position, obs.position) {
-            (Some([x0, y0]), Some([x1, y1])) => (x1 - x0).hypot(y1 - y0),
-            _ => 0.0,
+            (Some([x0, y0]), Some([x1, y1])) => Some((x1 - x0).hypot(y1 - y0)),
+            (None, Some(_)) => Some(0.0),
+            (_, None) => None,
         };
         if obs.position.is_some() {
             self.last_position = obs.position;

@@ -102,7 +102,9 @@ impl Monitor {
         slots[b.place_revisited] = Val::Bool(self.places.revisited());
         slots[b.place_through_door] =
             Val::Bool(self.places.current().is_some_and(|v| v.through_door));
-        slots[b.travelled] = Val::Num(self.travelled);
+        if let Some(m) = self.travelled {
+            slots[b.travelled] = Val::Num(m);
+        }
         slots[b.place_changed] =
             Val::Bool(self.stage_place.is_some() && self.places.index() != self.stage_place);
         let mut remembered: Vec<LabelId> = self
