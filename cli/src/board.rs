@@ -100,6 +100,17 @@ pub fn render(view: &BoardView, k: usize, st: Style) -> String {
             .collect::<Vec<_>>()
             .join("  ")
     ));
+    if let Some(p) = &s.belief {
+        o.push_str(&format!(
+            "{b}Belief{r}       {}\n",
+            s.stages
+                .iter()
+                .zip(p)
+                .map(|((id, _), p)| format!("{id} {p:.2}"))
+                .collect::<Vec<_>>()
+                .join("  ")
+        ));
+    }
     match &s.contract {
         Some(c) => {
             o.push_str(&format!(

@@ -175,4 +175,14 @@ fn the_live_board_reads_the_trace_as_it_is_written() {
         "one frame per update expected, got {frames}:\n{stdout}"
     );
     assert!(stdout.contains("promote"), "{stdout}");
+    // Each frame shows the stage belief, a probability per stage.
+    let belief = stdout
+        .lines()
+        .find(|l| l.starts_with("Belief"))
+        .unwrap_or_else(|| panic!("no belief row:\n{stdout}"));
+    let sum: f64 = belief
+        .split_whitespace()
+        .filter_map(|w| w.parse::<f64>().ok())
+        .sum();
+    assert!((sum - 1.0).abs() < 0.05, "{belief}");
 }

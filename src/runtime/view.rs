@@ -63,6 +63,9 @@ pub struct StepView {
     pub changes: Vec<(String, String, String, String)>,
     /// Whatever pose the caller annotated: x, y, heading (degrees).
     pub pose: Option<[f64; 3]>,
+    /// The stage belief after this packet: P(stage in progress) per stage,
+    /// in the order of `stages` (none in traces recorded without one).
+    pub belief: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -241,6 +244,7 @@ impl<'e> BoardBuilder<'e> {
                 })
                 .collect(),
             pose: r.annotation.pose,
+            belief: r.belief.clone(),
         };
         if let Some(after) = &r.workflow_after {
             *wf = parse_workflow(
