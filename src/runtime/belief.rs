@@ -303,6 +303,9 @@ pub struct StageBelief {
     stages: Vec<StageModel>,
     /// alpha[j][d]: P(stage j in progress, d bins walked in it).
     alpha: Vec<Vec<f64>>,
+    /// live[j]: alpha[j][d] is 0 for every d >= live[j] (mass reaches one
+    /// bin further per bin walked), so the passes skip the empty tail.
+    live: Vec<usize>,
     /// Metres moved not yet a whole bin.
     carry_m: f64,
     view: BeliefView,
@@ -317,6 +320,7 @@ impl StageBelief {
             width: schema.slots.len(),
             stages: vec![],
             alpha: vec![],
+            live: vec![],
             carry_m: 0.0,
             view: BeliefView::default(),
         };
@@ -432,6 +436,11 @@ impl StageBelief {
                     .unwrap_or_else(|| vec![0.0; n + 1])
             })
             .collect();
+        self.live = self
+            .alpha
+            .iter()
+            .map(|row| row.iter().rposition(|&m| m != 0.0).map_or(0, |d| d + 1))
+            .collect();
         if self.total() <= 0.0 {
             let start = wf.active().unwrap_or(0);
             self.enter(start, 1.0);
@@ -440,14 +449,18 @@ impl StageBelief {
     }
 
     fn total(&self) -> f64 {
-        self.alpha.iter().flatten().sum()
+        self.alpha
+            .iter()
+            .zip(&self.live)
+            .map(|(row, &h)| row[..h].iter().sum::<f64>())
+            .sum()
     }
 
     fn normalise(&mut self) {
         let t = self.total();
         if t > 0.0 {
-            for a in self.alpha.iter_mut().flatten() {
-                *a /= t;
+            for (row, &h) in self.alpha.iter_mut().zip(&self.live) {
+                row[..h].iter_mut().for_each(|a| *a /= t);
             }
         }
     }
@@ -459,11 +472,13 @@ impl StageBelief {
         while j < last {
             let z = self.stages[j].pmf[0];
             self.alpha[j][0] += mass * (1.0 - z);
+            self.live[j] = self.live[j].max(1);
             mass *= z;
             j += 1;
         }
         if let Some(a) = self.alpha.get_mut(last) {
             a[0] += mass;
+            self.live[last] = self.live[last].max(1);
         }
     }
 
@@ -472,19 +487,31 @@ impl StageBelief {
         let n = self.bins();
         let last = self.stages.len().saturating_sub(1);
         let mut ended = vec![0.0; self.stages.len()];
-        for (j, (row, st)) in self.alpha.iter_mut().zip(&self.stages).enumerate() {
+        let rows = self.alpha.iter_mut().zip(&self.stages).zip(&mut self.live);
+        for (j, ((row, st), live)) in rows.enumerate() {
+            let h = *live;
+            if h == 0 {
+                continue;
+            }
+            *live = (h + 1).min(n + 1);
             // Walk from the far end so that each bin moves once.
             if j == last {
-                row[n] += row[n - 1];
-                for d in (1..n).rev() {
+                if h > n {
+                    row[n] += row[n - 1];
+                } else {
+                    row[h] = row[h - 1];
+                }
+                for d in (1..h.min(n)).rev() {
                     row[d] = row[d - 1];
                 }
                 row[0] = 0.0;
                 continue;
             }
-            ended[j] += row[n];
-            row[n] = 0.0;
-            for d in (0..n).rev() {
+            if h > n {
+                ended[j] += row[n];
+                row[n] = 0.0;
+            }
+            for d in (0..h.min(n)).rev() {
                 let m = row[d];
                 row[d] = 0.0;
                 if m != 0.0 {
@@ -556,14 +583,20 @@ impl StageBelief {
         // The planner's completions are facts: drop the mass before them.
         let active = wf.active();
         if let Some(a) = active {
+            let mut dropped = false;
             for (j, st) in wf.stages.iter().enumerate().take(a) {
-                if st.status != StageStatus::Pending {
+                if st.status != StageStatus::Pending && self.live[j] > 0 {
                     self.alpha[j].iter_mut().for_each(|m| *m = 0.0);
+                    self.live[j] = 0;
+                    dropped = true;
                 }
             }
-            if self.total() <= 0.0 {
+            if dropped && self.total() <= 0.0 {
                 self.enter(a, 1.0);
             }
+            // Normalised every packet, dropped mass or not: the figures in
+            // docs/belief.md were measured so, and a threshold at 0.9 is
+            // sensitive to the last bits.
             self.normalise();
         }
         // No `travelled` (a host without positions, hand-made packets): the
@@ -582,13 +615,22 @@ impl StageBelief {
         if clocked && self.cfg.sources.evidence() {
             let weight = (moved / self.cfg.move_m).clamp(self.cfg.evidence_floor, 1.0);
             let l = self.likelihoods(wf, ev);
-            for (row, ls) in self.alpha.iter_mut().zip(l) {
-                let w = ls.max(1e-12).powf(weight);
-                row.iter_mut().for_each(|m| *m *= w);
+            // Most packets meet no condition: every factor is 1.
+            if l.iter().any(|&x| x != 1.0) {
+                let rows = self.alpha.iter_mut().zip(&self.live);
+                for ((row, &h), ls) in rows.zip(l) {
+                    let w = ls.max(1e-12).powf(weight);
+                    row[..h].iter_mut().for_each(|m| *m *= w);
+                }
             }
         }
         self.normalise();
-        let p: Vec<f64> = self.alpha.iter().map(|r| r.iter().sum()).collect();
+        let p: Vec<f64> = self
+            .alpha
+            .iter()
+            .zip(&self.live)
+            .map(|(r, &h)| r[..h].iter().sum())
+            .collect();
         let k = active.unwrap_or(0);
         let entropy = if p.len() > 1 {
             -p.iter()

@@ -374,11 +374,14 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         let engine_ref = self.engine_for_decision();
         let engine: &Engine = &engine_ref;
         let executor_before = self.planner.assignment;
-        let view = self
-            .belief
-            .as_mut()
-            .map(|b| b.update(&self.planner.workflow, &packet.evidence).clone());
-        let decision = engine.decide_with(&self.planner.workflow, &packet.evidence, view.as_ref());
+        // Held out of `self` for the decision (put back below), so that its
+        // view is borrowed rather than copied each step.
+        let mut belief = self.belief.take();
+        if let Some(b) = belief.as_mut() {
+            b.update(&self.planner.workflow, &packet.evidence);
+        }
+        let view = belief.as_ref().map(|b| b.view());
+        let decision = engine.decide_with(&self.planner.workflow, &packet.evidence, view);
         // What the record names from the workflow the decision was taken in.
         let wf = &self.planner.workflow;
         let tracing = self.trace.is_some();
@@ -401,6 +404,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             .planner
             .apply(engine, &decision.update, handoff, step, &contradicted);
         self.carry_out(step, &applied);
+        let mut written: std::io::Result<()> = Ok(());
         if let (Some(t), Some(update), Some(explanation)) =
             (self.trace.as_mut(), &named, &explanation)
         {
@@ -410,7 +414,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
                     .workflow
                     .to_dsl(&engine.schema, &engine.ontology)
             });
-            t.record(&Decided {
+            written = t.record(&Decided {
                 engine,
                 step,
                 packet,
@@ -422,9 +426,11 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
                 executor_after: self.planner.assignment,
                 workflow_after: workflow_after.as_deref(),
                 annotation: &self.annotation,
-                belief: view.as_ref().map(|v| v.p.as_slice()),
-            })?;
+                belief: view.map(|v| v.p.as_slice()),
+            });
         }
+        self.belief = belief;
+        written?;
         Ok(StepOutcome {
             step,
             decided: true,
