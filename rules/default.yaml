@@ -109,7 +109,7 @@ rows:
   - id: stage_lock
     when: { handoff_met: false, downstream_supported: true, supported_past_exit: false, belief_done: ">= 0.9" }
     update: { promote: supported }
-    explain: "evidence for a later stage ({target}) is already grounded while {active} is still active, and the stage belief puts {active} done (p {belief_done}); promote the frontier"
+    explain: "evidence for a later stage ({target}) is already grounded while {active} is still active, and the stage belief agrees that {active} is done (p {belief_done}; 1 without a belief); promote the frontier"
 
   - id: wrong_carrier
     when: { carrier_compatible: false, alternative_carrier: true }
