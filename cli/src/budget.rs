@@ -5,8 +5,9 @@
 //! put in one class by where it ended and what its last stage shows:
 //!
 //! * ended before the stop stage, its carrier **stalled** — fitness under
-//!   [`UNFIT`] on most of the stage's last records, with no other carrier to
-//!   hand the stage to;
+//!   the rules' own unfitness threshold ([`unfit_threshold`]: the `<` test on
+//!   fitness of the row that transfers an unfit carrier) on most of the
+//!   stage's last records, with no other carrier to hand the stage to;
 //! * ended before the stop stage, its **handoff never held** otherwise (the
 //!   carrier ended and was run again, repairs restarted it);
 //! * ended on the stop stage with its **target never seen** there;
@@ -19,18 +20,38 @@
 
 use crate::error::CmdResult;
 use contextflow::contract::Workflow;
-use contextflow::decide::UpdateKind;
-use contextflow::diag::SourceFile;
-use contextflow::ontology::Ontology;
+use contextflow::decide::{Engine, UpdateKind};
+use contextflow::diag::{Diagnostic, SourceFile};
+use contextflow::lang::ast::CmpOp;
+use contextflow::lang::eval::{Evidence, Val};
 use contextflow::project::Project;
+use contextflow::rules::{CondSpec, UpdateSpec};
 use contextflow::runtime::trace::TraceRecord;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Fitness under which a carrier counts as making no progress (the
-/// `executor_unfit` row's threshold in the default rules).
-pub const UNFIT: f64 = 0.35;
+/// Fitness under which a carrier counts as making no progress: the
+/// threshold of the first row that transfers on a `<` (or `<=`) test of a
+/// factor reading the packet's fitness (`executor_unfit` in the default
+/// rules). `None` when the rules have no such row.
+pub fn unfit_threshold(engine: &Engine) -> Option<f64> {
+    let fitness = engine.schema.bindings.fitness;
+    let table = &engine.table;
+    table
+        .rows
+        .iter()
+        .filter(|r| matches!(r.update, UpdateSpec::Transfer))
+        .flat_map(|r| &r.conds)
+        .find_map(|(f, spec)| match spec {
+            CondSpec::Cmp(CmpOp::Lt | CmpOp::Le, v, _)
+                if table.factors[*f].ir.reads_slot(fitness) =>
+            {
+                Some(*v)
+            }
+            _ => None,
+        })
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Class {
@@ -68,33 +89,40 @@ struct Tally {
 /// met, and its repairs and promotions.
 fn classify(
     wf: &Workflow,
-    onto: &Ontology,
+    engine: &Engine,
+    unfit: Option<f64>,
     records: &[TraceRecord],
+    packets: &[Evidence],
 ) -> Option<(Class, bool, u32, u32)> {
     let last = records.last()?;
     let final_stage = last.active.clone()?;
     let count = |k: UpdateKind| records.iter().filter(|r| r.update.kind() == k).count() as u32;
     let (repairs, promotions) = (count(UpdateKind::Repair), count(UpdateKind::Promote));
     // The final stage's last stretch: the records since it last became active.
-    let tail: Vec<&TraceRecord> = records
+    let tail: Vec<(&TraceRecord, &Evidence)> = records
         .iter()
+        .zip(packets)
         .rev()
-        .take_while(|r| r.active.as_deref() == Some(final_stage.as_str()))
+        .take_while(|(r, _)| r.active.as_deref() == Some(final_stage.as_str()))
         .collect();
-    let goal_met = tail.iter().any(|r| r.annotation.goal_met == Some(true));
+    let goal_met = tail
+        .iter()
+        .any(|(r, _)| r.annotation.goal_met == Some(true));
+    let b = &engine.schema.bindings;
     let terminal = wf.stages.last().is_some_and(|s| s.id == final_stage);
     let class = if terminal {
-        let target = wf
-            .stages
-            .last()
-            .and_then(|s| s.target)
-            .map(|t| onto.name(t));
+        let target = wf.stages.last().and_then(|s| s.target);
+        let visible = |ev: &Evidence| match (ev.slots.get(b.anchors.slot), target) {
+            (Some(Val::Map(entries)), Some(t)) => entries.iter().any(|e| {
+                e.label == t && matches!(e.fields.get(b.anchors.visible), Some(Val::Bool(true)))
+            }),
+            _ => false,
+        };
         let seen = records
             .iter()
-            .filter(|r| r.active.as_deref() == Some(final_stage.as_str()))
-            .any(|r| {
-                target.is_some_and(|t| r.packet["anchors"][t]["visible"].as_bool() == Some(true))
-            });
+            .zip(packets)
+            .filter(|(r, _)| r.active.as_deref() == Some(final_stage.as_str()))
+            .any(|(_, ev)| visible(ev));
         if seen {
             Class::SeenNeverConfirmed
         } else {
@@ -103,7 +131,10 @@ fn classify(
     } else {
         let unfit = tail
             .iter()
-            .filter(|r| r.packet["fitness"].as_f64().is_some_and(|f| f < UNFIT))
+            .filter(|(_, ev)| match (ev.slots.get(b.fitness), unfit) {
+                (Some(Val::Num(f)), Some(u)) => *f < u,
+                _ => false,
+            })
             .count();
         if 2 * unfit > tail.len() {
             Class::Stalled
@@ -115,8 +146,9 @@ fn classify(
 }
 
 pub fn cmd_budget_outs(project: &Project, paths: &[PathBuf], list: bool) -> CmdResult {
-    let schema = project.schema()?;
-    let onto = project.ontology()?;
+    let engine = project.engine(None)?;
+    let unfit = unfit_threshold(&engine);
+    let (schema, onto) = (&engine.schema, &engine.ontology);
     let files = crate::handoffs::trace_files(paths)?;
     let mut by: BTreeMap<Class, Tally> = BTreeMap::new();
     let mut lines = vec![];
@@ -126,8 +158,8 @@ pub fn cmd_budget_outs(project: &Project, paths: &[PathBuf], list: bool) -> CmdR
         let parse = |dsl: &str, what: &str| {
             Workflow::from_source(
                 &SourceFile::new(format!("{} ({what})", f.display()), dsl),
-                &schema,
-                &onto,
+                schema,
+                onto,
             )
         };
         if trace
@@ -148,7 +180,23 @@ pub fn cmd_budget_outs(project: &Project, paths: &[PathBuf], list: bool) -> CmdR
             Some(after) => parse(after, "last repair")?,
             None => parse(&trace.header.workflow, "header")?,
         };
-        let Some((class, met, repairs, promotions)) = classify(&wf, &onto, &trace.records) else {
+        // Each packet read back through the schema, as the engine reads it.
+        let packets = trace
+            .records
+            .iter()
+            .map(|r| {
+                let text = serde_json::to_string(&r.packet).unwrap_or_default();
+                contextflow::evidence::from_str(
+                    &format!("{} (step {})", f.display(), r.step),
+                    &text,
+                    schema,
+                    onto,
+                )
+            })
+            .collect::<Result<Vec<_>, Vec<Diagnostic>>>()?;
+        let Some((class, met, repairs, promotions)) =
+            classify(&wf, &engine, unfit, &trace.records, &packets)
+        else {
             continue;
         };
         let t = by.entry(class).or_default();
@@ -201,4 +249,41 @@ pub fn cmd_budget_outs(project: &Project, paths: &[PathBuf], list: bool) -> CmdR
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The threshold is the rules', not a copy: an edit moves it, and rules
+    /// without an unfitness row have none.
+    #[test]
+    fn the_unfit_threshold_is_read_from_the_rules() {
+        let project = Project::locate(None);
+        let engine = project.engine(None).expect("default rules");
+        assert_eq!(unfit_threshold(&engine), Some(0.35));
+        let text = std::fs::read_to_string(
+            project
+                .root
+                .as_ref()
+                .expect("the repository")
+                .join("rules/default.yaml"),
+        )
+        .unwrap();
+        let dir = std::env::temp_dir().join(format!("cf-unfit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let edited = dir.join("edited.yaml");
+        std::fs::write(&edited, text.replace("\"< 0.35\"", "\"< 0.5\"")).unwrap();
+        let engine = project.engine(Some(&edited)).expect("edited rules");
+        assert_eq!(unfit_threshold(&engine), Some(0.5));
+        let start = text.find("  - id: executor_unfit").unwrap();
+        let end = start + text[start..].find("\n\n").unwrap() + 2;
+        let without = dir.join("without.yaml");
+        std::fs::write(&without, format!("{}{}", &text[..start], &text[end..])).unwrap();
+        let engine = project
+            .engine(Some(&without))
+            .expect("rules without the row");
+        assert_eq!(unfit_threshold(&engine), None);
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
