@@ -185,7 +185,7 @@ fn main() {
     let mut fv = FactorValues::default();
     let compiled = median_ns(
         || {
-            black_box(engine.decide_into(black_box(&wf), black_box(&ev), &mut fv));
+            black_box(engine.decide_into(black_box(&wf), black_box(&ev), None, &mut fv));
         },
         20_000,
     );

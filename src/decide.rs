@@ -483,7 +483,7 @@ impl Engine {
         belief: Option<&BeliefView>,
     ) -> Decision {
         let mut fv = FactorValues::default();
-        let (row, update, context) = self.decide_into_with(wf, ev, belief, &mut fv);
+        let (row, update, context) = self.decide_into(wf, ev, belief, &mut fv);
         Decision {
             row,
             update,
@@ -492,18 +492,8 @@ impl Engine {
         }
     }
 
-    /// Allocation-light form of [`Engine::decide`] reusing `fv`.
+    /// Allocation-light form of [`Engine::decide_with`] reusing `fv`.
     pub fn decide_into(
-        &self,
-        wf: &Workflow,
-        ev: &Evidence,
-        fv: &mut FactorValues,
-    ) -> (Option<usize>, Update, Context) {
-        self.decide_into_with(wf, ev, None, fv)
-    }
-
-    /// [`Engine::decide_into`] with what the stage belief says.
-    pub fn decide_into_with(
         &self,
         wf: &Workflow,
         ev: &Evidence,

@@ -181,18 +181,11 @@ pub fn cmd_budget_outs(project: &Project, paths: &[PathBuf], list: bool) -> CmdR
             None => parse(&trace.header.workflow, "header")?,
         };
         // Each packet read back through the schema, as the engine reads it.
+        let name = f.display().to_string();
         let packets = trace
             .records
             .iter()
-            .map(|r| {
-                let text = serde_json::to_string(&r.packet).unwrap_or_default();
-                contextflow::evidence::from_str(
-                    &format!("{} (step {})", f.display(), r.step),
-                    &text,
-                    schema,
-                    onto,
-                )
-            })
+            .map(|r| r.evidence(&name, schema, onto))
             .collect::<Result<Vec<_>, Vec<Diagnostic>>>()?;
         let Some((class, met, repairs, promotions)) =
             classify(&wf, &engine, unfit, &trace.records, &packets)

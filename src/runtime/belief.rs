@@ -309,6 +309,9 @@ pub struct StageBelief {
     /// Metres moved not yet a whole bin.
     carry_m: f64,
     view: BeliefView,
+    /// Per stage, the mass a bin walked ends (kept to save an allocation
+    /// per bin).
+    ended: Vec<f64>,
 }
 
 impl StageBelief {
@@ -323,6 +326,7 @@ impl StageBelief {
             live: vec![],
             carry_m: 0.0,
             view: BeliefView::default(),
+            ended: vec![],
         };
         b.rebuild(wf);
         b
@@ -486,7 +490,9 @@ impl StageBelief {
     fn advance_bin(&mut self) {
         let n = self.bins();
         let last = self.stages.len().saturating_sub(1);
-        let mut ended = vec![0.0; self.stages.len()];
+        let mut ended = std::mem::take(&mut self.ended);
+        ended.clear();
+        ended.resize(self.stages.len(), 0.0);
         let rows = self.alpha.iter_mut().zip(&self.stages).zip(&mut self.live);
         for (j, ((row, st), live)) in rows.enumerate() {
             let h = *live;
@@ -520,11 +526,12 @@ impl StageBelief {
                 }
             }
         }
-        for (j, m) in ended.into_iter().enumerate() {
+        for (j, &m) in ended.iter().enumerate() {
             if m > 0.0 {
                 self.enter(j + 1, m);
             }
         }
+        self.ended = ended;
     }
 
     /// The likelihood of the packet with stage `s` in progress (before

@@ -158,13 +158,7 @@ fn replay_records(
             s.status = st.status;
             s.refined = st.refined;
         }
-        let text = serde_json::to_string(&r.packet).unwrap_or_default();
-        let ev = crate::evidence::from_str(
-            &format!("{trace_name} (step {})", r.step),
-            &text,
-            &engine.schema,
-            &engine.ontology,
-        )?;
+        let ev = r.evidence(trace_name, &engine.schema, &engine.ontology)?;
         let view = belief.as_mut().map(|b| b.update(&wf, &ev).clone());
         if let (Some(c), Some(v)) = (check.as_mut(), &view) {
             c.records += 1;

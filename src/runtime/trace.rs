@@ -236,6 +236,20 @@ pub struct TraceRecord {
     pub belief: Option<Vec<f64>>,
 }
 
+impl TraceRecord {
+    /// The record's packet read back through `schema`, as the engine reads
+    /// one; errors are located at `name (step N)`.
+    pub fn evidence(
+        &self,
+        name: &str,
+        schema: &crate::lang::schema::Schema,
+        onto: &crate::ontology::Ontology,
+    ) -> Result<crate::lang::eval::Evidence, Vec<Diagnostic>> {
+        let text = serde_json::to_string(&self.packet).unwrap_or_default();
+        crate::evidence::from_str(&format!("{name} (step {})", self.step), &text, schema, onto)
+    }
+}
+
 /// A record as it is on disk: since version 3 the fields that repeat the
 /// record before are left out.
 #[derive(Deserialize)]
