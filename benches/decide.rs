@@ -35,6 +35,36 @@ fn median_ns(mut f: impl FnMut(), batch: usize) -> f64 {
     samples[SAMPLES / 2]
 }
 
+/// `a` and `b` timed in alternating batches, so that the machine's drift
+/// (it moves by 2x between minutes) falls on both alike: the medians of
+/// each, and the median of the per-pair ratios `b / a`.
+fn paired_ns(
+    mut a: impl FnMut(),
+    batch_a: usize,
+    mut b: impl FnMut(),
+    batch_b: usize,
+) -> (f64, f64, f64) {
+    let time = |f: &mut dyn FnMut(), batch: usize| {
+        let t = Instant::now();
+        for _ in 0..batch {
+            f();
+        }
+        t.elapsed().as_nanos() as f64 / batch as f64
+    };
+    time(&mut a, batch_a);
+    time(&mut b, batch_b);
+    let mut pairs: Vec<(f64, f64)> = (0..SAMPLES)
+        .map(|_| (time(&mut a, batch_a), time(&mut b, batch_b)))
+        .collect();
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let ratio = median(pairs.iter().map(|(x, y)| y / x).collect());
+    let (xs, ys): (Vec<f64>, Vec<f64>) = pairs.drain(..).unzip();
+    (median(xs), median(ys), ratio)
+}
+
 fn main() {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let project = Project::locate(Some(&root));
@@ -219,7 +249,11 @@ fn main() {
     // packets pays before the decision. Valid packets take the fast path;
     // the positioned reader runs only to locate an error.
     let text = std::fs::read_to_string(&ev_path).expect("packet");
-    let parse = median_ns(
+    let (decision, parse, parse_ratio) = paired_ns(
+        || {
+            black_box(engine.decide_into(black_box(&wf), black_box(&ev), None, &mut fv));
+        },
+        10_000,
         || {
             black_box(
                 evidence::from_str("e.json", black_box(&text), &engine.schema, &engine.ontology)
@@ -257,8 +291,9 @@ fn main() {
         interpreted / compiled
     );
     println!(
-        "reading a valid packet costs {:.1}x a compiled decision (positioned reader: {:.1}x)",
-        parse / compiled,
+        "reading a valid packet costs {parse_ratio:.1}x a compiled decision \
+         ({parse:.0} against {decision:.0} ns, timed in alternating batches; \
+         positioned reader: {:.1}x)",
         positioned / compiled
     );
 }

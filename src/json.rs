@@ -1,6 +1,7 @@
 //! A JSON reader that keeps source spans, so evidence errors can point at the
 //! exact value (serde_json reports only syntax positions). Valid packets take
-//! serde's fast path (`evidence::fast`); this reader runs to locate errors,
+//! the byte scanner's fast path (`evidence::fast`); this reader runs to read
+//! what it leaves (escapes) and to locate errors,
 //! so it is written for bounded memory on huge bad inputs: one pass, no token
 //! queue, nesting limited before recursion.
 

@@ -22,16 +22,17 @@ pub fn read(
     from_source(&src, schema, onto)
 }
 
-/// A packet from JSON text. Valid packets take the fast path (serde straight
-/// into the slots); only when it refuses is the text read again with source
-/// positions, to say where and why.
+/// A packet from JSON text. Valid packets take the fast path (one scan of the
+/// bytes straight into the slots); only when it refuses is the text read
+/// again with source positions, to read what it leaves or to say where and
+/// why the packet is wrong.
 pub fn from_str(
     name: &str,
     text: &str,
     schema: &Schema,
     onto: &Ontology,
 ) -> Result<Evidence, Vec<Diagnostic>> {
-    match fast::parse(text, schema.fast_plan(), schema, onto) {
+    match fast::parse(text, schema, onto) {
         Some(ev) => Ok(ev),
         None => positioned(&SourceFile::new(name, text), schema, onto),
     }
@@ -43,7 +44,7 @@ pub fn from_source(
     schema: &Schema,
     onto: &Ontology,
 ) -> Result<Evidence, Vec<Diagnostic>> {
-    match fast::parse(&src.text, schema.fast_plan(), schema, onto) {
+    match fast::parse(&src.text, schema, onto) {
         Some(ev) => Ok(ev),
         None => positioned(src, schema, onto),
     }

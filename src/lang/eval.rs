@@ -36,10 +36,16 @@ pub struct Evidence {
     pub slots: Vec<Val>,
 }
 
+/// `n` absent values. Cheaper than `vec![Val::Absent; n]`, which clones
+/// through the enum's match once per slot: this is on every packet read.
+pub fn absent(n: usize) -> Vec<Val> {
+    std::iter::repeat_with(|| Val::Absent).take(n).collect()
+}
+
 impl Evidence {
     pub fn empty(n_slots: usize) -> Self {
         Evidence {
-            slots: vec![Val::Absent; n_slots],
+            slots: absent(n_slots),
         }
     }
 

@@ -117,9 +117,80 @@ pub struct Schema {
     /// The fields the runtime publishes and reads, resolved once.
     #[serde(skip)]
     pub bindings: Bindings,
-    /// The evidence fast path's field plan, built on first use.
+    /// The declared fields as a tree with their slots resolved, for readers
+    /// that walk a packet's keys (paths are not formatted per packet).
     #[serde(skip)]
-    fast_plan: std::sync::OnceLock<std::sync::Arc<crate::evidence::fast::Plan>>,
+    pub fields: FieldTree,
+}
+
+/// The packet's and memory's fields, each with its slot or its record's
+/// fields: what a reader needs to place a key's value without formatting a
+/// path.
+#[derive(Debug, Clone, Default)]
+pub struct FieldTree {
+    pub packet: Vec<FieldNode>,
+    pub memory: Vec<FieldNode>,
+}
+
+#[derive(Debug, Clone)]
+pub struct FieldNode {
+    pub name: String,
+    pub kind: FieldKind,
+}
+
+#[derive(Debug, Clone)]
+pub enum FieldKind {
+    /// A value stored in a slot.
+    Value { ty: Type, slot: usize },
+    /// A record, read field by field into its own slots.
+    Record(Vec<FieldNode>),
+}
+
+/// Flattens the declared fields into slots and the tree that points at them,
+/// in one walk so the two cannot disagree on an index.
+fn lay_out(schema: &Schema) -> (Vec<Slot>, FieldTree) {
+    let mut slots = vec![];
+    let packet = lay_out_fields(schema, &schema.packet, "", &mut slots);
+    let memory = lay_out_fields(schema, &schema.memory, "memory.", &mut slots);
+    (slots, FieldTree { packet, memory })
+}
+
+fn lay_out_fields(
+    schema: &Schema,
+    decls: &[FieldDecl],
+    prefix: &str,
+    slots: &mut Vec<Slot>,
+) -> Vec<FieldNode> {
+    decls
+        .iter()
+        .map(|f| {
+            let path = format!("{prefix}{}", f.name);
+            let kind = match &f.ty {
+                Type::Record(r) => FieldKind::Record(lay_out_fields(
+                    schema,
+                    &schema.records[*r].fields,
+                    &format!("{path}."),
+                    slots,
+                )),
+                ty => {
+                    slots.push(Slot {
+                        path,
+                        ty: ty.clone(),
+                        tag: f.tag.clone(),
+                        doc: f.doc.clone(),
+                    });
+                    FieldKind::Value {
+                        ty: ty.clone(),
+                        slot: slots.len() - 1,
+                    }
+                }
+            };
+            FieldNode {
+                name: f.name.clone(),
+                kind,
+            }
+        })
+        .collect()
 }
 
 /// The packet components of the paper, `<o, a, p, r, d, u, q>`.
@@ -134,12 +205,6 @@ impl Schema {
     pub fn from_source(src: &SourceFile) -> Result<Schema, Vec<Diagnostic>> {
         let ast = parse_schema(src).map_err(|d| vec![d])?;
         resolve(src, &ast)
-    }
-
-    /// Slot indices resolved once for reading packets (see `evidence::fast`).
-    pub(crate) fn fast_plan(&self) -> &crate::evidence::fast::Plan {
-        self.fast_plan
-            .get_or_init(|| std::sync::Arc::new(crate::evidence::fast::Plan::new(self)))
     }
 
     pub fn slot(&self, path: &str) -> Option<usize> {
@@ -175,7 +240,7 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
         memory: vec![],
         slots: vec![],
         bindings: Bindings::default(),
-        fast_plan: Default::default(),
+        fields: FieldTree::default(),
     };
     let mut declared: Vec<(String, Span)> = vec![];
     let mut declare = |n: &Name, diags: &mut Vec<Diagnostic>| {
@@ -265,14 +330,7 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
     if !diags.is_empty() {
         return Err(diags);
     }
-    let mut slots = vec![];
-    for f in &schema.packet {
-        flatten(&schema, &f.name, f, &mut slots);
-    }
-    for f in &schema.memory {
-        flatten(&schema, &format!("memory.{}", f.name), f, &mut slots);
-    }
-    schema.slots = slots;
+    (schema.slots, schema.fields) = lay_out(&schema);
     schema.bindings = super::bindings::resolve(src, ast, &schema)?;
     Ok(schema)
 }
@@ -285,21 +343,6 @@ fn record_reaches(schema: &Schema, from: usize, target: usize, depth: usize) -> 
         Type::Record(r) => *r == target || record_reaches(schema, *r, target, depth + 1),
         _ => false,
     })
-}
-
-fn flatten(schema: &Schema, path: &str, f: &FieldDecl, out: &mut Vec<Slot>) {
-    if let Type::Record(r) = &f.ty {
-        for sub in &schema.records[*r].fields {
-            flatten(schema, &format!("{path}.{}", sub.name), sub, out);
-        }
-    } else {
-        out.push(Slot {
-            path: path.to_string(),
-            ty: f.ty.clone(),
-            tag: f.tag.clone(),
-            doc: f.doc.clone(),
-        });
-    }
 }
 
 const PRIMITIVES: [&str; 9] = [
