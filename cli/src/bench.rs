@@ -8,8 +8,8 @@ use contextflow_harness::align;
 use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
 use contextflow_harness::r2r::{self, R2rData, R2rOptions};
 use contextflow_harness::repairs::Repairs;
-use contextflow_harness::splits::{find_episode, shipped, split_kinds};
-use contextflow_harness::{Agent, Engines, EpisodeSpec, Recording};
+use contextflow_harness::splits::{shipped, split_kinds};
+use contextflow_harness::{Agent, Engines};
 use contextflow_sim::episodes::{draw, Split, SplitKind};
 use contextflow_sim::graph::data::DataDir;
 use contextflow_sim::mapping::{MapSource, OdometryNoise, Sensing};
@@ -83,6 +83,8 @@ pub struct BenchArgs {
     pub limit: Option<usize>,
     pub generate: Option<usize>,
     pub seeds: String,
+    /// Without `generate`: generated episodes per split behind the headline.
+    pub headline: usize,
     pub threads: Option<usize>,
     pub shard: Option<String>,
     pub out: PathBuf,
@@ -177,12 +179,12 @@ impl SensingArgs {
     }
 
     /// Whether either was given away from its default (they mean nothing on R2R's graph).
-    fn changed(&self) -> bool {
+    pub(crate) fn changed(&self) -> bool {
         self.map != "observed" || self.odometry_noise != 1.0
     }
 }
 
-fn threads(n: Option<usize>) -> usize {
+pub(crate) fn threads(n: Option<usize>) -> usize {
     n.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
@@ -221,10 +223,9 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
         .transpose()
         .map_err(|e| fail("usage", e))?;
     let traces = Traces::parse(&a.traces).map_err(|e| fail("usage", e))?;
-    let classes = ClassTable::embedded();
-    let mut sets = vec![];
-    match a.generate {
+    let sets = match a.generate {
         None => {
+            let mut sets = vec![];
             for &k in &kinds {
                 sets.push(EpisodeSet {
                     split: k.name().into(),
@@ -234,37 +235,10 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
                         .episodes,
                 });
             }
+            sets
         }
-        Some(n) => {
-            // Each (split, seed) set is drawn on its own thread (5,000
-            // episodes take about a minute to draw); the sets keep their order.
-            let seeds = parse_seeds(&a.seeds)?;
-            let wanted: Vec<(SplitKind, u64)> = kinds
-                .iter()
-                .flat_map(|&k| seeds.iter().map(move |&seed| (k, seed)))
-                .collect();
-            let drawn: Vec<Split> = std::thread::scope(|scope| {
-                let handles: Vec<_> = wanted
-                    .iter()
-                    .map(|&(k, seed)| {
-                        scope.spawn(move || draw(k, n, seed, &ClassTable::embedded()))
-                    })
-                    .collect();
-                handles
-                    .into_iter()
-                    .map(|h| h.join().expect("drawing episodes does not panic"))
-                    .collect()
-            });
-            for ((k, seed), split) in wanted.iter().zip(drawn) {
-                sets.push(EpisodeSet {
-                    split: k.name().into(),
-                    set: format!("seed-{seed}"),
-                    episodes: split.episodes,
-                });
-            }
-        }
-    }
-    let engines = Engines::load(project, a.rules.as_deref(), &agents)?;
+        Some(n) => draw_sets(&kinds, n, &parse_seeds(&a.seeds)?),
+    };
     let opts = RunOptions {
         threads: threads(a.threads),
         shard,
@@ -274,31 +248,111 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
         sensing,
         repairs: a.repair.repairs()?,
     };
+    // The shipped splits are examples to open; the headline is drawn from
+    // enough episodes to carry a conclusion.
+    let headline_agents: Vec<Agent> = HEADLINE_AGENTS
+        .into_iter()
+        .filter(|h| agents.contains(h))
+        .collect();
+    if a.generate.is_none()
+        && a.headline > 0
+        && shard.is_none()
+        && headline_agents.len() > 1
+        && headline_agents.contains(&Agent::ContextFlow)
+    {
+        let headline = draw_sets(&kinds, a.headline, &[HEADLINE_SEED]);
+        let headline_opts = RunOptions {
+            traces: Traces::None,
+            out: Some(a.out.join("headline")),
+            ..opts.clone()
+        };
+        let report = run_sets(project, &a, &headline, &headline_agents, &headline_opts)?;
+        let smallest = sets.iter().map(|s| s.episodes.len()).min().unwrap_or(1);
+        out(&format!(
+            "## Headline: {} generated episodes per split (seed {HEADLINE_SEED}), paired\n\n{}\
+             Full tables: {}/headline/tables.md. The shipped splits below are examples to \
+             open, not a measurement (one episode is {:.1} points).\n\n",
+            a.headline,
+            bench::leads_markdown(&report.leads),
+            a.out.display(),
+            100.0 / smallest.max(1) as f64,
+        ));
+    }
+    let report = run_sets(project, &a, &sets, &agents, &opts)?;
+    out(&report.markdown());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The generated set behind the main job's headline (one of the README's
+/// three fresh sets; never used to choose anything).
+const HEADLINE_SEED: u64 = 101;
+const HEADLINE_AGENTS: [Agent; 3] = [Agent::ContextFlow, Agent::ExecDriven, Agent::FullReplan];
+
+/// Draws `n` episodes per split and seed, each (split, seed) set on its own
+/// thread (5,000 episodes take about a minute to draw); the sets keep their
+/// order.
+fn draw_sets(kinds: &[SplitKind], n: usize, seeds: &[u64]) -> Vec<EpisodeSet> {
+    let wanted: Vec<(SplitKind, u64)> = kinds
+        .iter()
+        .flat_map(|&k| seeds.iter().map(move |&seed| (k, seed)))
+        .collect();
+    let drawn: Vec<Split> = std::thread::scope(|scope| {
+        let handles: Vec<_> = wanted
+            .iter()
+            .map(|&(k, seed)| scope.spawn(move || draw(k, n, seed, &ClassTable::embedded())))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("drawing episodes does not panic"))
+            .collect()
+    });
+    wanted
+        .iter()
+        .zip(drawn)
+        .map(|((k, seed), split)| EpisodeSet {
+            split: k.name().into(),
+            set: format!("seed-{seed}"),
+            episodes: split.episodes,
+        })
+        .collect()
+}
+
+/// Runs every (episode, agent) pair of `sets`, writes the outputs under
+/// `opts.out` and returns the report.
+fn run_sets(
+    project: &Project,
+    a: &BenchArgs,
+    sets: &[EpisodeSet],
+    agents: &[Agent],
+    opts: &RunOptions,
+) -> Result<bench::Report, Vec<Diagnostic>> {
+    let engines = Engines::load(project, a.rules.as_deref(), agents)?;
+    let classes = ClassTable::embedded();
     let episodes: usize = sets.iter().map(|s| s.episodes.len()).sum();
     eprintln!(
         "bench: {episodes} episodes x {} agents on {} threads, repairs {}{}",
         agents.len(),
         opts.threads,
         opts.repairs.name(),
-        shard
+        opts.shard
             .map(|(i, n)| format!(", shard {i}/{n}"))
             .unwrap_or_default()
     );
     let t0 = Instant::now();
     let results =
-        bench::run(&sets, &agents, &engines, &classes, &opts).map_err(|e| fail("bench", e))?;
+        bench::run(sets, agents, &engines, &classes, opts).map_err(|e| fail("bench", e))?;
     let secs = t0.elapsed().as_secs_f64();
     let runs = results.len();
     let report = bench::aggregate(results).map_err(|e| fail("bench", e))?;
-    report.write(&a.out).map_err(|e| fail("io", e))?;
-    out(&report.markdown());
+    let dir = opts.out.clone().unwrap_or_else(|| a.out.clone());
+    report.write(&dir).map_err(|e| fail("io", e))?;
     eprintln!(
         "{runs} runs in {secs:.1} s: {:.1} runs/s on {} threads; wrote {}/tables.md, bench.json, episodes.jsonl",
         runs as f64 / secs.max(1e-9),
         opts.threads,
-        a.out.display()
+        dir.display()
     );
-    Ok(ExitCode::SUCCESS)
+    Ok(report)
 }
 
 /// `bench --env r2r`: R2R's instructions in the real buildings.
@@ -426,334 +480,5 @@ pub fn cmd_merge(dirs: &[PathBuf], out_dir: &Path) -> CmdResult {
         dirs.len(),
         out_dir.display()
     );
-    Ok(ExitCode::SUCCESS)
-}
-
-pub struct RunArgs {
-    pub env: String,
-    pub data: Option<PathBuf>,
-    pub split: Option<String>,
-    pub episode: Option<String>,
-    pub demo: bool,
-    pub agent: String,
-    pub trace: Option<PathBuf>,
-    pub rules: Option<PathBuf>,
-    pub watch: bool,
-    pub json: bool,
-    pub board: bool,
-    pub delay_ms: u64,
-    pub seed: u64,
-    pub sensing: SensingArgs,
-    pub repair: RepairArgs,
-}
-
-/// `run --watch`: the live engine the episode follows and the thread that
-/// reloads it, reporting each reload on standard error.
-fn watch_rules(
-    project: &Project,
-    rules: Option<&std::path::Path>,
-    engine: &contextflow::Engine,
-    agent: Agent,
-) -> Result<
-    (
-        Option<contextflow::LiveEngine>,
-        Option<contextflow::runtime::watch::Watching>,
-    ),
-    Vec<contextflow::Diagnostic>,
-> {
-    if agent.name() != "contextflow" {
-        return Err(fail(
-            "usage",
-            format!(
-                "--watch reloads the rule files as written, which would undo what `{}` changes in them; run it with --agent contextflow",
-                agent.name()
-            ),
-        ));
-    }
-    let live = contextflow::LiveEngine::new(engine.clone());
-    let watch = contextflow::RuleWatch::new(project, rules, &[]).map_err(|d| vec![d])?;
-    eprintln!(
-        "run: watching {} for changes",
-        watch
-            .files()
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    let watching = watch
-        .spawn(live.clone(), std::time::Duration::from_millis(100), |r| {
-            let what = match &r.outcome {
-                contextflow::ReloadOutcome::Swapped { digest } => {
-                    format!("swapped in rules {digest}")
-                }
-                contextflow::ReloadOutcome::Unchanged => "unchanged (same table)".into(),
-                contextflow::ReloadOutcome::Refused => "refused: the table in force stays".into(),
-            };
-            eprintln!("run: reload {what}");
-            if !r.diagnostics.is_empty() {
-                eprint!("{}", contextflow::diag::render_all(&r.diagnostics));
-            }
-        })
-        .map_err(|e| fail("io", format!("cannot start the watcher: {e}")))?;
-    Ok((Some(live), Some(watching)))
-}
-
-/// `run --env r2r`: one R2R instruction for one agent.
-fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
-    if a.watch {
-        return Err(fail(
-            "usage",
-            "--watch goes with --env houses (an R2R episode is over before an edit lands; replay its trace instead)",
-        ));
-    }
-    let Some(data) = a.data.as_deref() else {
-        return Err(fail(
-            "usage",
-            "--env r2r needs --data DIR (a folder with mp3d/ and r2r/, e.g. ../shared/data)",
-        ));
-    };
-    if a.sensing.changed() {
-        return Err(fail(
-            "usage",
-            "--map and --odometry-noise go with --env houses (R2R's graph has no metric map)",
-        ));
-    }
-    if a.board || a.demo {
-        return Err(fail(
-            "usage",
-            "--board and --demo go with --env houses; on r2r write --trace FILE and open it with `contextflow board FILE` or `contextflow report FILE -o page.html`",
-        ));
-    }
-    let Some(want) = a.episode.as_deref() else {
-        return Err(fail(
-            "usage",
-            "give --episode ID (an R2R instruction id such as 5593_0) or an index",
-        ));
-    };
-    let split = a.split.as_deref().unwrap_or("val_seen");
-    let set =
-        R2rData::load(data, split, None, &project.ontology()?).map_err(|e| fail("data", e))?;
-    let index = set
-        .episodes
-        .iter()
-        .position(|e| e.episode.id == want)
-        .or_else(|| want.parse::<usize>().ok().filter(|&i| i < set.episodes.len()))
-        .ok_or_else(|| {
-            fail(
-                "usage",
-                format!(
-                    "no episode `{want}` in {} ({} instructions: ids PATHID_K such as {}, or an index below {})",
-                    set.file.display(),
-                    set.episodes.len(),
-                    set.episodes.first().map(|e| e.episode.id.as_str()).unwrap_or("-"),
-                    set.episodes.len()
-                ),
-            )
-        })?;
-    if a.trace.is_some() && !agent.aligned() {
-        return Err(fail(
-            "usage",
-            format!(
-                "{} has no alignment layer: it writes no decision trace",
-                agent.name()
-            ),
-        ));
-    }
-    let engines = Engines::load(project, a.rules.as_deref(), &[agent])?;
-    let (trace, dir) = match &a.trace {
-        Some(p) => {
-            let dir = std::env::temp_dir().join(format!("contextflow-run-{}", std::process::id()));
-            (Some(p.clone()), Some(dir))
-        }
-        None => (None, None),
-    };
-    let opts = R2rOptions {
-        threads: 1,
-        out: dir.clone(),
-        traces: if trace.is_some() {
-            Traces::Aligned
-        } else {
-            Traces::None
-        },
-        progress: false,
-        repairs: a.repair.repairs()?,
-    };
-    let r = r2r::run_one(&set, index, agent, &engines, &opts).map_err(|e| fail("run", e))?;
-    if let (Some(p), Some(d), Some(rel)) = (&trace, &dir, &r.trace) {
-        std::fs::rename(d.join(rel), p)
-            .or_else(|_| std::fs::copy(d.join(rel), p).map(|_| ()))
-            .map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))?;
-        let _ = std::fs::remove_dir_all(d);
-        eprintln!("wrote {}", p.display());
-    }
-    if a.json {
-        out(&(serde_json::to_string_pretty(&r).map_err(|e| fail("io", e.to_string()))? + "\n"));
-    } else {
-        let m = &r.metrics;
-        out(&format!(
-            "{} ({}, {}) {}: {:?}, NE {:.2} m, SPL {:.3}, nDTW {:.3}, {} moves in {} steps\n",
-            r.episode,
-            r.scan,
-            split,
-            agent.name(),
-            m.outcome,
-            m.ne,
-            m.spl,
-            m.ndtw,
-            m.moves,
-            m.steps
-        ));
-    }
-    Ok(ExitCode::SUCCESS)
-}
-
-pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
-    let agent = Agent::parse(&a.agent).map_err(|e| fail("usage", e))?;
-    match a.env.as_str() {
-        "houses" => {}
-        "r2r" => return cmd_run_r2r(project, a, agent),
-        other => {
-            return Err(fail(
-                "usage",
-                format!("unknown --env `{other}`; expected houses or r2r"),
-            ))
-        }
-    }
-    if agent.reference() {
-        return Err(fail(
-            "usage",
-            format!("`{}` is a reference agent of --env r2r only", agent.name()),
-        ));
-    }
-    let split = a.split.clone().unwrap_or_else(|| "native".into());
-    let sensing = a.sensing.sensing()?;
-    let classes = ClassTable::embedded();
-    let engines = Engines::load(project, a.rules.as_deref(), &[agent])?;
-    let engine = engines.get(agent);
-    let (id, label, spec, meta) = if a.demo {
-        let root = project
-            .root
-            .clone()
-            .ok_or_else(|| fail("usage", "--demo needs the project's sim/scenes/sink_demo.yaml (run inside the project or pass --root)"))?;
-        let spec = EpisodeSpec {
-            sensing,
-            repairs: a.repair.repairs()?,
-            ..contextflow_harness::sink_demo_spec(&root, &classes, a.seed)
-                .map_err(|m| fail("scene", m))?
-        };
-        let meta = serde_json::json!({
-            "episode": "sink-demo", "agent": agent.name(), "scene": "sim/scenes/sink_demo.yaml", "seed": a.seed,
-            "start": [spec.start.x, spec.start.y, spec.start.heading.to_degrees()], "goal": [spec.goal.x, spec.goal.y],
-            "sensing": sensing,
-            "repairs": spec.repairs.name(),
-        });
-        ("sink-demo".to_string(), "demo".to_string(), spec, meta)
-    } else {
-        let Some(want) = a.episode.as_deref() else {
-            return Err(fail(
-                "usage",
-                "give --episode ID (or --demo for the sink demonstration)",
-            ));
-        };
-        let e = find_episode(project.root.as_deref(), &split, want).map_err(|d| vec![d])?;
-        let spec = EpisodeSpec {
-            sensing,
-            repairs: a.repair.repairs()?,
-            ..EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?
-        };
-        let meta = bench::episode_meta(&split, "shipped", &e, agent, &sensing, &spec.repairs);
-        (
-            e.id.clone(),
-            e.diagnostic.clone().unwrap_or_else(|| split.clone()),
-            spec,
-            meta,
-        )
-    };
-    if (a.trace.is_some() || a.board) && !agent.aligned() {
-        return Err(fail(
-            "usage",
-            format!(
-                "{} has no alignment layer: it writes no decision trace and has no board",
-                agent.name()
-            ),
-        ));
-    }
-    let workflow = spec.workflow(engine).map_err(|m| fail("instantiate", m))?;
-    let (live, _watching) = if a.watch {
-        watch_rules(project, a.rules.as_deref(), engine, agent)?
-    } else {
-        (None, None)
-    };
-    let file: Option<Box<dyn std::io::Write + Send>> = match &a.trace {
-        Some(p) => Some(
-            contextflow::runtime::trace::create_file(p)
-                .map_err(|err| fail("io", format!("cannot write `{}`: {err}", p.display())))?,
-        ),
-        None => None,
-    };
-    let (tx, rx) = std::sync::mpsc::sync_channel::<String>(1);
-    let sink: Option<Box<dyn std::io::Write + Send>> = match (file, a.board) {
-        (Some(f), true) => Some(Box::new(crate::board::Tee(
-            f,
-            crate::board::LiveSink::new(tx.clone()),
-        ))),
-        (Some(f), false) => Some(f),
-        (None, true) => Some(Box::new(crate::board::LiveSink::new(tx.clone()))),
-        (None, false) => None,
-    };
-    drop(tx);
-    let delay = std::time::Duration::from_millis(a.delay_ms);
-    let outcome = std::thread::scope(|scope| {
-        let board = a
-            .board
-            .then(|| scope.spawn(|| crate::board::live(engine, rx, delay)));
-        // The session writes the header first: the file and the live board
-        // both get it.
-        let recording = sink.map(|out| Recording { out, meta });
-        let o = contextflow_harness::episode::run_episode_following(
-            engine, live, &classes, &spec, &workflow, agent, recording,
-        );
-        let shown = board.map(|h| {
-            h.join()
-                .unwrap_or_else(|_| Err("the live board crashed".into()))
-        });
-        (o, shown)
-    });
-    let o = outcome.0.map_err(|m| fail("episode", m))?;
-    if let Some(Err(m)) = outcome.1 {
-        return Err(fail("board", m));
-    }
-    if a.json {
-        out(&format!(
-            "{}\n",
-            serde_json::to_string_pretty(&serde_json::json!({
-                "episode": id, "agent": agent.name(), "instruction": spec.instruction,
-                "metrics": o.metrics, "updates": o.updates,
-            }))
-            .unwrap_or_default()
-        ));
-    } else {
-        let m = &o.metrics;
-        out(&format!(
-            "{id} ({label}): {}\n{}: {:?}, NE {:.2} m, SPL {:.2}, {} steps, path {:.1} m of reference {:.1} m\nupdates: {}\n",
-            spec.instruction,
-            agent.name(),
-            m.outcome,
-            m.ne,
-            m.spl,
-            m.steps,
-            m.path_length,
-            m.reference_length,
-            o.updates
-                .iter()
-                .map(|(t, k)| format!("{t}:{k}"))
-                .collect::<Vec<_>>()
-                .join(" ")
-        ));
-        if let Some(p) = &a.trace {
-            out(&format!("trace: {}\n", p.display()));
-        }
-    }
     Ok(ExitCode::SUCCESS)
 }

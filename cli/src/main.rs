@@ -14,6 +14,7 @@ mod error;
 mod handoffs;
 mod instantiate;
 mod report;
+mod run;
 mod serve;
 
 use authoring::{cmd_check, cmd_decide, cmd_follow, cmd_replay, cmd_table};
@@ -177,6 +178,12 @@ enum Command {
         /// With --generate: one seed or a comma-separated list (one set per seed).
         #[arg(long, default_value = "1")]
         seed: String,
+        /// Without --generate: first run N generated episodes per split (seed
+        /// 101) for the layer and both baselines, and print their SR with
+        /// standard errors and the paired leads; written under OUT/headline.
+        /// 0 skips it.
+        #[arg(long, default_value_t = 300)]
+        headline: usize,
         /// Worker threads (default: all cores).
         #[arg(short = 'j', long)]
         threads: Option<usize>,
@@ -399,6 +406,7 @@ fn main() -> ExitCode {
             limit,
             generate,
             seed,
+            headline,
             threads,
             shard,
             out,
@@ -417,6 +425,7 @@ fn main() -> ExitCode {
                 limit,
                 generate,
                 seeds: seed,
+                headline,
                 threads,
                 shard,
                 out,
@@ -443,9 +452,9 @@ fn main() -> ExitCode {
             json,
             sensing,
             repair,
-        } => bench::cmd_run(
+        } => run::cmd_run(
             &project,
-            bench::RunArgs {
+            run::RunArgs {
                 env,
                 data,
                 split,

@@ -116,6 +116,77 @@ fn results_are_identical_whatever_the_thread_count_and_shards_merge_back() {
     }
 }
 
+/// The main job leads with generated episodes and their standard errors,
+/// and says the shipped splits are examples.
+#[test]
+fn the_main_job_leads_with_a_paired_headline() {
+    let dir = tmp("headline");
+    let (code, tables, err) = run(&[
+        "bench",
+        "--split",
+        "native",
+        "--agents",
+        "contextflow,exec-driven,no-promote",
+        "--headline",
+        "6",
+        "--traces",
+        "none",
+        "-q",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let headline = tables
+        .find("## Headline: 6 generated episodes per split (seed 101), paired")
+        .unwrap_or_else(|| panic!("no headline first:\n{tables}"));
+    let shipped = tables
+        .find("### native split, shipped (30 episodes)")
+        .expect("shipped");
+    assert!(headline < shipped, "{tables}");
+    assert!(tables.contains("one episode is 3.3 points"), "{tables}");
+    // The headline runs the layer and the baselines asked for, not ablations.
+    let report: serde_json::Value =
+        serde_json::from_str(&read(&dir.join("headline/bench.json"))).expect("json");
+    assert_eq!(
+        report["agents"],
+        serde_json::json!(["contextflow", "exec-driven"])
+    );
+    let lead = &report["leads"][0];
+    assert_eq!(lead["episodes"], 6);
+    assert_eq!(lead["against"], "exec-driven");
+    // Its row in the printed table is the report's own figures.
+    let row = format!(
+        "| native | 6 | {:.1} ± {:.1}% | exec-driven | {:.1} ± {:.1}% | {:+.1} ± {:.1} points |",
+        100.0 * lead["sr"].as_f64().unwrap(),
+        100.0 * lead["sr_se"].as_f64().unwrap(),
+        100.0 * lead["against_sr"].as_f64().unwrap(),
+        100.0 * lead["against_se"].as_f64().unwrap(),
+        100.0 * lead["lead"].as_f64().unwrap(),
+        100.0 * lead["lead_se"].as_f64().unwrap(),
+    );
+    assert!(tables[headline..shipped].contains(&row), "{row}\n{tables}");
+    // The shipped run carries its own (wide) paired leads at the end.
+    assert!(tables[shipped..].contains("| native | 30 |"), "{tables}");
+    // --headline 0 is the shipped run alone.
+    let (code, tables, err) = run(&[
+        "bench",
+        "--split",
+        "native",
+        "--agents",
+        "contextflow,exec-driven",
+        "--headline",
+        "0",
+        "--traces",
+        "none",
+        "-q",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!tables.contains("## Headline"), "{tables}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn the_shipped_splits_have_the_papers_sizes_and_types() {
     let classes = contextflow_sim::scene::ClassTable::embedded();

@@ -18,8 +18,9 @@ pub enum Agent {
     /// Hands off on executor termination, fixed executor per stage, retries a
     /// failed stage (the role BUMBLE plays in the paper).
     ExecDriven,
-    /// Replans the whole task from scratch on any failure, discarding the
-    /// validated prefix (MoMa-LLM's role).
+    /// Replans the task from the instruction on any failure and resumes where
+    /// it is: the stages it completed stay done, the executors that failed
+    /// are tried last (MoMa-LLM's role). It checks no evidence either.
     FullReplan,
     /// The alignment layer without evidence-based promotion.
     NoPromote,

@@ -5,6 +5,7 @@
 //! between two decisions when the rule files change and check.
 
 mod protocol;
+mod remote_port;
 
 use crate::error::{fail, CmdResult};
 use contextflow::diag::render_all;

@@ -9,13 +9,14 @@
 //! error reply located at its line (the message's number on the connection)
 //! and column, and the connection goes on.
 
+use super::remote_port::{port_calls, RemotePort};
 use contextflow::contract::Workflow;
 use contextflow::decide::Engine;
 use contextflow::diag::{did_you_mean, render_all, Diagnostic, SourceFile};
 use contextflow::instantiate::offline::OfflineInstantiator;
 use contextflow::runtime::events::{Detection, Observation, Packet};
 use contextflow::runtime::monitor::MonitorConfig;
-use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
+use contextflow::runtime::port::{ExecStatus, ExecutorReport};
 use contextflow::runtime::session::{Session, SessionConfig, StepOutcome};
 use contextflow::runtime::trace;
 use contextflow::LiveEngine;
@@ -161,60 +162,6 @@ enum Mode {
     /// The client sends observations and executor reports; the engine's
     /// monitor turns them into packets.
     Observations,
-}
-
-/// A call the engine made on the executor port, for the client to carry out.
-enum PortCall {
-    Start(u32, StageGoal),
-    Reassign(u32, StageGoal),
-    Stop,
-    Restart,
-}
-
-/// The executor port of a remote client: it keeps the calls for the reply
-/// and reports what the client last said.
-#[derive(Default)]
-pub struct RemotePort {
-    calls: Vec<PortCall>,
-    current: Option<u32>,
-    report: ExecutorReport,
-}
-
-impl RemotePort {
-    /// A newly assigned executor is running, as far as the engine knows,
-    /// until the client reports otherwise.
-    fn assigned(&mut self, executor: u32) {
-        self.current = Some(executor);
-        self.report = ExecutorReport {
-            status: ExecStatus::Running,
-            confidence: 1.0,
-            ..ExecutorReport::default()
-        };
-    }
-}
-
-impl ExecutorPort for RemotePort {
-    fn start(&mut self, executor: u32, goal: &StageGoal) {
-        self.assigned(executor);
-        self.calls.push(PortCall::Start(executor, goal.clone()));
-    }
-    fn stop(&mut self) {
-        self.current = None;
-        self.calls.push(PortCall::Stop);
-    }
-    fn reassign(&mut self, executor: u32, goal: &StageGoal) {
-        self.assigned(executor);
-        self.calls.push(PortCall::Reassign(executor, goal.clone()));
-    }
-    fn restart(&mut self) {
-        self.calls.push(PortCall::Restart);
-    }
-    fn report(&self) -> ExecutorReport {
-        self.report
-    }
-    fn current(&self) -> Option<u32> {
-        self.current
-    }
 }
 
 struct Open {
@@ -773,34 +720,6 @@ fn fields_text(required: &[&str], optional: &[&str]) -> String {
 fn active_id(session: &Session<'_, RemotePort>) -> Option<String> {
     let wf = &session.planner.workflow;
     wf.active().map(|k| wf.stages[k].id.clone())
-}
-
-/// The port calls made since the last reply, named for the client.
-fn port_calls(session: &mut Session<'_, RemotePort>) -> Value {
-    let calls = std::mem::take(&mut session.port.calls);
-    let engine = session.engine();
-    let wf = &session.planner.workflow;
-    let goal = |call: &str, e: u32, g: &StageGoal| {
-        json!({
-            "call": call,
-            "executor": engine.executor_name(e),
-            "stage": wf.stages.get(g.stage).map(|s| s.id.as_str()),
-            "goal": g.goal,
-            "action": g.action,
-            "target": g.target.map(|t| engine.ontology.name(t)),
-        })
-    };
-    Value::Array(
-        calls
-            .iter()
-            .map(|c| match c {
-                PortCall::Start(e, g) => goal("start", *e, g),
-                PortCall::Reassign(e, g) => goal("reassign", *e, g),
-                PortCall::Stop => json!({"call": "stop"}),
-                PortCall::Restart => json!({"call": "restart"}),
-            })
-            .collect(),
-    )
 }
 
 fn outcome_reply(

@@ -50,6 +50,8 @@ pub struct Report {
     pub tables: Vec<SetTable>,
     /// Over the sets of each split, when there is more than one.
     pub spread: Vec<SplitSpread>,
+    /// The layer's SR against each baseline's, paired on the same episodes.
+    pub leads: Vec<super::PairedLead>,
     pub episodes: Vec<EpisodeResult>,
 }
 
@@ -220,6 +222,7 @@ pub fn aggregate(results: Vec<EpisodeResult>) -> Result<Report, String> {
         runs: episodes.len(),
         tables,
         spread,
+        leads: super::paired_leads(&episodes),
         episodes,
     })
 }

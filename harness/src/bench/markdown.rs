@@ -174,6 +174,10 @@ impl Report {
                 sp.rows.iter().map(|r| (r.agent, r.cells(&sp.split))),
             ));
         }
+        if !self.leads.is_empty() {
+            s.push_str("### contextflow against the baselines, paired on the same episodes\n\n");
+            s.push_str(&super::leads_markdown(&self.leads));
+        }
         s
     }
 

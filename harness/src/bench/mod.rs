@@ -22,6 +22,7 @@ use std::path::{Path, PathBuf};
 mod aggregate;
 mod files;
 mod markdown;
+mod paired;
 mod parallel;
 
 pub use aggregate::{
@@ -30,6 +31,7 @@ pub use aggregate::{
 pub(crate) use files::write_outputs;
 pub use files::{merge, read_results};
 pub use markdown::columns;
+pub use paired::{leads_markdown, paired_leads, PairedLead};
 pub(crate) use parallel::run_parallel;
 
 /// One set of episodes: a shipped split, or one drawn with `--generate N --seed S`.

@@ -1,0 +1,352 @@
+//! Clauses into stage contracts: the evidence, handoff, reach and carriers
+//! that follow from each clause's action.
+
+use super::*;
+
+impl OfflineInstantiator<'_> {
+    pub(super) fn emit(&self, instruction: &str, clauses: &[Clause], learned: &Learned) -> String {
+        let mut s = String::from("workflow instantiated {\n");
+        s.push_str(&format!("  instruction {}\n", quote(instruction)));
+        if clauses.is_empty() {
+            // Nothing to read: a single terminal stage that waits for the executor.
+            s.push_str("  terminal stage S1 {\n    goal \"stop\"\n    action stop\n    handoff executor.status == succeeded;\n    carriers endpoint_approach, local_search\n  }\n}\n");
+            return s;
+        }
+        // A route that ends on a search or approach without saying "stop"
+        // still needs an endpoint: an implicit stop stage at its target.
+        let mut stages: Vec<Clause> = clauses.to_vec();
+        if let Some(last) = clauses.last() {
+            let ends_open = !matches!(last.action, Action::Stop | Action::Wait) && !last.stop_cue;
+            if let (true, Some(t)) = (ends_open, self.main_landmark(last, last.action)) {
+                if let Some(l) = last.landmarks.iter().find(|l| l.label == t) {
+                    // Word indices count the words left after blanking directives.
+                    let ws = crate::instantiate::text::words(
+                        &crate::instantiate::directive::blank(instruction),
+                    );
+                    let mut k = l.word;
+                    while k > last.words.0 && {
+                        let w = ws[k - 1].text.as_str();
+                        MODIFIERS.contains(&w) || matches!(w, "the" | "a" | "an" | "your")
+                    } {
+                        k -= 1;
+                    }
+                    let start = ws[k].start;
+                    stages.push(Clause {
+                        start,
+                        end: last.end,
+                        text: format!("stop at {}", &instruction[start..last.end]),
+                        words: (k, last.words.1),
+                        action: Action::Stop,
+                        direction: None,
+                        landmarks: vec![l.clone()],
+                        stop_cue: false,
+                        carrier: None,
+                    });
+                }
+            }
+        }
+        let clauses = &stages;
+        let n = clauses.len();
+        let mut prev_target: Option<LabelId> = None;
+        // The room the route is in by now, once a stage entered one: a later
+        // landmark is expected there (the cabinet "in the laundry", not the
+        // one in the start room), so evidence elsewhere cannot promote to it.
+        let mut room: Option<LabelId> = None;
+        // Rooms the route has exited so far.
+        let mut left: Vec<LabelId> = vec![];
+        for (i, c) in clauses.iter().enumerate() {
+            let terminal = i + 1 == n;
+            let mut action = c.action;
+            if terminal
+                && !matches!(action, Action::Stop | Action::Wait)
+                && clauses.iter().any(|c| c.stop_cue)
+                && c.stop_cue
+            {
+                action = Action::Stop;
+            }
+            let lesson = learned.at((c.start, c.end));
+            let target = self.main_landmark_learned(c, action, lesson).or(
+                if matches!(action, Action::Stop | Action::Wait) {
+                    prev_target
+                } else {
+                    None
+                },
+            );
+            let (mut expected, mut handoff, refine, carriers) =
+                self.conditions(action, target, terminal, lesson);
+            // "Exit the bedroom … into the bedroom": the second is another
+            // bedroom, so being back where the agent stood in the first does
+            // not hand the stage on (where the host gives no position,
+            // `place_revisited` is never true and this changes nothing).
+            let reentered = target
+                .is_some_and(|t| self.onto.kind(t) == Some(LabelKind::Room) && left.contains(&t));
+            if reentered && action != Action::Exit {
+                // Every room handoff is a conjunction: no parentheses needed.
+                handoff = format!("{handoff} and not place_revisited");
+            }
+            if action == Action::Exit {
+                if let Some(t) = target {
+                    left.push(t);
+                }
+            }
+            let mut carriers = match lesson {
+                Some(l) => l.order_carriers(carriers),
+                None => carriers.to_string(),
+            };
+            if let Some(pref) = c.carrier.as_deref() {
+                let mut list: Vec<&str> = carriers.split(", ").collect();
+                if let Some(k) = list.iter().position(|e| *e == pref) {
+                    let first = list.remove(k);
+                    list.insert(0, first);
+                    carriers = list.join(", ");
+                }
+            }
+            let target_is_room = target.and_then(|t| self.onto.kind(t)) == Some(LabelKind::Room);
+            if let (Some(r), false) = (room, target_is_room) {
+                let r = self.onto.name(r);
+                expected = expected.map(|e| format!("({e}) and region == {r}"));
+                // The endpoint is the instance in the room the route entered:
+                // one of its class elsewhere is a wrong stop. The place, not
+                // the per-frame reading, so a target by a door still counts.
+                if terminal && self.reach.stop_in_room {
+                    handoff = format!("({handoff}) and place == {r}");
+                }
+            }
+            match action {
+                Action::Exit => room = None,
+                _ if target_is_room => room = target,
+                _ => {}
+            }
+            s.push('\n');
+            s.push_str(&format!(
+                "  {}stage S{} {{\n",
+                if terminal { "terminal " } else { "" },
+                i + 1
+            ));
+            s.push_str(&format!("    goal {}\n", quote(&c.text)));
+            s.push_str(&format!("    action {}\n", action.dsl()));
+            if let Some(t) = target {
+                s.push_str(&format!("    target {}\n", self.onto.name(t)));
+            }
+            s.push_str(&format!("    span {}..{}\n", c.start, c.end));
+            if let Some(e) = expected {
+                s.push_str(&format!("    expected {e};\n"));
+            }
+            s.push_str(&format!("    handoff {handoff};\n"));
+            if let Some(r) = refine {
+                s.push_str(&format!("    refine {r};\n"));
+            }
+            s.push_str(&format!("    carriers {carriers}\n"));
+            if i == 0 {
+                s.push_str("    status active\n");
+            }
+            s.push_str("  }\n");
+            if target.is_some() {
+                prev_target = target;
+            }
+        }
+        s.push_str("}\n");
+        s
+    }
+
+    /// The landmark a clause is about, its contradicted landmarks set aside
+    /// while another of the same kind remains ("walk to the sofa next to the
+    /// table", the sofa never confirmed: the table). A room never gives way to
+    /// a door the clause passes through: that re-reading sent the agent to the
+    /// nearest door of the kind and cost 4.6 points (tuning seeds 11-12).
+    /// With none left, the first reading stands.
+    fn main_landmark_learned(
+        &self,
+        c: &Clause,
+        action: Action,
+        lesson: Option<&ClauseLesson>,
+    ) -> Option<LabelId> {
+        if let Some(l) = lesson.filter(|l| !l.contradicted.is_empty()) {
+            let first = self.main_landmark(c, action);
+            let kind = first.and_then(|t| self.onto.kind(t));
+            let mut rest = c.clone();
+            rest.landmarks
+                .retain(|m| !l.contradicted.contains(&m.label) && self.onto.kind(m.label) == kind);
+            if let Some(t) = self.main_landmark(&rest, action) {
+                return Some(t);
+            }
+        }
+        self.main_landmark(c, action)
+    }
+
+    /// The landmark a clause is about, by its action and relations.
+    pub(in crate::instantiate) fn main_landmark(
+        &self,
+        c: &Clause,
+        action: Action,
+    ) -> Option<LabelId> {
+        let kind = |l: &Landmark| self.onto.kind(l.label);
+        let rel = |r: Relation| c.landmarks.iter().find(|l| l.relation == r);
+        let pick = match action {
+            Action::Exit => c
+                .landmarks
+                .iter()
+                .find(|l| kind(l) == Some(LabelKind::Room))
+                .or_else(|| {
+                    c.landmarks
+                        .iter()
+                        .find(|l| kind(l) == Some(LabelKind::Door))
+                }),
+            Action::Enter => rel(Relation::Into)
+                .filter(|l| kind(l) == Some(LabelKind::Room))
+                .or_else(|| {
+                    c.landmarks
+                        .iter()
+                        .find(|l| kind(l) == Some(LabelKind::Room))
+                })
+                .or_else(|| rel(Relation::Into))
+                .or_else(|| c.landmarks.first()),
+            Action::Pass => rel(Relation::Past).or_else(|| c.landmarks.first()),
+            // "follow the hallway past the banister", "cross the dining room
+            // past the table": the space is the stage; the landmark is passed.
+            Action::Follow | Action::Cross => c
+                .landmarks
+                .iter()
+                .find(|l| kind(l) == Some(LabelKind::Room))
+                .or_else(|| rel(Relation::Past))
+                .or_else(|| rel(Relation::Along))
+                .or_else(|| c.landmarks.last()),
+            Action::Stop | Action::Wait => [
+                Relation::NextTo,
+                Relation::InFrontOf,
+                Relation::At,
+                Relation::Towards,
+                Relation::Between,
+                Relation::Into,
+            ]
+            .iter()
+            .find_map(|r| rel(*r))
+            .or_else(|| c.landmarks.last()),
+            _ => rel(Relation::Towards)
+                .or_else(|| rel(Relation::AtEndOf))
+                .or_else(|| rel(Relation::At))
+                .or_else(|| rel(Relation::Into))
+                .or_else(|| rel(Relation::Along))
+                .or_else(|| c.landmarks.last()),
+        };
+        pick.map(|l| l.label)
+    }
+
+    /// (expected, handoff, refine, carriers) for one stage.
+    fn conditions(
+        &self,
+        action: Action,
+        target: Option<LabelId>,
+        terminal: bool,
+        lesson: Option<&ClauseLesson>,
+    ) -> (Option<String>, String, Option<String>, &'static str) {
+        let kind = target.and_then(|t| self.onto.kind(t));
+        let name = target
+            .map(|t| self.onto.name(t).to_string())
+            .unwrap_or_default();
+        let is_room = kind == Some(LabelKind::Room);
+        let is_door = kind == Some(LabelKind::Door);
+        let (near, close, touch) = (
+            metres(self.reach.near_m),
+            metres(self.reach.close_m),
+            metres(self.reach.touch_m),
+        );
+        // Room readings and sightings that must have held, not flickered.
+        let hold = self.reach.hold;
+        let sustained = |cond: String, counter: String| {
+            if hold > 1 {
+                format!("({cond} and {counter} >= {hold})")
+            } else {
+                cond
+            }
+        };
+        let in_room = |r: &str| sustained(format!("region == {r}"), "region_held".into());
+        let out_of = |r: &str| sustained(format!("region != {r}"), "region_held".into());
+        let changed = sustained("region_changed".into(), "region_held".into());
+        let sighted = |l: &str| sustained(format!("seen({l})"), format!("held({l})"));
+        // An approach to within `close` that failed on repair after repair
+        // is not going to get closer: the endpoint takes the landmark at
+        // the route's own tolerance, still needing it recognised.
+        let close = if lesson.is_some_and(|l| l.repairs >= WIDEN_AFTER_REPAIRS) {
+            near.clone()
+        } else {
+            close
+        };
+        if terminal {
+            // The stop stage needs endpoint evidence.
+            return match (target, is_room) {
+                (Some(_), true) => (
+                    Some(format!("{} or {}", in_room(&name), sighted(&name))),
+                    format!("region == {name} and executor.status == succeeded"),
+                    None,
+                    "endpoint_approach, local_search",
+                ),
+                (Some(_), false) => (
+                    Some(sighted(&name)),
+                    format!("near({name}, {close}) and confidence({name}) >= 0.6"),
+                    Some(format!(
+                        "near({name}, {close}) and confidence({name}) >= 0.75 and bearing({name}) <= 30deg and bearing({name}) >= -30deg"
+                    )),
+                    "endpoint_approach, local_search",
+                ),
+                (None, _) => (None, "executor.status == succeeded".to_string(), None, "endpoint_approach, local_search"),
+            };
+        }
+        match (action, target) {
+            // Out of the room, or through a door into another of its kind
+            // (two bedrooms joined by double doors both read "bedroom").
+            (Action::Exit, Some(_)) if is_room => (
+                Some(format!("{} or {}", sighted("door"), out_of(&name))),
+                format!(
+                    "{} or (place_changed and place_through_door and place == {name} and not place_revisited)",
+                    out_of(&name)
+                ),
+                None,
+                "route_nav",
+            ),
+            (Action::Exit, _) => (Some(format!("{} or {changed}", sighted("door"))), changed.clone(), None, "route_nav"),
+            (Action::Enter | Action::Turn | Action::GoTo | Action::Follow | Action::Cross, Some(_)) if is_room => {
+                // Any door in view is no evidence of this room: the room itself
+                // must be seen (through its door) or entered. Following a
+                // hallway is entering it too: the executor cannot report how
+                // much of a space is "followed", and the next stage's evidence
+                // takes over from there.
+                let (exp, hand) = (format!("{} or {}", sighted(&name), in_room(&name)), in_room(&name));
+                (Some(exp), hand, None, "route_nav")
+            }
+            (Action::Enter | Action::Cross, Some(_)) if is_door => (
+                Some(sighted(&name)),
+                format!("{changed} or (remembered({name}) and not near({name}, {touch}) and not seen({name}))"),
+                None,
+                "route_nav",
+            ),
+            (Action::Pass, Some(_)) => (
+                Some(sighted(&name)),
+                format!("remembered({name}) and (not seen({name}) or bearing({name}) >= 75deg or bearing({name}) <= -75deg)"),
+                None,
+                "route_nav",
+            ),
+            (Action::Search, Some(_)) => (
+                Some(sighted(&name)),
+                format!("seen({name}) and confidence({name}) >= 0.6"),
+                Some(format!("seen({name}) and confidence({name}) >= 0.8 and distance({name}) <= 3m")),
+                "local_search, route_nav",
+            ),
+            (Action::Approach, Some(_)) => (
+                Some(sighted(&name)),
+                format!("near({name}, {close})"),
+                None,
+                "endpoint_approach, route_nav",
+            ),
+            // A look-alike seen with low confidence must not count as arriving.
+            (_, Some(_)) => (
+                Some(sighted(&name)),
+                format!("near({name}, {near}) and confidence({name}) >= 0.6"),
+                Some(format!("near({name}, {close}) and confidence({name}) >= 0.7")),
+                // Route navigation stops within 1.5 m; the approach gets there.
+                "route_nav, endpoint_approach",
+            ),
+            (_, None) => (None, "executor.status == succeeded".into(), None, "route_nav"),
+        }
+    }
+}

@@ -1,0 +1,359 @@
+//! The offline instantiator: a deterministic, rule-based reader of route
+//! instructions. It splits an instruction into ordered clauses, finds each
+//! clause's action, landmarks (through the ontology, with modifiers and
+//! spatial relations) and the stop cue, and emits stage contracts whose
+//! evidence, handoff and carriers follow from the action: a pass-through
+//! landmark is not an endpoint, a search stage needs the target in view
+//! before handoff, the terminal stage needs endpoint evidence.
+
+mod clauses;
+mod emit;
+
+use super::text::{lemma, tokenize, Token};
+use crate::contract::Workflow;
+use crate::diag::{Diagnostic, SourceFile};
+use crate::lang::ast::quote;
+use crate::lang::schema::Schema;
+use crate::ontology::{LabelId, LabelKind, Ontology};
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Action {
+    Exit,
+    Enter,
+    GoTo,
+    Pass,
+    Follow,
+    Turn,
+    Search,
+    Approach,
+    Stop,
+    Wait,
+    Cross,
+}
+
+impl Action {
+    /// Every action, in the order of [`crate::contract::ACTIONS`].
+    pub const ALL: [Action; 11] = [
+        Action::Exit,
+        Action::Enter,
+        Action::GoTo,
+        Action::Pass,
+        Action::Follow,
+        Action::Turn,
+        Action::Search,
+        Action::Approach,
+        Action::Stop,
+        Action::Wait,
+        Action::Cross,
+    ];
+
+    /// The action a contract names `name`.
+    pub fn from_dsl(name: &str) -> Option<Action> {
+        Action::ALL.into_iter().find(|a| a.dsl() == name)
+    }
+
+    pub fn dsl(self) -> &'static str {
+        match self {
+            Action::Exit => "exit",
+            Action::Enter => "enter",
+            Action::GoTo => "go_to",
+            Action::Pass => "pass",
+            Action::Follow => "follow",
+            Action::Turn => "turn",
+            Action::Search => "search",
+            Action::Approach => "approach",
+            Action::Stop => "stop",
+            Action::Wait => "wait",
+            Action::Cross => "cross",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Relation {
+    Past,
+    Through,
+    Towards,
+    Into,
+    OutOf,
+    NextTo,
+    AtEndOf,
+    At,
+    Along,
+    Around,
+    Between,
+    InFrontOf,
+    Plain,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Landmark {
+    pub label: LabelId,
+    pub name: String,
+    pub relation: Relation,
+    /// left/right, nearest/first/second, double, wooden, glass, open, colours...
+    pub modifiers: Vec<String>,
+    /// Index of its first word in the instruction's word tokens.
+    pub word: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Clause {
+    pub start: usize,
+    pub end: usize,
+    pub text: String,
+    /// First and one-past-last word index.
+    pub words: (usize, usize),
+    pub action: Action,
+    pub direction: Option<String>,
+    pub landmarks: Vec<Landmark>,
+    pub stop_cue: bool,
+    /// The executor a reading prefers for the stage, put first among its
+    /// carriers when it is one of them (the offline analysis prefers none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub carrier: Option<String>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Instantiated {
+    pub workflow: Workflow,
+    pub dsl: String,
+    pub clauses: Vec<Clause>,
+}
+
+const STOP_VERBS: [&str; 9] = [
+    "stop", "wait", "halt", "stand", "stay", "pause", "finish", "end", "remain",
+];
+
+/// Motion verbs (lemmas) that start a clause.
+const VERBS: [&str; 48] = [
+    "walk", "go", "turn", "stop", "exit", "wait", "enter", "take", "continue", "leave", "make",
+    "head", "pass", "move", "keep", "follow", "stand", "step", "cross", "proceed", "veer", "start",
+    "look", "travel", "descend", "climb", "locate", "find", "face", "approach", "get", "bear",
+    "come", "stay", "pause", "halt", "ascend", "search", "navigate", "hang", "curve", "circle",
+    "wander", "finish", "slow", "ease", "creep", "inch",
+];
+
+const SUBORDINATORS: [&str; 4] = ["once", "when", "after", "before"];
+
+pub const MODIFIERS: [&str; 33] = [
+    "left", "right", "nearest", "closest", "first", "second", "third", "fourth", "last", "next",
+    "double", "wooden", "wood", "glass", "open", "closed", "big", "large", "small", "white",
+    "black", "red", "blue", "green", "brown", "grey", "gray", "yellow", "round", "long", "far",
+    "other", "front",
+];
+
+fn verb_lemma(w: &str) -> String {
+    match w {
+        "went" | "goes" | "going" | "gone" => "go".into(),
+        "took" | "taking" | "takes" => "take".into(),
+        "left" => "left".into(),
+        "came" | "coming" => "come".into(),
+        "stood" => "stand".into(),
+        "made" | "making" => "make".into(),
+        "leaving" | "leaves" => "leave".into(),
+        "moving" | "moves" => "move".into(),
+        "exiting" | "exits" => "exit".into(),
+        "entering" | "enters" => "enter".into(),
+        "facing" => "face".into(),
+        "continuing" | "continues" => "continue".into(),
+        "proceeding" => "proceed".into(),
+        "approaching" => "approach".into(),
+        "descending" => "descend".into(),
+        "climbing" => "climb".into(),
+        _ => lemma(w),
+    }
+}
+
+fn is_verb(w: &str) -> bool {
+    VERBS.contains(&verb_lemma(w).as_str())
+}
+
+pub struct OfflineInstantiator<'a> {
+    pub schema: &'a Schema,
+    pub onto: &'a Ontology,
+    pub reach: Reach,
+}
+
+/// How close "at" a landmark is in the world the contracts are for: the
+/// distances written into `near(...)` conditions. Where an agent moves
+/// freely (the houses) it can stand within a metre of a sink; on a
+/// navigation graph it stands on the nearest viewpoint, and R2R's
+/// annotations count an object as at a viewpoint within 3 m (REVERIE's
+/// convention), so the same words need wider radii there.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Reach {
+    /// Reached a landmark on the way (route navigation's tolerance).
+    pub near_m: f64,
+    /// At the stop target, or approached.
+    pub close_m: f64,
+    /// Still in the doorway.
+    pub touch_m: f64,
+    /// Consecutive observations a room reading or a sighting must hold
+    /// before a stage counts it (1: a single one). Where perception flickers
+    /// from step to step (the houses' room estimate near a door), one frame
+    /// is no evidence; on the graph every observation is a new viewpoint.
+    pub hold: u32,
+    /// The stop stage needs the place to be of the room the route entered
+    /// ("into the bathroom … stop at the sink": a sink in the kitchen is
+    /// not the one). Right where the endpoint is within `close_m` (1 m) of
+    /// an object; on R2R's graph an object counts from 3 m, through the
+    /// door of its room, and a stop there is within the success radius
+    /// (on R2R train the requirement cost 0.9 points of SR, 18.9 -> 18.0).
+    pub stop_in_room: bool,
+}
+
+impl Default for Reach {
+    /// An agent that moves freely.
+    fn default() -> Self {
+        Reach {
+            near_m: 1.5,
+            close_m: 1.0,
+            touch_m: 0.5,
+            hold: 3,
+            stop_in_room: true,
+        }
+    }
+}
+
+/// Repairs at a clause after which its endpoint is taken at the route's
+/// tolerance (`Reach::near_m`) rather than `close_m`. On generated seeds
+/// 11-12, 1, 2 and 3 were level in SR (SPL +0.6, +0.4, +0.2 points over
+/// never widening); 2 waits for the approach to fail on a re-read stage too.
+const WIDEN_AFTER_REPAIRS: u32 = 2;
+
+/// A distance as the DSL writes it: `1.5m`, `1.0m`.
+fn metres(x: f64) -> String {
+    format!("{x:.1}m")
+}
+
+impl<'a> OfflineInstantiator<'a> {
+    pub fn new(schema: &'a Schema, onto: &'a Ontology) -> Self {
+        OfflineInstantiator {
+            schema,
+            onto,
+            reach: Reach::default(),
+        }
+    }
+
+    /// The same instantiator for a world of another positional resolution.
+    pub fn with_reach(mut self, reach: Reach) -> Self {
+        self.reach = reach;
+        self
+    }
+
+    /// Splits, analyses and emits a checked workflow.
+    pub fn instantiate(&self, instruction: &str) -> Result<Instantiated, Vec<Diagnostic>> {
+        self.instantiate_learned(instruction, &Learned::default())
+    }
+
+    /// The same reading, with what an episode has learned about some of its
+    /// clauses (a repair's re-reading): the clauses split the same way, and a
+    /// clause with a lesson may read differently.
+    pub fn instantiate_learned(
+        &self,
+        instruction: &str,
+        learned: &Learned,
+    ) -> Result<Instantiated, Vec<Diagnostic>> {
+        let max = crate::limits::MAX_INSTRUCTION_BYTES;
+        if instruction.len() > max {
+            return Err(vec![Diagnostic::error(
+                "too-large",
+                format!(
+                    "the instruction is {} (limit {})",
+                    crate::limits::bytes(instruction.len() as u64),
+                    crate::limits::bytes(max as u64)
+                ),
+            )
+            .in_file("<instruction>")
+            .expected("a route instruction (R2R's longest is under 1 KB)")]);
+        }
+        let clauses = self.clauses(instruction);
+        self.build(instruction, clauses, learned)
+    }
+
+    /// Contracts from a reading of `instruction` (this instantiator's own
+    /// analysis, or a model's reply through [`super::reading::parse_reply`]):
+    /// the one place where clauses become conditions, reach and carriers.
+    pub fn build(
+        &self,
+        instruction: &str,
+        clauses: Vec<Clause>,
+        learned: &Learned,
+    ) -> Result<Instantiated, Vec<Diagnostic>> {
+        let dsl = self.emit(instruction, &clauses, learned);
+        let src = SourceFile::new("<offline instantiator>", dsl.clone());
+        let workflow = Workflow::from_source(&src, self.schema, self.onto)?;
+        Ok(Instantiated {
+            workflow,
+            dsl,
+            clauses,
+        })
+    }
+}
+
+/// A clause's turn direction: its first "left" or "right" (a landmark's
+/// side, "the door on the left", counts too).
+pub(super) fn direction(words: &[&str]) -> Option<String> {
+    words
+        .iter()
+        .find(|w| matches!(**w, "left" | "right"))
+        .map(|w| w.to_string())
+}
+
+/// What an episode has learned about the clauses of its instruction, for a
+/// repair that re-reads it ([`OfflineInstantiator::instantiate_learned`]).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Learned {
+    pub clauses: Vec<ClauseLesson>,
+}
+
+/// What failed at one clause (by its byte span in the instruction).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClauseLesson {
+    pub span: (usize, usize),
+    /// Landmarks the monitor reported contradicted while the clause's stage was active.
+    pub contradicted: Vec<LabelId>,
+    /// Carriers (executor names) that were carrying it then, oldest first.
+    pub failed_carriers: Vec<String>,
+    /// Repairs made while the clause's stage was active.
+    pub repairs: u32,
+}
+
+impl Learned {
+    pub fn at(&self, span: (usize, usize)) -> Option<&ClauseLesson> {
+        self.clauses.iter().find(|c| c.span == span)
+    }
+
+    /// The lesson of `span`, created empty if there is none yet.
+    pub fn at_mut(&mut self, span: (usize, usize)) -> &mut ClauseLesson {
+        let k = match self.clauses.iter().position(|c| c.span == span) {
+            Some(k) => k,
+            None => {
+                self.clauses.push(ClauseLesson {
+                    span,
+                    contradicted: vec![],
+                    failed_carriers: vec![],
+                    repairs: 0,
+                });
+                self.clauses.len() - 1
+            }
+        };
+        &mut self.clauses[k]
+    }
+}
+
+impl ClauseLesson {
+    /// `carriers` ("a, b") with those that never failed here first, then the
+    /// ones that did, the one that failed longest ago first.
+    fn order_carriers(&self, carriers: &str) -> String {
+        let last_failure = |c: &str| self.failed_carriers.iter().rposition(|f| f == c);
+        let mut list: Vec<&str> = carriers.split(", ").collect();
+        // Stable: carriers with the same history keep the instantiator's order.
+        list.sort_by_key(|c| last_failure(c).map_or(0, |k| k + 1));
+        list.join(", ")
+    }
+}
