@@ -6,8 +6,8 @@
     <!-- /generated -->
 
 and ID names a command below and the part of its output that goes there.
-This script runs the commands (the release binary, built if missing) and
-checks every region against them, or rewrites them.
+This script runs the commands (the release binary, built first) and checks
+every region against them, or rewrites them.
 
     scripts/docs-tables.py            # check the fast regions (about 1.5 min)
     scripts/docs-tables.py --all      # also the 12,600-run fresh sets (~3 min)
@@ -75,8 +75,9 @@ def main():
     if unknown:
         print(__doc__, file=sys.stderr)
         sys.exit(2)
-    if not os.path.exists(BIN):
-        subprocess.run(['cargo', 'build', '--release', '--locked'], cwd=ROOT, check=True)
+    # A no-op when the binary is up to date; never check against a stale one.
+    subprocess.run(['cargo', 'build', '--release', '--locked', '-q', '-p', 'contextflow-cli'],
+                   cwd=ROOT, check=True)
     found = []
     for doc in DOCS:
         text = open(os.path.join(ROOT, doc), encoding='utf-8').read()
