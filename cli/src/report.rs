@@ -11,6 +11,7 @@ use contextflow::runtime::view::BoardView;
 use contextflow_harness::bench;
 use contextflow_harness::bench::{Report, SetTable};
 use contextflow_harness::scenes::{scene_of, Scene};
+use contextflow_harness::trace_meta::{Place, TraceMeta};
 use contextflow_sim::render::{svg, PX};
 use std::path::Path;
 use std::path::PathBuf;
@@ -101,7 +102,12 @@ render(0);
 "#;
 
 /// One trace as a self-contained HTML page.
-pub fn trace_page(view: &BoardView, scene: Option<&Scene>, title: &str) -> String {
+pub fn trace_page(
+    view: &BoardView,
+    meta: &TraceMeta,
+    scene: Option<&Scene>,
+    title: &str,
+) -> String {
     let n = view.steps.len().max(1);
     let mut timeline = String::new();
     for (k, s) in view.steps.iter().enumerate() {
@@ -131,9 +137,7 @@ pub fn trace_page(view: &BoardView, scene: Option<&Scene>, title: &str) -> Strin
     };
     let (map, frame) = match scene {
         Some(Scene::House(w)) => {
-            let goal = view.meta["goal"]
-                .as_array()
-                .and_then(|g| Some((g.first()?.as_f64()? as f32, g.get(1)?.as_f64()? as f32)));
+            let goal = meta.goal.as_ref().and_then(Place::xy);
             let (lo, hi) = w.bounds();
             (
                 with_overlay(svg(w, &[], goal)),
@@ -306,14 +310,20 @@ pub fn cmd_report(
     let page_for = |trace: &Path| -> Result<String, Vec<Diagnostic>> {
         let t = load_trace(trace)?;
         let view = contextflow::runtime::view::board(&engine, &t, &trace.display().to_string())?;
+        let meta = TraceMeta::read(&view.meta).map_err(|m| vec![Diagnostic::error("trace", m)])?;
         let scene =
-            scene_of(&view.meta, project.root.as_deref(), &engine.ontology).map_err(|d| vec![d])?;
+            scene_of(&meta, project.root.as_deref(), &engine.ontology).map_err(|d| vec![d])?;
         let title = format!(
             "{} · {}",
-            view.meta["episode"].as_str().unwrap_or("episode"),
-            view.meta["agent"].as_str().unwrap_or("contextflow")
+            meta.episode.as_deref().unwrap_or("episode"),
+            meta.agent.as_deref().unwrap_or("contextflow")
         );
-        Ok(crate::report::trace_page(&view, scene.as_ref(), &title))
+        Ok(crate::report::trace_page(
+            &view,
+            &meta,
+            scene.as_ref(),
+            &title,
+        ))
     };
     match (trace, bench_dir) {
         (Some(t), None) => {

@@ -8,6 +8,7 @@ use contextflow::project::Project;
 use contextflow_harness::bench::{self, Traces};
 use contextflow_harness::r2r::{self, R2rData, R2rOptions};
 use contextflow_harness::splits::find_episode;
+use contextflow_harness::trace_meta::{Place, TraceMeta};
 use contextflow_harness::{Agent, Engines, EpisodeSpec, Recording};
 use contextflow_sim::scene::ClassTable;
 use std::path::PathBuf;
@@ -226,12 +227,22 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
             ..contextflow_harness::sink_demo_spec(&root, &classes, a.seed)
                 .map_err(|m| fail("scene", m))?
         };
-        let meta = serde_json::json!({
-            "episode": "sink-demo", "agent": agent.name(), "scene": "sim/scenes/sink_demo.yaml", "seed": a.seed,
-            "start": [spec.start.x, spec.start.y, spec.start.heading.to_degrees()], "goal": [spec.goal.x, spec.goal.y],
-            "sensing": sensing,
-            "repairs": spec.repairs.name(),
-        });
+        let meta = TraceMeta {
+            episode: Some("sink-demo".into()),
+            agent: Some(agent.name().into()),
+            scene: Some("sim/scenes/sink_demo.yaml".into()),
+            seed: Some(a.seed),
+            start: Some(Place::point(&[
+                spec.start.x,
+                spec.start.y,
+                spec.start.heading.to_degrees(),
+            ])),
+            goal: Some(Place::point(&[spec.goal.x, spec.goal.y])),
+            sensing: Some(sensing),
+            repairs: Some(spec.repairs.name().into()),
+            ..TraceMeta::default()
+        }
+        .to_value();
         ("sink-demo".to_string(), "demo".to_string(), spec, meta)
     } else {
         let Some(want) = a.episode.as_deref() else {

@@ -18,6 +18,7 @@
 use crate::episode::{workflow_for, Recording};
 use crate::graph::{graph_profile, GraphEmbodied};
 use crate::r2r::{GraphEpisode, R2rData};
+use crate::trace_meta::{Place, TraceMeta};
 use contextflow::decide::Engine;
 use contextflow::instantiate::eval::chunk_boundaries;
 use contextflow::instantiate::text::words;
@@ -447,15 +448,17 @@ pub fn align(
                 let trace = match (traces, k) {
                     (Some(d), 0) => {
                         let path = d.join(format!("{}.jsonl", e.episode.id));
-                        let meta = serde_json::json!({
-                            "env": "r2r-teacher-forced",
-                            "split": data.split,
-                            "episode": e.episode.id,
-                            "scan": e.episode.scan,
-                            "start": e.episode.path.first(),
-                            "goal": e.episode.path.last(),
-                            "data": data.root.display().to_string(),
-                        });
+                        let meta = TraceMeta {
+                            env: Some("r2r-teacher-forced".into()),
+                            split: Some(data.split.clone()),
+                            episode: Some(e.episode.id.clone()),
+                            scan: Some(e.episode.scan.clone()),
+                            start: e.episode.path.first().cloned().map(Place::Viewpoint),
+                            goal: e.episode.path.last().cloned().map(Place::Viewpoint),
+                            data: Some(data.root.display().to_string()),
+                            ..TraceMeta::default()
+                        }
+                        .to_value();
                         Some(Recording::file(&path, meta)?)
                     }
                     _ => None,

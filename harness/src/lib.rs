@@ -25,6 +25,7 @@ pub mod r2r;
 pub mod repairs;
 pub mod scenes;
 pub mod splits;
+pub mod trace_meta;
 
 pub use agents::{Agent, Engines};
 pub use episode::{

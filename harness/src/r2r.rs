@@ -12,6 +12,7 @@ use crate::bench::{run_parallel, write_outputs, Traces};
 use crate::episode::{drive, workflow_for, Recording, WorldProfile};
 use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
 use crate::repairs::Repairs;
+use crate::trace_meta::{Place, TraceMeta};
 use contextflow::ontology::Ontology;
 use contextflow_sim::graph::data::{
     load_split, Building, CategoryMap, DataDir, R2rEpisode, Regions,
@@ -282,18 +283,20 @@ pub fn run_one(
             let rel = trace_rel(&data.split, &e.episode.id, agent);
             let path = out.join(&rel);
             let b = &world.building;
-            let meta = serde_json::json!({
-                "env": "r2r",
-                "split": data.split,
-                "episode": e.episode.id,
-                "agent": agent.name(),
-                "repairs": opts.repairs.name(),
-                "scan": e.episode.scan,
-                "start": b.viewpoints[e.start].id,
-                "goal": e.episode.path.last(),
+            let meta = TraceMeta {
+                env: Some("r2r".into()),
+                split: Some(data.split.clone()),
+                episode: Some(e.episode.id.clone()),
+                agent: Some(agent.name().into()),
+                repairs: Some(opts.repairs.name().into()),
+                scan: Some(e.episode.scan.clone()),
+                start: Some(Place::Viewpoint(b.viewpoints[e.start].id.clone())),
+                goal: e.episode.path.last().cloned().map(Place::Viewpoint),
                 // Viewers redraw the building from here (never copied).
-                "data": data.root.display().to_string(),
-            });
+                data: Some(data.root.display().to_string()),
+                ..TraceMeta::default()
+            }
+            .to_value();
             trace_path = Some(rel);
             Some(Recording::file(&path, meta)?)
         }

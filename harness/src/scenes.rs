@@ -3,6 +3,7 @@
 //! the project root, or a floor of an R2R building in the data folder the
 //! run read. For viewers (boards, reports).
 
+use crate::trace_meta::{Place, TraceMeta};
 use contextflow::diag::Diagnostic;
 use contextflow::ontology::Ontology;
 use contextflow_sim::graph::data::{Building, CategoryMap, DataDir, Regions};
@@ -22,18 +23,22 @@ pub enum Scene {
 /// its digest), a scene file under the project root, or an R2R building in
 /// the data folder the run read.
 pub fn scene_of(
-    meta: &serde_json::Value,
+    meta: &TraceMeta,
     root: Option<&Path>,
     ontology: &Ontology,
 ) -> Result<Option<Scene>, Diagnostic> {
-    if let (Some(data), Some(scan)) = (meta["data"].as_str(), meta["scan"].as_str()) {
+    if let (Some(data), Some(scan)) = (&meta.data, &meta.scan) {
         let bad = |m: String| Diagnostic::error("trace", m);
         let dir = DataDir::open(Path::new(data)).map_err(|e| bad(e.to_string()))?;
         let regions = Regions::load(&dir.regions()).map_err(|e| bad(e.to_string()))?;
         let cats = CategoryMap::load(&dir.category_mapping()).map_err(|e| bad(e.to_string()))?;
         let b = Building::load(&dir, scan, &regions, &cats).map_err(|e| bad(e.to_string()))?;
-        let find = |k: &str| meta[k].as_str().and_then(|id| b.viewpoint(id));
-        let (start, goal) = (find("start"), find("goal"));
+        let find = |p: &Option<Place>| {
+            p.as_ref()
+                .and_then(Place::viewpoint)
+                .and_then(|id| b.viewpoint(id))
+        };
+        let (start, goal) = (find(&meta.start), find(&meta.goal));
         let Some(s) = start else {
             return Err(bad(format!(
                 "trace header meta.start is not a viewpoint of {scan} in {data}"
@@ -48,21 +53,13 @@ pub fn scene_of(
 /// The house a trace ran in, regenerated from its seed and refused when
 /// the generator no longer gives the same world (its digest), or loaded
 /// from the scene file it names.
-pub fn world_of(
-    meta: &serde_json::Value,
-    root: Option<&Path>,
-) -> Result<Option<World>, Diagnostic> {
+pub fn world_of(meta: &TraceMeta, root: Option<&Path>) -> Result<Option<World>, Diagnostic> {
     let classes = ClassTable::embedded();
-    if let Some(h) = meta.get("house") {
-        let (Some(seed), Some(rooms)) = (h["seed"].as_u64(), h["rooms"].as_u64()) else {
-            return Err(Diagnostic::error(
-                "trace",
-                "trace header meta.house needs seed and rooms",
-            ));
-        };
-        let w = contextflow_sim::generate::house(seed, rooms as usize, &classes);
-        if let Some(d) = h["digest"].as_str() {
-            if contextflow_sim::episodes::digest(&w) != d {
+    if let Some(h) = &meta.house {
+        let (seed, rooms) = (h.seed, h.rooms);
+        let w = contextflow_sim::generate::house(seed, rooms, &classes);
+        if let Some(d) = &h.digest {
+            if contextflow_sim::episodes::digest(&w) != *d {
                 return Err(Diagnostic::error(
                     "trace",
                     format!(
@@ -73,7 +70,7 @@ pub fn world_of(
         }
         return Ok(Some(w));
     }
-    if let Some(scene) = meta.get("scene").and_then(|s| s.as_str()) {
+    if let Some(scene) = &meta.scene {
         let path = root.map(|r| r.join(scene)).unwrap_or_else(|| scene.into());
         let s = contextflow_sim::scene::load(&path, &classes)
             .map_err(|e| Diagnostic::error("scene", e.to_string()))?;

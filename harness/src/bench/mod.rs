@@ -11,6 +11,7 @@ use crate::agents::{Agent, Engines};
 use crate::audit::Support;
 use crate::episode::{run_episode, EpisodeSpec, Recording};
 use crate::repairs::Repairs;
+use crate::trace_meta::{HouseMeta, Place, TraceMeta};
 use contextflow_sim::episodes::{Episode, DIAGNOSTIC_TYPES};
 use contextflow_sim::mapping::Sensing;
 use contextflow_sim::metrics::{summarise, EpisodeMetrics, Summary};
@@ -237,15 +238,21 @@ pub fn episode_meta(
     sensing: &Sensing,
     repairs: &Repairs,
 ) -> serde_json::Value {
-    serde_json::json!({
-        "repairs": repairs.name(),
-        "split": split,
-        "set": set,
-        "episode": e.id,
-        "agent": agent.name(),
-        "house": { "seed": e.house.seed, "rooms": e.house.rooms, "digest": e.digest },
-        "start": e.start,
-        "goal": e.goal,
-        "sensing": sensing,
-    })
+    TraceMeta {
+        repairs: Some(repairs.name().into()),
+        split: Some(split.into()),
+        set: Some(set.into()),
+        episode: Some(e.id.clone()),
+        agent: Some(agent.name().into()),
+        house: Some(HouseMeta {
+            seed: e.house.seed,
+            rooms: e.house.rooms,
+            digest: Some(e.digest.clone()),
+        }),
+        start: Some(Place::point(&e.start)),
+        goal: Some(Place::point(&e.goal)),
+        sensing: Some(*sensing),
+        ..TraceMeta::default()
+    }
+    .to_value()
 }
