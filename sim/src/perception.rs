@@ -32,6 +32,24 @@ pub struct PerceptionConfig {
     /// Within this distance of another room, the room estimate may flip to it.
     pub region_boundary: f32,
     pub region_flip: f32,
+    /// Nothing nearer than this (m) is detected, and no distance is reported
+    /// below it.
+    pub min_range_m: f32,
+    /// A detection's confidence before noise: `confidence_near` at 0 m,
+    /// less `confidence_per_m` per metre, less `confusion_penalty` for a
+    /// look-alike; after noise it is clamped to `confidence_clamp`.
+    pub confidence_near: f32,
+    pub confidence_per_m: f32,
+    pub confusion_penalty: f32,
+    pub confidence_clamp: (f32, f32),
+    /// Points sampled on a sight line for partial occlusion (ends excluded).
+    pub occlusion_samples: u32,
+    /// A room seen through its door: detected with the landmark probability
+    /// times `room_detect_factor`, confidence `room_confidence_near` less
+    /// `room_confidence_per_m` per metre.
+    pub room_detect_factor: f64,
+    pub room_confidence_near: f32,
+    pub room_confidence_per_m: f32,
 }
 
 impl Default for PerceptionConfig {
@@ -50,6 +68,15 @@ impl Default for PerceptionConfig {
             bearing_noise_deg: 3.0,
             region_boundary: 0.6,
             region_flip: 0.35,
+            min_range_m: 0.05,
+            confidence_near: 0.92,
+            confidence_per_m: 0.07,
+            confusion_penalty: 0.2,
+            confidence_clamp: (0.05, 0.99),
+            occlusion_samples: 4,
+            room_detect_factor: 0.9,
+            room_confidence_near: 0.85,
+            room_confidence_per_m: 0.06,
         }
     }
 }
@@ -97,8 +124,9 @@ impl<'w> Perception<'w> {
     fn partly_occluded(&self, a: P2, b: P2) -> bool {
         // Sample the sight line away from its ends: close passes by a wall edge
         // (door jambs, corners) hide part of the landmark.
-        (1..4).any(|k| {
-            let p = a + (b - a) * (k as f32 / 4.0);
+        let n = self.cfg.occlusion_samples;
+        (1..n).any(|k| {
+            let p = a + (b - a) * (k as f32 / n as f32);
             self.world.clearance(p) < self.cfg.occlusion_margin
         })
     }
@@ -109,7 +137,7 @@ impl<'w> Perception<'w> {
         let mut dets = vec![];
         for lm in &self.landmarks {
             let d = (lm.position - here).norm();
-            if d > c.range || d < 0.05 {
+            if d > c.range || d < c.min_range_m {
                 continue;
             }
             let bearing = pose.bearing_to(lm.position);
@@ -134,10 +162,12 @@ impl<'w> Perception<'w> {
             } else {
                 lm.class.clone()
             };
-            let base = 0.92 - 0.07 * d - if confused { 0.2 } else { 0.0 };
-            let confidence = (base + c.confidence_noise * rng.normal() as f32).clamp(0.05, 0.99);
-            let distance =
-                (d + (c.range_noise.0 + c.range_noise.1 * d) * rng.normal() as f32).max(0.05);
+            let penalty = if confused { c.confusion_penalty } else { 0.0 };
+            let base = c.confidence_near - c.confidence_per_m * d - penalty;
+            let (lo, hi) = c.confidence_clamp;
+            let confidence = (base + c.confidence_noise * rng.normal() as f32).clamp(lo, hi);
+            let distance = (d + (c.range_noise.0 + c.range_noise.1 * d) * rng.normal() as f32)
+                .max(c.min_range_m);
             let bearing = bearing + c.bearing_noise_deg * rng.normal() as f32;
             dets.push(Detection {
                 class,
@@ -180,14 +210,15 @@ impl<'w> Perception<'w> {
                 .min_by(|a, b| (**a - here).norm().total_cmp(&(**b - here).norm()));
             if let Some(p) = visible {
                 let d = (*p - here).norm();
-                if rng.chance(self.p_detect(d) as f64 * 0.9) {
-                    let confidence = (0.85 - 0.06 * d
-                        + self.cfg.confidence_noise * rng.normal() as f32)
-                        .clamp(0.05, 0.99);
+                let k = &self.cfg;
+                if rng.chance(self.p_detect(d) as f64 * k.room_detect_factor) {
+                    let (lo, hi) = k.confidence_clamp;
+                    let confidence = (k.room_confidence_near - k.room_confidence_per_m * d
+                        + k.confidence_noise * rng.normal() as f32)
+                        .clamp(lo, hi);
                     let distance = (d
-                        + (self.cfg.range_noise.0 + self.cfg.range_noise.1 * d)
-                            * rng.normal() as f32)
-                        .max(0.05);
+                        + (k.range_noise.0 + k.range_noise.1 * d) * rng.normal() as f32)
+                        .max(k.min_range_m);
                     let bearing =
                         pose.bearing_to(*p) + self.cfg.bearing_noise_deg * rng.normal() as f32;
                     dets.push(Detection {

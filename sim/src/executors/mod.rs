@@ -144,4 +144,4 @@ mod route_nav;
 
 pub use endpoint_approach::EndpointApproach;
 pub use local_search::{coverage_waypoints, LocalSearch, SEARCH_REACH};
-pub use route_nav::RouteNav;
+pub use route_nav::{RouteNav, RouteNavConfig};

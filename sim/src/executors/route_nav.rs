@@ -6,8 +6,84 @@ use crate::agent::{Action, Pose};
 use crate::perception::Observation;
 use crate::world::{Grid, P2};
 
+/// Route navigation's knobs, in one place. The defaults are the executor
+/// every benchmark runs, flaws included (an arrival tolerance of 1.5 m, rooms
+/// judged by the noisy room estimate, confidences that are not calibrated):
+/// they are part of the test, not settings to tune an agent against.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RouteNavConfig {
+    /// Radius (m) of the disc marked explored around the agent each step.
+    pub explore_radius_m: f32,
+    /// A turn whose direction exceeds this (rad) is sharp.
+    pub sharp_turn_rad: f32,
+    /// Turn steps for a sharp and for a slight turn.
+    pub sharp_turn_steps: u32,
+    pub slight_turn_steps: u32,
+    /// Arrival tolerance (m) at a believed landmark.
+    pub arrive_m: f32,
+    /// A pass comes close within this (m), and is done once the landmark is
+    /// behind (bearing beyond `pass_behind_deg`) or `pass_leave_m` away.
+    pub pass_close_m: f32,
+    pub pass_behind_deg: f32,
+    pub pass_leave_m: f32,
+    /// An exit aims this far (m) beyond its door, and has gone through once
+    /// within `through_reached_m` of that point.
+    pub beyond_door_m: f32,
+    pub through_reached_m: f32,
+    /// A stage without a target goes this far (m) ahead of where it started
+    /// and arrives within `ahead_arrive_m`.
+    pub ahead_m: f32,
+    pub ahead_arrive_m: f32,
+    /// Steps without progress towards the goal before it reports blocked.
+    pub blocked_after_steps: u32,
+    /// Progress reported while exploring: this share of the explored fraction.
+    pub explore_progress: f32,
+    /// Self-confidence it reports: at the start; handing an endpoint straight
+    /// back; a turn done; a room reached by the estimate; arrived ahead; on
+    /// the way to a target it has no sighting confidence for; exploring;
+    /// failed or blocked.
+    pub start_confidence: f32,
+    pub endpoint_confidence: f32,
+    pub turn_confidence: f32,
+    pub room_confidence: f32,
+    pub ahead_confidence: f32,
+    pub default_confidence: f32,
+    pub exploring_confidence: f32,
+    pub failed_confidence: f32,
+}
+
+impl Default for RouteNavConfig {
+    fn default() -> Self {
+        RouteNavConfig {
+            explore_radius_m: 3.5,
+            sharp_turn_rad: 1.5,
+            sharp_turn_steps: 12,
+            slight_turn_steps: 6,
+            arrive_m: 1.5,
+            pass_close_m: 1.2,
+            pass_behind_deg: 100.0,
+            pass_leave_m: 1.8,
+            beyond_door_m: 1.2,
+            through_reached_m: 0.4,
+            ahead_m: 4.0,
+            ahead_arrive_m: 0.6,
+            blocked_after_steps: 60,
+            explore_progress: 0.5,
+            start_confidence: 0.5,
+            endpoint_confidence: 0.3,
+            turn_confidence: 0.8,
+            room_confidence: 0.7,
+            ahead_confidence: 0.5,
+            default_confidence: 0.3,
+            exploring_confidence: 0.2,
+            failed_confidence: 0.1,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct RouteNav {
+    pub config: RouteNavConfig,
     goal: Option<Goal>,
     beliefs: Beliefs,
     nav: Nav,
@@ -47,6 +123,7 @@ impl Executor for RouteNav {
         let beliefs = std::mem::take(&mut self.beliefs);
         let explored = std::mem::take(&mut self.explored);
         *self = RouteNav {
+            config: self.config,
             goal: Some(goal),
             beliefs,
             explored,
@@ -54,7 +131,7 @@ impl Executor for RouteNav {
         };
         self.stuck.reset();
         self.start_pos = Some(pose.position());
-        self.report = Report::running(0.5);
+        self.report = Report::running(self.config.start_confidence);
     }
 
     fn act(&mut self, obs: &Observation, pose: &Pose, map: &Grid) -> Option<Action> {
@@ -62,9 +139,10 @@ impl Executor for RouteNav {
             return None;
         }
         let goal = self.goal.clone()?;
+        let c = self.config;
         self.steps += 1;
         self.beliefs.update(obs, pose);
-        self.explored.mark(map, pose, 3.5);
+        self.explored.mark(map, pose, c.explore_radius_m);
         if self.start_region.is_none() {
             self.start_region = obs.region.clone();
         }
@@ -72,16 +150,16 @@ impl Executor for RouteNav {
         let target = goal.target.clone();
         // Endpoints are not this executor's job: it reports done at once.
         if matches!(action, "stop" | "wait") {
-            return self.finish(Status::Succeeded, 0.3);
+            return self.finish(Status::Succeeded, c.endpoint_confidence);
         }
         if action == "turn" && target.is_none() {
             let want = match goal.direction() {
-                Some(d) if d > 1.5 => 12,
-                Some(_) => 6,
+                Some(d) if d > c.sharp_turn_rad => c.sharp_turn_steps,
+                Some(_) => c.slight_turn_steps,
                 None => 0,
             };
             if self.turned >= want {
-                return self.finish(Status::Succeeded, 0.8);
+                return self.finish(Status::Succeeded, c.turn_confidence);
             }
             self.turned += 1;
             return Some(if goal.direction().unwrap_or(1.0) < 0.0 {
@@ -93,13 +171,13 @@ impl Executor for RouteNav {
         // Room goals and exits are judged by the (noisy) room estimate.
         if action == "exit" && (target.is_none() || goal.target_is_room || goal.target_is_door) {
             if obs.region.is_some() && obs.region != self.start_region {
-                return self.finish(Status::Succeeded, 0.7);
+                return self.finish(Status::Succeeded, c.room_confidence);
             }
         } else if goal.target_is_room && obs.region.as_deref() == target.as_deref() {
-            return self.finish(Status::Succeeded, 0.7);
+            return self.finish(Status::Succeeded, c.room_confidence);
         }
         // Where to go.
-        let mut conf = 0.3;
+        let mut conf = c.default_confidence;
         let room_seen = if goal.target_is_room {
             target
                 .as_deref()
@@ -119,7 +197,7 @@ impl Executor for RouteNav {
         } else if action == "exit" {
             // Through the nearest door not yet passed.
             if let Some(t) = self.through {
-                if (t - pose.position()).norm() < 0.4 {
+                if (t - pose.position()).norm() < c.through_reached_m {
                     self.through = None;
                 }
             }
@@ -134,7 +212,7 @@ impl Executor for RouteNav {
                     let dir = (d.position - pose.position())
                         .try_normalize(1e-6)
                         .unwrap_or(pose.forward());
-                    let beyond = d.position + dir * 1.2;
+                    let beyond = d.position + dir * c.beyond_door_m;
                     self.passed_doors.push(d.position);
                     self.exit_door = Some(d.position);
                     self.through = Some(if map.is_free(beyond) {
@@ -157,7 +235,7 @@ impl Executor for RouteNav {
             }
         } else {
             // No target: go a few metres ahead.
-            let ahead = self.start_pos.unwrap_or(pose.position()) + pose.forward() * 4.0;
+            let ahead = self.start_pos.unwrap_or(pose.position()) + pose.forward() * c.ahead_m;
             map.nearest_free(ahead).map(|i| map.center(i))
         };
         let Some(gp) = goal_point else {
@@ -168,8 +246,8 @@ impl Executor for RouteNav {
                     if self.nav.set_goal(f) {
                         self.stuck.reset();
                     }
-                    self.report.progress = 0.5 * self.explored.fraction(map);
-                    self.report.confidence = 0.2;
+                    self.report.progress = c.explore_progress * self.explored.fraction(map);
+                    self.report.confidence = c.exploring_confidence;
                     if let Some(a) = self
                         .stuck
                         .observe(obs.collided, self.nav.remaining(map, pose))
@@ -183,7 +261,7 @@ impl Executor for RouteNav {
                 // Nothing left to explore on what the map knows; on a map
                 // that is still partly unknown, look all around first.
                 None if self.explored.look_around(map) => Some(Action::TurnLeft),
-                None => self.finish(Status::Failed, 0.1),
+                None => self.finish(Status::Failed, c.failed_confidence),
             };
         };
         if self.nav.set_goal(gp) {
@@ -191,32 +269,32 @@ impl Executor for RouteNav {
         }
         let remaining = self.nav.remaining(map, pose);
         let straight = (gp - pose.position()).norm();
-        // Coarse tolerance: within 1.5 m of the believed target is success.
+        // Coarse tolerance: within `arrive_m` of the believed target is success.
         if !goal.target_is_room && action != "exit" && target.is_some() {
             if action == "pass" {
-                if straight < 1.2 {
+                if straight < c.pass_close_m {
                     self.pass_close = true;
                 }
-                let behind = pose.bearing_to(gp).abs() > 100.0;
-                if self.pass_close && (behind || straight > 1.8) {
+                let behind = pose.bearing_to(gp).abs() > c.pass_behind_deg;
+                if self.pass_close && (behind || straight > c.pass_leave_m) {
                     return self.finish(Status::Succeeded, conf);
                 }
                 if self.pass_close {
                     return Some(Action::Forward);
                 }
-            } else if straight < 1.5 {
+            } else if straight < c.arrive_m {
                 return self.finish(Status::Succeeded, conf);
             }
-        } else if target.is_none() && action != "exit" && straight < 0.6 {
-            return self.finish(Status::Succeeded, 0.5);
+        } else if target.is_none() && action != "exit" && straight < c.ahead_arrive_m {
+            return self.finish(Status::Succeeded, c.ahead_confidence);
         }
         if let Some(a) = self.stuck.observe(obs.collided, remaining) {
             self.report.recovering = true;
             return Some(a);
         }
         self.report.recovering = false;
-        if self.stuck.no_progress > 60 {
-            return self.finish(Status::Blocked, 0.1);
+        if self.stuck.no_progress > c.blocked_after_steps {
+            return self.finish(Status::Blocked, c.failed_confidence);
         }
         if self.nav.initial.is_finite() && self.nav.initial > 0.0 {
             self.report.progress = (1.0 - remaining / self.nav.initial).clamp(0.0, 1.0);
