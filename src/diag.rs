@@ -111,6 +111,18 @@ fn floor_char_boundary(s: &str, mut i: usize) -> usize {
 }
 
 impl Diagnostic {
+    /// A file over its size limit (the limits are in [`crate::limits`]).
+    pub fn too_large(name: &str, size: u64, max: u64) -> Diagnostic {
+        use crate::limits::bytes;
+        Diagnostic::error(
+            "too-large",
+            format!("`{name}` is {} (limit {})", bytes(size), bytes(max)),
+        )
+        .in_file(name)
+        .expected(format!("a file of at most {}", bytes(max)))
+        .help("split the input, or check that this is the file you meant")
+    }
+
     pub fn error(code: &'static str, message: impl Into<String>) -> Self {
         Diagnostic {
             severity: Severity::Error,
@@ -299,7 +311,7 @@ impl SourceFile {
         };
         let size = std::fs::metadata(path).map_err(io)?.len();
         if size > max_bytes {
-            return Err(crate::limits::too_large(&name, size, max_bytes));
+            return Err(Diagnostic::too_large(&name, size, max_bytes));
         }
         let bytes = std::fs::read(path).map_err(io)?;
         let text = String::from_utf8(bytes).map_err(|e| {

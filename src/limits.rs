@@ -3,8 +3,9 @@
 //! recording cannot take down the machine that replays it. The figures are
 //! far above anything authored or recorded in normal use (see the
 //! adversarial-size suite, `scripts/adversarial.sh`).
-
-use crate::diag::Diagnostic;
+//!
+//! This module depends on nothing: readers (and `diag`, which words the
+//! "too large" diagnostic) depend on it.
 
 /// Authored files: schema, ontology, contracts, rule files, scenes, splits.
 pub const MAX_SOURCE_BYTES: u64 = 16 << 20;
@@ -24,17 +25,6 @@ pub const MAX_RULE_ROWS: usize = 100_000;
 pub const MAX_DIAGNOSTICS_PER_KIND: usize = 1_000;
 /// Diagnostics of one kind that search for a "did you mean" hint.
 pub const MAX_HINTS_PER_KIND: usize = 100;
-
-/// The diagnostic for a file over its size limit.
-pub fn too_large(name: &str, size: u64, max: u64) -> Diagnostic {
-    Diagnostic::error(
-        "too-large",
-        format!("`{name}` is {} (limit {})", bytes(size), bytes(max)),
-    )
-    .in_file(name)
-    .expected(format!("a file of at most {}", bytes(max)))
-    .help("split the input, or check that this is the file you meant")
-}
 
 /// A byte count for people: `12.3 MiB`.
 pub fn bytes(n: u64) -> String {

@@ -85,7 +85,7 @@ pub struct Evaluator {
 
 impl Evaluator {
     pub fn new(world: &World, start: P2, goal: P2) -> Evaluator {
-        let field = world.grid.distance_field(goal);
+        let field = crate::planning::distance_field(&world.grid, goal);
         let mut e = Evaluator {
             goal,
             field,

@@ -64,6 +64,17 @@ impl Ord for Item {
 
 const NONE: u32 = u32::MAX;
 
+/// Shortest free-space distances from `from` to every cell of `grid`
+/// (Dijkstra; infinite where no free path leads).
+pub fn distance_field(grid: &Grid, from: P2) -> Vec<f32> {
+    let mut dist = vec![f32::INFINITY; grid.free.len()];
+    Planner::default().visit_by_distance(grid, from, |i, d| {
+        dist[i] = d;
+        true
+    });
+    dist
+}
+
 impl Planner {
     fn begin(&mut self, n: usize) {
         if self.stamp.len() != n {

@@ -203,17 +203,6 @@ impl Grid {
             ok.then_some((j, len * self.cell))
         })
     }
-
-    /// Shortest free-space distances from `from` to every cell (Dijkstra;
-    /// infinite where no free path leads).
-    pub fn distance_field(&self, from: P2) -> Vec<f32> {
-        let mut dist = vec![f32::INFINITY; self.free.len()];
-        crate::planning::Planner::default().visit_by_distance(self, from, |i, d| {
-            dist[i] = d;
-            true
-        });
-        dist
-    }
 }
 
 /// A built world: the scene plus derived geometry.

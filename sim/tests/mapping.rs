@@ -192,9 +192,7 @@ fn plans_only_through_observed_cells(seed: u64, exec: &str, target: &str, noise:
         .unwrap_or(c);
     // A start boxed in by furniture (a free cell with no free neighbour)
     // leaves nothing to plan: such houses are not a case of the property.
-    let reachable = world
-        .grid
-        .distance_field(c)
+    let reachable = contextflow_sim::planning::distance_field(&world.grid, c)
         .iter()
         .filter(|d| d.is_finite())
         .count();

@@ -479,7 +479,7 @@ fn generated_houses_are_deterministic_connected_and_furnished() {
         assert_eq!(a.rooms.len(), n + 1, "n rooms plus a hallway");
         // Every room is reachable from the hallway.
         let hall = a.room_center(0);
-        let field = a.grid.distance_field(hall);
+        let field = contextflow_sim::planning::distance_field(&a.grid, hall);
         for (i, r) in a.rooms.iter().enumerate() {
             let reachable = (0..field.len())
                 .filter(|&c| field[c].is_finite() && a.room_at(a.grid.center(c)) == Some(i))

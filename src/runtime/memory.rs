@@ -2,11 +2,13 @@
 //! the monitor retrieves cues from it and attaches them to evidence packets,
 //! where factors weigh them against the active contract and live evidence.
 
-use super::port::ExecStatus;
+// Cues are the runtime's shared vocabulary (events.rs); memory makes them.
+use super::events::ExecStatus;
+pub use super::events::{CueKind, MemoryCue};
 use crate::contract::StageStatus;
 use crate::ontology::LabelId;
 use crate::rules::RepairScope;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::collections::VecDeque;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -130,44 +132,6 @@ pub struct LongTermMemory {
     pub discovered: Vec<Discovered>,
     pub failures: VecDeque<FailurePoint>,
     pub repairs: VecDeque<RepairSummary>,
-}
-
-/// What a memory cue recalls.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CueKind {
-    /// A label seen earlier (long-term memory).
-    Discovered,
-    /// A door or room passed close by.
-    KeyNode,
-    /// A stage that was closed.
-    Completed,
-    /// A failure recorded at a stage.
-    Failure,
-    /// A repair made at a stage.
-    Repair,
-}
-
-impl CueKind {
-    pub fn name(self) -> &'static str {
-        match self {
-            CueKind::Discovered => "discovered",
-            CueKind::KeyNode => "key_node",
-            CueKind::Completed => "completed",
-            CueKind::Failure => "failure",
-            CueKind::Repair => "repair",
-        }
-    }
-}
-
-/// A retrieved memory item, as attached to a packet and shown on the board.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct MemoryCue {
-    pub kind: CueKind,
-    pub step: u32,
-    pub stage: Option<usize>,
-    pub label: Option<LabelId>,
-    pub text: String,
 }
 
 #[derive(Debug, Clone, Default, Serialize)]

@@ -2,75 +2,12 @@
 //! It starts, stops and reassigns executors and reads what they report; how an
 //! executor works inside (its grounding, its termination logic) stays hidden.
 
-use super::events::Observation;
-use super::trace::Annotation;
+// The port's report types are the runtime's shared vocabulary (events.rs);
+// they are named here too because every host implementing a port uses them.
+use super::events::{Annotation, Observation};
+pub use super::events::{ExecStatus, ExecutorReport};
 use crate::ontology::LabelId;
 use serde::Serialize;
-
-/// What an executor says of its own loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum ExecStatus {
-    /// Not started.
-    #[default]
-    Idle,
-    /// Working on its goal.
-    Running,
-    /// Ended, saying it reached its goal.
-    Succeeded,
-    /// Ended, saying it could not.
-    Failed,
-    /// Ended, unable to move on.
-    Blocked,
-}
-
-impl ExecStatus {
-    /// Every status, in the schema's order.
-    pub const ALL: [ExecStatus; 5] = [
-        ExecStatus::Idle,
-        ExecStatus::Running,
-        ExecStatus::Succeeded,
-        ExecStatus::Failed,
-        ExecStatus::Blocked,
-    ];
-
-    /// The status named `name` (`running`), as [`ExecStatus::name`] gives it.
-    pub fn parse(name: &str) -> Option<ExecStatus> {
-        ExecStatus::ALL.into_iter().find(|s| s.name() == name)
-    }
-
-    /// Variant names as declared by `enum ExecutorStatus` in the schema.
-    pub fn name(self) -> &'static str {
-        match self {
-            ExecStatus::Idle => "idle",
-            ExecStatus::Running => "running",
-            ExecStatus::Succeeded => "succeeded",
-            ExecStatus::Failed => "failed",
-            ExecStatus::Blocked => "blocked",
-        }
-    }
-
-    /// The executor has ended its own loop.
-    pub fn is_terminal(self) -> bool {
-        matches!(
-            self,
-            ExecStatus::Succeeded | ExecStatus::Failed | ExecStatus::Blocked
-        )
-    }
-}
-
-/// What an executor reports about itself each step.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
-pub struct ExecutorReport {
-    /// Its own status.
-    pub status: ExecStatus,
-    /// Its own progress estimate on the delegated subtask, 0..1.
-    pub progress: f64,
-    /// Its own confidence, 0..1.
-    pub confidence: f64,
-    /// It is running a recovery behaviour (backing off, re-planning locally).
-    pub recovering: bool,
-}
 
 /// What a stage asks of its carrier: the action and target, never the rules.
 #[derive(Debug, Clone, PartialEq, Serialize)]

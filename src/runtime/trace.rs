@@ -6,7 +6,9 @@
 //! [`super::replay`]). On disk a record leaves out what the record before
 //! it said; read back, every record is whole.
 
-use super::memory::CueKind;
+// A record's annotation is the runtime's shared vocabulary (events.rs).
+pub use super::events::Annotation;
+use super::events::CueKind;
 use super::planner::PlanDiff;
 use crate::contract::StageStatus;
 use crate::decide::{FactorValue, UpdateRecord};
@@ -165,27 +167,6 @@ pub struct CueRecord {
     pub stage: Option<usize>,
     pub label: Option<String>,
     pub text: String,
-}
-
-/// What the caller attached to a record for viewers; the engine never
-/// reads it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-pub struct Annotation {
-    /// Where the agent was: x, y (metres), heading (degrees).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pose: Option<[f64; 3]>,
-    /// The navigation-graph viewpoint it stood on.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub viewpoint: Option<String>,
-    /// Measurement: the place (room instance) the agent was truly in.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub true_place: Option<String>,
-    /// Measurement: whether the stage active at this step had truly achieved
-    /// its goal, as the simulator judges it (none: the stage names nothing
-    /// checkable). A promotion or stop whose record says `false` is an
-    /// unsupported handoff.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub goal_met: Option<bool>,
 }
 
 impl Annotation {
