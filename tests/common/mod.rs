@@ -1,6 +1,8 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
+pub mod runtime;
+
 use contextflow::decide::Engine;
 use contextflow::diag::{Diagnostic, SourceFile};
 use contextflow::lang::schema::Schema;
