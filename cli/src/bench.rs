@@ -184,7 +184,7 @@ impl SensingArgs {
     }
 }
 
-pub(crate) fn threads(n: Option<usize>) -> usize {
+fn threads(n: Option<usize>) -> usize {
     n.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
@@ -261,12 +261,20 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
         && headline_agents.contains(&Agent::ContextFlow)
     {
         let headline = draw_sets(&kinds, a.headline, &[HEADLINE_SEED]);
+        let headline_dir = a.out.join("headline");
         let headline_opts = RunOptions {
             traces: Traces::None,
-            out: Some(a.out.join("headline")),
+            out: Some(headline_dir.clone()),
             ..opts.clone()
         };
-        let report = run_sets(project, &a, &headline, &headline_agents, &headline_opts)?;
+        let report = run_sets(
+            project,
+            a.rules.as_deref(),
+            &headline,
+            &headline_agents,
+            &headline_opts,
+            &headline_dir,
+        )?;
         let smallest = sets.iter().map(|s| s.episodes.len()).min().unwrap_or(1);
         out(&format!(
             "## Headline: {} generated episodes per split (seed {HEADLINE_SEED}), paired\n\n{}\
@@ -278,7 +286,7 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
             100.0 / smallest.max(1) as f64,
         ));
     }
-    let report = run_sets(project, &a, &sets, &agents, &opts)?;
+    let report = run_sets(project, a.rules.as_deref(), &sets, &agents, &opts, &a.out)?;
     out(&report.markdown());
     Ok(ExitCode::SUCCESS)
 }
@@ -321,12 +329,13 @@ fn draw_sets(kinds: &[SplitKind], n: usize, seeds: &[u64]) -> Vec<EpisodeSet> {
 /// `opts.out` and returns the report.
 fn run_sets(
     project: &Project,
-    a: &BenchArgs,
+    rules: Option<&Path>,
     sets: &[EpisodeSet],
     agents: &[Agent],
     opts: &RunOptions,
+    out_dir: &Path,
 ) -> Result<bench::Report, Vec<Diagnostic>> {
-    let engines = Engines::load(project, a.rules.as_deref(), agents)?;
+    let engines = Engines::load(project, rules, agents)?;
     let classes = ClassTable::embedded();
     let episodes: usize = sets.iter().map(|s| s.episodes.len()).sum();
     eprintln!(
@@ -344,13 +353,12 @@ fn run_sets(
     let secs = t0.elapsed().as_secs_f64();
     let runs = results.len();
     let report = bench::aggregate(results).map_err(|e| fail("bench", e))?;
-    let dir = opts.out.clone().unwrap_or_else(|| a.out.clone());
-    report.write(&dir).map_err(|e| fail("io", e))?;
+    report.write(out_dir).map_err(|e| fail("io", e))?;
     eprintln!(
         "{runs} runs in {secs:.1} s: {:.1} runs/s on {} threads; wrote {}/tables.md, bench.json, episodes.jsonl",
         runs as f64 / secs.max(1e-9),
         opts.threads,
-        dir.display()
+        out_dir.display()
     );
     Ok(report)
 }

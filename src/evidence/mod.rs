@@ -255,7 +255,7 @@ impl Reader<'_> {
                         );
                         continue;
                     };
-                    let mut vals = vec![Val::Absent; fields.len()];
+                    let mut vals = crate::lang::eval::absent(fields.len());
                     match &v.kind {
                         JKind::Obj(fs) => {
                             for (fk, fspan, fv) in fs {

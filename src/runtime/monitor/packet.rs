@@ -23,7 +23,7 @@ impl Monitor {
                 .iter()
                 .map(|t| {
                     let in_view = t.last_seen == step;
-                    let mut fields = vec![Val::Absent; a.width];
+                    let mut fields = crate::lang::eval::absent(a.width);
                     fields[a.visible] = Val::Bool(in_view);
                     fields[a.distance] = Val::Num(t.distance);
                     fields[a.bearing] = Val::Num(t.bearing);
