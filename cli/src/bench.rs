@@ -6,12 +6,13 @@ use contextflow::project::Project;
 use contextflow::runtime::belief::BeliefConfig;
 use contextflow_harness::align;
 use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
-use contextflow_harness::r2r::{self, R2rData, R2rOptions};
+use contextflow_harness::faults::{self, study::FaultStudy};
+use contextflow_harness::r2r::{self, FaultRun, R2rData, R2rOptions};
 use contextflow_harness::repairs::Repairs;
 use contextflow_harness::splits::{shipped, split_kinds};
 use contextflow_harness::{Agent, Engines};
 use contextflow_sim::episodes::{draw, Split, SplitKind};
-use contextflow_sim::graph::data::DataDir;
+use contextflow_sim::graph::data::{load_landmark_alignment, DataDir};
 use contextflow_sim::mapping::{MapSource, OdometryNoise, Sensing};
 use contextflow_sim::scene::ClassTable;
 use std::path::{Path, PathBuf};
@@ -81,6 +82,8 @@ pub struct BenchArgs {
     pub agents: Option<String>,
     pub data: Option<PathBuf>,
     pub limit: Option<usize>,
+    /// With `env` r2r: the fault study's rates (a list, or `sweep`).
+    pub fault_rate: Option<String>,
     pub generate: Option<usize>,
     pub seeds: String,
     /// Without `generate`: generated episodes per split behind the headline.
@@ -203,8 +206,11 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
             ))
         }
     }
-    if a.data.is_some() || a.limit.is_some() {
-        return Err(fail("usage", "--data and --limit go with --env r2r"));
+    if a.data.is_some() || a.limit.is_some() || a.fault_rate.is_some() {
+        return Err(fail(
+            "usage",
+            "--data, --limit and --fault-rate go with --env r2r",
+        ));
     }
     let sensing = a.sensing.sensing()?;
     let kinds = split_kinds(a.split.as_deref().unwrap_or("all")).map_err(|d| vec![d])?;
@@ -365,6 +371,9 @@ fn run_sets(
 
 /// `bench --env r2r`: R2R's instructions in the real buildings.
 fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
+    if a.fault_rate.is_some() {
+        return cmd_fault_study(project, a);
+    }
     let Some(data) = a.data.as_deref() else {
         return Err(fail(
             "usage",
@@ -404,6 +413,7 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
         traces,
         progress: !a.quiet,
         repairs: a.repair.repairs()?,
+        faults: None,
     };
     let t1 = Instant::now();
     let results = r2r::run(&data, &agents, &engines, &opts).map_err(|e| fail("bench", e))?;
@@ -416,6 +426,124 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
         "{runs} runs in {secs:.1} s: {:.1} runs/s on {} threads; wrote {}/tables.md, bench.json, episodes.jsonl",
         runs as f64 / secs.max(1e-9),
         opts.threads,
+        a.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `bench --env r2r --fault-rate R`: the fault study ([`faults`]), one run
+/// per rate on the instructions FGR2R annotated.
+fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
+    let Some(data) = a.data.as_deref() else {
+        return Err(fail(
+            "usage",
+            "the fault study needs --data DIR (a folder with mp3d/ and r2r/, e.g. ../shared/data)",
+        ));
+    };
+    if a.generate.is_some() || a.shard.is_some() || a.sensing.changed() {
+        return Err(fail(
+            "usage",
+            "--generate, --shard, --map and --odometry-noise go with --env houses",
+        ));
+    }
+    let rates = faults::parse_rates(a.fault_rate.as_deref().unwrap_or("sweep"))
+        .map_err(|e| fail("usage", e))?;
+    let traces = Traces::parse(&a.traces).map_err(|e| fail("usage", e))?;
+    let split = a.split.as_deref().unwrap_or("val_seen");
+    let agents = Agent::parse_list(
+        a.agents
+            .as_deref()
+            .unwrap_or("contextflow,baselines,ablations"),
+    )
+    .map_err(|e| fail("usage", e))?;
+    if let Some(r) = agents.iter().find(|a| a.reference()) {
+        return Err(fail(
+            "usage",
+            format!(
+                "`{}` runs no executors: the fault study compares agents that do",
+                r.name()
+            ),
+        ));
+    }
+    let engines = Engines::load(project, a.rules.as_deref(), &agents)?;
+    let mut data =
+        R2rData::load(data, split, a.limit, &project.ontology()?).map_err(|e| fail("data", e))?;
+    let all = data.episodes.len();
+    // FGR2R annotated val_seen; on train, LAR2R's ties stand in.
+    let lar2r = match DataDir::open(&data.root)
+        .ok()
+        .and_then(|d| d.landmark_alignment(split))
+    {
+        Some(p) => Some(std::sync::Arc::new(
+            load_landmark_alignment(&p).map_err(|e| fail("data", e.to_string()))?,
+        )),
+        None => None,
+    };
+    data.episodes.retain(|e| {
+        e.episode.sub_instructions.is_some()
+            || lar2r
+                .as_ref()
+                .is_some_and(|l| l.contains_key(&e.episode.path_id))
+    });
+    if data.episodes.is_empty() {
+        return Err(fail(
+            "data",
+            format!(
+                "{} has no FGR2R sub-instructions and no LAR2R ties: the fault study follows them (use a split with r2r/FGR2R_<split>.json or r2r/LAR2R_<split>.json)",
+                data.file.display()
+            ),
+        ));
+    }
+    let buildings = {
+        let mut scans: Vec<&str> = data
+            .episodes
+            .iter()
+            .map(|e| e.episode.scan.as_str())
+            .collect();
+        scans.sort_unstable();
+        scans.dedup();
+        scans.len()
+    };
+    eprintln!(
+        "fault study: {} of {all} instructions of {} (those FGR2R or LAR2R annotated) in {buildings} buildings x {} agents x {} rates on {} threads",
+        data.episodes.len(),
+        data.file.display(),
+        agents.len(),
+        rates.len(),
+        threads(a.threads)
+    );
+    let mut runs = vec![];
+    for &rate in &rates {
+        let dir = a.out.join(format!("rate-{:02.0}", 100.0 * rate));
+        let opts = R2rOptions {
+            threads: threads(a.threads),
+            out: Some(dir.clone()),
+            traces,
+            progress: !a.quiet,
+            repairs: a.repair.repairs()?,
+            faults: Some(FaultRun {
+                rate,
+                lar2r: lar2r.clone(),
+            }),
+        };
+        let t = Instant::now();
+        let results = r2r::run(&data, &agents, &engines, &opts).map_err(|e| fail("bench", e))?;
+        let report = r2r::aggregate(&data, results);
+        report.write(&dir).map_err(|e| fail("io", e))?;
+        eprintln!(
+            "fault rate {:.0}%: {} runs in {:.1} s; wrote {}",
+            100.0 * rate,
+            report.episodes.len(),
+            t.elapsed().as_secs_f64(),
+            dir.display()
+        );
+        runs.push((rate, report.episodes));
+    }
+    let study = FaultStudy::new(split, data.episodes.len(), buildings, &runs);
+    study.write(&a.out).map_err(|e| fail("io", e))?;
+    out(&study.markdown());
+    eprintln!(
+        "wrote {0}/faults.md, faults.json, faults.svg (contextflow report --bench {0} -o study.html draws them)",
         a.out.display()
     );
     Ok(ExitCode::SUCCESS)

@@ -172,6 +172,13 @@ enum Command {
         /// With --env r2r: only the first N instructions of the split.
         #[arg(long)]
         limit: Option<usize>,
+        /// With --env r2r: the fault study instead of the benchmark. Each
+        /// stage's executor follows the human-annotated route (FGR2R) and
+        /// commits a seeded executor failure at this rate (0 to 1); a
+        /// comma-separated list sweeps the rates, `sweep` is 0,0.1,0.2,0.3,0.5.
+        /// Writes faults.md, faults.json, faults.svg and a run per rate.
+        #[arg(long)]
+        fault_rate: Option<String>,
         /// Draw N episodes per split and seed instead of the shipped splits.
         #[arg(long)]
         generate: Option<usize>,
@@ -404,6 +411,7 @@ fn main() -> ExitCode {
             agents,
             data,
             limit,
+            fault_rate,
             generate,
             seed,
             headline,
@@ -423,6 +431,7 @@ fn main() -> ExitCode {
                 agents,
                 data,
                 limit,
+                fault_rate,
                 generate,
                 seeds: seed,
                 headline,

@@ -10,6 +10,7 @@ use contextflow::project::Project;
 use contextflow::runtime::view::BoardView;
 use contextflow_harness::bench;
 use contextflow_harness::bench::{Report, SetTable};
+use contextflow_harness::faults::study::FORMAT as FAULT_STUDY_FORMAT;
 use contextflow_harness::scenes::{scene_of, Scene};
 use contextflow_harness::trace_meta::{Place, TraceMeta};
 use contextflow_sim::render::{svg, PX};
@@ -287,6 +288,51 @@ pub fn bench_page(report: &Report, boards: &[Option<String>]) -> String {
     )
 }
 
+/// The fault study as a page: its figure, then its tables (`faults.md`'s
+/// headings and pipe tables; other lines as paragraphs).
+pub fn fault_study_page(markdown: &str, svg: &str) -> String {
+    let mut body = String::new();
+    let mut in_table = false;
+    for line in markdown.lines() {
+        let is_row = line.starts_with('|');
+        if in_table && !is_row {
+            body.push_str("</table>");
+            in_table = false;
+        }
+        if is_row {
+            let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+            if cells.iter().all(|c| c.chars().all(|ch| ch == '-')) {
+                continue;
+            }
+            let tag = if in_table { "td" } else { "th" };
+            if !in_table {
+                body.push_str("<table>");
+                in_table = true;
+            }
+            body.push_str("<tr>");
+            for c in cells {
+                body.push_str(&format!("<{tag}>{}</{tag}>", esc(c)));
+            }
+            body.push_str("</tr>");
+        } else if let Some(h) = line.strip_prefix("#### ") {
+            body.push_str(&format!("<h3>{}</h3>", esc(h)));
+        } else if let Some(h) = line.strip_prefix("### ") {
+            body.push_str(&format!("<h2>{}</h2>{svg}", esc(h)));
+        } else if !line.trim().is_empty() {
+            body.push_str(&format!("<p>{}</p>", esc(line)));
+        }
+    }
+    if in_table {
+        body.push_str("</table>");
+    }
+    format!(
+        r#"<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>ContextFlow fault study</title><style>{STYLE} body{{padding:0 16px}}</style></head>
+<body><header><h1>ContextFlow — the fault study</h1></header>{body}</body></html>
+"#
+    )
+}
+
 pub fn load_trace(path: &Path) -> Result<contextflow::runtime::trace::Trace, Vec<Diagnostic>> {
     let src = contextflow::diag::SourceFile::read(path).map_err(|d| vec![d])?;
     contextflow::runtime::trace::read(&src).map_err(|d| vec![d])
@@ -331,10 +377,28 @@ pub fn cmd_report(
             eprintln!("wrote {}", output.display());
         }
         (None, Some(dir)) => {
-            let format = std::fs::read_to_string(dir.join("bench.json"))
-                .ok()
-                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                .and_then(|v| v["format"].as_str().map(str::to_string));
+            let format_of = |file: &str| {
+                std::fs::read_to_string(dir.join(file))
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                    .and_then(|v| v["format"].as_str().map(str::to_string))
+            };
+            if format_of("faults.json").as_deref() == Some(FAULT_STUDY_FORMAT) {
+                let read = |name: &str| {
+                    let p = dir.join(name);
+                    std::fs::read_to_string(&p).map_err(|e| {
+                        fail(
+                            "io",
+                            format!("cannot read `{}` of the fault study: {e}", p.display()),
+                        )
+                    })
+                };
+                let page = fault_study_page(&read("faults.md")?, &read("faults.svg")?);
+                write(output, &page)?;
+                eprintln!("wrote {}", output.display());
+                return Ok(ExitCode::SUCCESS);
+            }
+            let format = format_of("bench.json");
             if format.as_deref() == Some("contextflow-r2r-bench/1") {
                 return Err(fail(
                     "usage",

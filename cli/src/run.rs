@@ -163,6 +163,7 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
         },
         progress: false,
         repairs: a.repair.repairs()?,
+        faults: None,
     };
     let r = r2r::run_one(&set, index, agent, &engines, &opts).map_err(|e| fail("run", e))?;
     if let (Some(p), Some(d), Some(rel)) = (&trace, &dir, &r.trace) {

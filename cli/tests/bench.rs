@@ -395,6 +395,75 @@ fn the_r2r_commands_run_on_the_public_files() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
+/// The fault study: one run per rate, its tables and figure, and a page of
+/// them from `report --bench`.
+#[test]
+fn the_fault_study_sweeps_its_rates_and_draws_them() {
+    let out = tmp("faults");
+    let o = out.to_str().unwrap();
+    let (code, stdout, stderr) = run(&[
+        "bench",
+        "--env",
+        "r2r",
+        "--data",
+        "../shared/data",
+        "--limit",
+        "12",
+        "--agents",
+        "contextflow,baselines",
+        "--fault-rate",
+        "0.3,0",
+        "--out",
+        o,
+        "-q",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        stdout.contains("### Fault study: R2R val_seen (12 instructions"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("| Method | 0% | 30% | Drop |"), "{stdout}");
+    for rate in ["rate-00", "rate-30"] {
+        let lines = read(&out.join(rate).join("episodes.jsonl")).lines().count();
+        assert_eq!(lines, 36, "{rate}");
+    }
+    let json: serde_json::Value = serde_json::from_str(&read(&out.join("faults.json"))).unwrap();
+    assert_eq!(json["format"], "contextflow-r2r-faults/1");
+    assert_eq!(json["rows"].as_array().unwrap().len(), 6);
+    let page = out.join("study.html");
+    let (code, _, stderr) = run(&["report", "--bench", o, "-o", page.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let html = read(&page);
+    assert!(
+        html.contains("<svg") && html.contains("<td>exec-driven</td>"),
+        "{html}"
+    );
+
+    for (rate, says) in [
+        ("1.5", "1.5 is outside 0 to 1"),
+        ("often", "`often` is not a rate"),
+    ] {
+        let (code, _, stderr) = run(&[
+            "bench",
+            "--env",
+            "r2r",
+            "--data",
+            "../shared/data",
+            "--fault-rate",
+            rate,
+        ]);
+        assert_eq!(code, 2, "{stderr}");
+        assert!(stderr.contains(says), "{stderr}");
+    }
+    let (code, _, stderr) = run(&["bench", "--fault-rate", "0.1"]);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("--fault-rate go with --env r2r"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
 /// `handoffs` reads the same judgement from the traces that the benchmark's
 /// audit counted live: its totals equal the runs' `support` counts; and
 /// `budget-outs` finds the same budget-outs as the scores.

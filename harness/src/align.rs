@@ -21,11 +21,12 @@ use crate::r2r::{GraphEpisode, R2rData};
 use crate::trace_meta::{Place, TraceMeta};
 use contextflow::decide::Engine;
 use contextflow::instantiate::eval::chunk_boundaries;
-use contextflow::instantiate::text::words;
+use contextflow::instantiate::text::{words, Token};
 use contextflow::runtime::belief::{BeliefConfig, BeliefSources};
 use contextflow::runtime::port::Embodied;
 use contextflow::runtime::session::{Session, SessionConfig};
-use contextflow_sim::graph::data::{load_landmark_alignment, DataDir, LandmarkAlignment};
+use contextflow_sim::graph::data::{load_landmark_alignment, Building, DataDir, LandmarkAlignment};
+use contextflow_sim::graph::executors::GraphStep;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
@@ -131,7 +132,7 @@ pub fn teacher_forced(
         .enumerate()
         .map(|(j, s)| match (j, s.span) {
             (0, _) => 0,
-            (_, Some((a, _))) => ws.iter().position(|t| t.end > a).unwrap_or(ws.len()),
+            (_, Some((a, _))) => word_at(&ws, a),
             (_, None) => ws.len(),
         })
         .collect();
@@ -173,7 +174,7 @@ pub fn teacher_forced(
                 break 'path;
             }
             // The teacher moves the body; the executor only chooses.
-            let chose = s.port.executor_step().is_some();
+            let chose = s.port.executor_step() != GraphStep::Ended;
             s.executor_turn(chose);
             if chose {
                 break;
@@ -189,17 +190,22 @@ pub fn teacher_forced(
     })
 }
 
-/// FGR2R's gold: word starts of sub-instructions and the path index where
-/// each ends (its `chunk_view` last, 0-based).
-struct Gold {
-    starts: Vec<usize>,
-    ends: Vec<usize>,
-    /// Per path index, the sub-instructions covering it.
-    covering: Vec<Vec<usize>>,
-    words: usize,
+/// The index of the word at (or first after) byte offset `at`.
+pub(crate) fn word_at(ws: &[Token], at: usize) -> usize {
+    ws.iter().position(|t| t.end > at).unwrap_or(ws.len())
 }
 
-fn gold(e: &GraphEpisode) -> Option<Gold> {
+/// FGR2R's gold: word starts of sub-instructions and the path index where
+/// each ends (its `chunk_view` last, 0-based).
+pub(crate) struct Gold {
+    pub(crate) starts: Vec<usize>,
+    pub(crate) ends: Vec<usize>,
+    /// Per path index, the sub-instructions covering it.
+    covering: Vec<Vec<usize>>,
+    pub(crate) words: usize,
+}
+
+pub(crate) fn gold(e: &GraphEpisode) -> Option<Gold> {
     let subs = e.episode.sub_instructions.as_ref()?;
     let chunks: Vec<Vec<String>> = subs.iter().map(|(t, _)| t.clone()).collect();
     let mut starts = vec![0];
@@ -221,10 +227,13 @@ fn gold(e: &GraphEpisode) -> Option<Gold> {
 
 /// The gold sub-instruction a stage (word range) overlaps most.
 fn sub_of(stage_starts: &[usize], j: usize, g: &Gold) -> usize {
-    let (a, b) = (
-        stage_starts[j],
-        stage_starts.get(j + 1).copied().unwrap_or(g.words),
-    );
+    let b = stage_starts.get(j + 1).copied().unwrap_or(g.words);
+    overlapping_most(stage_starts[j], b, g)
+}
+
+/// The gold sub-instruction the words `a..b` overlap most (for an empty
+/// range, the one `a` falls in).
+pub(crate) fn overlapping_most(a: usize, b: usize, g: &Gold) -> usize {
     let mut best = (0usize, 0usize);
     for k in 0..g.starts.len() {
         let (c, d) = (g.starts[k], g.starts.get(k + 1).copied().unwrap_or(g.words));
@@ -327,31 +336,19 @@ fn lar2r_tokens(text: &str) -> Vec<usize> {
     out
 }
 
-/// Scores a segmentation's boundaries against LAR2R: stage j ends at the last
-/// path index annotators tied one of its words to (stages with no tied word
-/// are not scored).
-fn score_lar2r(
-    seg: &Segmentation,
+/// LAR2R's ties of an instruction: the byte offset of each of its tokens,
+/// and the path index of the last viewpoint annotators tied the token to
+/// (`None` when the path has no LAR2R entry).
+pub(crate) fn lar2r_ties(
     e: &GraphEpisode,
-    data: &R2rData,
+    building: &Building,
     lar: &LandmarkAlignment,
-    row: &mut TimingRow,
-) {
-    let Some(per_vp) = lar.get(&e.episode.path_id) else {
-        return;
-    };
-    let b = &data.world(e).building;
-    let ws = words(&e.episode.instruction);
-    let char_of = |w: usize| {
-        ws.get(w)
-            .map(|t| t.start)
-            .unwrap_or(e.episode.instruction.len())
-    };
+) -> Option<(Vec<usize>, Vec<Option<usize>>)> {
+    let per_vp = lar.get(&e.episode.path_id)?;
     let toks = lar2r_tokens(&e.episode.instruction);
-    // Path index of the last viewpoint tied to each LAR2R token.
     let mut last_vp: Vec<Option<usize>> = vec![None; toks.len()];
     for (i, &v) in e.reference.iter().enumerate() {
-        let id = &b.viewpoints[v].id;
+        let id = &building.viewpoints[v].id;
         if let Some(idx) = per_vp
             .get(id)
             .and_then(|m| m.get(&e.episode.instruction_index))
@@ -363,6 +360,28 @@ fn score_lar2r(
             }
         }
     }
+    Some((toks, last_vp))
+}
+
+/// Scores a segmentation's boundaries against LAR2R: stage j ends at the last
+/// path index annotators tied one of its words to (stages with no tied word
+/// are not scored).
+fn score_lar2r(
+    seg: &Segmentation,
+    e: &GraphEpisode,
+    data: &R2rData,
+    lar: &LandmarkAlignment,
+    row: &mut TimingRow,
+) {
+    let Some((toks, last_vp)) = lar2r_ties(e, &data.world(e).building, lar) else {
+        return;
+    };
+    let ws = words(&e.episode.instruction);
+    let char_of = |w: usize| {
+        ws.get(w)
+            .map(|t| t.start)
+            .unwrap_or(e.episode.instruction.len())
+    };
     for j in 0..seg.starts.len().saturating_sub(1) {
         let (a, z) = (char_of(seg.starts[j]), char_of(seg.starts[j + 1]));
         let end = toks

@@ -470,6 +470,7 @@ fn start_stage(port: &mut impl ExecutorPort, wf: &Workflow, k: usize, carrier: u
             goal: s.goal.clone(),
             action: s.action.clone(),
             target: s.target,
+            span: s.span,
         },
     );
 }

@@ -3,6 +3,7 @@
 
 use crate::audit::Truth;
 use crate::episode::{Embodiment, WorldProfile};
+use crate::faults::EpisodeFaults;
 use crate::port::{detections_to_engine, engine_report};
 use crate::repairs::Repairs;
 use contextflow::decide::Engine;
@@ -14,7 +15,7 @@ use contextflow::runtime::port::{Embodied, ExecutorPort, ExecutorReport, StageGo
 use contextflow::runtime::trace::Annotation;
 use contextflow_sim::executors::Goal;
 use contextflow_sim::graph::data::Building;
-use contextflow_sim::graph::executors::{make, GraphExecutor};
+use contextflow_sim::graph::executors::{make, GraphExecutor, GraphStep};
 use contextflow_sim::graph::executors::{ANNOTATION_RADIUS_M, APPROACH_NEAR_M};
 use contextflow_sim::graph::{
     GraphBody, GraphObservation, GraphPerceptionConfig, GraphWorld, RegionNames,
@@ -88,6 +89,8 @@ pub struct GraphEmbodied<'w> {
     goal: Option<Goal>,
     pending: bool,
     obs: GraphObservation,
+    /// The fault study's followers, when this is a run of it.
+    pub faults: Option<EpisodeFaults>,
 }
 
 impl<'w> GraphEmbodied<'w> {
@@ -123,7 +126,14 @@ impl<'w> GraphEmbodied<'w> {
             goal: None,
             pending: false,
             obs: GraphObservation::default(),
+            faults: None,
         })
+    }
+
+    /// A run of the fault study: stages' first executors are its followers.
+    pub fn with_faults(mut self, faults: EpisodeFaults) -> GraphEmbodied<'w> {
+        self.faults = Some(faults);
+        self
     }
 
     fn sim_goal(&self, g: &StageGoal) -> Goal {
@@ -143,11 +153,19 @@ impl<'w> GraphEmbodied<'w> {
 
     /// The current executor's choice on the last perception, without moving
     /// (teacher forcing moves the body itself).
-    pub fn executor_step(&mut self) -> Option<usize> {
-        let k = self.current? as usize;
+    pub fn executor_step(&mut self) -> GraphStep {
+        let Some(k) = self.current.map(|k| k as usize) else {
+            return GraphStep::Ended;
+        };
+        if let Some(f) = self.faults.as_mut().and_then(EpisodeFaults::follower) {
+            self.pending = false;
+            return f.act(&self.obs);
+        }
         if self.pending {
             self.pending = false;
-            let g = self.goal.clone()?;
+            let Some(g) = self.goal.clone() else {
+                return GraphStep::Ended;
+            };
             self.execs[k].start(g, &self.obs);
         }
         self.execs[k].act(&self.obs)
@@ -159,16 +177,26 @@ impl ExecutorPort for GraphEmbodied<'_> {
         self.current = Some(executor);
         self.goal = Some(self.sim_goal(goal));
         self.pending = true;
+        if let Some(f) = &mut self.faults {
+            f.start(executor, goal, &self.world.building, self.body.at);
+        }
     }
 
     fn stop(&mut self) {
         self.current = None;
         self.goal = None;
+        if let Some(f) = &mut self.faults {
+            f.stop();
+        }
     }
 
     fn report(&self) -> ExecutorReport {
+        let follower = self
+            .faults
+            .as_ref()
+            .and_then(EpisodeFaults::follower_report);
         engine_report(
-            self.current.map(|k| self.execs[k as usize].report()),
+            follower.or_else(|| self.current.map(|k| self.execs[k as usize].report())),
             self.pending,
         )
     }
@@ -180,6 +208,9 @@ impl ExecutorPort for GraphEmbodied<'_> {
     fn restart(&mut self) {
         if self.current.is_some() && self.goal.is_some() {
             self.pending = true;
+            if let Some(f) = &mut self.faults {
+                f.restart(&self.world.building, self.body.at);
+            }
         }
     }
 }
@@ -211,11 +242,15 @@ impl Embodied for GraphEmbodied<'_> {
 
     fn act(&mut self) -> bool {
         match self.executor_step() {
-            Some(v) => {
+            GraphStep::Move(v) => {
                 self.body.move_to(&self.world.building, v);
                 true
             }
-            None => false,
+            GraphStep::Stay => {
+                self.body.stay();
+                true
+            }
+            GraphStep::Ended => false,
         }
     }
 

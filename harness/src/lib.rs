@@ -19,6 +19,7 @@ pub mod audit;
 pub mod bench;
 pub mod embodiment;
 pub mod episode;
+pub mod faults;
 pub mod graph;
 pub mod port;
 pub mod r2r;

@@ -10,13 +10,15 @@ use crate::agents::{Agent, Engines};
 use crate::audit::Support;
 use crate::bench::{run_parallel, write_outputs, Traces};
 use crate::episode::{drive, workflow_for, Recording, WorldProfile};
+use crate::faults::{EpisodeFaults, Stretches};
 use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
 use crate::repairs::Repairs;
 use crate::trace_meta::{Place, TraceMeta};
 use contextflow::ontology::Ontology;
 use contextflow_sim::graph::data::{
-    load_split, Building, CategoryMap, DataDir, R2rEpisode, Regions,
+    load_split, Building, CategoryMap, DataDir, LandmarkAlignment, R2rEpisode, Regions,
 };
+use contextflow_sim::graph::executors::Fault;
 use contextflow_sim::graph::metrics::{evaluate, summarise, GraphMetrics, GraphSummary};
 use contextflow_sim::graph::{GraphBody, GraphWorld};
 use contextflow_sim::metrics::Termination;
@@ -140,18 +142,23 @@ pub struct GraphOutcome {
     pub updates: Vec<(u32, String)>,
     /// Handoffs judged against the annotations (none for the references).
     pub support: Support,
+    /// The faults the study's followers committed (a run of the study only).
+    pub faults: Vec<Fault>,
 }
 
-/// One agent on one episode.
+/// One agent on one episode; with `faults`, a run of the fault study
+/// ([`crate::faults`]).
 pub fn run_graph_episode(
     engines: &Engines,
     world: &GraphWorld,
     e: &GraphEpisode,
     agent: Agent,
     repairs: &Repairs,
+    faults: Option<&FaultRun>,
     trace: Option<Recording>,
 ) -> Result<GraphOutcome, String> {
     let b = &world.building;
+    let mut committed = vec![];
     let (body, termination, updates, support) = match agent {
         Agent::Random => {
             let mut rng = Rng::fork(e.seed(), "random-walk");
@@ -196,7 +203,16 @@ pub fn run_graph_episode(
             };
             let workflow = workflow_for(engine, &e.episode.instruction, profile.reach)?;
             let mut g = GraphEmbodied::new(engine, world, e.start, e.episode.heading, e.seed())?;
+            if let Some(run) = faults {
+                let stretches = Stretches::new(e, b, run.lar2r.as_deref()).ok_or(
+                    "the fault study follows FGR2R's (or LAR2R's) annotation of the route, which this instruction does not have",
+                )?;
+                g = g.with_faults(EpisodeFaults::new(stretches, run.rate, e.seed()));
+            }
             let d = drive(engine, &workflow, agent, &mut g, &profile, trace)?;
+            if let Some(f) = &g.faults {
+                committed = f.committed().to_vec();
+            }
             (g.body, d.termination, d.updates, d.support)
         }
     };
@@ -207,6 +223,7 @@ pub fn run_graph_episode(
         termination,
         updates,
         support,
+        faults: committed,
     })
 }
 
@@ -228,6 +245,10 @@ pub struct R2rResult {
     /// Viewpoint ids walked, start first.
     pub path: Vec<String>,
     pub trace: Option<String>,
+    /// The kinds of fault the study's followers committed, in order (runs of
+    /// the fault study only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<String>,
 }
 
 pub struct R2rOptions {
@@ -238,6 +259,16 @@ pub struct R2rOptions {
     pub progress: bool,
     /// How the aligned agents' repairs rewrite the suffix.
     pub repairs: Repairs,
+    /// A run of the fault study ([`crate::faults`]).
+    pub faults: Option<FaultRun>,
+}
+
+/// A run of the fault study: the rate, and LAR2R for splits FGR2R did not
+/// annotate.
+#[derive(Clone, Default)]
+pub struct FaultRun {
+    pub rate: f64,
+    pub lar2r: Option<std::sync::Arc<LandmarkAlignment>>,
 }
 
 pub fn trace_rel(split: &str, episode: &str, agent: Agent) -> String {
@@ -302,8 +333,16 @@ pub fn run_one(
         }
         _ => None,
     };
-    let o = run_graph_episode(engines, world, e, agent, &opts.repairs, trace)
-        .map_err(|err| format!("episode {} ({}): {err}", e.episode.id, agent.name()))?;
+    let o = run_graph_episode(
+        engines,
+        world,
+        e,
+        agent,
+        &opts.repairs,
+        opts.faults.as_ref(),
+        trace,
+    )
+    .map_err(|err| format!("episode {} ({}): {err}", e.episode.id, agent.name()))?;
     let mut updates = BTreeMap::new();
     for (_, k) in &o.updates {
         *updates.entry(k.clone()).or_insert(0) += 1;
@@ -325,6 +364,7 @@ pub fn run_one(
             .map(|&v| world.building.viewpoints[v].id.clone())
             .collect(),
         trace: trace_path,
+        faults: o.faults.iter().map(|f| f.kind().to_string()).collect(),
     })
 }
 

@@ -231,6 +231,7 @@ impl Planner {
             goal: s.goal.clone(),
             action: s.action.clone(),
             target: s.target,
+            span: s.span,
         }
     }
 

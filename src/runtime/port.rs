@@ -20,6 +20,9 @@ pub struct StageGoal {
     pub action: Option<String>,
     /// The landmark, object or room the stage is about.
     pub target: Option<LabelId>,
+    /// The stage's bytes of the instruction, when it has them: a host that
+    /// reads the instruction itself (the fault study) places the stage by it.
+    pub span: Option<(usize, usize)>,
 }
 
 /// Implemented by whatever hosts the executors (the simulator harness, a

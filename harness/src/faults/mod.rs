@@ -1,0 +1,240 @@
+//! The fault study (`bench --env r2r --fault-rate R`): a controlled test of
+//! the paper's claim. Each stage's first executor is replaced by a
+//! [`GuidedFollower`] that walks the stretch of the human-annotated route
+//! the stage stands for and, at a seeded rate, commits one of the paper's
+//! executor failures (claims success short of the end, overshoots, takes
+//! the wrong branch, stalls, reports failure while on track). The agents
+//! are not told the rate or the faults; the followers report as honest
+//! executors do.
+//!
+//! A stage's stretch is read off FGR2R the way `align` maps stages to
+//! sub-instructions: it ends where the sub-instruction the stage's words
+//! overlap most ends (its `chunk_view`), and begins where the
+//! sub-instruction of the stage's first word begins (the end of the one
+//! before). The train split has no FGR2R; there LAR2R's ties stand in (a
+//! stage ends at the last viewpoint its words were tied to, and begins
+//! where the words before it were), so the study can be developed on train
+//! and reported once on val_seen. The executors a stage is transferred to are the heuristic ones:
+//! transferring is the layer's way round an executor that fails, and it
+//! should cost what it costs.
+
+pub mod study;
+
+use crate::align::{gold, lar2r_ties, overlapping_most, word_at, Gold};
+use crate::r2r::GraphEpisode;
+use contextflow::instantiate::text::{words, Token};
+use contextflow::runtime::port::StageGoal;
+use contextflow_sim::executors::Report;
+use contextflow_sim::graph::data::{Building, LandmarkAlignment};
+use contextflow_sim::graph::executors::{Fault, GraphExecutor, GuidedFollower, GuidedRoute};
+use contextflow_sim::graph::relative_bearing;
+use contextflow_sim::rng::Rng;
+use std::collections::BTreeMap;
+
+/// The rates `--fault-rate sweep` runs.
+pub const SWEEP: [f64; 5] = [0.0, 0.1, 0.2, 0.3, 0.5];
+
+/// `sweep`, or comma-separated rates from 0 to 1.
+pub fn parse_rates(s: &str) -> Result<Vec<f64>, String> {
+    if s.trim() == "sweep" {
+        return Ok(SWEEP.to_vec());
+    }
+    let mut rates = vec![];
+    for part in s.split(',').map(str::trim) {
+        let r: f64 = part.parse().map_err(|_| {
+            format!("--fault-rate: `{part}` is not a rate; expected numbers from 0 to 1 (0.3), comma-separated, or `sweep`")
+        })?;
+        if !(0.0..=1.0).contains(&r) {
+            return Err(format!("--fault-rate: {r} is outside 0 to 1"));
+        }
+        rates.push(r);
+    }
+    rates.sort_by(f64::total_cmp);
+    rates.dedup();
+    Ok(rates)
+}
+
+/// Path indices `first..=last` of the reference path: a stage's stretch.
+type Stretch = (usize, usize);
+
+/// Where the human annotation of the route comes from.
+enum Annotation {
+    /// FGR2R: sub-instructions with their `chunk_view` ends.
+    Fgr2r { gold: Gold, tokens: Vec<Token> },
+    /// LAR2R (the train split has no FGR2R): each token's byte offset and
+    /// the last path index annotators tied it to.
+    Lar2r {
+        offsets: Vec<usize>,
+        last: Vec<Option<usize>>,
+    },
+}
+
+/// An episode's stretches: its reference path cut where people said the
+/// instruction's parts end.
+pub struct Stretches {
+    annotation: Annotation,
+    reference: Vec<usize>,
+    heading: f32,
+}
+
+impl Stretches {
+    /// From FGR2R where the episode has it, else from LAR2R; `None` when
+    /// neither annotated it.
+    pub fn new(
+        e: &GraphEpisode,
+        building: &Building,
+        lar2r: Option<&LandmarkAlignment>,
+    ) -> Option<Stretches> {
+        let annotation = match gold(e) {
+            Some(gold) => Annotation::Fgr2r {
+                gold,
+                tokens: words(&e.episode.instruction),
+            },
+            None => {
+                let (offsets, last) = lar2r_ties(e, building, lar2r?)?;
+                Annotation::Lar2r { offsets, last }
+            }
+        };
+        Some(Stretches {
+            annotation,
+            reference: e.reference.clone(),
+            heading: e.episode.heading,
+        })
+    }
+
+    /// The stretch of a stage that spans bytes `span` of the instruction.
+    fn stretch(&self, span: (usize, usize)) -> Stretch {
+        let n = self.reference.len() - 1;
+        match &self.annotation {
+            Annotation::Fgr2r { gold, tokens } => {
+                let a = word_at(tokens, span.0);
+                let b = word_at(tokens, span.1).max(a);
+                let first_sub = gold.starts.iter().rposition(|&c| c <= a).unwrap_or(0);
+                let last_sub = overlapping_most(a, b, gold).max(first_sub);
+                let end = gold.ends[last_sub].min(n);
+                let begin = match first_sub {
+                    0 => 0,
+                    k => gold.ends[k - 1].min(end),
+                };
+                (begin, end)
+            }
+            Annotation::Lar2r { offsets, last } => {
+                // Begins where the words before it were last tied, ends where its own were.
+                let tied = |keep: &dyn Fn(usize) -> bool| {
+                    offsets
+                        .iter()
+                        .zip(last)
+                        .filter(|(&c, _)| keep(c))
+                        .filter_map(|(_, &l)| l)
+                        .max()
+                };
+                let begin = tied(&|c| c < span.0).unwrap_or(0).min(n);
+                let end = tied(&|c| c >= span.0 && c < span.1)
+                    .unwrap_or(begin)
+                    .clamp(begin, n);
+                (begin, end)
+            }
+        }
+    }
+
+    /// The stretch as the follower is given it: its viewpoints, and each
+    /// move's turn from the heading on arriving where it starts.
+    fn route(&self, building: &Building, (first, last): Stretch) -> GuidedRoute {
+        let viewpoints = self.reference[first..=last].to_vec();
+        let mut facing = match first {
+            0 => self.heading,
+            i => building.heading(self.reference[i - 1], self.reference[i]),
+        };
+        let (mut turns, mut rises) = (vec![], vec![]);
+        for w in viewpoints.windows(2) {
+            let towards = building.heading(w[0], w[1]);
+            turns.push(relative_bearing(facing, towards));
+            rises.push(building.viewpoints[w[1]].floor() - building.viewpoints[w[0]].floor());
+            facing = towards;
+        }
+        GuidedRoute {
+            viewpoints,
+            turns,
+            rises,
+        }
+    }
+}
+
+/// One episode's faults: which executor each stretch started with (the one
+/// the follower stands in for), how often it has been run, the follower
+/// running now, and every fault committed.
+pub struct EpisodeFaults {
+    rate: f64,
+    seed: u64,
+    stretches: Stretches,
+    first: BTreeMap<Stretch, u32>,
+    runs: BTreeMap<Stretch, u32>,
+    /// The follower and what it was started on, while it is the executor.
+    running: Option<(u32, StageGoal, GuidedFollower)>,
+    committed: Vec<Fault>,
+}
+
+impl EpisodeFaults {
+    /// `seed` is the episode's: every agent meets the same fault on the
+    /// same run of the same stretch.
+    pub fn new(stretches: Stretches, rate: f64, seed: u64) -> EpisodeFaults {
+        EpisodeFaults {
+            rate,
+            seed,
+            stretches,
+            first: BTreeMap::new(),
+            runs: BTreeMap::new(),
+            running: None,
+            committed: vec![],
+        }
+    }
+
+    /// An executor is started on a stage from viewpoint `at`: the follower
+    /// takes it if it is the first executor of the stage's stretch.
+    pub fn start(&mut self, executor: u32, goal: &StageGoal, building: &Building, at: usize) {
+        self.running = None;
+        let Some(span) = goal.span else { return };
+        let stretch = self.stretches.stretch(span);
+        if *self.first.entry(stretch).or_insert(executor) != executor {
+            return;
+        }
+        let run = self.runs.entry(stretch).or_insert(0);
+        *run += 1;
+        let mut rng = Rng::fork(
+            self.seed,
+            &format!("fault/{}-{}/{run}", stretch.0, stretch.1),
+        );
+        let route = self.stretches.route(building, stretch);
+        let fault = Fault::draw(&mut rng, self.rate, GuidedFollower::moves_from(&route, at));
+        self.committed.extend(fault);
+        self.running = Some((
+            executor,
+            goal.clone(),
+            GuidedFollower::new(route, fault, at),
+        ));
+    }
+
+    /// The same stage goes on with the same executor: a new run.
+    pub fn restart(&mut self, building: &Building, at: usize) {
+        if let Some((executor, goal, _)) = self.running.take() {
+            self.start(executor, &goal, building, at);
+        }
+    }
+
+    pub fn stop(&mut self) {
+        self.running = None;
+    }
+
+    /// The follower, while it is the current executor.
+    pub fn follower(&mut self) -> Option<&mut GuidedFollower> {
+        self.running.as_mut().map(|(_, _, f)| f)
+    }
+
+    pub fn follower_report(&self) -> Option<Report> {
+        self.running.as_ref().map(|(_, _, f)| f.report())
+    }
+
+    pub fn committed(&self) -> &[Fault] {
+        &self.committed
+    }
+}

@@ -1,0 +1,107 @@
+//! The fault study on R2R's val_seen (reads `../shared/data`): honest
+//! followers walk the annotated route, faults come at the rate asked for,
+//! every agent meets the same first fault, and the runs repeat exactly.
+
+use contextflow::project::Project;
+use contextflow_harness::agents::{Agent, Engines};
+use contextflow_harness::bench::Traces;
+use contextflow_harness::faults::study::FaultStudy;
+use contextflow_harness::r2r::{aggregate, run, FaultRun, R2rData, R2rOptions, R2rResult};
+use std::path::{Path, PathBuf};
+
+const AGENTS: [Agent; 3] = [Agent::ContextFlow, Agent::ExecDriven, Agent::FullReplan];
+const INSTRUCTIONS: usize = 40;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn setup() -> (Engines, R2rData) {
+    let project = Project::locate(Some(&root()));
+    let engines = Engines::load(&project, None, &AGENTS).expect("engines");
+    let data = R2rData::load(
+        &root().join("../shared/data"),
+        "val_seen",
+        Some(INSTRUCTIONS),
+        &project.ontology().unwrap(),
+    )
+    .expect("val_seen reads");
+    assert!(data
+        .episodes
+        .iter()
+        .all(|e| e.episode.sub_instructions.is_some()));
+    (engines, data)
+}
+
+fn study(engines: &Engines, data: &R2rData, rate: f64) -> Vec<R2rResult> {
+    let opts = R2rOptions {
+        threads: 2,
+        out: None,
+        traces: Traces::None,
+        progress: false,
+        repairs: Default::default(),
+        faults: Some(FaultRun { rate, lar2r: None }),
+    };
+    run(data, &AGENTS, engines, &opts).expect("the study runs")
+}
+
+fn sr(results: &[R2rResult], agent: Agent) -> f64 {
+    let of: Vec<&R2rResult> = results.iter().filter(|r| r.agent == agent).collect();
+    of.iter().filter(|r| r.metrics.success).count() as f64 / of.len() as f64
+}
+
+#[test]
+fn honest_followers_walk_the_annotated_route_and_faults_cost_the_executor_driven_agent() {
+    let (engines, data) = setup();
+    let honest = study(&engines, &data, 0.0);
+    assert!(honest.iter().all(|r| r.faults.is_empty()));
+    // Trusting every claim of an honest follower retraces the reference path.
+    let exec = sr(&honest, Agent::ExecDriven);
+    assert!(exec >= 0.9, "exec-driven SR {exec} with honest followers");
+    let on_reference = honest
+        .iter()
+        .filter(|r| r.agent == Agent::ExecDriven)
+        .filter(|r| r.path == data.episodes[r.index].episode.path)
+        .count();
+    assert!(on_reference >= INSTRUCTIONS * 8 / 10, "{on_reference}");
+
+    let faulty = study(&engines, &data, 1.0);
+    for r in faulty.iter().filter(|r| r.agent == Agent::ExecDriven) {
+        // Every run of a follower faults: at least the first stage's.
+        assert!(!r.faults.is_empty(), "{}", r.episode);
+    }
+    assert!(sr(&faulty, Agent::ExecDriven) < exec - 0.3);
+}
+
+#[test]
+fn every_agent_meets_the_same_first_fault_and_the_study_repeats_exactly() {
+    let (engines, data) = setup();
+    // Every run faults at rate 1: the first is the first stage's, from the start.
+    let every = study(&engines, &data, 1.0);
+    for i in 0..data.episodes.len() {
+        let first: Vec<Option<&String>> = every
+            .iter()
+            .filter(|r| r.index == i)
+            .map(|r| r.faults.first())
+            .collect();
+        assert!(first.windows(2).all(|w| w[0] == w[1]), "{i}: {first:?}");
+    }
+    let a = study(&engines, &data, 0.5);
+    assert_eq!(a, study(&engines, &data, 0.5));
+
+    let report = aggregate(&data, a.clone());
+    let s = FaultStudy::new(
+        "val_seen",
+        report.instructions,
+        report.buildings,
+        &[(0.5, a)],
+    );
+    let md = s.markdown();
+    assert!(
+        md.contains("| exec-driven |") && md.contains("SR lead, paired"),
+        "{md}"
+    );
+    let svg = s.svg();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert_eq!(svg.matches("<polyline").count(), 3 * AGENTS.len());
+}

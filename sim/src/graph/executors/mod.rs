@@ -1,0 +1,200 @@
+//! The three executors on the navigation graph. Each step an executor
+//! picks a navigable neighbour (or terminates); it sees only the
+//! observation: the region here and at the neighbours, detections with
+//! bearing and distance, the neighbours' bearings. Their limits, the same in
+//! every episode:
+//!
+//! * [`GraphRouteNav`] — scores neighbours by the stage's direction word
+//!   (only for the first move: "turn left and go" turns once), the target
+//!   room or object in that direction, and novelty. Coarse: it ends as soon
+//!   as the target is annotated around the viewpoint (within 3 m), on the
+//!   first region change for an exit, and after a fixed count of moves (2,
+//!   or 1 for a bare turn) when the stage names nothing it can check. Gives
+//!   up after 6 moves.
+//! * [`GraphLocalSearch`] — looks for its target where it stands, then
+//!   visits unvisited neighbours towards any sighting of it, at most 4 moves;
+//!   ends on a sighting within 3 m or when its moves are spent.
+//! * [`GraphEndpointApproach`] — moves towards a sighted target and ends
+//!   when it is annotated here and looks near (≤ 2 m by its apparent size);
+//!   fails when the target is not in view at the start or after 3 moves.
+//!   With no target it ends at once: "stop there".
+//!
+//! [`GuidedFollower`] is not one of them: it is the executor of the fault
+//! study, which is handed a stretch of the human-annotated route and, at a
+//! seeded rate, commits one of the paper's executor failures.
+
+mod endpoint_approach;
+mod guided;
+mod local_search;
+mod route_nav;
+
+pub use endpoint_approach::{GraphEndpointApproach, APPROACH_NEAR_M};
+pub use guided::{Fault, GuidedFollower, GuidedRoute, FAULT_STALL_STEPS};
+pub use local_search::GraphLocalSearch;
+pub use route_nav::GraphRouteNav;
+
+use super::{GraphObservation, Neighbour};
+use crate::executors::{Goal, Report, Status};
+use std::collections::BTreeSet;
+
+/// Objects are annotated at a viewpoint when within this distance (REVERIE):
+/// route navigation counts a landmark as reached there.
+pub const ANNOTATION_RADIUS_M: f32 = 3.0;
+
+/// What an executor does on one step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GraphStep {
+    /// Move to this navigable neighbour.
+    Move(usize),
+    /// Stay where it stands, still working (it has not ended).
+    Stay,
+    /// It has ended; its report says how.
+    Ended,
+}
+
+impl GraphStep {
+    /// The step of an executor that either moves or ends.
+    fn moving(to: Option<usize>) -> GraphStep {
+        to.map_or(GraphStep::Ended, GraphStep::Move)
+    }
+}
+
+pub trait GraphExecutor: Send {
+    fn name(&self) -> &'static str;
+    fn start(&mut self, goal: Goal, obs: &GraphObservation);
+    fn act(&mut self, obs: &GraphObservation) -> GraphStep;
+    fn report(&self) -> Report;
+}
+
+pub fn make(name: &str) -> Option<Box<dyn GraphExecutor>> {
+    match name {
+        "route_nav" => Some(Box::new(GraphRouteNav::default())),
+        "local_search" => Some(Box::new(GraphLocalSearch::default())),
+        "endpoint_approach" => Some(Box::new(GraphEndpointApproach::default())),
+        _ => None,
+    }
+}
+
+/// The heading a stage's words ask for on its first move, in degrees
+/// positive to the left; `None` when they name no direction.
+pub fn direction_of(text: &str) -> Option<f32> {
+    let words: Vec<String> = text
+        .to_lowercase()
+        .split(|c: char| !c.is_alphanumeric())
+        .filter(|w| !w.is_empty())
+        .map(str::to_string)
+        .collect();
+    let has = |w: &str| words.iter().any(|x| x == w);
+    if has("left") {
+        Some(90.0)
+    } else if has("right") {
+        Some(-90.0)
+    } else if has("around") || has("back") || has("behind") {
+        Some(180.0)
+    } else if has("straight") || has("forward") || has("ahead") {
+        Some(0.0)
+    } else {
+        None
+    }
+}
+
+/// +1 for "up the stairs", −1 for "down the stairs", 0 otherwise.
+fn vertical_of(text: &str) -> f32 {
+    let t = text.to_lowercase();
+    if !t.contains("stair") && !t.contains("step") {
+        return 0.0;
+    }
+    if t.contains("up") {
+        1.0
+    } else if t.contains("down") {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+pub(crate) fn angle_diff(a: f32, b: f32) -> f32 {
+    let mut d = (a - b) % 360.0;
+    if d > 180.0 {
+        d -= 360.0;
+    } else if d < -180.0 {
+        d += 360.0;
+    }
+    d.abs()
+}
+
+/// How strongly a target is sighted towards `bearing` (0 when not at all).
+fn sighted_towards(obs: &GraphObservation, target: &str, bearing: f32) -> f32 {
+    obs.detections
+        .iter()
+        .filter(|d| d.class == target && angle_diff(d.bearing, bearing) < 45.0)
+        .map(|d| d.confidence)
+        .fold(0.0, f32::max)
+}
+
+/// The target annotated around where the agent stands (within 3 m).
+fn here(obs: &GraphObservation, target: &str, within: f32) -> Option<f32> {
+    obs.detections
+        .iter()
+        .filter(|d| d.class == target && d.distance <= within)
+        .map(|d| d.confidence)
+        .reduce(f32::max)
+}
+
+/// What every graph executor keeps: its goal, where it has been, its report.
+#[derive(Debug, Clone, Default)]
+struct Track {
+    goal: Option<Goal>,
+    visited: BTreeSet<usize>,
+    previous: Option<usize>,
+    moves: u32,
+    report: Report,
+    start_region: Option<String>,
+}
+
+impl Track {
+    fn start(&mut self, goal: Goal, obs: &GraphObservation, confidence: f32) {
+        *self = Track {
+            goal: Some(goal),
+            visited: BTreeSet::from([obs.viewpoint]),
+            previous: None,
+            moves: 0,
+            report: Report::running(confidence),
+            start_region: obs.region.clone(),
+        };
+    }
+
+    fn end(&mut self, status: Status) -> Option<usize> {
+        self.report.status = status;
+        if status == Status::Succeeded {
+            self.report.progress = 1.0;
+        }
+        None
+    }
+
+    fn go(&mut self, from: usize, to: usize, limit: u32) -> Option<usize> {
+        self.previous = Some(from);
+        self.visited.insert(to);
+        self.moves += 1;
+        self.report.progress = (self.moves as f32 / limit as f32).min(0.9);
+        Some(to)
+    }
+
+    /// The best-scoring neighbour, lowest viewpoint index on ties.
+    fn best(&self, obs: &GraphObservation, score: impl Fn(&Neighbour) -> f32) -> Option<usize> {
+        obs.neighbours
+            .iter()
+            .map(|n| {
+                let mut s = score(n);
+                if self.visited.contains(&n.viewpoint) {
+                    s -= 1.5;
+                }
+                if Some(n.viewpoint) == self.previous {
+                    s -= 1.0;
+                }
+                (s, n.viewpoint)
+            })
+            .max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)))
+            .map(|(_, v)| v)
+    }
+}
