@@ -60,6 +60,13 @@ pub enum StageEvent {
         scope: RepairScope,
         summary: String,
     },
+    /// The executor claimed the stage done at `step` and the planner kept
+    /// the stage as it was: a failed attempt, like a claim without the
+    /// target in reach.
+    ClaimRejected {
+        stage: usize,
+        step: u32,
+    },
 }
 
 /// Everything that happened at one step.

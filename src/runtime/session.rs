@@ -4,7 +4,7 @@
 //! and the decision is appended to the trace.
 
 use super::belief::{BeliefConfig, BeliefSources, BeliefView, StageBelief};
-use super::events::{Observation, Packet, StageEvent, StepEvents};
+use super::events::{ExecStatus, Observation, Packet, StageEvent, StepEvents};
 use super::live::{EngineRef, LiveEngine};
 use super::monitor::{AsyncMonitor, DelayedMonitor, Monitor, MonitorConfig};
 use super::planner::{Applied, PlanDiff, Planner, PortAction};
@@ -400,10 +400,19 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             _ => vec![],
         };
         let handoff = decision.context.get_bool(CtxVar::ActiveHandoff);
+        let active_before = self.planner.workflow.active();
         let applied = self
             .planner
             .apply(engine, &decision.update, handoff, step, &contradicted);
         self.carry_out(step, &applied);
+        // A success claim the decision left standing (the stage goes on as
+        // it was) is a failed attempt for the monitor to count.
+        let status = engine.schema.bindings.executor_status;
+        let claimed = packet.evidence.slots.get(status.slot)
+            == Some(&Val::Sym(status.variants[ExecStatus::Succeeded as usize]));
+        if let (Some(stage), Update::Continue, true) = (active_before, &decision.update, claimed) {
+            self.pending.push(StageEvent::ClaimRejected { stage, step });
+        }
         let mut written: std::io::Result<()> = Ok(());
         if let (Some(t), Some(update), Some(explanation)) =
             (self.trace.as_mut(), &named, &explanation)

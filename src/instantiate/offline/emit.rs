@@ -65,15 +65,41 @@ impl OfflineInstantiator<'_> {
                 action = Action::Stop;
             }
             let lesson = learned.at((c.start, c.end));
-            let target = self.main_landmark_learned(c, action, lesson).or(
-                if matches!(action, Action::Stop | Action::Wait) {
-                    prev_target
-                } else {
-                    None
-                },
-            );
+            // "Exit the room into the corridor", "leave the office heading to
+            // the dining room": the stage is done in the room it says where
+            // to, not on leaving (the first move out reads another region
+            // long before the corridor is reached). The room left is still
+            // one the route has left.
+            let is_room = |l: &&Landmark| self.onto.kind(l.label) == Some(LabelKind::Room);
+            let leads_to = |l: &&Landmark| matches!(l.relation, Relation::Into | Relation::Towards);
+            let destination = match action {
+                Action::Exit => c.landmarks.iter().filter(is_room).find(leads_to),
+                _ => None,
+            };
+            if let Some(d) = destination {
+                let source = c.landmarks.iter().filter(is_room).find(|l| !leads_to(l));
+                left.extend(source.map(|l| l.label).filter(|&l| l != d.label));
+                action = Action::Enter;
+            }
+            let target = match destination {
+                Some(d) => Some(d.label),
+                None => self.main_landmark_learned(c, action, lesson).or(
+                    if matches!(action, Action::Stop | Action::Wait) {
+                        prev_target
+                    } else {
+                        None
+                    },
+                ),
+            };
             let (mut expected, mut handoff, refine, carriers) =
                 self.conditions(action, target, terminal, lesson);
+            // A stage on the way repaired again and again without its
+            // evidence ever holding: that evidence is what fails here (a
+            // doorway labelled as the room it leads out of), and re-reading
+            // will not change it. It takes its executor's word from now on.
+            if !terminal && lesson.is_some_and(|l| l.repairs >= WIDEN_AFTER_REPAIRS) {
+                handoff = format!("({handoff}) or executor.status == succeeded");
+            }
             // "Exit the bedroom … into the bedroom": the second is another
             // bedroom, so being back where the agent stood in the first does
             // not hand the stage on (where the host gives no position,
@@ -305,12 +331,18 @@ impl OfflineInstantiator<'_> {
                 "route_nav",
             ),
             (Action::Exit, _) => (Some(format!("{} or {changed}", sighted("door"))), changed.clone(), None, "route_nav"),
-            (Action::Enter | Action::Turn | Action::GoTo | Action::Follow | Action::Cross, Some(_)) if is_room => {
+            // Through a room or along it: being in it is needed, not enough.
+            // How much of a space is "followed" only its executor can say;
+            // the room is what its claim is checked against.
+            (Action::Follow | Action::Cross, Some(_)) if is_room => (
+                Some(format!("{} or {}", sighted(&name), in_room(&name))),
+                format!("{} and executor.status == succeeded", in_room(&name)),
+                None,
+                "route_nav",
+            ),
+            (Action::Enter | Action::Turn | Action::GoTo, Some(_)) if is_room => {
                 // Any door in view is no evidence of this room: the room itself
-                // must be seen (through its door) or entered. Following a
-                // hallway is entering it too: the executor cannot report how
-                // much of a space is "followed", and the next stage's evidence
-                // takes over from there.
+                // must be seen (through its door) or entered.
                 let (exp, hand) = (format!("{} or {}", sighted(&name), in_room(&name)), in_room(&name));
                 (Some(exp), hand, None, "route_nav")
             }

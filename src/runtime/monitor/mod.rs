@@ -29,6 +29,9 @@ pub use config::MonitorConfig;
 pub use delivery::{AsyncMonitor, DelayedMonitor};
 pub use place::{Doorway, PlaceTracker, Visit};
 
+/// Two claims this close (m) are made from the same spot.
+const SAME_SPOT_M: f64 = 0.5;
+
 /// The deterministic monitor core.
 #[derive(Debug, Clone)]
 pub struct Monitor {
@@ -48,6 +51,11 @@ pub struct Monitor {
     report: ExecutorReport,
     exec_steps: u32,
     last_status: ExecStatus,
+    /// The step of the last success claim already counted as a failure.
+    claim_failed_at: Option<u32>,
+    /// Where the active stage's last rejected claim was made (the host's
+    /// position; `None` inside when it gives none).
+    rejected_at: Option<Option<[f64; 2]>>,
     progress_hist: VecDeque<f64>,
     best_progress: f64,
     stalled: u32,
@@ -92,6 +100,8 @@ impl Monitor {
             report: ExecutorReport::default(),
             exec_steps: 0,
             last_status: ExecStatus::Idle,
+            claim_failed_at: None,
+            rejected_at: None,
             progress_hist: VecDeque::new(),
             best_progress: 0.0,
             stalled: 0,
@@ -164,6 +174,7 @@ impl Monitor {
         self.progress_hist.clear();
         self.best_progress = 0.0;
         self.stalled = 0;
+        self.rejected_at = None;
     }
 
     fn stage_event(&mut self, step: u32, se: StageEvent) {
@@ -193,6 +204,26 @@ impl Monitor {
                     summary,
                 });
                 self.begin_stage(stage, step);
+            }
+            StageEvent::ClaimRejected { stage, step: claim } => {
+                // Once is a claim to check; the same claim again from the same
+                // spot is an executor that cannot do better there.
+                let here = self.last_position;
+                let again = self.rejected_at.is_some_and(|before| match (before, here) {
+                    (Some(a), Some(b)) => (a[0] - b[0]).hypot(a[1] - b[1]) < SAME_SPOT_M,
+                    (a, b) => a.is_none() && b.is_none(),
+                });
+                self.rejected_at = Some(here);
+                if again && self.claim_failed_at != Some(claim) {
+                    self.claim_failed_at = Some(claim);
+                    self.memory.failure(FailurePoint {
+                        stage,
+                        step: claim,
+                        reason:
+                            "the executor's claim was not accepted: the handoff is not grounded"
+                                .into(),
+                    });
+                }
             }
         }
     }
@@ -393,6 +424,7 @@ impl Monitor {
                             })
                         });
                         if !grounded {
+                            self.claim_failed_at = Some(step);
                             let t = self
                                 .plan
                                 .target
