@@ -10,7 +10,8 @@ This script runs the commands (the release binary, built first) and checks
 every region against them, or rewrites them.
 
     scripts/docs-tables.py            # check the fast regions (about 1.5 min)
-    scripts/docs-tables.py --all      # also the 12,600-run fresh sets (~3 min)
+    scripts/docs-tables.py --all      # also the 12,600-run fresh sets and the
+                                      # R2R fault study (~9 min)
     scripts/docs-tables.py --write    # rewrite the regions it checked
 
 Exit status 1 when a region differs (with a diff), 2 on a usage error or a
@@ -23,11 +24,17 @@ BIN = os.path.join(ROOT, 'target', 'release', 'contextflow')
 DOCS = ['README.md'] + sorted(
     os.path.join('docs', f) for f in os.listdir(os.path.join(ROOT, 'docs')) if f.endswith('.md'))
 
-# A command's output is run once and shared by every region cut from it.
+# A command's output is run once and shared by every region cut from it:
+# (arguments, slow: only with --all, writes files: takes --out). The R2R
+# commands read the public data from ../shared/data (never copied here).
+R2R = ['--env', 'r2r', '--data', '../shared/data', '--split', 'val_seen', '--traces', 'none', '-q']
 COMMANDS = {
-    'main': (['bench', '-q', '--traces', 'none'], False),
+    'main': (['bench', '-q', '--traces', 'none'], False, True),
     'fresh': (['bench', '-q', '--generate', '300', '--seed', '101,102,103', '--agents', 'all',
-               '--traces', 'none', '--headline', '0'], True),
+               '--traces', 'none', '--headline', '0'], True, True),
+    'r2r': (['bench'] + R2R + ['--agents', 'all,reference'], False, True),
+    'align': (['align', '--data', '../shared/data', '--split', 'val_seen'], False, False),
+    'faults': (['bench'] + R2R + ['--fault-rate', 'sweep'], True, True),
 }
 
 
@@ -53,14 +60,25 @@ REGIONS = {
     'shipped-stress': ('main', table_after('### stress split, shipped (30 episodes)')),
     'fresh-native': ('fresh', table_after('### native split, mean ± sd over 3 sets (900 episodes per agent)')),
     'fresh-stress': ('fresh', table_after('### stress split, mean ± sd over 3 sets (900 episodes per agent)')),
+    'r2r-val_seen': ('r2r', table_after(
+        '### R2R val_seen (1021 instructions, 340 paths, 56 buildings; STOP within 3 m required, 40-step budget)')),
+    'r2r-length': ('r2r', table_after('#### SR by instruction length')),
+    'r2r-subinstructions': ('r2r', table_after('#### SR by FGR2R sub-instruction count')),
+    'align-fgr2r': ('align', table_after('#### Against FGR2R sub-instruction boundaries (chunk_view)')),
+    'align-lar2r': ('align', table_after('#### Against LAR2R (last viewpoint tied to a stage\'s words)')),
+    'faults-sr': ('faults', table_after('#### SR by fault rate')),
+    'faults-spl': ('faults', table_after('#### SPL by fault rate')),
+    'faults-ndtw': ('faults', table_after('#### nDTW by fault rate')),
+    'faults-lead': ('faults', table_after("#### The layer's SR lead, paired (± standard error)")),
 }
 
 MARK = re.compile(r'<!-- generated: ([\w-]+) -->\n(.*?)<!-- /generated -->', re.S)
 
 
 def run(name, out_dir):
-    args, _ = COMMANDS[name]
-    args = args + ['--out', os.path.join(out_dir, name)]
+    args, _, writes = COMMANDS[name]
+    if writes:
+        args = args + ['--out', os.path.join(out_dir, name)]
     print(f'== contextflow {" ".join(args)}', file=sys.stderr)
     r = subprocess.run([BIN] + args, cwd=ROOT, capture_output=True, text=True)
     if r.returncode != 0:

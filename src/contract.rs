@@ -10,21 +10,34 @@ use crate::lang::schema::Schema;
 use crate::ontology::{LabelId, Ontology};
 use serde::Serialize;
 
+/// Where a stage stands in the workflow (the DSL's `status`, the board's
+/// row colour). Exactly one stage is `Active` while the workflow runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum StageStatus {
+    /// Not reached yet.
     Pending,
+    /// The stage in progress: its handoff is what the table tests.
     Active,
+    /// Handed on with its handoff grounded (or completed at the endpoint).
     Done,
+    /// Closed without its own handoff holding: skipped over by a stage
+    /// lock, or advanced on an executor's word.
     Partial,
+    /// Rewritten by a repair. Accepted in the DSL for hand-written
+    /// workflows; the planner records its repairs in the plan diff instead.
     Repaired,
+    /// Given up on. Accepted in the DSL; the planner never sets it (a run
+    /// that fails ends with the stage active).
     Failed,
 }
 
 impl StageStatus {
+    /// The DSL spelling of each status, in declaration order.
     pub const NAMES: [&'static str; 6] =
         ["pending", "active", "done", "partial", "repaired", "failed"];
 
+    /// The status a DSL word names, if any.
     pub fn parse(s: &str) -> Option<StageStatus> {
         Some(match s {
             "pending" => StageStatus::Pending,
@@ -37,6 +50,7 @@ impl StageStatus {
         })
     }
 
+    /// The DSL spelling (`pending`, `active`, …).
     pub fn name(self) -> &'static str {
         Self::NAMES[self as usize]
     }
@@ -62,7 +76,9 @@ pub const ACTIONS: [&str; 11] = [
 /// A checked condition: its source text (for boards and traces) and compiled form.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Condition {
+    /// The condition as the DSL renders it (normalised spacing).
     pub source: String,
+    /// The compiled form the decision path evaluates.
     #[serde(skip)]
     pub ir: Ir,
     /// The checked syntax tree, kept for the reference interpreter.
@@ -73,6 +89,7 @@ pub struct Condition {
 }
 
 impl Condition {
+    /// A condition from its checked tree and the code compiled from it.
     pub fn new(expr: &Expr, ir: Ir) -> Self {
         let mut mentions = vec![];
         expr.mentions(&mut mentions);
@@ -86,33 +103,51 @@ impl Condition {
     }
 }
 
+/// One stage contract `C = <g, h, v, x, s>`: goal, handoff, expected
+/// evidence, carriers and status, as checked against the schema.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Stage {
+    /// The stage's name in the workflow (`S1`, `reach_sink`), unique in it.
     pub id: String,
+    /// The goal in words (the instruction's clause for instantiated stages).
     pub goal: String,
+    /// What the executor is to do: one of [`ACTIONS`].
     pub action: Option<String>,
+    /// The ontology label the stage is about (the room or object).
     pub target: Option<LabelId>,
     /// Byte range of the instruction this stage came from.
     pub span: Option<(usize, usize)>,
+    /// The stop stage: its handoff holding completes the workflow.
     pub terminal: bool,
+    /// Evidence that the stage is on track (in view); candidates for a
+    /// stage lock when it holds for a later stage.
     pub expected: Option<Condition>,
+    /// When the stage is done and the next may begin (`h`).
     pub handoff: Condition,
+    /// A sharper requirement a `refine` update adds to the handoff.
     pub refine: Option<Condition>,
     /// Compatible executors (indices into the schema's executors), preferred first.
     pub carriers: Vec<u32>,
+    /// Where the stage stands.
     pub status: StageStatus,
     /// Set by a `refine` update: the handoff now also needs `refine`.
     pub refined: bool,
 }
 
+/// The workflow `W = (C1..Cn)`: stage contracts in order, the last one
+/// terminal.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Workflow {
+    /// The name after `workflow` in the DSL.
     pub name: String,
+    /// The instruction the stages were instantiated from, when known.
     pub instruction: Option<String>,
+    /// The stages in the order they are to be done.
     pub stages: Vec<Stage>,
 }
 
 impl Workflow {
+    /// Reads, parses and checks a contract file.
     pub fn load(
         path: &std::path::Path,
         schema: &Schema,
@@ -122,6 +157,8 @@ impl Workflow {
         Workflow::from_source(&src, schema, onto)
     }
 
+    /// Parses and checks contract DSL already read; every error found is
+    /// returned, located in `src`.
     pub fn from_source(
         src: &SourceFile,
         schema: &Schema,

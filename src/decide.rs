@@ -14,8 +14,11 @@ use serde::{Deserialize, Serialize};
 /// Schema, ontology and compiled table: everything a decision needs.
 #[derive(Debug, Clone)]
 pub struct Engine {
+    /// The evidence schema packets are read against.
     pub schema: Schema,
+    /// The labels contracts, rules and packets name.
     pub ontology: Ontology,
+    /// The rules, compiled: factors and rows, tried first to last.
     pub table: DecisionTable,
     /// Warnings the compiler raised (errors prevent construction).
     pub warnings: Vec<Diagnostic>,
@@ -26,30 +29,41 @@ pub struct Engine {
 /// outside form, with stage ids and executor names, is [`UpdateRecord`].
 #[derive(Debug, Clone, PartialEq)]
 pub enum Update {
+    /// Nothing changes: the active stage goes on with its executor.
     Continue,
     /// Sharpen the active stage's requirement; `fields` are what it reads.
     Refine {
+        /// The stage refined (the active one).
         stage: usize,
+        /// The fields and calls the added requirement reads.
         fields: Vec<String>,
     },
     /// Same stage, new carrier.
     Transfer {
+        /// The stage transferred (the active one).
         stage: usize,
+        /// Its executor until now, if one was assigned.
         from: Option<u32>,
+        /// The executor it goes to (an index into the schema's executors).
         to: u32,
     },
     /// Activate `to`; stages `from..to` are closed.
     Promote {
+        /// The first stage closed (the active one).
         from: usize,
+        /// The stage activated.
         to: usize,
     },
     /// Rewrite stages `from..` (the prefix before `from` is kept).
     Repair {
+        /// The first stage rewritten.
         from: usize,
+        /// How much of the plan the repair may touch.
         scope: RepairScope,
     },
     /// The terminal stage is accepted: stop.
     Complete {
+        /// The terminal stage.
         stage: usize,
     },
 }
@@ -58,16 +72,23 @@ pub enum Update {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum UpdateKind {
+    /// [`Update::Continue`].
     #[default]
     Continue,
+    /// [`Update::Refine`].
     Refine,
+    /// [`Update::Transfer`].
     Transfer,
+    /// [`Update::Promote`].
     Promote,
+    /// [`Update::Repair`].
     Repair,
+    /// [`Update::Complete`].
     Complete,
 }
 
 impl UpdateKind {
+    /// The rule files' spelling (`continue`, `promote`, …).
     pub fn name(self) -> &'static str {
         match self {
             UpdateKind::Continue => "continue",
@@ -87,6 +108,7 @@ impl std::fmt::Display for UpdateKind {
 }
 
 impl Update {
+    /// Which of the six updates it is.
     pub fn kind(&self) -> UpdateKind {
         match self {
             Update::Continue => UpdateKind::Continue,
@@ -105,32 +127,49 @@ impl Update {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum UpdateRecord {
+    /// [`Update::Continue`].
     Continue,
+    /// [`Update::Refine`], by stage id.
     Refine {
+        /// The stage's id.
         stage: String,
+        /// The fields and calls the added requirement reads.
         fields: Vec<String>,
     },
+    /// [`Update::Transfer`], by stage id and executor names.
     Transfer {
+        /// The stage's id.
         stage: String,
+        /// The executor it leaves, if one was assigned.
         from: Option<String>,
+        /// The executor it goes to.
         to: String,
     },
+    /// [`Update::Promote`], by stage ids.
     Promote {
+        /// The stage closed first (the active one).
         from: String,
+        /// The stage activated.
         to: String,
     },
+    /// [`Update::Repair`], by stage id.
     Repair {
+        /// The first stage rewritten.
         from: String,
+        /// How much of the plan the repair may touch.
         scope: RepairScope,
         /// Stages of the prefix kept.
         kept: usize,
     },
+    /// [`Update::Complete`], by stage id.
     Complete {
+        /// The terminal stage's id.
         stage: String,
     },
 }
 
 impl UpdateRecord {
+    /// Which of the six updates it is.
     pub fn kind(&self) -> UpdateKind {
         match self {
             UpdateRecord::Continue => UpdateKind::Continue,
@@ -173,7 +212,9 @@ impl std::fmt::Display for UpdateRecord {
 /// `null`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FactorValue {
+    /// A condition's truth.
     Bool(bool),
+    /// A number (a confidence, a count, a probability).
     Num(f64),
 }
 
@@ -246,22 +287,34 @@ impl<'de> Deserialize<'de> for FactorValue {
 /// The outcome of one decision, compact enough for the per-step path.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Decision {
+    /// The row that fired (index into the table's rows); `None` when no
+    /// row matched and the update is the table's default, `continue`.
     pub row: Option<usize>,
+    /// The update, resolved against the workflow.
     pub update: Update,
+    /// The engine context the factors were evaluated in.
     pub context: Context,
+    /// Every factor's value.
     pub factors: FactorValues,
 }
 
+/// A factor or context variable with its value, for explanations.
 #[derive(Debug, Clone, Serialize)]
 pub struct FactorReport {
+    /// Its name in the rule file (factors) or the context (`active.handoff`).
     pub name: String,
+    /// Its value at this decision.
     pub value: FactorValue,
+    /// The DSL expression it was computed from.
     pub source: String,
 }
 
+/// One row as the decision tried it.
 #[derive(Debug, Clone, Serialize)]
 pub struct RowTrial {
+    /// The row's id.
     pub row: String,
+    /// Whether every condition held (the first that does fires).
     pub matched: bool,
     /// Why it did not match: each failing condition.
     pub failed: Vec<String>,
@@ -270,13 +323,21 @@ pub struct RowTrial {
 /// A decision with its explanation, for `decide`, traces and boards.
 #[derive(Debug, Clone, Serialize)]
 pub struct Explained {
+    /// The active stage's id.
     pub active: Option<String>,
+    /// The executor carrying it.
     pub executor: Option<String>,
+    /// The engine context variables.
     pub context: Vec<FactorReport>,
+    /// The rule factors.
     pub factors: Vec<FactorReport>,
+    /// The rows in order, up to and including the one that fired.
     pub rows_tried: Vec<RowTrial>,
+    /// The id of the row that fired.
     pub fired: Option<String>,
+    /// The update, by stage ids and executor names.
     pub update: UpdateRecord,
+    /// The fired row's `explain` text with its placeholders filled in.
     pub explanation: String,
 }
 
@@ -320,6 +381,9 @@ impl Explained {
 }
 
 impl Engine {
+    /// Compiles `rules` against the schema and ontology; the errors are
+    /// every one the compiler found (warnings are kept in
+    /// [`Engine::warnings`]).
     pub fn new(
         schema: Schema,
         ontology: Ontology,
@@ -579,6 +643,7 @@ impl Engine {
         }
     }
 
+    /// The schema's name of executor `e` (`?` out of range).
     pub fn executor_name(&self, e: u32) -> &str {
         self.schema
             .executors

@@ -19,8 +19,13 @@ use std::sync::Arc;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "lowercase")]
+/// How bad a diagnostic is: `check` exits 1 on either, the loaders refuse
+/// only errors.
 pub enum Severity {
+    /// The input cannot be used as written.
     Error,
+    /// The input works but is probably not what was meant (an unreachable
+    /// rule row, an empty rule file).
     Warning,
 }
 
@@ -28,19 +33,27 @@ pub enum Severity {
 /// characters, not bytes.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct Location {
+    /// The file as it was named when read (a path, or `<stdin>`).
     pub file: String,
+    /// 1-based line.
     pub line: usize,
+    /// 1-based column, in characters.
     pub column: usize,
     /// Number of characters to underline (at least 1).
     pub len: usize,
 }
 
+/// One error or warning about an input: what is wrong, where, what was
+/// expected there and, where one is close, what was probably meant.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Diagnostic {
+    /// Error or warning.
     pub severity: Severity,
     /// Stable, kebab-case identifier of the error class, e.g. `unknown-field`.
     pub code: &'static str,
+    /// One sentence for a person: what is wrong.
     pub message: String,
+    /// Where, when the input has a place to point at.
     pub location: Option<Location>,
     /// What the parser or checker expected at the location.
     pub expected: Option<String>,
@@ -123,6 +136,7 @@ impl Diagnostic {
         .help("split the input, or check that this is the file you meant")
     }
 
+    /// An error of class `code`, not yet located.
     pub fn error(code: &'static str, message: impl Into<String>) -> Self {
         Diagnostic {
             severity: Severity::Error,
@@ -135,6 +149,7 @@ impl Diagnostic {
         }
     }
 
+    /// A warning of class `code`, not yet located.
     pub fn warning(code: &'static str, message: impl Into<String>) -> Self {
         Diagnostic {
             severity: Severity::Warning,
@@ -142,6 +157,8 @@ impl Diagnostic {
         }
     }
 
+    /// Locates the diagnostic at byte `offset` of `src`, underlining `len`
+    /// characters, and quotes the line.
     pub fn at(mut self, src: &SourceFile, offset: usize, len: usize) -> Self {
         let (line, column) = src.line_col(offset);
         self.location = Some(Location {
@@ -165,6 +182,8 @@ impl Diagnostic {
         d
     }
 
+    /// Names the file when nothing more precise is known (line 1, column
+    /// 1); a location already set is kept.
     pub fn in_file(mut self, file: &str) -> Self {
         if self.location.is_none() {
             self.location = Some(Location {
@@ -177,16 +196,19 @@ impl Diagnostic {
         self
     }
 
+    /// Says what was expected at the location.
     pub fn expected(mut self, what: impl Into<String>) -> Self {
         self.expected = Some(what.into());
         self
     }
 
+    /// Adds a suggestion ("did you mean …", how to fix it).
     pub fn help(mut self, what: impl Into<String>) -> Self {
         self.help = Some(what.into());
         self
     }
 
+    /// [`Diagnostic::help`] when there is a suggestion.
     pub fn maybe_help(self, what: Option<String>) -> Self {
         match what {
             Some(h) => self.help(h),
@@ -194,6 +216,7 @@ impl Diagnostic {
         }
     }
 
+    /// Whether it is an error (not a warning).
     pub fn is_error(&self) -> bool {
         self.severity == Severity::Error
     }
@@ -259,7 +282,9 @@ const CHAR_BLOCK: usize = 4096;
 /// shared: cloning the file or quoting it in a diagnostic copies no text.
 #[derive(Debug, Clone)]
 pub struct SourceFile {
+    /// The name diagnostics print (a path, or `<stdin>`).
     pub name: String,
+    /// The whole text.
     pub text: Arc<str>,
     line_starts: Arc<[usize]>,
     /// Characters before each [`CHAR_BLOCK`]-byte block (empty for ASCII
@@ -269,6 +294,7 @@ pub struct SourceFile {
 }
 
 impl SourceFile {
+    /// A source of `text` named `name`; indexes its lines once.
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> Self {
         let text: String = text.into();
         let mut line_starts = vec![0];
@@ -391,6 +417,8 @@ impl SourceFile {
         off.min(self.text.len())
     }
 
+    /// The text of 1-based `line`, without its line break (empty past the
+    /// end).
     pub fn line_text(&self, line: usize) -> &str {
         let Some(&start) = self.line_starts.get(line.saturating_sub(1)) else {
             return "";
@@ -487,6 +515,7 @@ pub fn render_capped(diags: &[Diagnostic], per_kind: usize) -> String {
 /// counted: [`Sink::finish`] appends one closing diagnostic per kind.
 #[derive(Debug, Default)]
 pub struct Sink {
+    /// The diagnostics kept, in the order pushed.
     pub diags: Vec<Diagnostic>,
     kept: BTreeMap<&'static str, usize>,
     dropped: BTreeMap<&'static str, usize>,
@@ -500,6 +529,7 @@ impl Sink {
         self.kept.get(code).copied().unwrap_or(0) < crate::limits::MAX_DIAGNOSTICS_PER_KIND
     }
 
+    /// Keeps `d` if its kind is under the bound, else only counts it.
     pub fn push(&mut self, d: Diagnostic) {
         if self.wants(d.code) {
             *self.kept.entry(d.code).or_default() += 1;
@@ -524,6 +554,7 @@ impl Sink {
         *self.dropped.entry(code).or_default() += 1;
     }
 
+    /// Whether nothing was kept.
     pub fn is_empty(&self) -> bool {
         self.diags.is_empty()
     }

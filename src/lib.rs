@@ -37,31 +37,20 @@
 // Diagnostics travel on the cold path only; boxing them would complicate
 // every constructor for no measurable gain.
 #![allow(clippy::result_large_err)]
-// Enforced on the crate root and the runtime face a robot stack embeds
-// (session, port, replay); the other modules are documented at module and
-// type level, not yet field by field.
+// Everything public is documented, field by field (CI's clippy runs with
+// -D warnings, so an undocumented item fails it).
 #![warn(missing_docs)]
 
-#[allow(missing_docs)]
 pub mod contract;
-#[allow(missing_docs)]
 pub mod decide;
-#[allow(missing_docs)]
 pub mod diag;
-#[allow(missing_docs)]
 pub mod evidence;
-#[allow(missing_docs)]
 pub mod instantiate;
 mod json;
-#[allow(missing_docs)]
 pub mod lang;
-#[allow(missing_docs)]
 pub mod limits;
-#[allow(missing_docs)]
 pub mod ontology;
-#[allow(missing_docs)]
 pub mod project;
-#[allow(missing_docs)]
 pub mod rules;
 pub mod runtime;
 mod yamlx;

@@ -31,15 +31,24 @@ impl Hasher for Fnv {
     }
 }
 
+/// A class of the ontology, by its index in [`Ontology::classes`].
 pub type LabelId = u32;
 
+/// What sort of thing a class is: the instantiator writes different
+/// evidence for a room (`region == kitchen`) than for an object
+/// (`near(sink, 1.5m)`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum LabelKind {
+    /// Something a detector sees and an agent can stand near (sink, chair).
     Object,
+    /// A door or doorway.
     Door,
+    /// A room or region (kitchen, hallway).
     Room,
+    /// A fixed feature named to steer by (fireplace, rug, painting).
     Landmark,
+    /// Part of the building (stairs, window, wall).
     Structure,
 }
 
@@ -58,9 +67,12 @@ impl LabelKind {
     }
 }
 
+/// One class of the label ontology (`contracts/ontology.yaml`).
 #[derive(Debug, Clone, Serialize)]
 pub struct LabelClass {
+    /// The canonical name, as the DSL writes it (`living_room`).
     pub name: String,
+    /// What sort of thing it is.
     pub kind: LabelKind,
     /// Natural-language names, lower case, words separated by single spaces.
     pub synonyms: Vec<String>,
@@ -68,8 +80,11 @@ pub struct LabelClass {
     pub similar: Vec<String>,
 }
 
+/// The label ontology: every class a contract, a rule or a packet may name,
+/// with the words that name it.
 #[derive(Debug, Clone, Serialize)]
 pub struct Ontology {
+    /// The classes in file order; a [`LabelId`] indexes them.
     pub classes: Vec<LabelClass>,
     #[serde(skip)]
     index: HashMap<String, LabelId, BuildHasherDefault<Fnv>>,
@@ -86,11 +101,14 @@ pub fn normalise(s: &str) -> String {
 }
 
 impl Ontology {
+    /// Reads and checks an ontology file.
     pub fn load(path: &std::path::Path) -> Result<Ontology, Vec<Diagnostic>> {
         let src = SourceFile::read(path).map_err(|d| vec![d])?;
         Ontology::from_source(&src)
     }
 
+    /// Parses and checks ontology YAML already read; every error found is
+    /// returned, located in `src`.
     pub fn from_source(src: &SourceFile) -> Result<Ontology, Vec<Diagnostic>> {
         let root = yamlx::parse(src).map_err(|d| vec![d])?;
         let mut diags = vec![];
@@ -251,6 +269,7 @@ impl Ontology {
         self.index.get(&normalise(name)).copied()
     }
 
+    /// The class's canonical name (`?` for an id out of range).
     pub fn name(&self, id: LabelId) -> &str {
         self.classes
             .get(id as usize)
@@ -258,14 +277,17 @@ impl Ontology {
             .unwrap_or("?")
     }
 
+    /// The class's kind, if the id is one.
     pub fn kind(&self, id: LabelId) -> Option<LabelKind> {
         self.classes.get(id as usize).map(|c| c.kind)
     }
 
+    /// How many classes there are.
     pub fn len(&self) -> usize {
         self.classes.len()
     }
 
+    /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.classes.is_empty()
     }

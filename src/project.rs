@@ -16,8 +16,12 @@ use crate::rules::RuleSet;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
+/// The evidence schema, relative to a project root; its presence marks a
+/// directory as one.
 pub const SCHEMA_PATH: &str = "grammar/evidence.cfs";
+/// The label ontology, relative to a project root.
 pub const ONTOLOGY_PATH: &str = "contracts/ontology.yaml";
+/// The default rule file, relative to a project root.
 pub const RULES_PATH: &str = "rules/default.yaml";
 
 const EMBEDDED_SCHEMA: &str = include_str!("../grammar/evidence.cfs");
@@ -32,6 +36,9 @@ pub struct Project {
 }
 
 impl Project {
+    /// `explicit`, else `$CONTEXTFLOW_ROOT`, else the nearest ancestor of
+    /// the working directory holding [`SCHEMA_PATH`], else the copies
+    /// embedded in the binary.
     pub fn locate(explicit: Option<&Path>) -> Project {
         if let Some(p) = explicit {
             return Project {
@@ -60,6 +67,7 @@ impl Project {
         }
     }
 
+    /// The project's evidence schema, read and checked.
     pub fn schema(&self) -> Result<Schema, Vec<Diagnostic>> {
         Schema::from_source(
             &self
@@ -68,6 +76,7 @@ impl Project {
         )
     }
 
+    /// The project's label ontology, read and checked.
     pub fn ontology(&self) -> Result<Ontology, Vec<Diagnostic>> {
         Ontology::from_source(
             &self
@@ -86,6 +95,8 @@ impl Project {
         }
     }
 
+    /// Schema, ontology and rules (`rules`, else the default) compiled into
+    /// a decision engine.
     pub fn engine(&self, rules: Option<&Path>) -> Result<crate::decide::Engine, Vec<Diagnostic>> {
         let schema = self.schema()?;
         let onto = self.ontology()?;
@@ -94,30 +105,44 @@ impl Project {
     }
 }
 
+/// What an authored file is, as `check` classifies it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FileKind {
+    /// The evidence schema (`.cfs`).
     Schema,
+    /// The label ontology.
     Ontology,
+    /// Stage contracts (`.cf`).
     Contracts,
+    /// A rule set (the YAML files of one directory, or one file).
     Rules,
+    /// An evidence packet (`.json`).
     Evidence,
 }
 
+/// One thing `check` looked at.
 #[derive(Debug, Clone, Serialize)]
 pub struct CheckedItem {
+    /// What it is.
     pub kind: FileKind,
+    /// The files it was read from (a rule set may span several).
     pub paths: Vec<String>,
+    /// Whether it checked with no error.
     pub ok: bool,
 }
 
+/// What `check` found: each item looked at and every diagnostic.
 #[derive(Debug, Clone, Serialize)]
 pub struct CheckReport {
+    /// The items, in the order checked.
     pub items: Vec<CheckedItem>,
+    /// Errors and warnings of all items.
     pub diagnostics: Vec<Diagnostic>,
 }
 
 impl CheckReport {
+    /// Nothing to report: no error and no warning (`check` exits 0).
     pub fn clean(&self) -> bool {
         self.diagnostics.is_empty()
     }

@@ -61,6 +61,8 @@ pub fn positioned(
     from_node(src, &root, schema, onto)
 }
 
+/// An evidence packet from JSON already parsed (`root`), read against the
+/// schema's fields; errors are located in `src`.
 pub fn from_node(
     src: &SourceFile,
     root: &JNode,

@@ -13,8 +13,11 @@ use serde::Serialize;
 /// contiguous (the schema flattens records depth first), so nesting
 /// follows the path prefixes of consecutive present slots.
 pub struct PacketJson<'a> {
+    /// The packet.
     pub ev: &'a Evidence,
+    /// The schema its slots were laid out by.
     pub schema: &'a Schema,
+    /// Names the label ids in anchors and symbols.
     pub onto: &'a Ontology,
     /// Each slot's path, split at its dots ([`slot_paths`]).
     pub paths: &'a [Vec<String>],

@@ -21,9 +21,12 @@ use crate::diag::Diagnostic;
 use crate::ontology::{LabelId, Ontology};
 use serde::Serialize;
 
+/// One FGR2R instruction with its reference sub-instructions.
 #[derive(Debug, Clone)]
 pub struct Example {
+    /// R2R's `path_id` of the route.
     pub path_id: i64,
+    /// The instruction as people wrote it.
     pub instruction: String,
     /// Reference sub-instructions, each a list of lemmatised tokens.
     pub chunks: Vec<Vec<String>>,
@@ -291,35 +294,63 @@ fn labels_in(tokens: &[String], onto: &Ontology) -> Vec<LabelId> {
     out
 }
 
+/// The instantiator measured on FGR2R (`eval-instantiate`): segmentation
+/// against the sub-instructions (±1 word), landmarks, stop cues, and
+/// whether its output checks.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct EvalReport {
+    /// Instructions measured.
     pub instructions: usize,
+    /// Of those, the ones instantiated into a workflow that checks.
     pub clean: usize,
+    /// `clean / instructions`.
     pub clean_share: f64,
+    /// Stage boundaries within one word of a reference boundary.
     pub boundary_tp: usize,
+    /// Stage boundaries written (between stages, not at the ends).
     pub boundary_predicted: usize,
+    /// Reference boundaries (between sub-instructions).
     pub boundary_reference: usize,
+    /// `boundary_tp / boundary_predicted`.
     pub boundary_precision: f64,
+    /// `boundary_tp / boundary_reference`.
     pub boundary_recall: f64,
+    /// Harmonic mean of precision and recall.
     pub boundary_f1: f64,
+    /// Mean absolute difference of stage and sub-instruction counts.
     pub stage_count_error: f64,
+    /// Mean stages per instruction.
     pub mean_stages: f64,
+    /// Mean sub-instructions per instruction.
     pub mean_reference_stages: f64,
+    /// Labels the sub-instructions name (see [`WorkflowScore`]).
     pub landmarks_reference: usize,
+    /// Of those, the ones the matching stage is about.
     pub landmarks_found: usize,
+    /// `landmarks_found / landmarks_reference`.
     pub landmark_recall: f64,
+    /// Instructions with a stop word (stop, wait, …).
     pub stop_cue_instructions: usize,
+    /// Of those, the ones whose workflow ends in a stop or wait stage cued
+    /// where the word is.
     pub stop_cue_found: usize,
+    /// `stop_cue_found / stop_cue_instructions`.
     pub stop_cue_recall: f64,
     /// A few worst instructions by boundary errors, to guide work.
     pub worst: Vec<WorstCase>,
 }
 
+/// An instruction the instantiator segmented badly, its stages beside the
+/// reference.
 #[derive(Debug, Clone, Serialize)]
 pub struct WorstCase {
+    /// R2R's `path_id`.
     pub path_id: i64,
+    /// The instruction.
     pub instruction: String,
+    /// The stages' goals, as segmented.
     pub predicted: Vec<String>,
+    /// The reference sub-instructions.
     pub reference: Vec<String>,
 }
 
@@ -487,16 +518,20 @@ pub fn chunk_boundaries(instruction: &str, chunks: &[Vec<String>]) -> Vec<usize>
 pub struct WorkflowScore {
     /// Stage boundaries matching a reference one within one word.
     pub boundary_tp: usize,
+    /// Stage boundaries written.
     pub boundary_predicted: usize,
+    /// Reference boundaries.
     pub boundary_reference: usize,
     /// Labels the reference sub-instructions name, and of those, the ones
     /// the stage overlapping the sub-instruction most is about (as target
     /// or in a condition).
     pub landmarks_reference: usize,
+    /// See `landmarks_reference`.
     pub landmarks_found: usize,
 }
 
 impl WorkflowScore {
+    /// Adds another instruction's counts (micro-averaging).
     pub fn add(&mut self, o: WorkflowScore) {
         self.boundary_tp += o.boundary_tp;
         self.boundary_predicted += o.boundary_predicted;
@@ -516,6 +551,7 @@ impl WorkflowScore {
         }
     }
 
+    /// Share of the reference labels found.
     pub fn landmark_recall(&self) -> f64 {
         ratio(self.landmarks_found, self.landmarks_reference)
     }

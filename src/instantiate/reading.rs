@@ -57,14 +57,20 @@ pub const RELATIONS: [(&str, Relation); 13] = [
 
 /// The closed vocabularies of a reading, from the project's files.
 pub struct Vocabulary {
+    /// The stage actions ([`crate::contract::ACTIONS`]).
     pub actions: Vec<String>,
+    /// The ontology's class names.
     pub labels: Vec<String>,
+    /// The relations a landmark may have to its clause.
     pub relations: Vec<String>,
+    /// The landmark modifiers the offline reader keeps.
     pub modifiers: Vec<String>,
+    /// The schema's executors.
     pub executors: Vec<String>,
 }
 
 impl Vocabulary {
+    /// The vocabularies of `schema` and `onto`.
     pub fn new(schema: &Schema, onto: &Ontology) -> Vocabulary {
         Vocabulary {
             actions: ACTIONS.iter().map(|a| a.to_string()).collect(),

@@ -1,11 +1,15 @@
 //! Tokens with byte offsets, shared by the instantiator and its evaluation.
 
+/// A word or a punctuation mark of a text, where it is.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Token {
     /// Lower-cased word, or the punctuation character.
     pub text: String,
+    /// Byte offset of its first character.
     pub start: usize,
+    /// Byte offset one past its last.
     pub end: usize,
+    /// A punctuation mark rather than a word.
     pub punct: bool,
 }
 

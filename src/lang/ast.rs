@@ -5,22 +5,28 @@ use serde::Serialize;
 /// Byte range in a source file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 pub struct Span {
+    /// First byte.
     pub start: usize,
+    /// One past the last byte.
     pub end: usize,
 }
 
 impl Span {
+    /// The bytes `start..end`.
     pub fn new(start: usize, end: usize) -> Self {
         Span { start, end }
     }
+    /// Its length in bytes.
     pub fn len(&self) -> usize {
         self.end.saturating_sub(self.start)
     }
+    /// Whether it covers nothing.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
 }
 
+/// The unit a quantity literal is written in (`1.5m`, `30deg`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub enum Unit {
     /// Metres (lengths are stored in metres).
@@ -29,17 +35,25 @@ pub enum Unit {
     Degree,
 }
 
+/// A comparison operator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub enum CmpOp {
+    /// `==`
     Eq,
+    /// `!=`
     Ne,
+    /// `<`
     Lt,
+    /// `<=`
     Le,
+    /// `>`
     Gt,
+    /// `>=`
     Ge,
 }
 
 impl CmpOp {
+    /// The operator as written.
     pub fn symbol(self) -> &'static str {
         match self {
             CmpOp::Eq => "==",
@@ -51,6 +65,7 @@ impl CmpOp {
         }
     }
 
+    /// The operator `s` spells, if any.
     pub fn parse(s: &str) -> Option<CmpOp> {
         Some(match s {
             "==" => CmpOp::Eq,
@@ -63,6 +78,7 @@ impl CmpOp {
         })
     }
 
+    /// `a op b` on numbers (false when either is NaN, except `!=`).
     pub fn holds(self, a: f64, b: f64) -> bool {
         match self {
             CmpOp::Eq => a == b,
@@ -75,25 +91,39 @@ impl CmpOp {
     }
 }
 
+/// An expression of the DSL (conditions, factors), where it was written.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Expr {
+    /// What it is.
     pub kind: ExprKind,
+    /// Where it is in its source.
     pub span: Span,
 }
 
+/// The forms of an expression.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum ExprKind {
+    /// `true` / `false`.
     Bool(bool),
+    /// A plain number.
     Number(f64),
+    /// A number with a unit, stored in metres or degrees.
     Quantity(f64, Unit),
+    /// A string literal.
     Str(String),
     /// `a`, `a.b`, `executor.status`; a lone identifier may also be a label
     /// or enum variant, decided by the type checker from context.
     Path(Vec<String>),
+    /// A built-in function, `near(sink, 1.5m)`: its name, the name's span,
+    /// the arguments.
     Call(String, Span, Vec<Expr>),
+    /// `not e`.
     Not(Box<Expr>),
+    /// `a and b and …`, flattened.
     And(Vec<Expr>),
+    /// `a or b or …`, flattened.
     Or(Vec<Expr>),
+    /// `a op b`.
     Cmp(CmpOp, Box<Expr>, Box<Expr>),
 }
 
@@ -172,6 +202,8 @@ pub fn quote(s: &str) -> String {
     out
 }
 
+/// A number as the DSL writes it: integers without a point, others with
+/// at most four decimals and no trailing zeros.
 pub fn fmt_num(n: f64) -> String {
     if n.fract() == 0.0 && n.abs() < 1e15 {
         format!("{}", n as i64)
@@ -184,65 +216,103 @@ pub fn fmt_num(n: f64) -> String {
 /// A name with the span it was written at.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Name {
+    /// The name.
     pub text: String,
+    /// Where it was written.
     pub span: Span,
 }
 
 // ---------------------------------------------------------------- schema AST
 
+/// A field's type as written in the schema, names unresolved.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum TypeExpr {
+    /// `bool`, `prob`, an enum or a record.
     Named(Name),
+    /// `set<T>`.
     Set(Name),
+    /// `map<K, V>`.
     Map(Name, Name),
 }
 
+/// A field of a record, the packet or the memory, as written.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FieldAst {
+    /// The field's name.
     pub name: Name,
+    /// Its type.
     pub ty: TypeExpr,
+    /// Where the type is written.
     pub ty_span: Span,
+    /// The packet component it belongs to (`@p`: [`super::schema::PACKET_TAGS`]).
     pub tag: Option<Name>,
+    /// Its doc string.
     pub doc: Option<String>,
 }
 
+/// An evidence schema file (`.cfs`), parsed, not yet checked.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SchemaAst {
+    /// The name after `schema`.
     pub name: Name,
+    /// Its `version`.
     pub version: u32,
+    /// Enums and their variants.
     pub enums: Vec<(Name, Vec<Name>)>,
+    /// Records and their fields.
     pub records: Vec<(Name, Vec<FieldAst>)>,
+    /// The `executors { … }` block: names and doc strings.
     pub executors: Vec<(Name, Option<String>)>,
+    /// The evidence packet's fields.
     pub packet: Vec<FieldAst>,
+    /// The memory's fields.
     pub memory: Vec<FieldAst>,
     /// Where the first `packet` / `memory` block's keyword is.
     pub packet_at: Option<Span>,
+    /// See `packet_at`.
     pub memory_at: Option<Span>,
 }
 
 // ---------------------------------------------------------------- workflow AST
 
+/// A stage of a contract file, parsed, not yet checked.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StageAst {
+    /// Its id.
     pub id: Name,
+    /// The whole stage block.
     pub span: Span,
+    /// Declared `terminal stage`.
     pub terminal: bool,
+    /// Its `goal` string.
     pub goal: Option<String>,
+    /// Its `action`.
     pub action: Option<Name>,
+    /// Its `target` label.
     pub target: Option<Name>,
+    /// Its `span a..b` (bytes of the instruction) and where that is written.
     pub instruction_span: Option<(usize, usize, Span)>,
+    /// Its `expected` condition.
     pub expected: Option<Expr>,
+    /// Its `handoff` condition.
     pub handoff: Option<Expr>,
+    /// Its `refine` condition.
     pub refine: Option<Expr>,
+    /// Its `carriers`, in order.
     pub carriers: Vec<Name>,
+    /// Its `status`.
     pub status: Option<Name>,
     /// Clauses given twice, reported by the checker.
     pub duplicates: Vec<Name>,
 }
 
+/// A contract file, parsed, not yet checked.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct WorkflowAst {
+    /// The name after `workflow`.
     pub name: Name,
+    /// Its `instruction` string.
     pub instruction: Option<String>,
+    /// Its stages, in order.
     pub stages: Vec<StageAst>,
 }

@@ -12,7 +12,9 @@ use crate::diag::{Diagnostic, SourceFile};
 /// of the runtime's own enum (`ExecStatus`, the recovery states).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EnumSlot<const N: usize> {
+    /// The field's slot.
     pub slot: usize,
+    /// The schema's variant index of each runtime state.
     pub variants: [u32; N],
 }
 
@@ -28,14 +30,19 @@ impl<const N: usize> Default for EnumSlot<N> {
 /// The anchor map and the fields of its record.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct AnchorSlots {
+    /// The map's slot.
     pub slot: usize,
     /// The record type of one anchor.
     pub record: usize,
-    /// Fields of the record, by index.
+    /// `visible`'s index among the record's fields.
     pub visible: usize,
+    /// `distance`'s index.
     pub distance: usize,
+    /// `bearing`'s index.
     pub bearing: usize,
+    /// `confidence`'s index.
     pub confidence: usize,
+    /// `held`'s index.
     pub held: usize,
     /// How many fields the record has in all.
     pub width: usize,
@@ -51,34 +58,63 @@ pub const RECOVERY_STATES: [&str; 3] = ["none", "recovering", "blocked"];
 /// before its bindings are.)
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Bindings {
+    /// `observation`: the observation summary.
     pub observation: usize,
+    /// `anchors`: the grounded objects, rooms and landmarks.
     pub anchors: AnchorSlots,
+    /// `progress`: the executor's reported progress.
     pub progress: usize,
+    /// `stalled_steps`: steps without measurable progress.
     pub stalled_steps: usize,
+    /// `recovery`: none, recovering, blocked.
     pub recovery: EnumSlot<3>,
+    /// `discoveries`: labels seen that later stages need.
     pub discoveries: usize,
+    /// `uncertainty`: ambiguity of the current grounding.
     pub uncertainty: usize,
+    /// `contradiction`: a live cue contradicts the remaining plan.
     pub contradiction: usize,
+    /// `contradicted`: the labels contradicted.
     pub contradicted: usize,
+    /// `fitness`: the executor's fitness for the active stage.
     pub fitness: usize,
+    /// `executor.kind`: which executor carries the stage.
     pub executor_kind: usize,
+    /// `executor.status`: the executor's own report.
     pub executor_status: EnumSlot<5>,
+    /// `executor.confidence`: its self-reported confidence.
     pub executor_confidence: usize,
+    /// `executor.steps`: steps since it was started.
     pub executor_steps: usize,
+    /// `region`: the room-type estimate.
     pub region: usize,
+    /// `region_changed`: it differs from where the stage began.
     pub region_changed: usize,
+    /// `region_held`: observations it has held.
     pub region_held: usize,
+    /// `place`: the room kind of the place the agent is in.
     pub place: usize,
+    /// `place_held`: steps since the place was entered.
     pub place_held: usize,
+    /// `place_visits`: places entered since the start.
     pub place_visits: usize,
+    /// `place_changed`: the place differs from where the stage began.
     pub place_changed: usize,
+    /// `place_revisited`: the place was visited before.
     pub place_revisited: usize,
+    /// `place_through_door`: the place was entered through a door.
     pub place_through_door: usize,
+    /// `travelled`: metres moved since the previous observation.
     pub travelled: usize,
+    /// `memory.remembered`: labels in long-term memory.
     pub remembered: usize,
+    /// `memory.prefix_valid`: the completed stages still hold.
     pub prefix_valid: usize,
+    /// `memory.stage_failures`: failures of the active stage.
     pub stage_failures: usize,
+    /// `memory.stage_steps`: steps in the active stage.
     pub stage_steps: usize,
+    /// `memory.stage_transfers`: transfers within the active stage.
     pub stage_transfers: usize,
 }
 

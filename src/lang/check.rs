@@ -10,7 +10,9 @@ use crate::ontology::Ontology;
 
 /// What an expression may refer to.
 pub struct Scope<'a> {
+    /// The fields and executors names resolve to.
     pub schema: &'a Schema,
+    /// The labels names resolve to.
     pub ontology: &'a Ontology,
     /// Rule files may read `active.*`, `downstream.*`; contracts may not.
     pub allow_context: bool,
@@ -81,6 +83,8 @@ impl<'a> Scope<'a> {
         Ok(ir)
     }
 
+    /// Type-checks `e` and compiles it: its code and its type, or the
+    /// located error.
     pub fn check(&self, src: &SourceFile, e: &Expr) -> Checked {
         match &e.kind {
             ExprKind::Bool(b) => Ok((Ir::Bool(*b), Type::Bool)),

@@ -13,26 +13,35 @@ use serde::Serialize;
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum Val {
+    /// Not in the packet: every test on it is false.
     Absent,
+    /// A truth value.
     Bool(bool),
+    /// A number (metres and degrees as plain numbers).
     Num(f64),
     /// Label id, enum variant index or executor index, by the slot's type.
     Sym(u32),
+    /// Free text.
     Text(String),
+    /// A set of label ids.
     Set(Vec<u32>),
+    /// The anchor map's entries.
     Map(Vec<AnchorEntry>),
 }
 
 /// One entry of a `map<label, Record>` field; fields in record order.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AnchorEntry {
+    /// The label it is about.
     pub label: LabelId,
+    /// The record's fields, in declaration order.
     pub fields: Vec<Val>,
 }
 
 /// An evidence packet (plus attached memory cues), slot-indexed by the schema.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Evidence {
+    /// One value per schema slot.
     pub slots: Vec<Val>,
 }
 
@@ -43,6 +52,7 @@ pub fn absent(n: usize) -> Vec<Val> {
 }
 
 impl Evidence {
+    /// A packet with every one of `n_slots` slots absent.
     pub fn empty(n_slots: usize) -> Self {
         Evidence {
             slots: absent(n_slots),
@@ -72,8 +82,8 @@ macro_rules! context_variables {
         /// belief) for rule files.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
         pub enum CtxVar {
-            $($b,)*
-            $($n,)*
+            $(#[doc = $bdoc] $b,)*
+            $(#[doc = $ndoc] $n,)*
         }
 
         /// How many boolean context variables there are.
@@ -144,6 +154,7 @@ context_variables! {
 }
 
 impl CtxVar {
+    /// The variable a rule reads as `p` (`active.handoff`).
     pub fn from_path(p: &str) -> Option<CtxVar> {
         CtxVar::ALL.iter().copied().find(|v| v.path() == p)
     }
@@ -152,61 +163,100 @@ impl CtxVar {
 /// The engine context a rule factor may read; filled once per decision.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct Context {
+    /// The boolean variables, by [`CtxVar::index`].
     pub bools: [bool; N_CTX_BOOLS],
+    /// The numeric variables, by [`CtxVar::index`].
     pub nums: [f64; N_CTX_NUMS],
 }
 
 impl Context {
+    /// Sets boolean variable `v`.
     pub fn set_bool(&mut self, v: CtxVar, b: bool) {
         self.bools[v.index()] = b;
     }
+    /// Sets numeric variable `v`.
     pub fn set_num(&mut self, v: CtxVar, n: f64) {
         self.nums[v.index()] = n;
     }
+    /// Boolean variable `v`.
     pub fn get_bool(&self, v: CtxVar) -> bool {
         self.bools[v.index()]
     }
+    /// Numeric variable `v`.
     pub fn get_num(&self, v: CtxVar) -> f64 {
         self.nums[v.index()]
     }
 }
 
+/// A checked expression compiled to slot indices and label ids.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum Ir {
+    /// A boolean constant.
     Bool(bool),
+    /// A numeric constant (units converted).
     Num(f64),
+    /// A symbol constant: label, enum variant or executor index.
     Sym(u32),
+    /// A boolean slot (absent reads false).
     SlotBool(u16),
+    /// A numeric slot (absent reads NaN).
     SlotNum(u16),
+    /// A symbolic slot.
     SlotSym(u16),
+    /// An engine context variable.
     Ctx(CtxVar),
+    /// `seen(label)`: the anchor is tracked and in view.
     AnchorSeen {
+        /// The anchor map's slot.
         map: u16,
+        /// The label looked up.
         label: LabelId,
+        /// The record's `visible` field.
         visible: u16,
     },
+    /// `confidence(label)`, `distance(label)`, `bearing(label)`, `held(label)`.
     AnchorNum {
+        /// The anchor map's slot.
         map: u16,
+        /// The label looked up.
         label: LabelId,
+        /// The record field read.
         field: u16,
+        /// What it reads when the label is not tracked.
         absent: Absent,
     },
+    /// `near(label, r)`: in view within `radius` metres.
     Near {
+        /// The anchor map's slot.
         map: u16,
+        /// The label looked up.
         label: LabelId,
+        /// The record's `visible` field.
         visible: u16,
+        /// The record's `distance` field.
         distance: u16,
+        /// The radius, metres.
         radius: f64,
     },
+    /// `remembered(label)`, `discovered(label)`, `contradicted(label)`: the
+    /// set holds the label.
     SetHas {
+        /// The set's slot.
         slot: u16,
+        /// The label looked for.
         label: LabelId,
     },
+    /// Negation.
     Not(Box<Ir>),
+    /// Conjunction.
     And(Box<[Ir]>),
+    /// Disjunction.
     Or(Box<[Ir]>),
+    /// A numeric comparison (false on NaN).
     CmpNum(CmpOp, Box<Ir>, Box<Ir>),
+    /// Symbol `==` (true) or `!=` (false); an absent symbol makes it false.
     CmpSym(bool, Box<Ir>, Box<Ir>),
+    /// Boolean `==` (true) or `!=` (false).
     CmpBool(bool, Box<Ir>, Box<Ir>),
 }
 
@@ -228,6 +278,7 @@ pub enum Absent {
 }
 
 impl Absent {
+    /// The number it reads as.
     pub fn value(self) -> f64 {
         match self {
             Absent::Zero => 0.0,
@@ -256,6 +307,7 @@ impl Ir {
         }
     }
 
+    /// The value of a boolean expression.
     pub fn eval_bool(&self, ev: &Evidence, cx: &Context) -> bool {
         match self {
             Ir::Bool(b) => *b,
@@ -346,6 +398,8 @@ impl Ir {
         }
     }
 
+    /// The value of a numeric expression (NaN when it reads an absent
+    /// value).
     pub fn eval_num(&self, ev: &Evidence, cx: &Context) -> f64 {
         match self {
             Ir::Num(n) => *n,
@@ -370,6 +424,7 @@ impl Ir {
         }
     }
 
+    /// The value of a symbolic expression (`u32::MAX` when absent).
     pub fn eval_sym(&self, ev: &Evidence) -> u32 {
         match self {
             Ir::Sym(s) => *s,

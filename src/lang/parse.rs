@@ -5,9 +5,14 @@ use crate::diag::{Diagnostic, SourceFile};
 use pest::iterators::Pair;
 use pest::Parser;
 
-#[derive(pest_derive::Parser)]
-#[grammar = "../grammar/contextflow.pest"]
-struct DslParser;
+/// The parser pest derives from the grammar, and its generated `Rule`
+/// enum, kept out of the crate's face.
+mod grammar {
+    #[derive(pest_derive::Parser)]
+    #[grammar = "../grammar/contextflow.pest"]
+    pub(super) struct DslParser;
+}
+use grammar::{DslParser, Rule};
 
 /// Friendly names for grammar rules, used in "expected ..." messages.
 fn rule_name(r: Rule) -> &'static str {
@@ -270,6 +275,7 @@ fn build_expr(p: Pair<Rule>, base: usize) -> Expr {
 
 // ---------------------------------------------------------------- schema
 
+/// Parses an evidence schema file into its syntax tree.
 pub fn parse_schema(src: &SourceFile) -> Result<SchemaAst, Diagnostic> {
     let mut pairs =
         DslParser::parse(Rule::schema_file, &src.text).map_err(|e| pest_error(src, 0, e))?;
@@ -377,6 +383,7 @@ fn build_field(p: Pair<Rule>) -> FieldAst {
 
 // ---------------------------------------------------------------- workflow
 
+/// Parses a contract file into its syntax tree.
 pub fn parse_workflow(src: &SourceFile) -> Result<WorkflowAst, Diagnostic> {
     let mut pairs =
         DslParser::parse(Rule::workflow_file, &src.text).map_err(|e| pest_error(src, 0, e))?;

@@ -12,10 +12,14 @@ use super::parse::parse_schema;
 use crate::diag::{did_you_mean, Diagnostic, SourceFile};
 use serde::Serialize;
 
+/// The type of a schema field or a DSL expression.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub enum Type {
+    /// A truth value.
     Bool,
+    /// A whole number (counts, steps).
     Int,
+    /// Any number.
     Number,
     /// A number in [0, 1].
     Prob,
@@ -23,19 +27,24 @@ pub enum Type {
     Length,
     /// Degrees.
     Angle,
+    /// Free text (never compared, shown).
     Text,
     /// A class of the label ontology.
     Label,
     /// One of the executors declared in the schema.
     Executor,
+    /// One of a declared enum's variants (enum index).
     Enum(usize),
+    /// A set of values (`set<label>`).
     Set(Box<Type>),
     /// `map<label, Record>`: record index.
     Map(usize),
+    /// A record (record index); its fields are slots of their own.
     Record(usize),
 }
 
 impl Type {
+    /// Compares with numbers (`<`, `>=`) and takes numeric thresholds.
     pub fn is_numeric(&self) -> bool {
         matches!(
             self,
@@ -48,6 +57,7 @@ impl Type {
         matches!(self, Type::Label | Type::Executor | Type::Enum(_))
     }
 
+    /// The type as the schema language writes it (`prob`, `set<label>`).
     pub fn describe(&self, schema: &Schema) -> String {
         match self {
             Type::Bool => "bool".into(),
@@ -67,29 +77,44 @@ impl Type {
     }
 }
 
+/// A declared enum.
 #[derive(Debug, Clone, Serialize)]
 pub struct EnumDecl {
+    /// Its name (`ExecutorStatus`).
     pub name: String,
+    /// Its variants, in declaration order.
     pub variants: Vec<String>,
 }
 
+/// A declared field, its type resolved.
 #[derive(Debug, Clone, Serialize)]
 pub struct FieldDecl {
+    /// Its name.
     pub name: String,
+    /// Its type.
     pub ty: Type,
+    /// The packet component it belongs to ([`PACKET_TAGS`]).
     pub tag: Option<String>,
+    /// Its doc string.
     pub doc: Option<String>,
 }
 
+/// A declared record type.
 #[derive(Debug, Clone, Serialize)]
 pub struct RecordDecl {
+    /// Its name (`Anchor`).
     pub name: String,
+    /// Its fields, in declaration order.
     pub fields: Vec<FieldDecl>,
 }
 
+/// An executor of the schema's `executors { … }` block: the one list of
+/// executor names contracts, rules and both worlds use.
 #[derive(Debug, Clone, Serialize)]
 pub struct ExecutorDecl {
+    /// Its name (`route_nav`).
     pub name: String,
+    /// What it does.
     pub doc: Option<String>,
 }
 
@@ -98,21 +123,33 @@ pub struct ExecutorDecl {
 pub struct Slot {
     /// Dotted path, e.g. `executor.status`, `memory.prefix_valid`.
     pub path: String,
+    /// Its type (never a record: records are flattened).
     pub ty: Type,
+    /// Its field's packet component.
     pub tag: Option<String>,
+    /// Its field's doc string.
     pub doc: Option<String>,
 }
 
+/// The evidence schema, checked: types, executors, the packet's and
+/// memory's fields, and their slots.
 #[derive(Debug, Clone, Serialize)]
 pub struct Schema {
+    /// The name after `schema`.
     pub name: String,
+    /// Its `version`.
     pub version: u32,
+    /// Declared enums.
     pub enums: Vec<EnumDecl>,
+    /// Declared records.
     pub records: Vec<RecordDecl>,
+    /// Declared executors, in order (contracts' carriers index them).
     pub executors: Vec<ExecutorDecl>,
     /// Top-level packet fields as declared (records not flattened).
     pub packet: Vec<FieldDecl>,
+    /// The memory cues' fields (read as `memory.*`).
     pub memory: Vec<FieldDecl>,
+    /// Every field flattened, packet first, then memory.
     pub slots: Vec<Slot>,
     /// The fields the runtime publishes and reads, resolved once.
     #[serde(skip)]
@@ -128,20 +165,31 @@ pub struct Schema {
 /// path.
 #[derive(Debug, Clone, Default)]
 pub struct FieldTree {
+    /// The packet's top-level fields.
     pub packet: Vec<FieldNode>,
+    /// The memory's fields.
     pub memory: Vec<FieldNode>,
 }
 
+/// A field of the tree: its key and what it holds.
 #[derive(Debug, Clone)]
 pub struct FieldNode {
+    /// The JSON key.
     pub name: String,
+    /// A value's slot, or a record's fields.
     pub kind: FieldKind,
 }
 
+/// What a field of the tree holds.
 #[derive(Debug, Clone)]
 pub enum FieldKind {
     /// A value stored in a slot.
-    Value { ty: Type, slot: usize },
+    Value {
+        /// Its type.
+        ty: Type,
+        /// Its slot.
+        slot: usize,
+    },
     /// A record, read field by field into its own slots.
     Record(Vec<FieldNode>),
 }
@@ -197,32 +245,40 @@ fn lay_out_fields(
 pub const PACKET_TAGS: [&str; 7] = ["o", "a", "p", "r", "d", "u", "q"];
 
 impl Schema {
+    /// Reads and checks a schema file.
     pub fn load(path: &std::path::Path) -> Result<Schema, Vec<Diagnostic>> {
         let src = SourceFile::read(path).map_err(|d| vec![d])?;
         Schema::from_source(&src)
     }
 
+    /// Parses and checks schema text already read, bindings included;
+    /// every error found is returned, located in `src`.
     pub fn from_source(src: &SourceFile) -> Result<Schema, Vec<Diagnostic>> {
         let ast = parse_schema(src).map_err(|d| vec![d])?;
         resolve(src, &ast)
     }
 
+    /// The slot of dotted `path` (`executor.status`).
     pub fn slot(&self, path: &str) -> Option<usize> {
         self.slots.iter().position(|s| s.path == path)
     }
 
+    /// The index of the executor called `name`.
     pub fn executor(&self, name: &str) -> Option<usize> {
         self.executors.iter().position(|e| e.name == name)
     }
 
+    /// The index of variant `name` of enum `e`.
     pub fn enum_variant(&self, e: usize, name: &str) -> Option<usize> {
         self.enums[e].variants.iter().position(|v| v == name)
     }
 
+    /// The index of field `name` of record `r`.
     pub fn record_field(&self, r: usize, name: &str) -> Option<usize> {
         self.records[r].fields.iter().position(|f| f.name == name)
     }
 
+    /// Every slot's dotted path, in slot order.
     pub fn slot_paths(&self) -> impl Iterator<Item = &str> {
         self.slots.iter().map(|s| s.path.as_str())
     }

@@ -6,6 +6,8 @@
 
 use super::{PromoteTarget, RepairScope, RepairStart, RuleSet, UpdateSpec};
 
+/// One of the paper's ablations: a rule set with one update kind taken
+/// out, derived from the rules rather than written as a second file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Ablation {
     /// Evidence-based promotion (stage lock) becomes `continue`; promotion on
@@ -20,6 +22,7 @@ pub enum Ablation {
 }
 
 impl Ablation {
+    /// Every ablation, in the order reports list them.
     pub const ALL: [Ablation; 4] = [
         Ablation::NoPromote,
         Ablation::NoTransfer,
@@ -27,6 +30,7 @@ impl Ablation {
         Ablation::GlobalRepair,
     ];
 
+    /// The agent's name in benchmarks (`no-promote`).
     pub fn name(self) -> &'static str {
         match self {
             Ablation::NoPromote => "no-promote",

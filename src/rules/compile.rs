@@ -18,9 +18,13 @@ pub use super::table::{
 /// Placeholders an explanation may use besides factor names.
 pub const TEMPLATE_VARS: [&str; 5] = ["active", "goal", "executor", "target", "next"];
 
+/// What [`compile()`] gives: the table when there was no error, and every
+/// diagnostic (errors and warnings) either way.
 #[derive(Debug, Default)]
 pub struct Compiled {
+    /// The decision table; `None` on any error.
     pub table: Option<DecisionTable>,
+    /// Errors and warnings, located in the rule files.
     pub diagnostics: Vec<Diagnostic>,
 }
 

@@ -10,15 +10,21 @@ use crate::ontology::Ontology;
 use serde_json::Value;
 use std::collections::HashMap;
 
+/// A value as the interpreter computes it, by name rather than by slot.
 #[derive(Debug, Clone, PartialEq)]
 pub enum IVal {
+    /// A truth value.
     Bool(bool),
+    /// A number (metres and degrees as plain numbers).
     Num(f64),
+    /// A symbol or label, by name.
     Sym(String),
+    /// An absent field: every comparison with it is false.
     Missing,
 }
 
 impl IVal {
+    /// Whether it is `true` (absent and non-boolean values are not).
     pub fn truthy(&self) -> bool {
         matches!(self, IVal::Bool(true))
     }
@@ -30,9 +36,13 @@ impl IVal {
     }
 }
 
+/// The reference interpreter over one rule set.
 pub struct Interpreter<'a> {
+    /// The rule set as parsed (not compiled).
     pub rules: &'a RuleSet,
+    /// The schema naming the fields the built-in functions read.
     pub schema: &'a Schema,
+    /// The labels the expressions name.
     pub onto: &'a Ontology,
     names: Names<'a>,
 }
@@ -52,6 +62,7 @@ struct Names<'a> {
 }
 
 impl<'a> Interpreter<'a> {
+    /// An interpreter of `rules`, resolving names against `schema`.
     pub fn new(rules: &'a RuleSet, schema: &'a Schema, onto: &'a Ontology) -> Self {
         let b = &schema.bindings;
         let path = |slot: usize| schema.slots[slot].path.as_str();
@@ -112,6 +123,7 @@ impl<'a> Interpreter<'a> {
         })
     }
 
+    /// `e`'s value on the JSON packet `ev` in context `ctx`.
     pub fn eval(&self, e: &Expr, ev: &Value, ctx: &HashMap<String, IVal>) -> IVal {
         match &e.kind {
             ExprKind::Bool(b) => IVal::Bool(*b),

@@ -18,6 +18,8 @@ impl RuleSet {
         RuleSet::from_sources(sources)
     }
 
+    /// Merges rule files already read, in the order given; every error of
+    /// every file is returned.
     pub fn from_sources(sources: Vec<SourceFile>) -> Result<RuleSet, Vec<Diagnostic>> {
         let mut diags = vec![];
         let mut set = RuleSet {
@@ -60,6 +62,8 @@ impl RuleSet {
     }
 }
 
+/// The rule files `path` stands for: itself, or a directory's `.yaml` /
+/// `.yml` files in name order.
 pub fn rule_files(path: &Path) -> Result<Vec<PathBuf>, Vec<Diagnostic>> {
     if path.is_dir() {
         let rd = std::fs::read_dir(path).map_err(|e| {

@@ -17,6 +17,7 @@ use crate::diag::{did_you_mean, Diagnostic, SourceFile};
 use crate::lang::ast::{CmpOp, Expr, Unit};
 use serde::Serialize;
 
+/// How a table picks among matching rows (the rule file's `hit_policy`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum HitPolicy {
@@ -29,17 +30,26 @@ pub enum HitPolicy {
 /// Where something was written: file index (into [`RuleSet::sources`]), line, column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 pub struct Pos {
+    /// Index into [`RuleSet::sources`].
     pub file: usize,
+    /// 1-based line.
     pub line: usize,
+    /// 1-based column.
     pub column: usize,
 }
 
+/// A factor as written: a name for a DSL expression the rows test.
 #[derive(Debug, Clone, Serialize)]
 pub struct FactorDef {
+    /// The key under `factors:`.
     pub name: String,
+    /// The parsed expression.
     pub expr: Expr,
+    /// The expression's text as written.
     pub source: String,
+    /// Its `doc:` line, shown by `table` and the board.
     pub doc: Option<String>,
+    /// Where the factor's key is.
     pub pos: Pos,
     /// Byte offset of the expression text in its file, when known exactly.
     #[serde(skip)]
@@ -49,11 +59,15 @@ pub struct FactorDef {
 /// One cell of a row: a test on one factor.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub enum CondSpec {
+    /// A boolean factor must be `true` / `false`.
     Is(bool),
+    /// A numeric factor compared with a threshold (`< 0.35`, `>= 2`,
+    /// `<= 1.5m`).
     Cmp(CmpOp, f64, Option<Unit>),
 }
 
 impl CondSpec {
+    /// The test as a rule file writes it (`true`, `>= 0.9`).
     pub fn render(&self) -> String {
         match self {
             CondSpec::Is(b) => b.to_string(),
@@ -84,6 +98,7 @@ impl CondSpec {
         }
     }
 
+    /// Whether a numeric test holds for `x` (a boolean test never does).
     pub fn holds_num(&self, x: f64) -> bool {
         match self {
             CondSpec::Cmp(op, v, _) => op.holds(x, *v),
@@ -92,9 +107,12 @@ impl CondSpec {
     }
 }
 
+/// One condition of a row as written: `factor: test`.
 #[derive(Debug, Clone, Serialize)]
 pub struct RowCond {
+    /// The factor tested.
     pub factor: String,
+    /// The test.
     pub spec: CondSpec,
     /// Position of the condition's value.
     pub pos: Pos,
@@ -104,6 +122,7 @@ pub struct RowCond {
     pub key_pos: Pos,
 }
 
+/// Which stage a `promote` activates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PromoteTarget {
@@ -116,6 +135,7 @@ pub enum PromoteTarget {
     FurthestSupported,
 }
 
+/// How much of the plan a `repair` may rewrite.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RepairScope {
@@ -126,6 +146,7 @@ pub enum RepairScope {
 }
 
 impl RepairScope {
+    /// The rule files' spelling (`suffix`, `global`).
     pub fn name(self) -> &'static str {
         match self {
             RepairScope::Suffix => "suffix",
@@ -151,23 +172,35 @@ pub enum RepairStart {
     Previous,
 }
 
+/// A row's update as written, before it is resolved against a workflow
+/// (which stage, which executor) into a [`crate::Update`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum UpdateSpec {
+    /// Go on as planned.
     Continue,
+    /// Add the active stage's `refine` requirement to its handoff.
     Refine,
+    /// Hand the active stage to another of its carriers.
     Transfer,
+    /// Close the active stage and activate another.
     Promote {
+        /// Which.
         target: PromoteTarget,
     },
+    /// Rewrite the plan.
     Repair {
+        /// How much of it.
         scope: RepairScope,
+        /// From which stage a suffix repair starts.
         start: RepairStart,
     },
+    /// Accept the terminal stage: stop.
     Complete,
 }
 
 impl UpdateSpec {
+    /// The update's kind as rule files spell it (`promote`).
     pub fn kind(&self) -> &'static str {
         match self {
             UpdateSpec::Continue => "continue",
@@ -179,6 +212,8 @@ impl UpdateSpec {
         }
     }
 
+    /// The update with its parameter, as `table` prints it
+    /// (`promote(supported)`, `repair(suffix)`).
     pub fn render(&self) -> String {
         match self {
             UpdateSpec::Promote { target } => format!(
@@ -199,25 +234,38 @@ impl UpdateSpec {
     }
 }
 
+/// A row as written: conditions on factors (those not named are don't
+/// care), the update it fires and the explanation it gives.
 #[derive(Debug, Clone, Serialize)]
 pub struct RowDef {
+    /// The row's `id`, unique in the rule set.
     pub id: String,
+    /// Its conditions, in the order written.
     pub conds: Vec<RowCond>,
+    /// What it fires.
     pub update: UpdateSpec,
+    /// Its `explain` template (`{active}`, `{target}`, factor names).
     pub explain: String,
+    /// Where the row begins.
     pub pos: Pos,
 }
 
 /// One or more rule files merged in name order.
 #[derive(Debug, Clone)]
 pub struct RuleSet {
+    /// The first `name` a file gives (`rules` when none does).
     pub name: String,
+    /// The files, in the order merged ([`Pos::file`] indexes them).
     pub sources: Vec<SourceFile>,
+    /// The first file's hit policy (files of one set must agree).
     pub hit_policy: HitPolicy,
+    /// Every file's factors.
     pub factors: Vec<FactorDef>,
+    /// Every file's rows, in file order then as written.
     pub rows: Vec<RowDef>,
 }
 
+/// The six update kinds, as rule files spell them.
 pub const UPDATE_KINDS: [&str; 6] = [
     "continue", "refine", "transfer", "promote", "repair", "complete",
 ];

@@ -9,35 +9,57 @@ use crate::lang::eval::{Context, Evidence, Ir};
 /// Tables with at most this many atoms get a dense lookup array.
 pub const DENSE_ATOMS: usize = 19;
 
+/// Whether a factor is tested as a truth value or against thresholds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum FactorKind {
+    /// Rows test it `true` / `false`.
     Bool,
+    /// Rows compare it with thresholds.
     Num,
 }
 
+/// A factor, type-checked and compiled.
 #[derive(Debug, Clone, Serialize)]
 pub struct CompiledFactor {
+    /// Its name in the rule file.
     pub name: String,
+    /// Boolean or numeric.
     pub kind: FactorKind,
+    /// Its type as the checker inferred it (`bool`, `prob`, `length`).
     pub ty: String,
+    /// The expression as written.
     pub source: String,
+    /// Its `doc:` line.
     pub doc: Option<String>,
+    /// The compiled expression.
     #[serde(skip)]
     pub ir: Ir,
 }
 
+/// One distinct test on one factor (`executor_fitness < 0.35`): a bit of
+/// the table's situation word. Rows testing the same thing share it.
 #[derive(Debug, Clone, Serialize)]
 pub struct Atom {
+    /// The factor tested (index into the factors).
     pub factor: usize,
+    /// The test.
     pub spec: CondSpec,
 }
 
+/// A row as the table tries it: the atoms it cares about and the values it
+/// wants them to have.
 #[derive(Debug, Clone, Serialize)]
 pub struct CompiledRow {
+    /// The row's id.
     pub id: String,
+    /// One bit per atom the row tests.
     pub care: u64,
+    /// The bits it needs set among those it cares about (a `false` test
+    /// wants its bit clear).
     pub want: u64,
+    /// What it fires.
     pub update: UpdateSpec,
+    /// Its explanation template.
     pub explain: String,
     /// (factor index, test) in the order written, for explanations.
     pub conds: Vec<(usize, CondSpec)>,
@@ -46,16 +68,25 @@ pub struct CompiledRow {
 /// Factor values of one decision.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct FactorValues {
+    /// Per factor, its truth (meaningful for boolean factors).
     pub bools: Vec<bool>,
+    /// Per factor, its number (meaningful for numeric factors).
     pub nums: Vec<f64>,
 }
 
+/// The compiled rules: factors, the atoms rows test, rows in order, and for
+/// small tables the fired row of every situation precomputed.
 #[derive(Debug, Clone, Serialize)]
 pub struct DecisionTable {
+    /// The rule set's name.
     pub name: String,
+    /// How matching rows are picked.
     pub hit_policy: HitPolicy,
+    /// The factors, in the order written.
     pub factors: Vec<CompiledFactor>,
+    /// The distinct tests rows make (at most 64).
     pub atoms: Vec<Atom>,
+    /// The rows, in the order tried.
     pub rows: Vec<CompiledRow>,
     /// What identifies this table's behaviour: a hash of its factors, atoms
     /// and rows as compiled (not of the files' text, so a comment or a
@@ -130,6 +161,7 @@ impl DecisionTable {
         }
     }
 
+    /// The situation word: bit `i` set when atom `i` holds for `fv`.
     pub fn atom_bits(&self, fv: &FactorValues) -> u64 {
         let mut bits = 0u64;
         for (i, a) in self.atoms.iter().enumerate() {
@@ -147,6 +179,7 @@ impl DecisionTable {
         self.select_bits(self.atom_bits(fv))
     }
 
+    /// The row that fires in situation `bits` ([`DecisionTable::atom_bits`]).
     pub fn select_bits(&self, bits: u64) -> Option<usize> {
         if let Some(d) = &self.dense {
             let r = d[bits as usize];
@@ -164,6 +197,7 @@ impl DecisionTable {
             .collect()
     }
 
+    /// The index of the factor called `name`.
     pub fn factor(&self, name: &str) -> Option<usize> {
         self.factors.iter().position(|f| f.name == name)
     }

@@ -13,18 +13,23 @@ use crate::ontology::LabelId;
 use crate::rules::RepairScope;
 use serde::{Deserialize, Serialize};
 
+/// One thing perception reports seeing this step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Detection {
+    /// Its class.
     pub label: LabelId,
     /// Metres.
     pub distance: f64,
     /// Degrees, positive to the left.
     pub bearing: f64,
+    /// The detector's confidence, 0..1.
     pub confidence: f64,
 }
 
+/// What perception hands the monitor at one step.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Observation {
+    /// What is in view.
     pub detections: Vec<Detection>,
     /// The perceived room type, if any.
     pub region: Option<LabelId>,
@@ -32,6 +37,7 @@ pub struct Observation {
     /// a graph's viewpoint), if the host says; used only to tell a place
     /// visited before from a new one of its kind.
     pub position: Option<[f64; 2]>,
+    /// A line of text for the board and the packet's `observation`.
     pub summary: String,
 }
 
@@ -39,32 +45,49 @@ pub struct Observation {
 /// which labels each stage mentions (for discoveries). Never the rules.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct PlanView {
+    /// The active stage.
     pub active: Option<usize>,
+    /// Its target.
     pub target: Option<LabelId>,
+    /// Per stage, the labels its contract mentions.
     pub stage_labels: Vec<Vec<LabelId>>,
 }
 
+/// What the planner did to a stage, for the monitor's memory and clocks.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum StageEvent {
+    /// `stage` became active.
     Activated {
+        /// Its index.
         stage: usize,
     },
+    /// `stage` was closed.
     Completed {
+        /// Its index.
         stage: usize,
+        /// Its id.
         id: String,
+        /// Done or partial.
         status: StageStatus,
+        /// Why, in words.
         reason: String,
     },
+    /// The plan was repaired from `stage` on.
     Repaired {
+        /// The first stage rewritten.
         stage: usize,
+        /// Suffix or global.
         scope: RepairScope,
+        /// What changed, in words.
         summary: String,
     },
     /// The executor claimed the stage done at `step` and the planner kept
     /// the stage as it was: a failed attempt, like a claim without the
     /// target in reach.
     ClaimRejected {
+        /// The stage claimed.
         stage: usize,
+        /// The step of the claim.
         step: u32,
     },
 }
@@ -72,17 +95,24 @@ pub enum StageEvent {
 /// Everything that happened at one step.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct StepEvents {
+    /// The step.
     pub step: u32,
+    /// What perception saw, if it reported.
     pub observation: Option<Observation>,
     /// (executor, its report, steps since it was started)
     pub executor: Option<(Option<u32>, ExecutorReport, u32)>,
+    /// The plan, when it changed.
     pub plan: Option<PlanView>,
+    /// What the planner did since the last step.
     pub stage_events: Vec<StageEvent>,
 }
 
+/// An evidence packet as the monitor publishes it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Packet {
+    /// The step it describes (earlier than the decision's under latency).
     pub step: u32,
+    /// The schema's fields, memory cues' fields included.
     pub evidence: Evidence,
     /// Memory retrieved for the active stage and its labels.
     pub cues: Vec<MemoryCue>,
@@ -170,6 +200,7 @@ pub enum CueKind {
 }
 
 impl CueKind {
+    /// Its name on the board and in traces (`key_node`).
     pub fn name(self) -> &'static str {
         match self {
             CueKind::Discovered => "discovered",
@@ -184,10 +215,15 @@ impl CueKind {
 /// A retrieved memory item, as attached to a packet and shown on the board.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MemoryCue {
+    /// What it recalls.
     pub kind: CueKind,
+    /// When it was recorded.
     pub step: u32,
+    /// The stage it is about, if one.
     pub stage: Option<usize>,
+    /// The label it is about, if one.
     pub label: Option<LabelId>,
+    /// In words, for the board.
     pub text: String,
 }
 

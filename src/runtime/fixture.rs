@@ -15,13 +15,19 @@ use crate::diag::{Diagnostic, SourceFile};
 use crate::json::{self, JKind, JNode};
 use std::path::{Path, PathBuf};
 
+/// A sequence file, read and checked.
 #[derive(Debug, Clone)]
 pub struct EvidenceSequence {
+    /// The contract file, resolved against the sequence file's folder.
     pub workflow: PathBuf,
+    /// What the sequence shows.
     pub description: String,
+    /// The packets, in order.
     pub packets: Vec<Packet>,
 }
 
+/// Reads a sequence file, every packet checked against `engine`'s schema;
+/// errors point into the file.
 pub fn read(path: &Path, engine: &Engine) -> Result<EvidenceSequence, Vec<Diagnostic>> {
     let src = SourceFile::read(path).map_err(|d| vec![d])?;
     let root = json::parse(&src).map_err(|d| vec![d])?;
@@ -159,10 +165,15 @@ pub fn read(path: &Path, engine: &Engine) -> Result<EvidenceSequence, Vec<Diagno
 /// One decision of a followed sequence.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct FollowedStep {
+    /// The packet's step.
     pub step: u32,
+    /// The stage active when it was decided.
     pub active: Option<String>,
+    /// The row that fired.
     pub fired: String,
+    /// The update.
     pub update: crate::decide::UpdateRecord,
+    /// What it changed in the plan, if anything.
     pub plan_diff: Option<super::planner::PlanDiff>,
 }
 

@@ -11,6 +11,7 @@ use crate::rules::RepairScope;
 use serde::Serialize;
 use std::collections::VecDeque;
 
+/// How much memory keeps: every list is bounded.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct MemoryConfig {
     /// Entries kept per short-term list (observations, feedback, notes...).
@@ -36,29 +37,44 @@ fn push_bounded<T>(q: &mut VecDeque<T>, cap: usize, item: T) {
     q.push_back(item);
 }
 
+/// A line of text recorded at a step.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Note {
+    /// When.
     pub step: u32,
+    /// What.
     pub text: String,
 }
 
+/// One executor report, as memory keeps it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FeedbackNote {
+    /// When.
     pub step: u32,
+    /// Which executor (schema index).
     pub executor: Option<u32>,
+    /// Its status.
     pub status: ExecStatus,
+    /// Its progress, 0..1.
     pub progress: f64,
+    /// Its confidence, 0..1.
     pub confidence: f64,
 }
 
 /// A grounded anchor tracked over time (confidence builds and decays).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct AnchorTrack {
+    /// The label tracked.
     pub label: LabelId,
+    /// Tracked confidence: builds with sightings, decays without.
     pub confidence: f64,
+    /// Last distance (m).
     pub distance: f64,
+    /// Last bearing (degrees, positive to the left).
     pub bearing: f64,
+    /// Step first seen.
     pub first_seen: u32,
+    /// Step last seen.
     pub last_seen: u32,
     /// Consecutive steps it has been seen, up to `last_seen`.
     pub streak: u32,
@@ -67,40 +83,64 @@ pub struct AnchorTrack {
 /// The active stage's working memory; cleared when the stage changes.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct ShortTermMemory {
+    /// The stage it is about.
     pub stage: Option<usize>,
+    /// The step that stage became active.
     pub since_step: u32,
+    /// Observation summaries.
     pub observations: VecDeque<Note>,
+    /// Anchors tracked in this stage.
     pub anchors: Vec<AnchorTrack>,
+    /// Executor reports.
     pub executor_feedback: VecDeque<FeedbackNote>,
+    /// (step, progress) pairs, for stall detection.
     pub progress: VecDeque<(u32, f64)>,
+    /// Recoveries the executor reported.
     pub recovery_events: VecDeque<Note>,
+    /// What the monitor noted.
     pub monitor_notes: VecDeque<Note>,
     /// Failures recorded since this stage was (re)activated.
     pub failures: u32,
 }
 
+/// A stage that was closed.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CompletedStage {
+    /// Its index.
     pub stage: usize,
+    /// Its id.
     pub id: String,
+    /// Done or partial.
     pub status: StageStatus,
+    /// When.
     pub step: u32,
+    /// Why, in words.
     pub reason: String,
 }
 
+/// A door or room passed close by: a node of the route.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct KeyNode {
+    /// Its class.
     pub label: LabelId,
+    /// When it was passed.
     pub step: u32,
+    /// The stage active then.
     pub stage: Option<usize>,
 }
 
+/// A label seen during the task (what `remembered(label)` reads).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Discovered {
+    /// Its class.
     pub label: LabelId,
+    /// Step first seen.
     pub first_step: u32,
+    /// Step last seen.
     pub last_step: u32,
+    /// Highest confidence it was seen with.
     pub best_confidence: f64,
+    /// Distance when last seen (m).
     pub last_distance: f64,
     /// Stage active when it was first seen.
     pub stage: Option<usize>,
@@ -109,39 +149,59 @@ pub struct Discovered {
     pub place: Option<(LabelId, usize)>,
 }
 
+/// A failure recorded at a stage (an executor ending short, a claim not
+/// grounded).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FailurePoint {
+    /// The stage.
     pub stage: usize,
+    /// When.
     pub step: u32,
+    /// Why, in words.
     pub reason: String,
 }
 
+/// A repair made.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RepairSummary {
+    /// The first stage rewritten.
     pub stage: usize,
+    /// When.
     pub step: u32,
+    /// Suffix or global.
     pub scope: RepairScope,
+    /// What changed, in words.
     pub summary: String,
 }
 
 /// The task's history: what was completed, found, failed and repaired.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct LongTermMemory {
+    /// Stages closed, oldest first.
     pub completed: VecDeque<CompletedStage>,
+    /// Doors and rooms passed.
     pub key_nodes: VecDeque<KeyNode>,
+    /// Labels seen.
     pub discovered: Vec<Discovered>,
+    /// Failures recorded.
     pub failures: VecDeque<FailurePoint>,
+    /// Repairs made.
     pub repairs: VecDeque<RepairSummary>,
 }
 
+/// Short-term and long-term memory together.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Memory {
+    /// Its bounds.
     pub config: MemoryConfig,
+    /// The active stage's working memory.
     pub short: ShortTermMemory,
+    /// The task's history.
     pub long: LongTermMemory,
 }
 
 impl Memory {
+    /// Empty memory with these bounds.
     pub fn new(config: MemoryConfig) -> Self {
         Memory {
             config,
@@ -159,6 +219,7 @@ impl Memory {
         };
     }
 
+    /// Records a monitor note.
     pub fn note(&mut self, step: u32, text: String) {
         push_bounded(
             &mut self.short.monitor_notes,
@@ -167,6 +228,7 @@ impl Memory {
         );
     }
 
+    /// Records an observation summary.
     pub fn observation(&mut self, step: u32, text: String) {
         push_bounded(
             &mut self.short.observations,
@@ -175,6 +237,7 @@ impl Memory {
         );
     }
 
+    /// Records an executor report (and its progress).
     pub fn feedback(&mut self, f: FeedbackNote) {
         push_bounded(
             &mut self.short.executor_feedback,
@@ -188,6 +251,7 @@ impl Memory {
         );
     }
 
+    /// Records a recovery the executor reported.
     pub fn recovery(&mut self, step: u32, text: String) {
         push_bounded(
             &mut self.short.recovery_events,
@@ -196,10 +260,12 @@ impl Memory {
         );
     }
 
+    /// Records a closed stage.
     pub fn complete(&mut self, c: CompletedStage) {
         push_bounded(&mut self.long.completed, self.config.long_term_capacity, c);
     }
 
+    /// Records a key node, once per label and stage.
     pub fn key_node(&mut self, n: KeyNode) {
         if !self
             .long
@@ -245,6 +311,7 @@ impl Memory {
         }
     }
 
+    /// Records a failure (counted for the active stage when it is its).
     pub fn failure(&mut self, f: FailurePoint) {
         if self.short.stage == Some(f.stage) {
             self.short.failures += 1;
@@ -252,10 +319,12 @@ impl Memory {
         push_bounded(&mut self.long.failures, self.config.long_term_capacity, f);
     }
 
+    /// Records a repair.
     pub fn repair(&mut self, r: RepairSummary) {
         push_bounded(&mut self.long.repairs, self.config.long_term_capacity, r);
     }
 
+    /// Whether `label` was seen during the task.
     pub fn remembered(&self, label: LabelId) -> bool {
         self.long.discovered.iter().any(|d| d.label == label)
     }

@@ -16,24 +16,16 @@
 //! * [`watch`] — hot reload: re-checks edited rule and contract files and swaps the table
 
 pub mod belief;
-#[allow(missing_docs)]
 pub mod events;
-#[allow(missing_docs)]
 pub mod fixture;
 pub mod live;
-#[allow(missing_docs)]
 pub mod memory;
-#[allow(missing_docs)]
 pub mod monitor;
-#[allow(missing_docs)]
 pub mod planner;
 pub mod port;
 pub mod replay;
 pub mod session;
-#[allow(missing_docs)]
 pub mod trace;
-#[allow(missing_docs)]
 pub mod trace_writer;
-#[allow(missing_docs)]
 pub mod view;
 pub mod watch;

@@ -16,10 +16,15 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StageField {
+    /// Its status.
     Status,
+    /// Its goal text.
     Goal,
+    /// Its handoff condition.
     Handoff,
+    /// Its carriers.
     Carriers,
+    /// Whether it is refined.
     Refined,
     /// The fields a refinement sharpened.
     RefinedFields,
@@ -32,6 +37,7 @@ pub enum StageField {
 }
 
 impl StageField {
+    /// Its name in plan diffs (`refined_fields`).
     pub fn name(self) -> &'static str {
         match self {
             StageField::Status => "status",
@@ -53,36 +59,49 @@ impl std::fmt::Display for StageField {
     }
 }
 
+/// One field of one stage, before and after an update.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StageChange {
+    /// The stage's id.
     pub stage: String,
+    /// The field.
     pub field: StageField,
+    /// Its value before, rendered.
     pub before: String,
+    /// Its value after, rendered.
     pub after: String,
 }
 
 /// A stage handed to another executor.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Reassignment {
+    /// The stage's id.
     pub stage: String,
+    /// The executor it leaves (`none` when none was assigned).
     pub from: String,
+    /// The executor it goes to.
     pub to: String,
 }
 
+/// What one update changed in the plan: the trace's `plan_diff`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct PlanDiff {
+    /// The update's kind.
     pub kind: UpdateKind,
     /// Stages kept exactly as they were (the validated prefix for a repair).
     pub retained_prefix: Vec<String>,
     /// Stages rewritten by a repair.
     pub revised_suffix: Vec<String>,
+    /// Every field changed.
     pub changes: Vec<StageChange>,
+    /// The stage that became active, if one did.
     pub activated: Option<String>,
     /// A transfer, or a promotion or repair that changes carrier.
     pub reassigned: Option<Reassignment>,
 }
 
 impl PlanDiff {
+    /// Nothing changed (a `continue`).
     pub fn is_empty(&self) -> bool {
         self.changes.is_empty() && self.activated.is_none() && self.reassigned.is_none()
     }
@@ -91,20 +110,30 @@ impl PlanDiff {
 /// What the port should do after an update.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum PortAction {
+    /// Nothing: the executor goes on.
     None,
     /// Start (or restart with a new goal) this executor.
     Assign {
+        /// The executor (schema index).
         executor: u32,
+        /// What it is to do.
         goal: StageGoal,
     },
+    /// Stop the episode (the workflow is complete).
     Stop,
 }
 
+/// What applying an update did: the diff, the port's instruction, the
+/// stage events for the monitor, and whether the episode stops.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Applied {
+    /// The plan diff.
     pub diff: PlanDiff,
+    /// What the port is to do.
     pub port: PortAction,
+    /// What happened to stages, for the monitor.
     pub stage_events: Vec<StageEvent>,
+    /// The workflow is complete.
     pub stop: bool,
 }
 
@@ -112,18 +141,22 @@ pub struct Applied {
 /// labels the monitor reported as contradicted there, and its carrier then.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Lesson {
+    /// When the repair was made.
     pub step: u32,
     /// Id of the stage that was active when the contradiction fired.
     pub stage: String,
     /// That stage's span of the instruction, if it has one.
     pub span: Option<(usize, usize)>,
+    /// The labels the monitor reported contradicted there.
     pub contradicted: Vec<LabelId>,
+    /// The executor carrying the stage then.
     pub carrier: Option<u32>,
 }
 
 /// Why a suffix is being repaired, for whatever rewrites it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RepairContext {
+    /// When the repair is made.
     pub step: u32,
     /// First stage to rewrite (0 for a global repair).
     pub from: usize,
@@ -141,7 +174,9 @@ impl RepairContext {
 /// A rewritten suffix and how it was made (for the trace's repair event).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rewrite {
+    /// The new suffix, its last stage terminal.
     pub stages: Vec<Stage>,
+    /// How it was made, in words (the trace's repair summary).
     pub how: String,
 }
 
@@ -154,6 +189,7 @@ pub struct Rewrite {
 /// with the episode's lessons (the default of the harness and the CLI);
 /// the LLM crate has one that asks the model.
 pub trait SuffixRepairer: Send + Sync {
+    /// The new suffix for `wf.stages[ctx.from..]`.
     fn repair(&self, engine: &Engine, wf: &Workflow, ctx: &RepairContext) -> Rewrite;
 }
 
@@ -197,7 +233,9 @@ fn restart(stages: &[Stage]) -> Vec<Stage> {
         .collect()
 }
 
+/// Holds the workflow and applies scoped updates to it, as plan diffs.
 pub struct Planner {
+    /// The workflow, with its stages' statuses.
     pub workflow: Workflow,
     /// The executor carrying the active stage.
     pub assignment: Option<u32>,
@@ -207,6 +245,8 @@ pub struct Planner {
 }
 
 impl Planner {
+    /// A planner starting `workflow`'s active stage with its first carrier;
+    /// repairs re-search ([`ReSearch`]) until [`Planner::with_repairer`].
     pub fn new(workflow: Workflow) -> Planner {
         let assignment = workflow
             .active()
@@ -219,11 +259,13 @@ impl Planner {
         }
     }
 
+    /// Uses `r` to rewrite suffixes.
     pub fn with_repairer(mut self, r: Box<dyn SuffixRepairer>) -> Planner {
         self.repairer = r;
         self
     }
 
+    /// Stage `k`'s goal as an executor is given it.
     pub fn goal(&self, k: usize) -> StageGoal {
         let s = &self.workflow.stages[k];
         StageGoal {

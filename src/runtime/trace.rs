@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::collections::BTreeMap;
 
+/// The header's `format`: what marks a file as a decision trace.
 pub const TRACE_FORMAT: &str = "contextflow-trace";
 /// 2: typed records (stage statuses, updates with `kept`, plan diffs with a
 /// `reassigned` object, typed memory cues and annotation; no `update_text`).
@@ -37,15 +38,20 @@ pub const TRACE_VERSION: u32 = 4;
 /// record with every field present.
 pub const OLDEST_TRACE_VERSION: u32 = 2;
 
+/// The first line of a trace: what was run, with which rules and settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TraceHeader {
+    /// [`TRACE_FORMAT`].
     pub format: String,
+    /// The trace version it was written in ([`TRACE_VERSION`]).
     pub version: u32,
     /// The initial workflow, as contract DSL.
     pub workflow: String,
+    /// The instruction, when there is one.
     pub instruction: Option<String>,
     /// Name of the rule set that decided.
     pub rules: String,
+    /// The monitor's latency (steps) the run had.
     pub latency: u32,
     /// Free-form run metadata (episode, agent, seed...).
     #[serde(default)]
@@ -81,6 +87,7 @@ pub struct RulesChange {
 /// One row of the decision table, as a trace header carries it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RowTests {
+    /// The row's id.
     pub id: String,
     /// (factor, test) in the order written.
     pub tests: Vec<(String, CondSpec)>,
@@ -145,31 +152,45 @@ fn rows_tried(
         .collect()
 }
 
+/// A stage's state in a record.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StageState {
+    /// Its id.
     pub id: String,
+    /// Its status.
     pub status: StageStatus,
+    /// Whether a refine update has sharpened it.
     pub refined: bool,
 }
 
+/// A row as a record's decision tried it ([`crate::decide::RowTrial`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RowTrialRecord {
+    /// The row's id.
     pub row: String,
+    /// Whether every condition held.
     pub matched: bool,
+    /// The conditions that failed, worded.
     pub failed: Vec<String>,
 }
 
 /// A memory cue attached to the packet, with its label by name.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CueRecord {
+    /// What it recalls.
     pub kind: CueKind,
+    /// When it was recorded.
     pub step: u32,
+    /// The stage it is about.
     pub stage: Option<usize>,
+    /// The label it is about, by name.
     pub label: Option<String>,
+    /// In words.
     pub text: String,
 }
 
 impl Annotation {
+    /// Nothing attached (the record leaves the field out).
     pub fn is_empty(&self) -> bool {
         self.pose.is_none()
             && self.viewpoint.is_none()
@@ -178,34 +199,48 @@ impl Annotation {
     }
 }
 
+/// One decision, as a line of the trace.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TraceRecord {
+    /// The version it was written in.
     pub v: u32,
+    /// The session's step.
     pub step: u32,
     /// The step whose events the packet summarises (`step - latency`).
     pub packet_step: u32,
     /// Workflow state the decision was taken in.
     pub state: Vec<StageState>,
+    /// The active stage's id.
     pub active: Option<String>,
+    /// The executor carrying it.
     pub executor: Option<String>,
     /// The evidence packet in its JSON form (`evidence::to_json`): its fields
     /// are the schema's, so it is read back through the schema
     /// (`evidence::from_str`), not through a Rust type.
     pub packet: Value,
+    /// The memory cues attached to the packet.
     pub memory: Vec<CueRecord>,
     /// Engine context variables by path (`active.handoff`).
     pub context: BTreeMap<String, FactorValue>,
+    /// Rule factors by name.
     pub factors: BTreeMap<String, FactorValue>,
+    /// The rows tried, up to the one that fired.
     pub rows_tried: Vec<RowTrialRecord>,
+    /// The row that fired.
     pub fired: Option<String>,
+    /// The update.
     pub update: UpdateRecord,
+    /// The fired row's explanation.
     pub explanation: String,
+    /// What the update changed in the plan.
     pub plan_diff: PlanDiff,
+    /// The executor carrying the active stage after the update.
     pub executor_after: Option<String>,
     /// The whole workflow after a repair rewrote it, as contract DSL.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub workflow_after: Option<String>,
     #[serde(default, skip_serializing_if = "Annotation::is_empty")]
+    /// What the host attached for viewers.
     pub annotation: Annotation,
     /// The digest of the rule set that decided (none in traces before
     /// version 4).
@@ -307,9 +342,12 @@ impl StoredRecord {
     }
 }
 
+/// A whole trace: its header and records.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Trace {
+    /// The header.
     pub header: TraceHeader,
+    /// The records, each with the fields later versions leave out filled in.
     pub records: Vec<TraceRecord>,
     /// Set when the file ends inside a record (a crash mid-write): the
     /// 1-based line and how many bytes of it were present.
@@ -345,6 +383,7 @@ pub fn open(
 pub struct TraceStream<R> {
     name: String,
     input: R,
+    /// The header, read when the stream opened.
     pub header: TraceHeader,
     /// 1-based number of the last line read.
     line: usize,

@@ -31,20 +31,28 @@ use std::io::Write;
 
 /// One decision as the session took it, borrowed for the writer.
 pub struct Decided<'a> {
+    /// The engine that decided.
     pub engine: &'a Engine,
+    /// The session's step.
     pub step: u32,
+    /// The packet decided on.
     pub packet: &'a Packet,
+    /// The decision.
     pub decision: &'a Decision,
     /// The update in its outside form, named in the workflow it was
     /// decided in (a repair renames the stages after it).
     pub update: &'a UpdateRecord,
     /// The fired row's explanation, rendered before the update applied.
     pub explanation: &'a str,
+    /// The executor carrying the stage when the packet came.
     pub executor_before: Option<u32>,
+    /// What the update changed in the plan.
     pub plan_diff: &'a PlanDiff,
+    /// The executor carrying the (new) active stage after it.
     pub executor_after: Option<u32>,
     /// The whole workflow after a repair, as contract DSL.
     pub workflow_after: Option<&'a str>,
+    /// What the host attached for viewers.
     pub annotation: &'a Annotation,
     /// The stage belief after this packet, if the session runs one.
     pub belief: Option<&'a [f64]>,
@@ -82,6 +90,7 @@ pub struct TraceWriter<W: Write> {
 }
 
 impl<W: Write> TraceWriter<W> {
+    /// Writes `header` as the first line of `out` and is ready for records.
     pub fn new(mut out: W, header: &TraceHeader) -> std::io::Result<Self> {
         serde_json::to_writer(&mut out, header)?;
         out.write_all(b"\n")?;
@@ -229,10 +238,12 @@ impl<W: Write> TraceWriter<W> {
         Ok(())
     }
 
+    /// Records written so far.
     pub fn records(&self) -> usize {
         self.records
     }
 
+    /// The writer back (flushed after every record).
     pub fn into_inner(self) -> W {
         self.out
     }

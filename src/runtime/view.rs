@@ -19,47 +19,77 @@ use std::collections::HashMap;
 /// One conjunct of a condition and whether it held.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Part {
+    /// The conjunct as written.
     pub text: String,
+    /// Whether it held on the step's evidence.
     pub holds: bool,
 }
 
+/// The active stage's contract as the board shows it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ContractView {
+    /// Its id.
     pub id: String,
+    /// Its goal.
     pub goal: String,
+    /// Its action.
     pub action: Option<String>,
+    /// The stop stage.
     pub terminal: bool,
+    /// Whether a refine update has sharpened it.
     pub refined: bool,
+    /// Its carriers, by name.
     pub carriers: Vec<String>,
+    /// Its expected evidence, conjunct by conjunct.
     pub expected: Vec<Part>,
+    /// Its handoff, conjunct by conjunct.
     pub handoff: Vec<Part>,
+    /// Its refine requirement, conjunct by conjunct.
     pub refine: Vec<Part>,
 }
 
+/// Everything the board shows at one recorded step.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StepView {
+    /// The session's step.
     pub step: u32,
+    /// The step the packet describes.
     pub packet_step: u32,
     /// Byte span of the active stage in the instruction.
     pub span: Option<(usize, usize)>,
     /// Every stage: (id, status).
     pub stages: Vec<(String, StageStatus)>,
+    /// The active contract.
     pub contract: Option<ContractView>,
+    /// The memory cues, as text.
     pub memory: Vec<String>,
+    /// The packet's fields: (path, value).
     pub evidence: Vec<(String, String)>,
+    /// The executor carrying the stage.
     pub executor: Option<String>,
+    /// Its reported status.
     pub executor_status: String,
+    /// Rule factors: (name, value).
     pub factors: Vec<(String, String)>,
     /// (row, matched, failed conditions)
     pub rows: Vec<(String, bool, Vec<String>)>,
+    /// The row that fired.
     pub fired: Option<String>,
+    /// The update's kind.
     pub update: UpdateKind,
+    /// The update in one line (`promote S1 -> S2`).
     pub update_text: String,
+    /// The fired row's explanation.
     pub explanation: String,
+    /// Stages a repair kept.
     pub retained: Vec<String>,
+    /// Stages a repair rewrote.
     pub revised: Vec<String>,
+    /// The stage activated, if one was.
     pub activated: Option<String>,
+    /// A transfer: (stage, from, to).
     pub reassigned: Option<(String, String, String)>,
+    /// Each field changed: (stage, field, before, after).
     pub changes: Vec<(String, String, String, String)>,
     /// Whatever pose the caller annotated: x, y, heading (degrees).
     pub pose: Option<[f64; 3]>,
@@ -68,11 +98,16 @@ pub struct StepView {
     pub belief: Option<Vec<f64>>,
 }
 
+/// A whole trace as board steps.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BoardView {
+    /// The instruction.
     pub instruction: String,
+    /// The rule set's name.
     pub rules: String,
+    /// The header's run metadata.
     pub meta: Value,
+    /// One view per record.
     pub steps: Vec<StepView>,
 }
 
@@ -125,6 +160,8 @@ impl<'e> BoardBuilder<'e> {
         })
     }
 
+    /// The next record's view (records must come in trace order: a repair's
+    /// workflow carries forward).
     pub fn push(&mut self, r: &TraceRecord) -> Result<StepView, Vec<Diagnostic>> {
         let engine = self.engine;
         let wf = &mut self.workflow;

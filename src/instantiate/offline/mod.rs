@@ -17,19 +17,32 @@ use crate::lang::schema::Schema;
 use crate::ontology::{LabelId, LabelKind, Ontology};
 use serde::Serialize;
 
+/// What a clause asks the agent to do: the stage's `action`, which decides
+/// the evidence its contract is written with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Action {
+    /// Leave a room ("exit the bedroom").
     Exit,
+    /// Go into a room ("enter the kitchen").
     Enter,
+    /// Go to a landmark or room ("walk to the sofa").
     GoTo,
+    /// Go by a landmark ("walk past the table").
     Pass,
+    /// Keep to a space or along a feature ("follow the hallway").
     Follow,
+    /// Change heading ("turn left").
     Turn,
+    /// Look for something not yet known to be in view ("find the sink").
     Search,
+    /// Close in on a target in view ("approach the chair").
     Approach,
+    /// Stop (at a target, or where the route ends).
     Stop,
+    /// Stop and stay ("wait by the door").
     Wait,
+    /// Go across or through a space ("cross the living room").
     Cross,
 }
 
@@ -54,6 +67,7 @@ impl Action {
         Action::ALL.into_iter().find(|a| a.dsl() == name)
     }
 
+    /// The contract DSL's spelling (`go_to`).
     pub fn dsl(self) -> &'static str {
         match self {
             Action::Exit => "exit",
@@ -71,28 +85,46 @@ impl Action {
     }
 }
 
+/// How a clause relates to a landmark, read off the preposition before it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Relation {
+    /// "past", "by", "beyond".
     Past,
+    /// "through", "across", "via".
     Through,
+    /// "to", "towards", "up to".
     Towards,
+    /// "into", "in", "inside", "onto".
     Into,
+    /// "out of", "outside".
     OutOf,
+    /// "next to", "near", "beside".
     NextTo,
+    /// "at the end of".
     AtEndOf,
+    /// "at".
     At,
+    /// "along", "down", "up".
     Along,
+    /// "around".
     Around,
+    /// "between".
     Between,
+    /// "in front of".
     InFrontOf,
+    /// No preposition ("exit the bedroom").
     Plain,
 }
 
+/// A landmark a clause names, resolved to the ontology.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Landmark {
+    /// Its class.
     pub label: LabelId,
+    /// The class's name.
     pub name: String,
+    /// How the clause relates to it.
     pub relation: Relation,
     /// left/right, nearest/first/second, double, wooden, glass, open, colours...
     pub modifiers: Vec<String>,
@@ -100,16 +132,25 @@ pub struct Landmark {
     pub word: usize,
 }
 
+/// One clause of an instruction: the words a stage comes from, with what
+/// the analysis read in them.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Clause {
+    /// Byte offset of its first word in the instruction.
     pub start: usize,
+    /// Byte offset one past its last word.
     pub end: usize,
+    /// Its text.
     pub text: String,
     /// First and one-past-last word index.
     pub words: (usize, usize),
+    /// What it asks.
     pub action: Action,
+    /// `left` or `right`, if it says one.
     pub direction: Option<String>,
+    /// The landmarks it names, in the order written.
     pub landmarks: Vec<Landmark>,
+    /// It says to stop ("stop", "wait", "your destination").
     pub stop_cue: bool,
     /// The executor a reading prefers for the stage, put first among its
     /// carriers when it is one of them (the offline analysis prefers none).
@@ -117,10 +158,15 @@ pub struct Clause {
     pub carrier: Option<String>,
 }
 
+/// An instruction instantiated: the workflow, its contract DSL, and the
+/// clauses it was built from.
 #[derive(Debug, Clone)]
 pub struct Instantiated {
+    /// The checked workflow.
     pub workflow: Workflow,
+    /// The same workflow as contract DSL (what `instantiate` prints).
     pub dsl: String,
+    /// The clauses, one per stage, in order.
     pub clauses: Vec<Clause>,
 }
 
@@ -139,6 +185,7 @@ const VERBS: [&str; 48] = [
 
 const SUBORDINATORS: [&str; 4] = ["once", "when", "after", "before"];
 
+/// Words kept as a landmark's modifiers when they come right before it.
 pub const MODIFIERS: [&str; 33] = [
     "left", "right", "nearest", "closest", "first", "second", "third", "fourth", "last", "next",
     "double", "wooden", "wood", "glass", "open", "closed", "big", "large", "small", "white",
@@ -172,9 +219,15 @@ fn is_verb(w: &str) -> bool {
     VERBS.contains(&verb_lemma(w).as_str())
 }
 
+/// The deterministic instantiator: segments an instruction into clauses,
+/// reads each clause's action and landmarks through the ontology, and writes
+/// one checked stage contract per clause. No network, no model.
 pub struct OfflineInstantiator<'a> {
+    /// The schema the contracts are checked against.
     pub schema: &'a Schema,
+    /// The ontology landmarks are resolved through.
     pub onto: &'a Ontology,
+    /// The world's scale for the distances written into contracts.
     pub reach: Reach,
 }
 
@@ -231,6 +284,7 @@ fn metres(x: f64) -> String {
 }
 
 impl<'a> OfflineInstantiator<'a> {
+    /// An instantiator with the houses' reach ([`Reach::default`]).
     pub fn new(schema: &'a Schema, onto: &'a Ontology) -> Self {
         OfflineInstantiator {
             schema,
@@ -308,12 +362,14 @@ pub(super) fn direction(words: &[&str]) -> Option<String> {
 /// repair that re-reads it ([`OfflineInstantiator::instantiate_learned`]).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Learned {
+    /// One lesson per clause something failed at.
     pub clauses: Vec<ClauseLesson>,
 }
 
 /// What failed at one clause (by its byte span in the instruction).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ClauseLesson {
+    /// The clause's byte span in the instruction.
     pub span: (usize, usize),
     /// Landmarks the monitor reported contradicted while the clause's stage was active.
     pub contradicted: Vec<LabelId>,
@@ -324,6 +380,7 @@ pub struct ClauseLesson {
 }
 
 impl Learned {
+    /// The lesson of the clause at `span`, if something failed there.
     pub fn at(&self, span: (usize, usize)) -> Option<&ClauseLesson> {
         self.clauses.iter().find(|c| c.span == span)
     }

@@ -4,6 +4,8 @@
 use super::{Doorway, MemoryConfig};
 use serde::Serialize;
 
+/// Every setting of the monitor; `Default` is the houses' time scale, and
+/// each world's profile adjusts what differs (the graph's steps are moves).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct MonitorConfig {
     /// Packets reach the planner this many steps after their events.
@@ -43,6 +45,7 @@ pub struct MonitorConfig {
     pub fitness_confidence_base: f64,
     /// Fitness multipliers while the executor is blocked / recovering.
     pub blocked_fitness: f64,
+    /// See `blocked_fitness`.
     pub recovering_fitness: f64,
     /// The fitness a just-started executor is given at least (warm-up).
     pub warmup_fitness: f64,
@@ -51,6 +54,7 @@ pub struct MonitorConfig {
     /// Ambiguity when a look-alike class is in view alongside the target
     /// with at least `lookalike_ratio` of its confidence.
     pub lookalike_ambiguity: f64,
+    /// See `lookalike_ambiguity`.
     pub lookalike_ratio: f64,
     /// Net region readings of another room kind that move the place
     /// ([`super::place::PlaceTracker`]); 1 follows every reading.
@@ -62,6 +66,7 @@ pub struct MonitorConfig {
     /// How a door passage is judged: a new place where two rooms of one
     /// kind meet ([`super::place::PlaceTracker::pass_door`]).
     pub doorway: Doorway,
+    /// How much the memory keeps and retrieves.
     pub memory: MemoryConfig,
 }
 

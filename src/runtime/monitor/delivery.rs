@@ -16,6 +16,7 @@ pub struct DelayedMonitor {
 }
 
 impl DelayedMonitor {
+    /// Delivery through `core`, with its configured latency.
     pub fn new(core: Monitor) -> Self {
         DelayedMonitor {
             core,
@@ -31,6 +32,7 @@ impl DelayedMonitor {
         deliver(&mut self.queue, step, latency)
     }
 
+    /// The memory the monitor has kept so far.
     pub fn memory(&self) -> &Memory {
         &self.core.memory
     }
@@ -78,6 +80,7 @@ pub struct AsyncMonitor {
 }
 
 impl AsyncMonitor {
+    /// Starts `core` on its own thread (`contextflow-monitor`).
     pub fn spawn(core: Monitor) -> std::io::Result<AsyncMonitor> {
         let latency = core.cfg.latency;
         let (tx, events) = mpsc::channel::<StepEvents>();
@@ -103,6 +106,8 @@ impl AsyncMonitor {
         })
     }
 
+    /// Events of step `t` in; the packet of step `t - latency` out, if
+    /// any (the same packets as [`DelayedMonitor::step`]).
     pub fn step(&mut self, events: StepEvents) -> Option<Packet> {
         let step = events.step;
         self.last_step = Some(step);

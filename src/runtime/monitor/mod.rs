@@ -45,6 +45,7 @@ pub struct Monitor {
     similar: Vec<Vec<LabelId>>,
     /// Ambiguity of the active target seen this step (look-alikes, several instances).
     target_ambiguity: f64,
+    /// The task memory the monitor keeps (discoveries, failures, repairs).
     pub memory: Memory,
     plan: PlanView,
     executor: Option<u32>,
@@ -81,6 +82,7 @@ pub struct Monitor {
 }
 
 impl Monitor {
+    /// A monitor publishing packets of `schema`'s layout.
     pub fn new(schema: &Schema, onto: &Ontology, cfg: MonitorConfig) -> Monitor {
         Monitor {
             cfg,
@@ -120,6 +122,7 @@ impl Monitor {
         }
     }
 
+    /// Its settings.
     pub fn config(&self) -> &MonitorConfig {
         &self.cfg
     }

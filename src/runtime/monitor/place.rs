@@ -88,6 +88,8 @@ pub struct Visit {
     pub through_door: bool,
 }
 
+/// Tracks the place the agent is in from region readings and door
+/// passages (the packet's `place*` fields).
 #[derive(Debug, Clone, Default)]
 pub struct PlaceTracker {
     margin: u32,
