@@ -87,7 +87,7 @@ pub fn make(name: &str) -> Option<Box<dyn GraphExecutor>> {
 pub fn direction_of(text: &str) -> Option<f32> {
     let words = words_of(text);
     let at = |i: usize| words.get(i).map(String::as_str);
-    let before = |i: usize, k: usize| i.checked_sub(k).and_then(|j| at(j));
+    let before = |i: usize, k: usize| i.checked_sub(k).and_then(&at);
     let turning = |w: Option<&str>| matches!(w, Some("turn" | "turning" | "turned" | "spin"));
     let returning =
         |w: Option<&str>| turning(w) || matches!(w, Some("go" | "head" | "walk" | "come" | "step"));
