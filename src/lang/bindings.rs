@@ -5,6 +5,7 @@
 //! located error at load time, not a field that is silently never published.
 
 use super::ast::{FieldAst, SchemaAst, Span};
+use super::eval::{Evidence, Val};
 use super::schema::{Schema, Type};
 use crate::diag::{Diagnostic, SourceFile};
 
@@ -16,6 +17,14 @@ pub struct EnumSlot<const N: usize> {
     pub slot: usize,
     /// The schema's variant index of each runtime state.
     pub variants: [u32; N],
+}
+
+impl<const N: usize> EnumSlot<N> {
+    /// Whether the packet's field holds the runtime's state `state` (its
+    /// index in the runtime's enum, `ExecStatus::Succeeded as usize`).
+    pub fn holds(&self, ev: &Evidence, state: usize) -> bool {
+        matches!(ev.slots.get(self.slot), Some(Val::Sym(v)) if *v == self.variants[state])
+    }
 }
 
 impl<const N: usize> Default for EnumSlot<N> {

@@ -22,6 +22,7 @@
 //! pure function of its configuration, the workflow and the packets, so the
 //! same run gives the same belief, byte for byte, and a replay recomputes it.
 
+use super::events::ExecStatus;
 use crate::contract::{Condition, StageStatus, Workflow};
 use crate::lang::bindings::Bindings;
 use crate::lang::eval::{Context, Evidence, Val};
@@ -564,8 +565,7 @@ impl StageBelief {
             }
         }
         let b = &self.bindings;
-        let claimed = matches!(ev.slots.get(b.executor_status.slot),
-            Some(Val::Sym(v)) if *v == b.executor_status.variants[2]);
+        let claimed = b.executor_status.holds(ev, ExecStatus::Succeeded as usize);
         if let (true, Some(active)) = (claimed, wf.active()) {
             let f = boost(1.0, c.report_hit, c.report_false);
             l.iter_mut().skip(active + 1).for_each(|x| *x *= f);

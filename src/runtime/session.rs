@@ -407,9 +407,8 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         self.carry_out(step, &applied);
         // A success claim the decision left standing (the stage goes on as
         // it was) is a failed attempt for the monitor to count.
-        let status = engine.schema.bindings.executor_status;
-        let claimed = packet.evidence.slots.get(status.slot)
-            == Some(&Val::Sym(status.variants[ExecStatus::Succeeded as usize]));
+        let claimed = (engine.schema.bindings.executor_status)
+            .holds(&packet.evidence, ExecStatus::Succeeded as usize);
         if let (Some(stage), Update::Continue, true) = (active_before, &decision.update, claimed) {
             self.pending.push(StageEvent::ClaimRejected { stage, step });
         }

@@ -63,6 +63,10 @@ pub struct MonitorConfig {
     /// make the current place of that kind a revisit (needs the host's
     /// position, [`crate::runtime::events::Observation::position`]).
     pub place_radius: f64,
+    /// Metres within which a rejected success claim repeated by the
+    /// executor counts as made from the same spot: the second one is a
+    /// stage failure (an executor that cannot do better there).
+    pub claim_spot_m: f64,
     /// How a door passage is judged: a new place where two rooms of one
     /// kind meet ([`super::place::PlaceTracker::pass_door`]).
     pub doorway: Doorway,
@@ -97,6 +101,7 @@ impl Default for MonitorConfig {
             lookalike_ratio: 0.5,
             place_margin: 3,
             place_radius: 0.5,
+            claim_spot_m: 0.5,
             doorway: Doorway::default(),
             memory: MemoryConfig::default(),
         }

@@ -29,9 +29,6 @@ pub use config::MonitorConfig;
 pub use delivery::{AsyncMonitor, DelayedMonitor};
 pub use place::{Doorway, PlaceTracker, Visit};
 
-/// Two claims this close (m) are made from the same spot.
-const SAME_SPOT_M: f64 = 0.5;
-
 /// The deterministic monitor core.
 #[derive(Debug, Clone)]
 pub struct Monitor {
@@ -213,7 +210,7 @@ impl Monitor {
                 // spot is an executor that cannot do better there.
                 let here = self.last_position;
                 let again = self.rejected_at.is_some_and(|before| match (before, here) {
-                    (Some(a), Some(b)) => (a[0] - b[0]).hypot(a[1] - b[1]) < SAME_SPOT_M,
+                    (Some(a), Some(b)) => metres(a, b) < self.cfg.claim_spot_m,
                     (a, b) => a.is_none() && b.is_none(),
                 });
                 self.rejected_at = Some(here);
@@ -245,7 +242,7 @@ impl Monitor {
         let changed = self.places.observe(obs.region, step);
         self.places.locate(obs.position);
         self.travelled = match (self.last_position, obs.position) {
-            (Some([x0, y0]), Some([x1, y1])) => Some((x1 - x0).hypot(y1 - y0)),
+            (Some(a), Some(b)) => Some(metres(a, b)),
             (None, Some(_)) => Some(0.0),
             (_, None) => None,
         };
@@ -452,4 +449,9 @@ impl Monitor {
         self.last_status = report.status;
         self.report = report;
     }
+}
+
+/// The distance between two host positions.
+fn metres(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (b[0] - a[0]).hypot(b[1] - a[1])
 }
