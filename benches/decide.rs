@@ -3,15 +3,15 @@
 //! one run. Prints medians over many samples (this machine is shared and
 //! noisy; medians of batched samples are stable where single timings are not).
 
-use contextflow::contract::{StageStatus, Workflow};
-use contextflow::decide::Engine;
 use contextflow::diag::SourceFile;
 use contextflow::evidence;
-use contextflow::lang::eval::CtxVar;
-use contextflow::lang::schema::Type;
+use contextflow::lang::CtxVar;
+use contextflow::lang::Type;
 use contextflow::project::Project;
-use contextflow::rules::compile::FactorValues;
-use contextflow::rules::interpret::{IVal, Interpreter};
+use contextflow::rules::FactorValues;
+use contextflow::rules::{IVal, Interpreter};
+use contextflow::Engine;
+use contextflow::{StageStatus, Workflow};
 use std::collections::HashMap;
 use std::hint::black_box;
 use std::time::Instant;
@@ -95,7 +95,7 @@ fn main() {
         let empty = HashMap::new();
         let k = wf.active().expect("active");
         let st = &wf.stages[k];
-        let t = |e: &contextflow::lang::ast::Expr| interp.eval(e, json, &empty) == IVal::Bool(true);
+        let t = |e: &contextflow::lang::Expr| interp.eval(e, json, &empty) == IVal::Bool(true);
         let handoff = t(&st.handoff.expr);
         let refinement = st.refine.as_ref().is_some_and(|r| t(&r.expr));
         let expected = st.expected.as_ref().map_or(handoff, |e| t(&e.expr));
@@ -165,8 +165,7 @@ fn main() {
             "active.target_unseen".to_string(),
             IVal::Bool(target_unseen),
         );
-        let in_room =
-            |c: &contextflow::contract::Condition| c.mentions.iter().any(|m| m == "region");
+        let in_room = |c: &contextflow::Condition| c.mentions.iter().any(|m| m == "region");
         let room_lost = st
             .expected
             .as_ref()

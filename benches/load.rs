@@ -8,7 +8,7 @@
 
 use contextflow::diag::SourceFile;
 use contextflow::project::Project;
-use contextflow::rules::compile::compile;
+use contextflow::rules::compile;
 use contextflow::rules::RuleSet;
 use std::hint::black_box;
 use std::time::Instant;

@@ -4,12 +4,12 @@
 //! holds. Medians of batched samples; the trace is off (it is I/O, measured
 //! separately below).
 
-use contextflow::contract::Workflow;
 use contextflow::project::Project;
-use contextflow::runtime::events::{Detection, Observation};
-use contextflow::runtime::monitor::MonitorConfig;
-use contextflow::runtime::port::{ExecStatus, ExecutorReport, LoggingPort};
-use contextflow::runtime::session::{Session, SessionConfig};
+use contextflow::runtime::MonitorConfig;
+use contextflow::runtime::{Detection, Observation};
+use contextflow::runtime::{ExecStatus, ExecutorReport, LoggingPort};
+use contextflow::runtime::{Session, SessionConfig};
+use contextflow::Workflow;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
 use std::sync::atomic::{AtomicIsize, Ordering};
@@ -32,7 +32,7 @@ unsafe impl GlobalAlloc for Counting {
 static ALLOC: Counting = Counting;
 
 /// A plausible 500-step observation stream through the six stages.
-fn observations(engine: &contextflow::decide::Engine) -> Vec<(Observation, ExecutorReport)> {
+fn observations(engine: &contextflow::Engine) -> Vec<(Observation, ExecutorReport)> {
     let l = |s: &str| engine.ontology.lookup(s).expect("label");
     (0..500u32)
         .map(|t| {

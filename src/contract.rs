@@ -1,12 +1,12 @@
 //! Stage contracts `C = <g, h, v, x, s>` and the workflow `W = (C1..Cn)`,
 //! checked and compiled from the contract DSL (`contracts/*.cf`).
 
-use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use crate::diag::{did_you_mean, CheckCode, Diagnostic, SourceFile};
 use crate::lang::ast::{quote, Expr, Name, StageAst};
 use crate::lang::check::Scope;
 use crate::lang::eval::Ir;
 use crate::lang::parse::parse_workflow;
-use crate::lang::schema::Schema;
+use crate::lang::Schema;
 use crate::ontology::{LabelId, Ontology};
 use serde::Serialize;
 
@@ -176,7 +176,7 @@ impl Workflow {
         if ast.stages.is_empty() {
             diags.push(
                 Diagnostic::error(
-                    "empty-workflow",
+                    CheckCode::EmptyWorkflow,
                     format!("workflow `{}` has no stages", ast.name.text),
                 )
                 .at(src, ast.name.span.start, ast.name.span.len())
@@ -188,7 +188,7 @@ impl Workflow {
                 let (l, c) = src.line_col(prev.span.start);
                 diags.push(
                     Diagnostic::error(
-                        "duplicate",
+                        CheckCode::Duplicate,
                         format!("stage `{}` is declared twice", st.id.text),
                     )
                     .at(src, st.id.span.start, st.id.span.len())
@@ -200,7 +200,7 @@ impl Workflow {
             if st.terminal && i + 1 != ast.stages.len() {
                 diags.push(
                     Diagnostic::error(
-                        "terminal-not-last",
+                        CheckCode::TerminalNotLast,
                         format!("terminal stage `{}` is not the last stage", st.id.text),
                     )
                     .at(src, st.span.start, "terminal".len())
@@ -214,7 +214,7 @@ impl Workflow {
         if let Some(last) = ast.stages.last() {
             if !last.terminal {
                 diags.push(
-                    Diagnostic::error("no-terminal", "the workflow has no terminal stage")
+                    Diagnostic::error(CheckCode::NoTerminal, "the workflow has no terminal stage")
                         .at(src, last.span.start, "stage".len())
                         .expected("`terminal stage ...` as the last stage, carrying the stop cue"),
                 );
@@ -231,7 +231,7 @@ impl Workflow {
                 .unwrap_or(0)];
             diags.push(
                 Diagnostic::error(
-                    "two-active",
+                    CheckCode::TwoActive,
                     format!(
                         "stages `{}` and `{}` are both active",
                         active[0].id, active[1].id
@@ -280,7 +280,7 @@ fn check_stage(
     for d in &st.duplicates {
         diags.push(
             Diagnostic::error(
-                "duplicate",
+                CheckCode::Duplicate,
                 format!("`{}` is given twice in stage `{}`", d.text, st.id.text),
             )
             .at(src, d.span.start, d.text.len())
@@ -303,7 +303,7 @@ fn check_stage(
     if st.handoff.is_none() {
         diags.push(
             Diagnostic::error(
-                "missing-clause",
+                CheckCode::MissingClause,
                 format!("stage `{}` has no handoff condition", st.id.text),
             )
             .at(src, st.id.span.start, st.id.span.len())
@@ -313,7 +313,7 @@ fn check_stage(
     if st.carriers.is_empty() {
         diags.push(
             Diagnostic::error(
-                "missing-clause",
+                CheckCode::MissingClause,
                 format!("stage `{}` names no carriers", st.id.text),
             )
             .at(src, st.id.span.start, st.id.span.len())
@@ -324,19 +324,25 @@ fn check_stage(
     for c in &st.carriers {
         match scope.schema.executor(&c.text) {
             Some(i) if carriers.contains(&(i as u32)) => diags.push(
-                Diagnostic::error("duplicate", format!("carrier `{}` is listed twice", c.text))
-                    .at(src, c.span.start, c.span.len())
-                    .expected("distinct carriers"),
+                Diagnostic::error(
+                    CheckCode::Duplicate,
+                    format!("carrier `{}` is listed twice", c.text),
+                )
+                .at(src, c.span.start, c.span.len())
+                .expected("distinct carriers"),
             ),
             Some(i) => carriers.push(i as u32),
             None => diags.push(
-                Diagnostic::error("unknown-executor", format!("unknown executor `{}`", c.text))
-                    .at(src, c.span.start, c.span.len())
-                    .expected("an executor declared in the evidence schema")
-                    .maybe_help(did_you_mean(
-                        &c.text,
-                        scope.schema.executors.iter().map(|e| e.name.as_str()),
-                    )),
+                Diagnostic::error(
+                    CheckCode::UnknownExecutor,
+                    format!("unknown executor `{}`", c.text),
+                )
+                .at(src, c.span.start, c.span.len())
+                .expected("an executor declared in the evidence schema")
+                .maybe_help(did_you_mean(
+                    &c.text,
+                    scope.schema.executors.iter().map(|e| e.name.as_str()),
+                )),
             ),
         }
     }
@@ -347,7 +353,7 @@ fn check_stage(
             None => {
                 diags.push(
                     Diagnostic::error(
-                        "unknown-status",
+                        CheckCode::UnknownStatus,
                         format!("unknown stage status `{}`", n.text),
                     )
                     .at(src, n.span.start, n.span.len())
@@ -361,10 +367,13 @@ fn check_stage(
     if let Some(a) = &st.action {
         if !ACTIONS.contains(&a.text.as_str()) {
             diags.push(
-                Diagnostic::error("unknown-action", format!("unknown action `{}`", a.text))
-                    .at(src, a.span.start, a.span.len())
-                    .expected(format!("one of {}", ACTIONS.join(", ")))
-                    .maybe_help(did_you_mean(&a.text, ACTIONS)),
+                Diagnostic::error(
+                    CheckCode::UnknownAction,
+                    format!("unknown action `{}`", a.text),
+                )
+                .at(src, a.span.start, a.span.len())
+                .expected(format!("one of {}", ACTIONS.join(", ")))
+                .maybe_help(did_you_mean(&a.text, ACTIONS)),
             );
         }
     }
@@ -374,10 +383,13 @@ fn check_stage(
             Some(id) => Some(id),
             None => {
                 diags.push(
-                    Diagnostic::error("unknown-label", format!("unknown label `{}`", t.text))
-                        .at(src, t.span.start, t.span.len())
-                        .expected("a class of the label ontology (contracts/ontology.yaml)")
-                        .maybe_help(scope.ontology.suggest(&t.text)),
+                    Diagnostic::error(
+                        CheckCode::UnknownLabel,
+                        format!("unknown label `{}`", t.text),
+                    )
+                    .at(src, t.span.start, t.span.len())
+                    .expected("a class of the label ontology (contracts/ontology.yaml)")
+                    .maybe_help(scope.ontology.suggest(&t.text)),
                 );
                 None
             }
@@ -392,9 +404,12 @@ fn check_stage(
                 && instruction.is_none_or(|t| t.is_char_boundary(*a) && t.is_char_boundary(*b));
             if !ok {
                 diags.push(
-                    Diagnostic::error("span", format!("span {a}..{b} is outside the instruction"))
-                        .at(src, sp.start, sp.len())
-                        .expected(format!("byte offsets within 0..{}", len.unwrap_or(0))),
+                    Diagnostic::error(
+                        CheckCode::Span,
+                        format!("span {a}..{b} is outside the instruction"),
+                    )
+                    .at(src, sp.start, sp.len())
+                    .expected(format!("byte offsets within 0..{}", len.unwrap_or(0))),
                 );
             }
             Some((*a, *b))

@@ -5,8 +5,8 @@
 //! so it is written for bounded memory on huge bad inputs: one pass, no token
 //! queue, nesting limited before recursion.
 
-use crate::diag::{Diagnostic, SourceFile};
-use crate::lang::ast::Span;
+use crate::diag::{Diagnostic, ReadCode, SourceFile};
+use crate::lang::Span;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum JKind {
@@ -58,11 +58,11 @@ pub fn parse(src: &SourceFile) -> Result<JNode, Diagnostic> {
     });
     result.map_err(|(pos, expected)| {
         if expected == NESTING {
-            Diagnostic::error("json", "JSON nests too deeply")
+            Diagnostic::error(ReadCode::Json, "JSON nests too deeply")
                 .at(src, pos, 1)
                 .expected(format!("at most {MAX_DEPTH} levels of nesting"))
         } else {
-            Diagnostic::error("json", "invalid JSON")
+            Diagnostic::error(ReadCode::Json, "invalid JSON")
                 .at(src, pos, 1)
                 .expected(expected)
         }

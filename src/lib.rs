@@ -22,13 +22,14 @@
 //! * change the rules while agents run — [`Engine::reload`], [`LiveEngine`],
 //!   [`RuleWatch`], [`Session::follow`].
 //!
-//! The modules below hold the rest, grouped as the pipeline is:
+//! The stage contracts ([`Workflow`], [`Stage`]), the decision ([`Engine`])
+//! and the label ontology ([`Ontology`]) are here too. The public modules
+//! below are each a face over private modules of their own, grouped as the
+//! pipeline is; other crates import through them, never deeper:
 //!
 //! * [`lang`] — syntax, schema, bindings, type checking, compiled expressions
-//! * [`contract`] — stage contracts and workflows
 //! * [`evidence`] — evidence packets read from and written to JSON
 //! * [`rules`] — rule files, the decision-table compiler, the reference interpreter
-//! * [`decide`] — one decision with its explanation
 //! * [`instantiate`] — instructions into contracts, offline, and its FGR2R measurement
 //! * [`runtime`] — port, memory, monitor, planner, session, traces, replay, board views
 //! * [`project`] — locating authored data and running `check`
@@ -41,31 +42,33 @@
 // -D warnings, so an undocumented item fails it).
 #![warn(missing_docs)]
 
-pub mod contract;
-pub mod decide;
+pub(crate) mod contract;
+pub(crate) mod decide;
 pub mod diag;
 pub mod evidence;
 pub mod instantiate;
 mod json;
 pub mod lang;
 pub mod limits;
-pub mod ontology;
+pub(crate) mod ontology;
 pub mod project;
 pub mod rules;
 pub mod runtime;
 mod yamlx;
 
-pub use contract::{Stage, StageStatus, Workflow};
-pub use decide::{Decision, Engine, Explained, Update, UpdateKind, UpdateRecord};
+pub use contract::{Condition, Stage, StageStatus, Workflow, ACTIONS};
+pub use decide::{
+    behind_an_exit, Decision, Engine, Explained, FactorReport, FactorValue, RowTrial, Update,
+    UpdateKind, UpdateRecord,
+};
 pub use diag::{Diagnostic, SourceFile};
-pub use lang::schema::Schema;
-pub use ontology::Ontology;
+pub use lang::Schema;
+pub use ontology::{normalise, LabelClass, LabelId, LabelKind, Ontology};
 pub use project::{check, Project};
-pub use rules::compile::compile;
-pub use rules::RuleSet;
-pub use runtime::live::{EngineRef, LiveEngine};
-pub use runtime::port::{Embodied, ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
+pub use rules::{compile, RuleSet};
 pub use runtime::replay::{replay, ReplayReport};
-pub use runtime::session::{RunEnd, Session, SessionConfig};
 pub use runtime::trace::{Trace, TraceHeader, TraceRecord};
-pub use runtime::watch::{Reload, ReloadOutcome, RuleWatch};
+pub use runtime::{
+    Embodied, EngineRef, ExecStatus, ExecutorPort, ExecutorReport, LiveEngine, Reload,
+    ReloadOutcome, RuleWatch, RunEnd, Session, SessionConfig, StageGoal,
+};

@@ -2,7 +2,7 @@
 //! contracts, rules, evidence and scenes may name, with their synonyms.
 //! Authored in `contracts/ontology.yaml`.
 
-use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use crate::diag::{did_you_mean, CheckCode, Diagnostic, ReadCode, SourceFile};
 use crate::yamlx;
 use serde::Serialize;
 use std::collections::HashMap;
@@ -150,7 +150,7 @@ impl Ontology {
                     None => {
                         diags.push(yamlx::at(
                             Diagnostic::error(
-                                "unknown-kind",
+                                CheckCode::UnknownKind,
                                 format!("unknown label kind `{}`", s.as_str()),
                             )
                             .expected(format!("one of {}", LabelKind::NAMES.join(", ")))
@@ -164,8 +164,11 @@ impl Ontology {
                 },
                 None => {
                     diags.push(yamlx::at(
-                        Diagnostic::error("missing-key", format!("class `{name}` has no `kind`"))
-                            .expected("`kind: object|door|room|landmark|structure`"),
+                        Diagnostic::error(
+                            ReadCode::MissingKey,
+                            format!("class `{name}` has no `kind`"),
+                        )
+                        .expected("`kind: object|door|room|landmark|structure`"),
                         src,
                         k.span(),
                         k.as_str().len(),
@@ -204,7 +207,7 @@ impl Ontology {
                     if other != id {
                         diags.push(yamlx::at(
                             Diagnostic::error(
-                                "ambiguous-label",
+                                CheckCode::AmbiguousLabel,
                                 format!(
                                     "`{key}` names both `{}` and `{name}`",
                                     onto.classes[other as usize].name
@@ -233,7 +236,7 @@ impl Ontology {
                 if onto.lookup(s).is_none() {
                     diags.push(yamlx::at(
                         Diagnostic::error(
-                            "unknown-label",
+                            CheckCode::UnknownLabel,
                             format!("`{}` lists unknown similar class `{s}`", c.name),
                         )
                         .expected("a class of this ontology")

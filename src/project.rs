@@ -8,10 +8,10 @@
 //! from any directory.
 
 use crate::contract::Workflow;
-use crate::diag::{Diagnostic, SourceFile};
-use crate::lang::schema::Schema;
+use crate::diag::{Diagnostic, ReadCode, SourceFile};
+use crate::lang::Schema;
 use crate::ontology::Ontology;
-use crate::rules::compile::compile;
+use crate::rules::compile;
 use crate::rules::RuleSet;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -201,7 +201,7 @@ pub fn check(project: &Project, paths: &[PathBuf]) -> CheckReport {
     for r in &roots {
         if !r.exists() {
             report.diagnostics.push(Diagnostic::error(
-                "io",
+                ReadCode::Io,
                 format!("`{}` does not exist", r.display()),
             ));
             continue;

@@ -2,7 +2,7 @@
 //! as marked nodes (not through a serde derive) so that every semantic error,
 //! including one inside an expression string, can name its line and column.
 
-use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use crate::diag::{did_you_mean, Diagnostic, ReadCode, SourceFile};
 use marked_yaml::types::{MarkedMappingNode, MarkedScalarNode, MarkedSequenceNode};
 use marked_yaml::{LoadError, LoaderOptions, Node, Span as YSpan};
 
@@ -50,7 +50,7 @@ fn load_error(src: &SourceFile, e: LoadError) -> Diagnostic {
             (Some(*m), format!("invalid YAML: {msg}"), "well-formed YAML")
         }
     };
-    let d = Diagnostic::error("yaml", msg).expected(expected);
+    let d = Diagnostic::error(ReadCode::Yaml, msg).expected(expected);
     match marker {
         Some(m) => d.at_line_col(src, m.line().max(1), m.column().max(1), 1),
         None => d.in_file(&src.name),
@@ -81,7 +81,7 @@ pub fn as_map<'a>(
     n.as_mapping().ok_or_else(|| {
         at(
             Diagnostic::error(
-                "shape",
+                ReadCode::Shape,
                 format!("{what} must be a mapping, found {}", node_kind(n)),
             )
             .expected("`key: value` pairs"),
@@ -100,7 +100,7 @@ pub fn as_seq<'a>(
     n.as_sequence().ok_or_else(|| {
         at(
             Diagnostic::error(
-                "shape",
+                ReadCode::Shape,
                 format!("{what} must be a list, found {}", node_kind(n)),
             )
             .expected("a list of `- item` entries"),
@@ -119,7 +119,7 @@ pub fn as_scalar<'a>(
     n.as_scalar().ok_or_else(|| {
         at(
             Diagnostic::error(
-                "shape",
+                ReadCode::Shape,
                 format!("{what} must be a single value, found {}", node_kind(n)),
             )
             .expected("a string, number or boolean"),
@@ -142,7 +142,7 @@ pub fn check_keys(
         if !allowed.contains(&k.as_str()) {
             diags.push(at(
                 Diagnostic::error(
-                    "unknown-key",
+                    ReadCode::UnknownKey,
                     format!("unknown key `{}` in {what}", k.as_str()),
                 )
                 .expected(format!("one of {}", allowed.join(", ")))
@@ -163,7 +163,7 @@ pub fn required<'a>(
 ) -> Result<&'a Node, Diagnostic> {
     map.get_node(key).ok_or_else(|| {
         at(
-            Diagnostic::error("missing-key", format!("{what} has no `{key}`"))
+            Diagnostic::error(ReadCode::MissingKey, format!("{what} has no `{key}`"))
                 .expected(format!("a `{key}:` entry")),
             src,
             map.span(),

@@ -5,17 +5,17 @@
 mod common;
 use common::runtime::*;
 use common::*;
-use contextflow::contract::{StageStatus, Workflow};
 use contextflow::diag::SourceFile;
 use contextflow::runtime::fixture::{self};
-use contextflow::runtime::port::LoggingPort;
 use contextflow::runtime::replay;
-use contextflow::runtime::session::Session;
 use contextflow::runtime::trace;
+use contextflow::runtime::LoggingPort;
+use contextflow::runtime::Session;
+use contextflow::{StageStatus, Workflow};
 
 // ---------------------------------------------------------------- stage belief
 
-use contextflow::runtime::belief::{BeliefConfig, BeliefSources, StageBelief};
+use contextflow::runtime::{BeliefConfig, BeliefSources, StageBelief};
 
 #[test]
 fn the_belief_walks_stages_on_with_distance_and_sums_to_one() {
@@ -70,9 +70,8 @@ fn evidence_for_the_active_handoff_adds_to_the_prior() {
     // first stage leaves the closet).
     let mut met = moved_packet(&engine, 0.5, "");
     let region = engine.schema.bindings.region;
-    met.slots[region] =
-        contextflow::lang::eval::Val::Sym(engine.ontology.lookup("hallway").unwrap());
-    let cx = contextflow::lang::eval::Context::default();
+    met.slots[region] = contextflow::lang::Val::Sym(engine.ontology.lookup("hallway").unwrap());
+    let cx = contextflow::lang::Context::default();
     assert!(
         wf.stages[0].handoff.ir.eval_bool(&met, &cx),
         "the packet meets `{handoff}`"

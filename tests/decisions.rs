@@ -5,13 +5,13 @@
 mod common;
 use common::runtime::*;
 use common::*;
-use contextflow::contract::Workflow;
-use contextflow::decide::Update;
 use contextflow::diag::SourceFile;
 use contextflow::rules::RepairScope;
-use contextflow::runtime::events::{Observation, StepEvents};
-use contextflow::runtime::monitor::{Monitor, MonitorConfig};
-use contextflow::runtime::port::{ExecStatus, ExecutorReport};
+use contextflow::runtime::{ExecStatus, ExecutorReport};
+use contextflow::runtime::{Monitor, MonitorConfig};
+use contextflow::runtime::{Observation, StepEvents};
+use contextflow::Update;
+use contextflow::Workflow;
 
 #[test]
 fn monitor_counts_transfers_within_a_stage_only() {
@@ -23,13 +23,13 @@ fn monitor_counts_transfers_within_a_stage_only() {
         confidence: 0.8,
         recovering: false,
     };
-    let transfers = |p: &contextflow::runtime::events::Packet| {
+    let transfers = |p: &contextflow::runtime::Packet| {
         contextflow::evidence::to_json(&p.evidence, &engine.schema, &engine.ontology)["memory"]
             ["stage_transfers"]
             .as_i64()
             .unwrap()
     };
-    use contextflow::runtime::events::StageEvent;
+    use contextflow::runtime::StageEvent;
     let p = m.ingest(StepEvents {
         step: 0,
         executor: Some((Some(0), rep, 0)),
@@ -323,7 +323,7 @@ fn an_exhausted_search_outside_the_entered_room_goes_back_instead_of_stopping() 
         );
         read_packet(&engine, text)
     };
-    let row = |d: &contextflow::decide::Decision| d.row.map(|r| engine.table.rows[r].id.clone());
+    let row = |d: &contextflow::Decision| d.row.map(|r| engine.table.rows[r].id.clone());
     let inside = engine.decide(&wf, &packet("bathroom"));
     assert_eq!(
         inside.update,
@@ -559,15 +559,12 @@ fn a_room_walked_back_into_is_a_revisit_by_position() {
     // The hall is entered at step 5 (three net readings) and is new; the
     // bedroom again at step 9, standing where the agent stood at step 2.
     assert_eq!(revisited, [vec![false; 9], vec![true; 3]].concat());
-    let wf = contextflow::instantiate::offline::OfflineInstantiator::new(
-        &engine.schema,
-        &engine.ontology,
-    )
-    .instantiate(
-        "Exit the bedroom and walk down the hallway. Enter the bedroom and stop at the bed.",
-    )
-    .expect("instantiates")
-    .workflow;
+    let wf = contextflow::instantiate::OfflineInstantiator::new(&engine.schema, &engine.ontology)
+        .instantiate(
+            "Exit the bedroom and walk down the hallway. Enter the bedroom and stop at the bed.",
+        )
+        .expect("instantiates")
+        .workflow;
     let enter = wf
         .stages
         .iter()
@@ -587,13 +584,10 @@ fn a_room_walked_back_into_is_a_revisit_by_position() {
 #[test]
 fn through_double_doors_into_another_bedroom_the_exit_hands_on() {
     let engine = engine();
-    let wf = contextflow::instantiate::offline::OfflineInstantiator::new(
-        &engine.schema,
-        &engine.ontology,
-    )
-    .instantiate("Exit the bedroom through the double doors. Stop at the mirror.")
-    .expect("instantiates")
-    .workflow;
+    let wf = contextflow::instantiate::OfflineInstantiator::new(&engine.schema, &engine.ontology)
+        .instantiate("Exit the bedroom through the double doors. Stop at the mirror.")
+        .expect("instantiates")
+        .workflow;
     let exit = &wf.stages[0];
     assert_eq!(exit.action.as_deref(), Some("exit"));
     // The doors at x = 2; 0.25 m a step, through them, or in and back.

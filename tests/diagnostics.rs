@@ -5,11 +5,11 @@
 mod common;
 
 use common::*;
-use contextflow::contract::Workflow;
 use contextflow::diag::Diagnostic;
-use contextflow::lang::schema::Schema;
-use contextflow::rules::compile::compile;
+use contextflow::lang::Schema;
+use contextflow::rules::compile;
 use contextflow::rules::RuleSet;
+use contextflow::Workflow;
 
 fn diagnose(rel: &str) -> Vec<Diagnostic> {
     let src = source(rel);
@@ -91,7 +91,12 @@ fn expression_errors_inside_yaml_point_into_the_string() {
 
 #[test]
 fn table_checks_are_exact() {
-    let codes = |f: &str| diagnose(f).iter().map(|d| d.code).collect::<Vec<_>>();
+    let codes = |f: &str| {
+        diagnose(f)
+            .iter()
+            .map(|d| d.code.as_str())
+            .collect::<Vec<_>>()
+    };
     assert_eq!(
         codes("tests/fixtures/errors/rules_unreachable.yaml"),
         vec!["unreachable-row"]

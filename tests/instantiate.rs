@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use contextflow::diag::SourceFile;
 use contextflow::instantiate::eval;
-use contextflow::instantiate::offline::{OfflineInstantiator, Reach};
+use contextflow::instantiate::{OfflineInstantiator, Reach};
 use proptest::prelude::*;
 
 fn data() -> std::path::PathBuf {
@@ -213,8 +213,65 @@ proptest! {
         prop_assert!(out.is_ok(), "{text:?}: {}", render(&out.err().unwrap_or_default()));
         let out = out.unwrap();
         // The printed DSL reads back to the same workflow.
-        let back = contextflow::contract::Workflow::from_source(&SourceFile::new("t", out.workflow.to_dsl(&schema, &onto)), &schema, &onto);
+        let back = contextflow::Workflow::from_source(&SourceFile::new("t", out.workflow.to_dsl(&schema, &onto)), &schema, &onto);
         prop_assert!(back.is_ok());
         prop_assert_eq!(back.unwrap().stages.len(), out.workflow.stages.len());
     }
+}
+
+/// The shipped schema's text with its executors' declarations replaced.
+fn schema_with_executors(block: &str) -> contextflow::Schema {
+    let text = std::fs::read_to_string(root().join("grammar/evidence.cfs")).expect("schema");
+    let start = text.find("executors {").expect("executors block");
+    let end = start + text[start..].find('}').expect("block end") + 1;
+    let edited = format!("{}{block}{}", &text[..start], &text[end..]);
+    contextflow::Schema::from_source(&SourceFile::new("renamed.cfs", edited)).expect("checks")
+}
+
+#[test]
+fn carriers_are_the_schemas_names_for_their_roles() {
+    let onto = ontology();
+    let schema = schema_with_executors(
+        "executors { finder: search \"f\", walker: route \"w\", closer: approach \"c\" }",
+    );
+    let out = OfflineInstantiator::new(&schema, &onto)
+        .instantiate("exit the closet, walk past the bed and find the sink")
+        .expect("checks");
+    let carriers: Vec<String> = out
+        .workflow
+        .stages
+        .iter()
+        .map(|s| {
+            s.carriers
+                .iter()
+                .map(|&c| schema.executors[c as usize].name.clone())
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect();
+    assert_eq!(
+        carriers,
+        ["walker", "walker", "finder,walker", "closer,finder"],
+        "{}",
+        out.dsl
+    );
+    assert!(!out.dsl.contains("route_nav"), "{}", out.dsl);
+}
+
+#[test]
+fn a_schema_with_a_role_left_unfilled_is_refused_by_name() {
+    let onto = ontology();
+    let schema = schema_with_executors("executors { walker: route \"w\", arm \"no role\" }");
+    let d = OfflineInstantiator::new(&schema, &onto)
+        .instantiate("walk past the bed and stop")
+        .expect_err("no search or approach executor");
+    let messages: Vec<String> = d.iter().map(|d| d.message.clone()).collect();
+    assert_eq!(
+        messages,
+        [
+            "the schema declares no executor with role `search`",
+            "the schema declares no executor with role `approach`"
+        ]
+    );
+    assert!(d.iter().all(|d| d.code == "schema" && d.expected.is_some()));
 }

@@ -4,14 +4,14 @@
 mod common;
 
 use common::*;
-use contextflow::contract::{StageStatus, Workflow};
 use contextflow::diag::SourceFile;
 use contextflow::evidence;
-use contextflow::lang::eval::{AnchorEntry, CtxVar, Evidence, Val};
-use contextflow::lang::schema::Type;
-use contextflow::rules::compile::{compile_with, FactorKind, FactorValues};
-use contextflow::rules::interpret::{IVal, Interpreter};
+use contextflow::lang::Type;
+use contextflow::lang::{AnchorEntry, CtxVar, Evidence, Val};
 use contextflow::rules::RuleSet;
+use contextflow::rules::{compile_with, FactorKind, FactorValues};
+use contextflow::rules::{IVal, Interpreter};
+use contextflow::{StageStatus, Workflow};
 use proptest::prelude::*;
 use std::collections::HashMap;
 
@@ -263,15 +263,15 @@ fn mutated(base: String) -> impl Strategy<Value = String> {
 fn run_all_parsers(text: &str) {
     let (schema, onto) = (schema(), ontology());
     let src = SourceFile::new("fuzz", text);
-    let _ = contextflow::lang::parse::parse_expr(&src, text, 0);
-    let _ = contextflow::lang::schema::Schema::from_source(&src);
+    let _ = contextflow::lang::parse_expr(&src, text, 0);
+    let _ = contextflow::lang::Schema::from_source(&src);
     let _ = Workflow::from_source(&src, &schema, &onto);
-    let _ = contextflow::ontology::Ontology::from_source(&src);
+    let _ = contextflow::Ontology::from_source(&src);
     let _ = evidence::from_source(&src, &schema, &onto);
     if let Ok(rs) = RuleSet::from_sources(vec![src.clone()]) {
-        let _ = contextflow::rules::compile::compile(&rs, &schema, &onto);
+        let _ = contextflow::rules::compile(&rs, &schema, &onto);
     }
-    for d in contextflow::lang::schema::Schema::from_source(&src)
+    for d in contextflow::lang::Schema::from_source(&src)
         .err()
         .unwrap_or_default()
     {
@@ -330,7 +330,7 @@ fn deep_nesting_is_refused_not_overflowed() {
 fn deep_nesting_yields_diagnostics() {
     let deep = "(".repeat(100_000) + "true" + &")".repeat(100_000);
     let src = SourceFile::new("deep.cf", deep.clone());
-    let r = contextflow::lang::parse::parse_expr(&src, &deep, 0);
+    let r = contextflow::lang::parse_expr(&src, &deep, 0);
     let d = r.expect_err("100 000 nested parentheses are refused");
     assert_eq!(d.code, "syntax");
     assert!(d.message.contains("nests too deeply"), "{}", d.message);

@@ -9,10 +9,10 @@ mod common;
 use common::*;
 use contextflow::diag::SourceFile;
 use contextflow::instantiate::eval;
-use contextflow::instantiate::offline::{Action, Learned, OfflineInstantiator};
 use contextflow::instantiate::reading::{
     gbnf, json_schema, locate, parse_reply, to_reply, Vocabulary, MAX_STAGES,
 };
+use contextflow::instantiate::{Action, Learned, OfflineInstantiator};
 use proptest::prelude::*;
 use std::collections::BTreeSet;
 
@@ -86,7 +86,7 @@ fn a_wrong_reply_is_refused_with_located_errors() {
 ]}"#;
     let src = SourceFile::new("<llm reply>", reply);
     let d = parse_reply(&src, instruction, &schema, &onto).expect_err("refused");
-    let codes: Vec<&str> = d.iter().map(|d| d.code).collect();
+    let codes: Vec<&str> = d.iter().map(|d| d.code.as_str()).collect();
     assert_eq!(
         codes,
         [

@@ -5,15 +5,13 @@
 mod common;
 
 use common::*;
-use contextflow::contract::{Stage, StageStatus, Workflow};
-use contextflow::decide::{Engine, Update};
-use contextflow::instantiate::offline::{OfflineInstantiator, Reach};
-use contextflow::instantiate::repair::Reinstantiate;
+use contextflow::instantiate::Reinstantiate;
+use contextflow::instantiate::{OfflineInstantiator, Reach};
 use contextflow::rules::RepairScope;
-use contextflow::runtime::events::StageEvent;
-use contextflow::runtime::planner::{
-    Applied, Planner, RepairContext, Rewrite, StageField, SuffixRepairer,
-};
+use contextflow::runtime::StageEvent;
+use contextflow::runtime::{Applied, Planner, RepairContext, Rewrite, StageField, SuffixRepairer};
+use contextflow::{Engine, Update};
+use contextflow::{Stage, StageStatus, Workflow};
 use proptest::prelude::*;
 use std::collections::HashSet;
 

@@ -6,17 +6,17 @@ mod common;
 
 use common::runtime::*;
 use common::*;
-use contextflow::contract::StageStatus;
-use contextflow::decide::{Update, UpdateKind};
 use contextflow::diag::SourceFile;
 use contextflow::rules::RepairScope;
-use contextflow::runtime::events::StepEvents;
 use contextflow::runtime::fixture::{self};
-use contextflow::runtime::monitor::{Monitor, MonitorConfig};
-use contextflow::runtime::planner::Planner;
-use contextflow::runtime::port::{ExecStatus, ExecutorReport};
 use contextflow::runtime::replay;
 use contextflow::runtime::trace;
+use contextflow::runtime::Planner;
+use contextflow::runtime::StepEvents;
+use contextflow::runtime::{ExecStatus, ExecutorReport};
+use contextflow::runtime::{Monitor, MonitorConfig};
+use contextflow::StageStatus;
+use contextflow::{Update, UpdateKind};
 use proptest::prelude::*;
 
 #[test]
@@ -189,7 +189,7 @@ fn monitor_fitness_falls_when_the_executor_stalls_and_contradictions_follow_fail
         confidence: 0.9,
         recovering: false,
     };
-    let fitness = |p: &contextflow::runtime::events::Packet| {
+    let fitness = |p: &contextflow::runtime::Packet| {
         contextflow::evidence::to_json(&p.evidence, &engine.schema, &engine.ontology)["fitness"]
             .as_f64()
             .unwrap()

@@ -4,13 +4,13 @@
 mod common;
 use common::runtime::*;
 use common::*;
-use contextflow::contract::Workflow;
 use contextflow::diag::SourceFile;
 use contextflow::runtime::fixture::{self};
-use contextflow::runtime::port::LoggingPort;
 use contextflow::runtime::replay;
-use contextflow::runtime::session::Session;
 use contextflow::runtime::trace;
+use contextflow::runtime::LoggingPort;
+use contextflow::runtime::Session;
+use contextflow::Workflow;
 
 /// Trace v3 leaves out what the record before said; read back, every
 /// record must be the whole record: what `explain` says of the decision,
@@ -49,7 +49,7 @@ fn a_trace_read_back_is_whole_record_by_record() {
                             refined: st.refined,
                         })
                         .collect();
-                    let map = |items: &[contextflow::decide::FactorReport]| {
+                    let map = |items: &[contextflow::FactorReport]| {
                         items
                             .iter()
                             .map(|f| (f.name.clone(), f.value))

@@ -58,7 +58,7 @@ fn main() {
         std::hint::black_box(read());
     });
     let view_ms = median_ms(|| {
-        std::hint::black_box(contextflow::runtime::view::board(&engine, &t, "long").unwrap());
+        std::hint::black_box(contextflow::runtime::board(&engine, &t, "long").unwrap());
     });
     let page = dir.join("long.html");
     let report_ms = median_ms(|| {

@@ -2,10 +2,10 @@
 //! `follow`, `replay`.
 
 use crate::error::{io_diag, out, CmdResult};
-use contextflow::contract::Workflow;
-use contextflow::decide::Engine;
 use contextflow::diag::render_all;
 use contextflow::project::{self, Project};
+use contextflow::Engine;
+use contextflow::Workflow;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -92,7 +92,7 @@ pub fn cmd_follow(
     trace: Option<PathBuf>,
     json: bool,
 ) -> CmdResult {
-    use contextflow::runtime::{fixture, port::LoggingPort, session::Session};
+    use contextflow::runtime::{fixture, LoggingPort, Session};
     let engine = project.engine(rules.as_deref())?;
     let seq = fixture::read(&sequence, &engine)?;
     let wf = Workflow::load(&seq.workflow, &engine.schema, &engine.ontology)?;

@@ -1,9 +1,9 @@
 //! `contextflow split`, `bench`, `run` and `merge`: the benchmark commands.
 
 use crate::error::{fail, out, CmdResult};
-use contextflow::diag::Diagnostic;
+use contextflow::diag::{Diagnostic, ReadCode, RunCode};
 use contextflow::project::Project;
-use contextflow::runtime::belief::BeliefConfig;
+use contextflow::runtime::BeliefConfig;
 use contextflow_harness::align;
 use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
 use contextflow_harness::faults::{self, study::FaultStudy};
@@ -24,7 +24,7 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>, Vec<Diagnostic>> {
         .map(|x| {
             x.trim().parse::<u64>().map_err(|_| {
                 fail(
-                    "usage",
+                    RunCode::Usage,
                     format!("bad seed `{x}` in `{s}`; expected numbers like 1,2,3"),
                 )
             })
@@ -35,14 +35,14 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>, Vec<Diagnostic>> {
 pub fn cmd_split(kind: &str, count: usize, seed: u64, output: Option<PathBuf>) -> CmdResult {
     let kinds = split_kinds(kind).map_err(|d| vec![d])?;
     if kinds.len() != 1 {
-        return Err(fail("usage", "give one split: native or stress"));
+        return Err(fail(RunCode::Usage, "give one split: native or stress"));
     }
     let split = draw(kinds[0], count, seed, &ClassTable::embedded());
     let text = split.to_yaml();
     match output {
         Some(p) => {
             std::fs::write(&p, text)
-                .map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))?;
+                .map_err(|e| fail(ReadCode::Io, format!("cannot write `{}`: {e}", p.display())))?;
             eprintln!("wrote {} episodes to {}", split.episodes.len(), p.display());
         }
         None => out(&text),
@@ -52,7 +52,7 @@ pub fn cmd_split(kind: &str, count: usize, seed: u64, output: Option<PathBuf>) -
 
 pub fn cmd_scene(file: &Path, svg: Option<PathBuf>) -> CmdResult {
     let scene = contextflow_sim::scene::load(file, &ClassTable::embedded())
-        .map_err(|e| fail("scene", e.to_string()))?;
+        .map_err(|e| fail(RunCode::Scene, e.to_string()))?;
     let w = &scene.world;
     let mut kinds: std::collections::BTreeMap<&str, usize> = Default::default();
     for r in &w.rooms {
@@ -70,7 +70,7 @@ pub fn cmd_scene(file: &Path, svg: Option<PathBuf>) -> CmdResult {
     ));
     if let Some(p) = svg {
         std::fs::write(&p, contextflow_sim::render::svg(w, &[], None))
-            .map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))?;
+            .map_err(|e| fail(ReadCode::Io, format!("cannot write `{}`: {e}", p.display())))?;
         eprintln!("wrote {}", p.display());
     }
     Ok(ExitCode::SUCCESS)
@@ -139,11 +139,11 @@ impl RepairArgs {
                 })
             }
             ("llm", None) => Err(fail(
-                "usage",
+                RunCode::Usage,
                 "--repair llm needs --llm URL (an OpenAI-compatible server, e.g. http://127.0.0.1:8080)",
             )),
-            (_, Some(_)) => Err(fail("usage", "--llm goes with --repair llm")),
-            (other, None) => Repairs::parse(other).map_err(|e| fail("usage", e)),
+            (_, Some(_)) => Err(fail(RunCode::Usage, "--llm goes with --repair llm")),
+            (other, None) => Repairs::parse(other).map_err(|e| fail(RunCode::Usage, e)),
         }
     }
 }
@@ -164,10 +164,10 @@ pub struct SensingArgs {
 
 impl SensingArgs {
     pub fn sensing(&self) -> Result<Sensing, Vec<Diagnostic>> {
-        let map = MapSource::parse(&self.map).map_err(|e| fail("usage", e))?;
+        let map = MapSource::parse(&self.map).map_err(|e| fail(RunCode::Usage, e))?;
         if !(self.odometry_noise.is_finite() && self.odometry_noise >= 0.0) {
             return Err(fail(
-                "usage",
+                RunCode::Usage,
                 format!(
                     "--odometry-noise {} is not a non-negative number (1 is the default noise, 0 exact odometry)",
                     self.odometry_noise
@@ -201,24 +201,24 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
         "r2r" => return cmd_bench_r2r(project, a),
         other => {
             return Err(fail(
-                "usage",
+                RunCode::Usage,
                 format!("unknown --env `{other}`; expected houses or r2r"),
             ))
         }
     }
     if a.data.is_some() || a.limit.is_some() || a.fault_rate.is_some() {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             "--data, --limit and --fault-rate go with --env r2r",
         ));
     }
     let sensing = a.sensing.sensing()?;
     let kinds = split_kinds(a.split.as_deref().unwrap_or("all")).map_err(|d| vec![d])?;
-    let agents =
-        Agent::parse_list(a.agents.as_deref().unwrap_or("all")).map_err(|e| fail("usage", e))?;
+    let agents = Agent::parse_list(a.agents.as_deref().unwrap_or("all"))
+        .map_err(|e| fail(RunCode::Usage, e))?;
     if let Some(r) = agents.iter().find(|a| a.reference()) {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             format!("`{}` is a reference agent of --env r2r only", r.name()),
         ));
     }
@@ -227,8 +227,8 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
         .as_deref()
         .map(bench::parse_shard)
         .transpose()
-        .map_err(|e| fail("usage", e))?;
-    let traces = Traces::parse(&a.traces).map_err(|e| fail("usage", e))?;
+        .map_err(|e| fail(RunCode::Usage, e))?;
+    let traces = Traces::parse(&a.traces).map_err(|e| fail(RunCode::Usage, e))?;
     let sets = match a.generate {
         None => {
             let mut sets = vec![];
@@ -355,11 +355,11 @@ fn run_sets(
     );
     let t0 = Instant::now();
     let results =
-        bench::run(sets, agents, &engines, &classes, opts).map_err(|e| fail("bench", e))?;
+        bench::run(sets, agents, &engines, &classes, opts).map_err(|e| fail(RunCode::Bench, e))?;
     let secs = t0.elapsed().as_secs_f64();
     let runs = results.len();
-    let report = bench::aggregate(results).map_err(|e| fail("bench", e))?;
-    report.write(out_dir).map_err(|e| fail("io", e))?;
+    let report = bench::aggregate(results).map_err(|e| fail(RunCode::Bench, e))?;
+    report.write(out_dir).map_err(|e| fail(ReadCode::Io, e))?;
     eprintln!(
         "{runs} runs in {secs:.1} s: {:.1} runs/s on {} threads; wrote {}/tables.md, bench.json, episodes.jsonl",
         runs as f64 / secs.max(1e-9),
@@ -376,28 +376,28 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
     }
     let Some(data) = a.data.as_deref() else {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             "--env r2r needs --data DIR (a folder with mp3d/ and r2r/, e.g. ../shared/data)",
         ));
     };
     if a.generate.is_some() || a.shard.is_some() || a.sensing.changed() {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             "--generate, --shard, --map and --odometry-noise go with --env houses",
         ));
     }
-    let traces = Traces::parse(&a.traces).map_err(|e| fail("usage", e))?;
+    let traces = Traces::parse(&a.traces).map_err(|e| fail(RunCode::Usage, e))?;
     let split = a.split.as_deref().unwrap_or("val_seen");
     let agents = Agent::parse_list(
         a.agents
             .as_deref()
             .unwrap_or("contextflow,baselines,reference"),
     )
-    .map_err(|e| fail("usage", e))?;
+    .map_err(|e| fail(RunCode::Usage, e))?;
     let engines = Engines::load(project, a.rules.as_deref(), &agents)?;
     let t0 = Instant::now();
-    let data =
-        R2rData::load(data, split, a.limit, &project.ontology()?).map_err(|e| fail("data", e))?;
+    let data = R2rData::load(data, split, a.limit, &project.ontology()?)
+        .map_err(|e| fail(RunCode::Data, e))?;
     eprintln!(
         "bench: {} instructions of {} in {} buildings (read in {:.1} s) x {} agents on {} threads",
         data.episodes.len(),
@@ -416,11 +416,11 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
         faults: None,
     };
     let t1 = Instant::now();
-    let results = r2r::run(&data, &agents, &engines, &opts).map_err(|e| fail("bench", e))?;
+    let results = r2r::run(&data, &agents, &engines, &opts).map_err(|e| fail(RunCode::Bench, e))?;
     let secs = t1.elapsed().as_secs_f64();
     let runs = results.len();
     let report = r2r::aggregate(&data, results);
-    report.write(&a.out).map_err(|e| fail("io", e))?;
+    report.write(&a.out).map_err(|e| fail(ReadCode::Io, e))?;
     out(&report.markdown());
     eprintln!(
         "{runs} runs in {secs:.1} s: {:.1} runs/s on {} threads; wrote {}/tables.md, bench.json, episodes.jsonl",
@@ -436,29 +436,29 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
 fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
     let Some(data) = a.data.as_deref() else {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             "the fault study needs --data DIR (a folder with mp3d/ and r2r/, e.g. ../shared/data)",
         ));
     };
     if a.generate.is_some() || a.shard.is_some() || a.sensing.changed() {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             "--generate, --shard, --map and --odometry-noise go with --env houses",
         ));
     }
     let rates = faults::parse_rates(a.fault_rate.as_deref().unwrap_or("sweep"))
-        .map_err(|e| fail("usage", e))?;
-    let traces = Traces::parse(&a.traces).map_err(|e| fail("usage", e))?;
+        .map_err(|e| fail(RunCode::Usage, e))?;
+    let traces = Traces::parse(&a.traces).map_err(|e| fail(RunCode::Usage, e))?;
     let split = a.split.as_deref().unwrap_or("val_seen");
     let agents = Agent::parse_list(
         a.agents
             .as_deref()
             .unwrap_or("contextflow,baselines,ablations"),
     )
-    .map_err(|e| fail("usage", e))?;
+    .map_err(|e| fail(RunCode::Usage, e))?;
     if let Some(r) = agents.iter().find(|a| a.reference()) {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             format!(
                 "`{}` runs no executors: the fault study compares agents that do",
                 r.name()
@@ -466,8 +466,8 @@ fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
         ));
     }
     let engines = Engines::load(project, a.rules.as_deref(), &agents)?;
-    let mut data =
-        R2rData::load(data, split, a.limit, &project.ontology()?).map_err(|e| fail("data", e))?;
+    let mut data = R2rData::load(data, split, a.limit, &project.ontology()?)
+        .map_err(|e| fail(RunCode::Data, e))?;
     let all = data.episodes.len();
     // FGR2R annotated val_seen; on train, LAR2R's ties stand in.
     let lar2r = match DataDir::open(&data.root)
@@ -475,7 +475,7 @@ fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
         .and_then(|d| d.landmark_alignment(split))
     {
         Some(p) => Some(std::sync::Arc::new(
-            load_landmark_alignment(&p).map_err(|e| fail("data", e.to_string()))?,
+            load_landmark_alignment(&p).map_err(|e| fail(RunCode::Data, e.to_string()))?,
         )),
         None => None,
     };
@@ -487,7 +487,7 @@ fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
     });
     if data.episodes.is_empty() {
         return Err(fail(
-            "data",
+            RunCode::Data,
             format!(
                 "{} has no FGR2R sub-instructions and no LAR2R ties: the fault study follows them (use a split with r2r/FGR2R_<split>.json or r2r/LAR2R_<split>.json)",
                 data.file.display()
@@ -527,9 +527,10 @@ fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
             }),
         };
         let t = Instant::now();
-        let results = r2r::run(&data, &agents, &engines, &opts).map_err(|e| fail("bench", e))?;
+        let results =
+            r2r::run(&data, &agents, &engines, &opts).map_err(|e| fail(RunCode::Bench, e))?;
         let report = r2r::aggregate(&data, results);
-        report.write(&dir).map_err(|e| fail("io", e))?;
+        report.write(&dir).map_err(|e| fail(ReadCode::Io, e))?;
         eprintln!(
             "fault rate {:.0}%: {} runs in {:.1} s; wrote {}",
             100.0 * rate,
@@ -540,7 +541,7 @@ fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
         runs.push((rate, report.episodes));
     }
     let study = FaultStudy::new(split, data.episodes.len(), buildings, &runs);
-    study.write(&a.out).map_err(|e| fail("io", e))?;
+    study.write(&a.out).map_err(|e| fail(ReadCode::Io, e))?;
     out(&study.markdown());
     eprintln!(
         "wrote {0}/faults.md, faults.json, faults.svg (contextflow report --bench {0} -o study.html draws them)",
@@ -563,19 +564,19 @@ pub fn cmd_align(project: &Project, a: AlignArgs) -> CmdResult {
     let engines = Engines::load(project, a.rules.as_deref(), &[Agent::ContextFlow])?;
     let t0 = Instant::now();
     let set = R2rData::load(&a.data, &a.split, a.limit, &project.ontology()?)
-        .map_err(|e| fail("data", e))?;
-    let dir = DataDir::open(&a.data).map_err(|e| fail("data", e.to_string()))?;
+        .map_err(|e| fail(RunCode::Data, e))?;
+    let dir = DataDir::open(&a.data).map_err(|e| fail(RunCode::Data, e.to_string()))?;
     if let Some(t) = &a.traces {
         std::fs::create_dir_all(t)
-            .map_err(|e| fail("io", format!("cannot create {}: {e}", t.display())))?;
+            .map_err(|e| fail(ReadCode::Io, format!("cannot create {}: {e}", t.display())))?;
     }
     let belief = match &a.belief {
         Some(p) => {
             let text = std::fs::read_to_string(p)
-                .map_err(|e| fail("io", format!("cannot read {}: {e}", p.display())))?;
+                .map_err(|e| fail(ReadCode::Io, format!("cannot read {}: {e}", p.display())))?;
             BeliefConfig::default()
                 .with_overrides(&text)
-                .map_err(|e| fail("belief", format!("{}: {e}", p.display())))?
+                .map_err(|e| fail(RunCode::Belief, format!("{}: {e}", p.display())))?
         }
         None => BeliefConfig::default(),
     };
@@ -586,12 +587,12 @@ pub fn cmd_align(project: &Project, a: AlignArgs) -> CmdResult {
         &belief,
         a.traces.as_deref(),
     )
-    .map_err(|e| fail("align", e))?;
+    .map_err(|e| fail(RunCode::Align, e))?;
     let json = a.json;
     if json {
-        out(
-            &(serde_json::to_string_pretty(&report).map_err(|e| fail("io", e.to_string()))? + "\n"),
-        );
+        out(&(serde_json::to_string_pretty(&report)
+            .map_err(|e| fail(ReadCode::Io, e.to_string()))?
+            + "\n"));
     } else {
         out(&report.markdown());
     }
@@ -605,10 +606,13 @@ pub fn cmd_align(project: &Project, a: AlignArgs) -> CmdResult {
 
 pub fn cmd_merge(dirs: &[PathBuf], out_dir: &Path) -> CmdResult {
     if dirs.is_empty() {
-        return Err(fail("usage", "give the shard output directories to merge"));
+        return Err(fail(
+            RunCode::Usage,
+            "give the shard output directories to merge",
+        ));
     }
-    let report = bench::merge(dirs).map_err(|e| fail("merge", e))?;
-    report.write(out_dir).map_err(|e| fail("io", e))?;
+    let report = bench::merge(dirs).map_err(|e| fail(RunCode::Merge, e))?;
+    report.write(out_dir).map_err(|e| fail(ReadCode::Io, e))?;
     out(&report.markdown());
     eprintln!(
         "merged {} runs from {} directories into {}",

@@ -3,9 +3,10 @@
 //! Without a terminal (a pipe, a log) it prints plain text instead.
 
 use crate::error::{fail, out, CmdResult};
-use contextflow::decide::UpdateKind;
+use contextflow::diag::ReadCode;
 use contextflow::project::Project;
-use contextflow::runtime::view::{BoardView, Part, StepView};
+use contextflow::runtime::{BoardView, Part, StepView};
+use contextflow::UpdateKind;
 use crossterm::event::{self, Event, KeyCode, KeyEvent, KeyModifiers};
 use crossterm::{cursor, execute, terminal};
 use std::io::Write;
@@ -329,7 +330,7 @@ impl<A: Write, B: Write> Write for Tee<A, B> {
 /// screen is redrawn each step; otherwise each update that is not `continue`
 /// is printed in plain text.
 pub fn live(
-    engine: &contextflow::decide::Engine,
+    engine: &contextflow::Engine,
     rx: std::sync::mpsc::Receiver<String>,
     delay: std::time::Duration,
 ) -> Result<(), String> {
@@ -350,7 +351,7 @@ pub fn live(
     view.instruction = h.instruction.clone().unwrap_or_default();
     view.rules = h.rules.clone();
     view.meta = h.meta.clone();
-    let mut builder = contextflow::runtime::view::BoardBuilder::new(engine, &h, "live")
+    let mut builder = contextflow::runtime::BoardBuilder::new(engine, &h, "live")
         .map_err(|d| contextflow::diag::render_all(&d))?;
     for r in stream.by_ref() {
         let r = r.map_err(|d| format!("live board: {}", contextflow::diag::render_all(&[d])))?;
@@ -432,7 +433,7 @@ pub fn cmd_board(project: &Project, trace: &Path, plain: bool, step: Option<u32>
     use std::io::IsTerminal;
     let t = crate::report::load_trace(trace)?;
     let engine = project.engine(None)?;
-    let view = contextflow::runtime::view::board(&engine, &t, &trace.display().to_string())?;
+    let view = contextflow::runtime::board(&engine, &t, &trace.display().to_string())?;
     let index = step.map(|s| {
         view.steps
             .iter()
@@ -443,7 +444,7 @@ pub fn cmd_board(project: &Project, trace: &Path, plain: bool, step: Option<u32>
         out(&crate::board::plain(&view, index));
     } else {
         crate::board::interactive(&view, index.unwrap_or(0))
-            .map_err(|e| fail("io", format!("terminal: {e}")))?;
+            .map_err(|e| fail(ReadCode::Io, format!("terminal: {e}")))?;
     }
     Ok(ExitCode::SUCCESS)
 }

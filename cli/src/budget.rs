@@ -19,14 +19,14 @@
 //! had, or not), and the repairs and promotions per run.
 
 use crate::error::CmdResult;
-use contextflow::contract::Workflow;
-use contextflow::decide::{Engine, UpdateKind};
 use contextflow::diag::{Diagnostic, SourceFile};
-use contextflow::lang::ast::CmpOp;
-use contextflow::lang::eval::{Evidence, Val};
+use contextflow::lang::CmpOp;
+use contextflow::lang::{Evidence, Val};
 use contextflow::project::Project;
 use contextflow::rules::{CondSpec, UpdateSpec};
 use contextflow::runtime::trace::TraceRecord;
+use contextflow::Workflow;
+use contextflow::{Engine, UpdateKind};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;

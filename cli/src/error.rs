@@ -1,7 +1,7 @@
 //! What every command returns, and the small helpers that build its errors
 //! and print its output.
 
-use contextflow::diag::Diagnostic;
+use contextflow::diag::{Code, Diagnostic, ReadCode};
 use std::io::Write;
 use std::process::ExitCode;
 
@@ -14,11 +14,11 @@ pub fn out(s: &str) {
 
 pub fn io_diag(what: &str, path: &std::path::Path, e: std::io::Error) -> Vec<Diagnostic> {
     vec![Diagnostic::error(
-        "io",
+        ReadCode::Io,
         format!("cannot {what} `{}`: {e}", path.display()),
     )]
 }
 
-pub fn fail(code: &'static str, msg: impl Into<String>) -> Vec<Diagnostic> {
+pub fn fail(code: impl Into<Code>, msg: impl Into<String>) -> Vec<Diagnostic> {
     vec![Diagnostic::error(code, msg)]
 }

@@ -10,10 +10,10 @@
 //! equal its figures.
 
 use crate::error::{fail, CmdResult};
-use contextflow::contract::Workflow;
-use contextflow::decide::UpdateKind;
-use contextflow::diag::SourceFile;
+use contextflow::diag::{RunCode, SourceFile};
 use contextflow::project::Project;
+use contextflow::UpdateKind;
+use contextflow::Workflow;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -44,7 +44,7 @@ pub fn trace_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, Vec<contextflow::d
     }
     if files.is_empty() {
         return Err(fail(
-            "no-traces",
+            RunCode::NoTraces,
             "no decision traces found (run `contextflow bench --traces contextflow` and pass its --out directory)",
         ));
     }

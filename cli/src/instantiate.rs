@@ -2,7 +2,7 @@
 //! offline or through an LLM, and their measurement on FGR2R.
 
 use crate::error::{out, CmdResult};
-use contextflow::diag::Diagnostic;
+use contextflow::diag::{Diagnostic, ReadCode};
 use contextflow::project::Project;
 use std::process::ExitCode;
 
@@ -19,7 +19,7 @@ pub fn instruction_text(arg: &str) -> Result<String, Vec<Diagnostic>> {
         .read_to_string(&mut text)
         .map_err(|e| {
             vec![Diagnostic::error(
-                "io",
+                ReadCode::Io,
                 format!("cannot read the instruction from standard input: {e}"),
             )
             .in_file("<stdin>")
@@ -28,7 +28,7 @@ pub fn instruction_text(arg: &str) -> Result<String, Vec<Diagnostic>> {
     if text.len() > max {
         let limit = contextflow::limits::bytes(max as u64);
         return Err(vec![Diagnostic::error(
-            "too-large",
+            ReadCode::TooLarge,
             format!("the instruction on standard input is larger than {limit}"),
         )
         .in_file("<stdin>")
@@ -64,7 +64,7 @@ pub fn cmd_instantiate(
     let schema = project.schema()?;
     let onto = project.ontology()?;
     let instruction = &instruction_text(instruction)?;
-    let offline = contextflow::instantiate::offline::OfflineInstantiator::new(&schema, &onto);
+    let offline = contextflow::instantiate::OfflineInstantiator::new(&schema, &onto);
     let (dsl, source, workflow, clauses, reading) = match llm {
         None => {
             let out = offline.instantiate(instruction)?;
@@ -123,7 +123,7 @@ pub fn cmd_eval_llm(
     structured: contextflow_llm::Structured,
     json: bool,
 ) -> CmdResult {
-    use contextflow::instantiate::{eval, offline::OfflineInstantiator};
+    use contextflow::instantiate::{eval, OfflineInstantiator};
     use contextflow_llm::{evaluate_llm, LlmConfig, LlmInstantiator};
     let schema = project.schema()?;
     let onto = project.ontology()?;
@@ -207,7 +207,7 @@ pub fn cmd_eval_instantiate(
     worst: bool,
     json: bool,
 ) -> CmdResult {
-    use contextflow::instantiate::{eval, offline::OfflineInstantiator};
+    use contextflow::instantiate::{eval, OfflineInstantiator};
     let schema = project.schema()?;
     let onto = project.ontology()?;
     let examples = eval::load(data)

@@ -4,10 +4,10 @@
 //! episode's page). No network, no external scripts or fonts.
 
 use crate::error::{fail, CmdResult};
-use contextflow::decide::UpdateKind;
-use contextflow::diag::Diagnostic;
+use contextflow::diag::{Diagnostic, ReadCode, RunCode};
 use contextflow::project::Project;
-use contextflow::runtime::view::BoardView;
+use contextflow::runtime::BoardView;
+use contextflow::UpdateKind;
 use contextflow_harness::bench;
 use contextflow_harness::bench::{Report, SetTable};
 use contextflow_harness::faults::study::FORMAT as FAULT_STUDY_FORMAT;
@@ -346,17 +346,22 @@ pub fn cmd_report(
 ) -> CmdResult {
     let write = |p: &Path, text: &str| {
         if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(d)
-                .map_err(|e| fail("io", format!("cannot create `{}`: {e}", d.display())))?;
+            std::fs::create_dir_all(d).map_err(|e| {
+                fail(
+                    ReadCode::Io,
+                    format!("cannot create `{}`: {e}", d.display()),
+                )
+            })?;
         }
         std::fs::write(p, text)
-            .map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))
+            .map_err(|e| fail(ReadCode::Io, format!("cannot write `{}`: {e}", p.display())))
     };
     let engine = project.engine(None)?;
     let page_for = |trace: &Path| -> Result<String, Vec<Diagnostic>> {
         let t = load_trace(trace)?;
-        let view = contextflow::runtime::view::board(&engine, &t, &trace.display().to_string())?;
-        let meta = TraceMeta::read(&view.meta).map_err(|m| vec![Diagnostic::error("trace", m)])?;
+        let view = contextflow::runtime::board(&engine, &t, &trace.display().to_string())?;
+        let meta =
+            TraceMeta::read(&view.meta).map_err(|m| vec![Diagnostic::error(RunCode::Trace, m)])?;
         let scene =
             scene_of(&meta, project.root.as_deref(), &engine.ontology).map_err(|d| vec![d])?;
         let title = format!(
@@ -388,7 +393,7 @@ pub fn cmd_report(
                     let p = dir.join(name);
                     std::fs::read_to_string(&p).map_err(|e| {
                         fail(
-                            "io",
+                            ReadCode::Io,
                             format!("cannot read `{}` of the fault study: {e}", p.display()),
                         )
                     })
@@ -401,7 +406,7 @@ pub fn cmd_report(
             let format = format_of("bench.json");
             if format.as_deref() == Some("contextflow-r2r-bench/1") {
                 return Err(fail(
-                    "usage",
+                    RunCode::Usage,
                     format!(
                         "{} is an R2R run (bench --env r2r): report --bench draws the house benchmark only; its tables are in {}/tables.md, and each trace has a page: contextflow report {}/traces/r2r-SPLIT/EPISODE/contextflow.jsonl -o page.html",
                         dir.display(),
@@ -410,7 +415,8 @@ pub fn cmd_report(
                     ),
                 ));
             }
-            let report = bench::merge(std::slice::from_ref(&dir)).map_err(|e| fail("report", e))?;
+            let report =
+                bench::merge(std::slice::from_ref(&dir)).map_err(|e| fail(RunCode::Report, e))?;
             let stem = output
                 .file_stem()
                 .and_then(|s| s.to_str())
@@ -443,7 +449,7 @@ pub fn cmd_report(
         }
         _ => {
             return Err(fail(
-                "usage",
+                RunCode::Usage,
                 "give a TRACE, or --bench DIR (one of the two)",
             ))
         }

@@ -4,6 +4,7 @@
 
 use crate::bench::{RepairArgs, SensingArgs};
 use crate::error::{fail, out, CmdResult};
+use contextflow::diag::{ReadCode, RunCode};
 use contextflow::project::Project;
 use contextflow_harness::bench::{self, Traces};
 use contextflow_harness::r2r::{self, R2rData, R2rOptions};
@@ -42,13 +43,13 @@ fn watch_rules(
 ) -> Result<
     (
         Option<contextflow::LiveEngine>,
-        Option<contextflow::runtime::watch::Watching>,
+        Option<contextflow::runtime::Watching>,
     ),
     Vec<contextflow::Diagnostic>,
 > {
     if agent.name() != "contextflow" {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             format!(
                 "--watch reloads the rule files as written, which would undo what `{}` changes in them; run it with --agent contextflow",
                 agent.name()
@@ -80,7 +81,7 @@ fn watch_rules(
                 eprint!("{}", contextflow::diag::render_all(&r.diagnostics));
             }
         })
-        .map_err(|e| fail("io", format!("cannot start the watcher: {e}")))?;
+        .map_err(|e| fail(ReadCode::Io, format!("cannot start the watcher: {e}")))?;
     Ok((Some(live), Some(watching)))
 }
 
@@ -88,37 +89,37 @@ fn watch_rules(
 fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
     if a.watch {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             "--watch goes with --env houses (an R2R episode is over before an edit lands; replay its trace instead)",
         ));
     }
     let Some(data) = a.data.as_deref() else {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             "--env r2r needs --data DIR (a folder with mp3d/ and r2r/, e.g. ../shared/data)",
         ));
     };
     if a.sensing.changed() {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             "--map and --odometry-noise go with --env houses (R2R's graph has no metric map)",
         ));
     }
     if a.board || a.demo {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             "--board and --demo go with --env houses; on r2r write --trace FILE and open it with `contextflow board FILE` or `contextflow report FILE -o page.html`",
         ));
     }
     let Some(want) = a.episode.as_deref() else {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             "give --episode ID (an R2R instruction id such as 5593_0) or an index",
         ));
     };
     let split = a.split.as_deref().unwrap_or("val_seen");
-    let set =
-        R2rData::load(data, split, None, &project.ontology()?).map_err(|e| fail("data", e))?;
+    let set = R2rData::load(data, split, None, &project.ontology()?)
+        .map_err(|e| fail(RunCode::Data, e))?;
     let index = set
         .episodes
         .iter()
@@ -126,7 +127,7 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
         .or_else(|| want.parse::<usize>().ok().filter(|&i| i < set.episodes.len()))
         .ok_or_else(|| {
             fail(
-                "usage",
+                RunCode::Usage,
                 format!(
                     "no episode `{want}` in {} ({} instructions: ids PATHID_K such as {}, or an index below {})",
                     set.file.display(),
@@ -138,7 +139,7 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
         })?;
     if a.trace.is_some() && !agent.aligned() {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             format!(
                 "{} has no alignment layer: it writes no decision trace",
                 agent.name()
@@ -165,16 +166,19 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
         repairs: a.repair.repairs()?,
         faults: None,
     };
-    let r = r2r::run_one(&set, index, agent, &engines, &opts).map_err(|e| fail("run", e))?;
+    let r = r2r::run_one(&set, index, agent, &engines, &opts).map_err(|e| fail(RunCode::Run, e))?;
     if let (Some(p), Some(d), Some(rel)) = (&trace, &dir, &r.trace) {
         std::fs::rename(d.join(rel), p)
             .or_else(|_| std::fs::copy(d.join(rel), p).map(|_| ()))
-            .map_err(|e| fail("io", format!("cannot write `{}`: {e}", p.display())))?;
+            .map_err(|e| fail(ReadCode::Io, format!("cannot write `{}`: {e}", p.display())))?;
         let _ = std::fs::remove_dir_all(d);
         eprintln!("wrote {}", p.display());
     }
     if a.json {
-        out(&(serde_json::to_string_pretty(&r).map_err(|e| fail("io", e.to_string()))? + "\n"));
+        out(
+            &(serde_json::to_string_pretty(&r).map_err(|e| fail(ReadCode::Io, e.to_string()))?
+                + "\n"),
+        );
     } else {
         let m = &r.metrics;
         out(&format!(
@@ -195,20 +199,20 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
 }
 
 pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
-    let agent = Agent::parse(&a.agent).map_err(|e| fail("usage", e))?;
+    let agent = Agent::parse(&a.agent).map_err(|e| fail(RunCode::Usage, e))?;
     match a.env.as_str() {
         "houses" => {}
         "r2r" => return cmd_run_r2r(project, a, agent),
         other => {
             return Err(fail(
-                "usage",
+                RunCode::Usage,
                 format!("unknown --env `{other}`; expected houses or r2r"),
             ))
         }
     }
     if agent.reference() {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             format!("`{}` is a reference agent of --env r2r only", agent.name()),
         ));
     }
@@ -221,12 +225,12 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         let root = project
             .root
             .clone()
-            .ok_or_else(|| fail("usage", "--demo needs the project's sim/scenes/sink_demo.yaml (run inside the project or pass --root)"))?;
+            .ok_or_else(|| fail(RunCode::Usage, "--demo needs the project's sim/scenes/sink_demo.yaml (run inside the project or pass --root)"))?;
         let spec = EpisodeSpec {
             sensing,
             repairs: a.repair.repairs()?,
             ..contextflow_harness::sink_demo_spec(&root, &classes, a.seed)
-                .map_err(|m| fail("scene", m))?
+                .map_err(|m| fail(RunCode::Scene, m))?
         };
         let meta = TraceMeta {
             episode: Some("sink-demo".into()),
@@ -248,7 +252,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
     } else {
         let Some(want) = a.episode.as_deref() else {
             return Err(fail(
-                "usage",
+                RunCode::Usage,
                 "give --episode ID (or --demo for the sink demonstration)",
             ));
         };
@@ -256,7 +260,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         let spec = EpisodeSpec {
             sensing,
             repairs: a.repair.repairs()?,
-            ..EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail("episode", m))?
+            ..EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail(RunCode::Episode, m))?
         };
         let meta = bench::episode_meta(&split, "shipped", &e, agent, &sensing, &spec.repairs);
         (
@@ -268,24 +272,28 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
     };
     if (a.trace.is_some() || a.board) && !agent.aligned() {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             format!(
                 "{} has no alignment layer: it writes no decision trace and has no board",
                 agent.name()
             ),
         ));
     }
-    let workflow = spec.workflow(engine).map_err(|m| fail("instantiate", m))?;
+    let workflow = spec
+        .workflow(engine)
+        .map_err(|m| fail(RunCode::Instantiate, m))?;
     let (live, _watching) = if a.watch {
         watch_rules(project, a.rules.as_deref(), engine, agent)?
     } else {
         (None, None)
     };
     let file: Option<Box<dyn std::io::Write + Send>> = match &a.trace {
-        Some(p) => Some(
-            contextflow::runtime::trace::create_file(p)
-                .map_err(|err| fail("io", format!("cannot write `{}`: {err}", p.display())))?,
-        ),
+        Some(p) => Some(contextflow::runtime::trace::create_file(p).map_err(|err| {
+            fail(
+                ReadCode::Io,
+                format!("cannot write `{}`: {err}", p.display()),
+            )
+        })?),
         None => None,
     };
     let (tx, rx) = std::sync::mpsc::sync_channel::<String>(1);
@@ -316,9 +324,9 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         });
         (o, shown)
     });
-    let o = outcome.0.map_err(|m| fail("episode", m))?;
+    let o = outcome.0.map_err(|m| fail(RunCode::Episode, m))?;
     if let Some(Err(m)) = outcome.1 {
-        return Err(fail("board", m));
+        return Err(fail(RunCode::Board, m));
     }
     if a.json {
         out(&format!(

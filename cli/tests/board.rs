@@ -54,7 +54,7 @@ fn demo_trace(dir: &Path) -> (PathBuf, Value) {
     let t =
         contextflow::runtime::trace::read(&contextflow::diag::SourceFile::read(&trace).unwrap())
             .unwrap();
-    let view = contextflow::runtime::view::board(&engine, &t, "demo").unwrap();
+    let view = contextflow::runtime::board(&engine, &t, "demo").unwrap();
     (trace, serde_json::to_value(view).unwrap())
 }
 

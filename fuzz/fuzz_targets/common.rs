@@ -2,9 +2,9 @@
 //! built once per process.
 #![allow(dead_code)]
 
-use contextflow::decide::Engine;
-use contextflow::lang::schema::Schema;
-use contextflow::ontology::Ontology;
+use contextflow::Engine;
+use contextflow::lang::Schema;
+use contextflow::Ontology;
 use contextflow::project::Project;
 use std::sync::OnceLock;
 

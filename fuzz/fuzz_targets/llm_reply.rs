@@ -10,7 +10,7 @@ mod common;
 use common::*;
 
 use contextflow::diag::SourceFile;
-use contextflow::instantiate::offline::{Learned, OfflineInstantiator};
+use contextflow::instantiate::{Learned, OfflineInstantiator};
 use contextflow::instantiate::reading::parse_reply;
 use contextflow_llm::extract_json;
 use libfuzzer_sys::fuzz_target;

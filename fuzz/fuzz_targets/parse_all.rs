@@ -12,9 +12,9 @@ mod common;
 
 use common::*;
 
-use contextflow::contract::Workflow;
+use contextflow::Workflow;
 use contextflow::diag::SourceFile;
-use contextflow::rules::compile::compile;
+use contextflow::rules::compile;
 use contextflow::rules::RuleSet;
 use libfuzzer_sys::fuzz_target;
 
@@ -22,10 +22,10 @@ fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else { return };
     let (schema, onto) = defaults();
     let src = SourceFile::new("fuzz", text);
-    let _ = contextflow::lang::parse::parse_expr(&src, text, 0);
-    let _ = contextflow::lang::schema::Schema::from_source(&src);
+    let _ = contextflow::lang::parse_expr(&src, text, 0);
+    let _ = contextflow::lang::Schema::from_source(&src);
     let _ = Workflow::from_source(&src, schema, onto);
-    let _ = contextflow::ontology::Ontology::from_source(&src);
+    let _ = contextflow::Ontology::from_source(&src);
     let _ = contextflow::evidence::from_source(&src, schema, onto);
     if let Ok(rs) = RuleSet::from_sources(vec![src.clone()]) {
         for d in compile(&rs, schema, onto).diagnostics {

@@ -2,10 +2,10 @@
 //! same offline-instantiated stages, the same executors and the same budget;
 //! they differ only in how the task state is kept.
 
-use contextflow::decide::Engine;
 use contextflow::diag::Diagnostic;
 use contextflow::project::Project;
-use contextflow::rules::ablation::Ablation;
+use contextflow::rules::Ablation;
+use contextflow::Engine;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

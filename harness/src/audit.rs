@@ -16,8 +16,8 @@
 //! of the target's kind, or within reach of an instance of the target class
 //! now (not at some point during the stage).
 
-use contextflow::contract::Workflow;
-use contextflow::ontology::{LabelKind, Ontology};
+use contextflow::Workflow;
+use contextflow::{LabelKind, Ontology};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 

@@ -2,7 +2,7 @@
 //! for the harness to drive it, the houses and the navigation graphs alike.
 
 use crate::audit::Truth;
-use contextflow::runtime::port::Embodied;
+use contextflow::runtime::Embodied;
 
 /// What an agent's loop drives: a body in a world, its perception, and the
 /// executors behind the engine's port ([`Embodied`], what a session drives),

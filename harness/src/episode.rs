@@ -6,15 +6,16 @@ use crate::audit::{StageAudit, Support, Truth};
 pub use crate::embodiment::Embodiment;
 use crate::port::{to_engine, SimPort};
 use crate::repairs::Repairs;
-use contextflow::contract::{StageStatus, Workflow};
-use contextflow::decide::{Engine, UpdateKind};
-use contextflow::instantiate::offline::{OfflineInstantiator, Reach};
-use contextflow::runtime::belief::BeliefConfig;
-use contextflow::runtime::events::Observation as EngineObservation;
-use contextflow::runtime::monitor::MonitorConfig;
-use contextflow::runtime::port::{Embodied, ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
-use contextflow::runtime::session::{Lap, RunEnd, Session, SessionConfig};
+use contextflow::instantiate::{OfflineInstantiator, Reach};
+use contextflow::lang::ExecutorRole;
 use contextflow::runtime::trace::Annotation;
+use contextflow::runtime::BeliefConfig;
+use contextflow::runtime::MonitorConfig;
+use contextflow::runtime::Observation as EngineObservation;
+use contextflow::runtime::{Embodied, ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
+use contextflow::runtime::{Lap, RunEnd, Session, SessionConfig};
+use contextflow::{Engine, UpdateKind};
+use contextflow::{StageStatus, Workflow};
 use contextflow_sim::agent::{Action, Agent as Body, Pose, DEFAULT_BUDGET};
 use contextflow_sim::episodes::Episode;
 use contextflow_sim::mapping::{Senses, Sensing};
@@ -536,7 +537,10 @@ fn begin_stage(
 }
 
 fn search_executor(engine: &Engine) -> Option<u32> {
-    engine.schema.executor("local_search").map(|i| i as u32)
+    engine
+        .schema
+        .executor_for(ExecutorRole::Search)
+        .map(|i| i as u32)
 }
 
 /// The two baselines: stages follow executor termination (no evidence is

@@ -4,15 +4,15 @@
 use crate::audit::Truth;
 use crate::episode::{Embodiment, WorldProfile};
 use crate::faults::EpisodeFaults;
-use crate::port::{detections_to_engine, engine_report};
+use crate::port::{detections_to_engine, engine_report, sim_roles};
 use crate::repairs::Repairs;
-use contextflow::decide::Engine;
-use contextflow::instantiate::offline::Reach;
-use contextflow::ontology::{LabelKind, Ontology};
-use contextflow::runtime::events::Observation as EngineObservation;
-use contextflow::runtime::monitor::MonitorConfig;
-use contextflow::runtime::port::{Embodied, ExecutorPort, ExecutorReport, StageGoal};
+use contextflow::instantiate::Reach;
 use contextflow::runtime::trace::Annotation;
+use contextflow::runtime::MonitorConfig;
+use contextflow::runtime::Observation as EngineObservation;
+use contextflow::runtime::{Embodied, ExecutorPort, ExecutorReport, StageGoal};
+use contextflow::Engine;
+use contextflow::{LabelKind, Ontology};
 use contextflow_sim::executors::Goal;
 use contextflow_sim::graph::data::Building;
 use contextflow_sim::graph::executors::{make, GraphExecutor, GraphStep};
@@ -60,7 +60,7 @@ pub fn graph_profile() -> WorldProfile {
         },
         repairs: Repairs::default(),
         live: None,
-        belief: contextflow::runtime::belief::BeliefConfig::default(),
+        belief: contextflow::runtime::BeliefConfig::default(),
     }
 }
 
@@ -101,19 +101,7 @@ impl<'w> GraphEmbodied<'w> {
         heading: f32,
         seed: u64,
     ) -> Result<GraphEmbodied<'w>, String> {
-        let execs = engine
-            .schema
-            .executors
-            .iter()
-            .map(|e| {
-                make(&e.name).ok_or_else(|| {
-                    format!(
-                        "the graph world has no executor `{}` (it has route_nav, local_search, endpoint_approach)",
-                        e.name
-                    )
-                })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let execs = sim_roles(engine)?.into_iter().map(make).collect();
         Ok(GraphEmbodied {
             world,
             engine,

@@ -1,5 +1,5 @@
 //! The one place the engine and the simulator meet. The engine drives
-//! executors through [`contextflow::runtime::port::ExecutorPort`];
+//! executors through [`contextflow::runtime::ExecutorPort`];
 //! [`port::SimPort`] implements it over the simulator's executors.
 //! [`episode::run_episode`] runs one episode for an [`agents::Agent`];
 //! [`bench`](mod@bench) runs splits of episodes in parallel and aggregates the paper's

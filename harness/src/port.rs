@@ -1,14 +1,14 @@
 //! The simulator's executors behind the engine's executor port, and
 //! perception in the engine's terms.
 
-use contextflow::decide::Engine;
-use contextflow::runtime::events::{
-    Detection as EngineDetection, Observation as EngineObservation,
-};
-use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
+use contextflow::lang::ExecutorRole;
+use contextflow::runtime::{Detection as EngineDetection, Observation as EngineObservation};
+use contextflow::runtime::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
+use contextflow::Engine;
 use contextflow_sim::agent::{Action, Pose};
 use contextflow_sim::executors::{make, Executor, Goal, Report, Status, AVOID_RADIUS_M};
 use contextflow_sim::perception::{Detection, Observation};
+use contextflow_sim::role::Role;
 use contextflow_sim::scene::ClassTable;
 use contextflow_sim::world::{Grid, P2};
 
@@ -27,7 +27,7 @@ pub struct SimPort {
 }
 
 impl SimPort {
-    /// Executors are matched to the schema's declaration by name.
+    /// One executor per executor the schema declares, built for its role.
     pub fn new(engine: &Engine, classes: &ClassTable) -> Result<SimPort, String> {
         let names: Vec<String> = engine
             .schema
@@ -35,10 +35,7 @@ impl SimPort {
             .iter()
             .map(|e| e.name.clone())
             .collect();
-        let execs = names
-            .iter()
-            .map(|n| make(n).ok_or_else(|| format!("the simulator has no executor `{n}` (it has route_nav, local_search, endpoint_approach)")))
-            .collect::<Result<Vec<_>, _>>()?;
+        let execs = sim_roles(engine)?.into_iter().map(make).collect();
         Ok(SimPort {
             names,
             execs,
@@ -190,4 +187,23 @@ pub fn detections_to_engine(
         position: None,
         summary: String::new(),
     }
+}
+
+/// The simulator's role for each executor the schema declares, in order:
+/// both worlds build their executors from this one list.
+pub fn sim_roles(engine: &Engine) -> Result<Vec<Role>, String> {
+    engine
+        .schema
+        .executors
+        .iter()
+        .map(|e| match e.role {
+            Some(ExecutorRole::Route) => Ok(Role::Route),
+            Some(ExecutorRole::Search) => Ok(Role::Search),
+            Some(ExecutorRole::Approach) => Ok(Role::Approach),
+            None => Err(format!(
+                "executor `{}` declares no role, and the simulator builds executors by role: write `{}: route` (or `search`, `approach`) in the schema's `executors` block",
+                e.name, e.name
+            )),
+        })
+        .collect()
 }

@@ -14,7 +14,7 @@ use crate::faults::{EpisodeFaults, Stretches};
 use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
 use crate::repairs::Repairs;
 use crate::trace_meta::{Place, TraceMeta};
-use contextflow::ontology::Ontology;
+use contextflow::Ontology;
 use contextflow_sim::graph::data::{
     load_split, Building, CategoryMap, DataDir, LandmarkAlignment, R2rEpisode, Regions,
 };

@@ -1,9 +1,9 @@
 //! How an aligned agent's repairs rewrite the unsupported suffix: a run
 //! setting, the same for every aligned agent of a run.
 
-use contextflow::instantiate::offline::Reach;
-use contextflow::instantiate::repair::Reinstantiate;
-use contextflow::runtime::planner::{ReSearch, SuffixRepairer};
+use contextflow::instantiate::Reach;
+use contextflow::instantiate::Reinstantiate;
+use contextflow::runtime::{ReSearch, SuffixRepairer};
 use std::sync::Arc;
 
 /// Makes a repairer for a world's reach (one per episode).

@@ -4,8 +4,8 @@
 //! run read. For viewers (boards, reports).
 
 use crate::trace_meta::{Place, TraceMeta};
-use contextflow::diag::Diagnostic;
-use contextflow::ontology::Ontology;
+use contextflow::diag::{Diagnostic, RunCode};
+use contextflow::Ontology;
 use contextflow_sim::graph::data::{Building, CategoryMap, DataDir, Regions};
 use contextflow_sim::graph::render::{svg as floor_svg, FloorPicture};
 use contextflow_sim::scene::ClassTable;
@@ -28,7 +28,7 @@ pub fn scene_of(
     ontology: &Ontology,
 ) -> Result<Option<Scene>, Diagnostic> {
     if let (Some(data), Some(scan)) = (&meta.data, &meta.scan) {
-        let bad = |m: String| Diagnostic::error("trace", m);
+        let bad = |m: String| Diagnostic::error(RunCode::Trace, m);
         let dir = DataDir::open(Path::new(data)).map_err(|e| bad(e.to_string()))?;
         let regions = Regions::load(&dir.regions()).map_err(|e| bad(e.to_string()))?;
         let cats = CategoryMap::load(&dir.category_mapping()).map_err(|e| bad(e.to_string()))?;
@@ -61,7 +61,7 @@ pub fn world_of(meta: &TraceMeta, root: Option<&Path>) -> Result<Option<World>, 
         if let Some(d) = &h.digest {
             if contextflow_sim::episodes::digest(&w) != *d {
                 return Err(Diagnostic::error(
-                    "trace",
+                    RunCode::Trace,
                     format!(
                         "house {seed} no longer generates the world this trace ran in (digest {d})"
                     ),
@@ -73,7 +73,7 @@ pub fn world_of(meta: &TraceMeta, root: Option<&Path>) -> Result<Option<World>, 
     if let Some(scene) = &meta.scene {
         let path = root.map(|r| r.join(scene)).unwrap_or_else(|| scene.into());
         let s = contextflow_sim::scene::load(&path, &classes)
-            .map_err(|e| Diagnostic::error("scene", e.to_string()))?;
+            .map_err(|e| Diagnostic::error(RunCode::Scene, e.to_string()))?;
         return Ok(Some(s.world));
     }
     Ok(None)

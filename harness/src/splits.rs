@@ -1,7 +1,7 @@
 //! The shipped splits (the project's files, or the copies built in) and
 //! finding one episode in them.
 
-use contextflow::diag::Diagnostic;
+use contextflow::diag::{Diagnostic, RunCode};
 use contextflow_sim::episodes::{Episode, Split, SplitKind};
 use std::path::Path;
 
@@ -21,7 +21,7 @@ pub fn shipped(root: Option<&Path>, kind: SplitKind) -> Result<Split, Diagnostic
             },
         ),
     };
-    parsed.map_err(|e| Diagnostic::error("split", e.to_string()))
+    parsed.map_err(|e| Diagnostic::error(RunCode::Split, e.to_string()))
 }
 
 pub fn split_kinds(s: &str) -> Result<Vec<SplitKind>, Diagnostic> {
@@ -29,7 +29,7 @@ pub fn split_kinds(s: &str) -> Result<Vec<SplitKind>, Diagnostic> {
         "all" => Ok(vec![SplitKind::Native, SplitKind::Stress]),
         s => SplitKind::parse(s).map(|k| vec![k]).ok_or_else(|| {
             Diagnostic::error(
-                "usage",
+                RunCode::Usage,
                 format!("unknown split `{s}`; expected native, stress or all"),
             )
         }),
@@ -41,7 +41,7 @@ pub fn find_episode(root: Option<&Path>, split: &str, id: &str) -> Result<Episod
     let kinds = split_kinds(split)?;
     if kinds.len() != 1 {
         return Err(Diagnostic::error(
-            "usage",
+            RunCode::Usage,
             "give one split: native or stress",
         ));
     }
@@ -56,7 +56,7 @@ pub fn find_episode(root: Option<&Path>, split: &str, id: &str) -> Result<Episod
             let ids: Vec<&str> = s.episodes.iter().map(|e| e.id.as_str()).collect();
             let hint = contextflow::diag::did_you_mean(id, ids.iter().copied());
             Diagnostic::error(
-                "usage",
+                RunCode::Usage,
                 format!(
                     "no episode `{id}` in the {split} split ({} episodes, {} .. {})",
                     ids.len(),

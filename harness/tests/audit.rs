@@ -3,7 +3,7 @@
 //! each stage once; a STOP by the target where the body stands; and a whole
 //! episode's counts reach the benchmark's results.
 
-use contextflow::instantiate::offline::OfflineInstantiator;
+use contextflow::instantiate::OfflineInstantiator;
 use contextflow::project::Project;
 use contextflow_harness::audit::{StageAudit, Truth};
 use contextflow_harness::{run_episode, Agent, EpisodeSpec};

@@ -85,3 +85,19 @@ fn results_with_an_unreachable_end_survive_the_json_round_trip() {
     assert!(back.ne.is_infinite() && back.reference_length.is_infinite());
     assert_eq!(back.steps, 29);
 }
+
+#[test]
+fn an_executor_without_a_role_is_refused_with_the_line_to_write() {
+    let mut engine = Project::locate(Some(&root())).engine(None).expect("engine");
+    let classes = ClassTable::embedded();
+    assert!(contextflow_harness::SimPort::new(&engine, &classes).is_ok());
+    engine.schema.executors[1].role = None;
+    let err = contextflow_harness::SimPort::new(&engine, &classes)
+        .err()
+        .expect("refused");
+    assert!(
+        err.contains("executor `local_search` declares no role")
+            && err.contains("`local_search: route`"),
+        "{err}"
+    );
+}

@@ -2,8 +2,8 @@
 //! houses; the teacher-forced timing. Reads `../shared/data`.
 
 use contextflow::project::Project;
-use contextflow::runtime::belief::BeliefConfig;
 use contextflow::runtime::replay::replay_stream;
+use contextflow::runtime::BeliefConfig;
 use contextflow_harness::agents::{Agent, Engines};
 use contextflow_harness::align::{align, classify, Timing};
 use contextflow_harness::bench::Traces;

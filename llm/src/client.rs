@@ -19,12 +19,12 @@
 //! [`LlmConfig::api_key_env`] and never logged or echoed. Successful
 //! readings are cached on disk by instruction, model and prompt version.
 
-use contextflow::contract::Workflow;
 use contextflow::diag::{render_all, SourceFile};
-use contextflow::instantiate::offline::{Learned, OfflineInstantiator};
 use contextflow::instantiate::reading::{self, Vocabulary};
-use contextflow::lang::schema::Schema;
-use contextflow::ontology::Ontology;
+use contextflow::instantiate::{Learned, OfflineInstantiator};
+use contextflow::lang::Schema;
+use contextflow::Ontology;
+use contextflow::Workflow;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::sync::OnceLock;

@@ -4,7 +4,7 @@
 
 use crate::client::{LlmInstantiator, Source};
 use contextflow::instantiate::eval::{score_workflow, Example, WorkflowScore};
-use contextflow::instantiate::offline::OfflineInstantiator;
+use contextflow::instantiate::OfflineInstantiator;
 use serde::Serialize;
 use std::time::Instant;
 

@@ -5,11 +5,11 @@
 //! the offline re-reading, and the repair event says why.
 
 use crate::client::{LlmConfig, LlmInstantiator, Source};
-use contextflow::contract::Workflow;
-use contextflow::decide::Engine;
-use contextflow::instantiate::offline::{OfflineInstantiator, Reach};
-use contextflow::instantiate::repair::{learned, suffix_from, Reinstantiate};
-use contextflow::runtime::planner::{RepairContext, Rewrite, SuffixRepairer};
+use contextflow::instantiate::{learned, suffix_from, Reinstantiate};
+use contextflow::instantiate::{OfflineInstantiator, Reach};
+use contextflow::runtime::{RepairContext, Rewrite, SuffixRepairer};
+use contextflow::Engine;
+use contextflow::Workflow;
 
 /// A [`SuffixRepairer`] that asks an OpenAI-compatible server.
 #[derive(Debug, Clone)]

@@ -4,14 +4,14 @@
 //! proxy (`tests/support/llm_fault_proxy.py`). Every fault ends in a clean
 //! fallback with its reason, within the configured timeouts.
 
-use contextflow::decide::{Engine, Update};
-use contextflow::instantiate::offline::OfflineInstantiator;
-use contextflow::instantiate::repair::Reinstantiate;
-use contextflow::lang::schema::Schema;
-use contextflow::ontology::Ontology;
+use contextflow::instantiate::OfflineInstantiator;
+use contextflow::instantiate::Reinstantiate;
+use contextflow::lang::Schema;
 use contextflow::project::Project;
 use contextflow::rules::RepairScope;
-use contextflow::runtime::planner::{Lesson, Planner, RepairContext, SuffixRepairer};
+use contextflow::runtime::{Lesson, Planner, RepairContext, SuffixRepairer};
+use contextflow::Ontology;
+use contextflow::{Engine, Update};
 use contextflow_llm::{LlmConfig, LlmInstantiator, LlmRepairer, Source, Structured};
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
@@ -305,7 +305,7 @@ fn replies_under_the_schema_check(h: &Harness) {
 }
 
 /// A repair context at the first stage of `wf`, its target contradicted once.
-fn first_stage_failed(wf: &contextflow::contract::Workflow) -> RepairContext {
+fn first_stage_failed(wf: &contextflow::Workflow) -> RepairContext {
     let s = &wf.stages[0];
     let lesson = Lesson {
         step: 30,

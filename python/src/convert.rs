@@ -2,9 +2,9 @@
 //! from dicts, observations and executor reports, and diagnostics as
 //! `ContextFlowError`.
 
-use contextflow::diag::{render_all, Diagnostic};
-use contextflow::runtime::events::{Detection, Observation};
-use contextflow::runtime::port::{ExecStatus, ExecutorReport};
+use contextflow::diag::{render_all, Code, Diagnostic, EvidenceCode, ReadCode, RunCode};
+use contextflow::runtime::{Detection, Observation};
+use contextflow::runtime::{ExecStatus, ExecutorReport};
 use contextflow::Engine;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
@@ -71,7 +71,7 @@ impl From<&Diagnostic> for PyDiagnostic {
         let loc = d.location.as_ref();
         PyDiagnostic {
             severity: if d.is_error() { "error" } else { "warning" },
-            code: d.code,
+            code: d.code.as_str(),
             message: d.message.clone(),
             file: loc.map(|l| l.file.clone()),
             line: loc.map(|l| l.line),
@@ -113,7 +113,7 @@ pub fn error(py: Python<'_>, diags: &[Diagnostic]) -> PyErr {
 }
 
 /// A plain error with a message and what was expected, as a diagnostic.
-pub fn usage(py: Python<'_>, code: &'static str, msg: String, expected: &str) -> PyErr {
+pub fn usage(py: Python<'_>, code: impl Into<Code>, msg: String, expected: &str) -> PyErr {
     error(
         py,
         &[Diagnostic::error(code, msg).expected(expected.to_string())],
@@ -156,7 +156,7 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyR
     if depth > contextflow::limits::MAX_JSON_DEPTH {
         return Err(usage(
             py,
-            "too-deep",
+            ReadCode::TooDeep,
             format!(
                 "the value nests deeper than {} levels",
                 contextflow::limits::MAX_JSON_DEPTH
@@ -177,7 +177,7 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyR
             if !k.is_instance_of::<PyString>() {
                 return Err(usage(
                     py,
-                    "evidence-type",
+                    EvidenceCode::EvidenceType,
                     format!("a dict key is {}, not a string", k.get_type().name()?),
                     "string keys",
                 ));
@@ -194,7 +194,7 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyR
         if !x.is_finite() {
             return Err(usage(
                 py,
-                "evidence-type",
+                EvidenceCode::EvidenceType,
                 format!("{x} is not a number JSON can carry"),
                 "a finite number",
             ));
@@ -215,7 +215,7 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, out: &mut String, depth: usize) -> PyR
     } else {
         return Err(usage(
             py,
-            "evidence-type",
+            EvidenceCode::EvidenceType,
             format!("a {} cannot be read as JSON", obj.get_type().name()?),
             "dicts, lists, strings, numbers, booleans and None",
         ));
@@ -265,7 +265,7 @@ fn number(py: Python<'_>, v: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
     v.extract::<f64>().map_err(|_| {
         usage(
             py,
-            "observation",
+            RunCode::Observation,
             format!("`{what}` must be a number"),
             "a float or an int",
         )
@@ -278,28 +278,25 @@ fn only_keys(py: Python<'_>, d: &Bound<'_, PyDict>, allowed: &[&str], what: &str
         if !allowed.contains(&k.as_str()) {
             return Err(error(
                 py,
-                &[
-                    Diagnostic::error("unknown-field", format!("unknown key `{k}` in {what}"))
-                        .expected(allowed.join(", "))
-                        .maybe_help(contextflow::diag::did_you_mean(&k, allowed.iter().copied())),
-                ],
+                &[Diagnostic::error(
+                    EvidenceCode::UnknownField,
+                    format!("unknown key `{k}` in {what}"),
+                )
+                .expected(allowed.join(", "))
+                .maybe_help(contextflow::diag::did_you_mean(&k, allowed.iter().copied()))],
             ));
         }
     }
     Ok(())
 }
 
-fn label(
-    py: Python<'_>,
-    engine: &Engine,
-    v: &Bound<'_, PyAny>,
-) -> PyResult<contextflow::ontology::LabelId> {
+fn label(py: Python<'_>, engine: &Engine, v: &Bound<'_, PyAny>) -> PyResult<contextflow::LabelId> {
     let name: String = v.extract()?;
     engine.ontology.lookup(&name).ok_or_else(|| {
         error(
             py,
             &[Diagnostic::error(
-                "unknown-label",
+                EvidenceCode::UnknownLabel,
                 format!("`{name}` is not a label of the ontology"),
             )
             .expected("an object, room or landmark of contracts/ontology.yaml")
@@ -318,7 +315,7 @@ pub fn observation(
     let d = obj.cast::<PyDict>().map_err(|_| {
         usage(
             py,
-            "observation",
+            RunCode::Observation,
             "an observation is a dict".into(),
             "{\"detections\": [...], \"region\": ..., \"position\": [x, y]}",
         )
@@ -336,7 +333,7 @@ pub fn observation(
             let det = det.cast::<PyDict>().map_err(|_| {
                 usage(
                     py,
-                    "observation",
+                    RunCode::Observation,
                     "a detection is a dict".into(),
                     "{\"label\", \"distance\", \"bearing\", \"confidence\"}",
                 )
@@ -351,7 +348,7 @@ pub fn observation(
                 field(det, k)?.ok_or_else(|| {
                     usage(
                         py,
-                        "observation",
+                        RunCode::Observation,
                         format!("a detection needs `{k}`"),
                         "label, distance and confidence (bearing defaults to 0)",
                     )
@@ -378,7 +375,7 @@ pub fn observation(
             Some(p) => Some(p.extract::<[f64; 2]>().map_err(|_| {
                 usage(
                     py,
-                    "observation",
+                    RunCode::Observation,
                     "`position` must be two numbers".into(),
                     "[x, y]",
                 )
@@ -398,7 +395,7 @@ pub fn report(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<ExecutorReport
     let d = obj.cast::<PyDict>().map_err(|_| {
         usage(
             py,
-            "report",
+            RunCode::Report,
             "an executor's report is a dict".into(),
             "{\"status\": \"running\", \"progress\": 0.3, \"confidence\": 0.8}",
         )
@@ -414,7 +411,7 @@ pub fn report(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<ExecutorReport
         None => {
             return Err(usage(
                 py,
-                "report",
+                RunCode::Report,
                 "an executor's report needs `status`".into(),
                 "idle, running, succeeded, failed or blocked",
             ))
@@ -423,14 +420,15 @@ pub fn report(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<ExecutorReport
     let Some(status) = ExecStatus::parse(&status) else {
         return Err(error(
             py,
-            &[
-                Diagnostic::error("report", format!("unknown executor status `{status}`"))
-                    .expected("idle, running, succeeded, failed or blocked")
-                    .maybe_help(contextflow::diag::did_you_mean(
-                        &status,
-                        ExecStatus::ALL.map(ExecStatus::name),
-                    )),
-            ],
+            &[Diagnostic::error(
+                RunCode::Report,
+                format!("unknown executor status `{status}`"),
+            )
+            .expected("idle, running, succeeded, failed or blocked")
+            .maybe_help(contextflow::diag::did_you_mean(
+                &status,
+                ExecStatus::ALL.map(ExecStatus::name),
+            ))],
         ));
     };
     Ok(ExecutorReport {

@@ -6,11 +6,12 @@
 mod convert;
 mod session;
 
-use contextflow::contract::Workflow as RsWorkflow;
-use contextflow::decide::{Decision as RsDecision, FactorValue};
-use contextflow::lang::eval::{CtxVar, Evidence};
-use contextflow::lang::schema::Type;
+use contextflow::diag::{EvidenceCode, ReadCode};
+use contextflow::lang::Type;
+use contextflow::lang::{CtxVar, Evidence};
 use contextflow::project::{self, Project as RsProject};
+use contextflow::Workflow as RsWorkflow;
+use contextflow::{Decision as RsDecision, FactorValue};
 use contextflow::{Engine as RsEngine, LiveEngine, ReloadOutcome, RuleWatch, UpdateRecord};
 use convert::{error, json_to_py, py_to_json, usage, ContextFlowError};
 use pyo3::prelude::*;
@@ -183,7 +184,7 @@ pub struct Engine {
 }
 
 struct Watch {
-    _thread: contextflow::runtime::watch::Watching,
+    _thread: contextflow::runtime::Watching,
     events: Arc<Mutex<Vec<serde_json::Value>>>,
 }
 
@@ -204,13 +205,11 @@ fn instantiate_with(
     engine: Arc<RsEngine>,
     instruction: &str,
 ) -> PyResult<Workflow> {
-    let inner = contextflow::instantiate::offline::OfflineInstantiator::new(
-        &engine.schema,
-        &engine.ontology,
-    )
-    .instantiate(instruction)
-    .map_err(|d| error(py, &d))?
-    .workflow;
+    let inner =
+        contextflow::instantiate::OfflineInstantiator::new(&engine.schema, &engine.ontology)
+            .instantiate(instruction)
+            .map_err(|d| error(py, &d))?
+            .workflow;
     Ok(Workflow { inner, engine })
 }
 
@@ -229,7 +228,7 @@ pub(crate) fn evidence_of(
             if packet.cast::<PyDict>().is_err() {
                 return Err(usage(
                     py,
-                    "evidence-type",
+                    EvidenceCode::EvidenceType,
                     format!(
                         "a packet is a dict, JSON text or a Packet, not a {}",
                         packet.get_type().name()?
@@ -393,7 +392,7 @@ impl Engine {
             .map_err(|e| {
                 usage(
                     py,
-                    "io",
+                    ReadCode::Io,
                     format!("cannot start the watcher: {e}"),
                     "a thread",
                 )

@@ -9,12 +9,13 @@
 
 use crate::convert::{self, json_to_py, usage};
 use crate::{evidence_of, Engine, Workflow};
-use contextflow::contract::Workflow as RsWorkflow;
-use contextflow::runtime::events::Packet as RsPacket;
-use contextflow::runtime::monitor::MonitorConfig;
-use contextflow::runtime::port::{ExecutorPort, ExecutorReport, StageGoal};
-use contextflow::runtime::session::{Session as RsSession, SessionConfig, StepOutcome};
+use contextflow::diag::{ReadCode, RunCode};
+use contextflow::runtime::MonitorConfig;
+use contextflow::runtime::Packet as RsPacket;
+use contextflow::runtime::{ExecutorPort, ExecutorReport, StageGoal};
+use contextflow::runtime::{Session as RsSession, SessionConfig, StepOutcome};
 use contextflow::Engine as RsEngine;
+use contextflow::Workflow as RsWorkflow;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::path::PathBuf;
@@ -62,7 +63,7 @@ impl ExecutorPort for Port {
 fn trace_error(py: Python<'_>, e: std::io::Error) -> PyErr {
     usage(
         py,
-        "io",
+        ReadCode::Io,
         format!("cannot write the trace: {e}"),
         "a writable trace",
     )
@@ -134,7 +135,7 @@ impl Session {
                 if latency.is_some() {
                     return Err(usage(
                         py,
-                        "session",
+                        RunCode::Session,
                         "`latency` is the monitor's, and a packets session runs none".into(),
                         "latency with mode=\"observations\"",
                     ));
@@ -152,7 +153,7 @@ impl Session {
                 RsSession::new(current, wf, Port::default(), cfg).map_err(|e| {
                     usage(
                         py,
-                        "io",
+                        ReadCode::Io,
                         format!("cannot start the monitor: {e}"),
                         "a session",
                     )
@@ -161,7 +162,7 @@ impl Session {
             other => {
                 return Err(usage(
                     py,
-                    "session",
+                    RunCode::Session,
                     format!("unknown mode `{other}`"),
                     "\"observations\" or \"packets\"",
                 ))
@@ -176,7 +177,7 @@ impl Session {
                 .map_err(|e| {
                     usage(
                         py,
-                        "io",
+                        ReadCode::Io,
                         format!("cannot write the trace `{}`: {e}", path.display()),
                         "a writable path",
                     )
@@ -206,7 +207,7 @@ impl Session {
         if self.packets {
             return Err(usage(
                 py,
-                "session",
+                RunCode::Session,
                 "a packets session takes `decide(step, packet)`, not `step`".into(),
                 "mode=\"observations\" for step()",
             ));
@@ -238,7 +239,7 @@ impl Session {
         if !self.packets {
             return Err(usage(
                 py,
-                "session",
+                RunCode::Session,
                 "an observations session takes `step(step, observation)`, not `decide`".into(),
                 "mode=\"packets\" for decide()",
             ));
@@ -294,7 +295,7 @@ impl Session {
         self.inner.as_mut().ok_or_else(|| {
             usage(
                 py,
-                "session",
+                RunCode::Session,
                 "the session is closed".into(),
                 "an open session",
             )

@@ -9,6 +9,7 @@ use contextflow_sim::executors::{make, Goal};
 use contextflow_sim::mapping::{MapSource, Senses, Sensing};
 use contextflow_sim::perception::{Perception, PerceptionConfig};
 use contextflow_sim::rng::Rng;
+use contextflow_sim::role::Role;
 use contextflow_sim::scene::ClassTable;
 use std::hint::black_box;
 use std::time::Instant;
@@ -44,7 +45,7 @@ fn episode(classes: &ClassTable, seed: u64, sensing: Sensing) -> u32 {
         cfg.fov_deg,
         Rng::fork(seed, "odometry"),
     );
-    let mut e = make("route_nav").expect("executor");
+    let mut e = make(Role::Route);
     e.start(
         Goal::new("go_to", Some("fridge".into()), "go to the fridge", classes),
         &agent.pose,

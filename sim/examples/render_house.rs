@@ -7,6 +7,7 @@ use contextflow_sim::executors::{make, Goal, Status};
 use contextflow_sim::perception::{Perception, PerceptionConfig};
 use contextflow_sim::render::{svg, Track};
 use contextflow_sim::rng::Rng;
+use contextflow_sim::role::Role;
 use contextflow_sim::scene::ClassTable;
 
 fn main() {
@@ -31,7 +32,7 @@ fn main() {
     let mut agent = Agent::new(Pose::new(c.x, c.y, -90.0));
     let perception = Perception::new(&world, &classes, PerceptionConfig::default());
     let mut rng = Rng::fork(seed, "perception");
-    let mut exec = make("route_nav").expect("executor");
+    let mut exec = make(Role::Route);
     exec.start(
         Goal::new(
             "go_to",

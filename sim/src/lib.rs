@@ -10,6 +10,7 @@
 //! * [`mapping`] — the executors' map, built from what was seen, and odometry
 //! * [`planning`] — A* and early-stopping Dijkstra on a grid
 //! * [`executors`] — route navigation, local search, endpoint approach
+//! * [`role`] — the part each executor plays; both worlds build executors by it
 //! * [`metrics`] — geodesic distances and the R2R-CE metrics
 //! * [`render`] — SVG pictures
 //! * [`graph`] — the second world: a real building as R2R's navigation graph
@@ -26,5 +27,6 @@ pub mod perception;
 pub mod planning;
 pub mod render;
 pub mod rng;
+pub mod role;
 pub mod scene;
 pub mod world;

@@ -8,6 +8,7 @@ use contextflow_sim::executors::{make, Executor, Goal, Status};
 use contextflow_sim::mapping::{MapSource, ObservedMap, Odometry, OdometryNoise, Senses, Sensing};
 use contextflow_sim::perception::{Perception, PerceptionConfig};
 use contextflow_sim::rng::Rng;
+use contextflow_sim::role::Role;
 use contextflow_sim::scene::{self, ClassTable, Scene};
 use contextflow_sim::world::{World, P2};
 use proptest::prelude::*;
@@ -148,7 +149,7 @@ fn route_nav_on_the_observed_map_explores_into_rooms_it_has_never_seen() {
     let mut rng = Rng::new(5);
     let mut agent = Agent::new(Pose::new(1.2, 1.2, 0.0));
     let mut senses = Senses::new(&s.world, agent.pose, Sensing::default(), 90.0, Rng::new(6));
-    let mut e = make("route_nav").expect("executor");
+    let mut e = make(Role::Route);
     e.start(
         Goal::new(
             "enter",
@@ -178,7 +179,7 @@ fn route_nav_on_the_observed_map_explores_into_rooms_it_has_never_seen() {
 /// Runs one executor on a generated house with the observed map, checking at
 /// every step that its plan goes only through cells the map has observed
 /// (and, with exact odometry, observed free). False when the start is boxed in.
-fn plans_only_through_observed_cells(seed: u64, exec: &str, target: &str, noise: f32) -> bool {
+fn plans_only_through_observed_cells(seed: u64, exec: Role, target: &str, noise: f32) -> bool {
     let classes = ClassTable::embedded();
     let world = contextflow_sim::generate::house(seed, 4 + (seed % 6) as usize, &classes);
     let cfg = PerceptionConfig::default();
@@ -206,11 +207,11 @@ fn plans_only_through_observed_cells(seed: u64, exec: &str, target: &str, noise:
         ..exact()
     };
     let mut senses = Senses::new(&world, agent.pose, sensing, cfg.fov_deg, Rng::new(seed));
-    let mut e = make(exec).expect("executor");
+    let mut e = make(exec);
     let action = match exec {
-        "local_search" => "search",
-        "endpoint_approach" => "approach",
-        _ => "go_to",
+        Role::Search => "search",
+        Role::Approach => "approach",
+        Role::Route => "go_to",
     };
     e.start(
         Goal::new(action, Some(target.into()), target, &classes),
@@ -242,7 +243,7 @@ fn plans_only_through_observed_cells(seed: u64, exec: &str, target: &str, noise:
     }
     // Route navigation always moves (to its target or to explore): it planned.
     assert!(
-        exec != "route_nav" || planned > 0 || e.report().status == Status::Succeeded,
+        exec != Role::Route || planned > 0 || e.report().status == Status::Succeeded,
         "route_nav never planned: {:?}",
         e.report()
     );
@@ -255,7 +256,7 @@ proptest! {
     #[test]
     fn the_observed_map_planner_never_plans_through_a_cell_it_has_not_observed(
         seed in 0u64..10_000,
-        exec in prop::sample::select(vec!["route_nav", "local_search", "endpoint_approach"]),
+        exec in prop::sample::select(Role::ALL.to_vec()),
         target in prop::sample::select(vec!["bathroom", "sink", "bed", "door", "kitchen", "sofa"]),
         noisy in any::<bool>(),
     ) {
@@ -278,7 +279,7 @@ fn go_to_a_sink(avoid: Vec<P2>) -> (Agent, Option<P2>, Status) {
     let mut rng = Rng::new(4);
     let mut agent = Agent::new(Pose::new(3.0, 1.0, 0.0));
     let mut senses = Senses::new(&s.world, agent.pose, exact(), 90.0, Rng::new(4));
-    let mut e = make("route_nav").expect("executor");
+    let mut e = make(Role::Route);
     let goal = Goal {
         avoid,
         ..Goal::new("go_to", Some("sink".into()), "go to the sink", &classes)

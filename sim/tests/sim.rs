@@ -7,6 +7,7 @@ use contextflow_sim::executors::{make, Goal, Status};
 use contextflow_sim::metrics::{summarise, Evaluator, Outcome, Termination};
 use contextflow_sim::perception::{Perception, PerceptionConfig};
 use contextflow_sim::rng::Rng;
+use contextflow_sim::role::Role;
 use contextflow_sim::scene::{self, ClassTable, Scene};
 use contextflow_sim::world::P2;
 
@@ -33,7 +34,7 @@ fn goal(action: &str, target: &str, classes: &ClassTable) -> Goal {
 /// Runs an executor until it terminates; returns the agent and final report.
 fn run(
     s: &Scene,
-    exec: &str,
+    exec: Role,
     g: Goal,
     pose: Pose,
     cfg: PerceptionConfig,
@@ -44,7 +45,7 @@ fn run(
     let perception = Perception::new(&s.world, &classes, cfg);
     let mut rng = Rng::new(seed);
     let mut agent = Agent::new(pose);
-    let mut e = make(exec).expect("executor");
+    let mut e = make(exec);
     e.start(g, &agent.pose);
     let mut collided = false;
     for _ in 0..budget {
@@ -215,7 +216,7 @@ fn route_nav_reaches_a_visible_target_with_coarse_tolerance() {
     let classes = ClassTable::embedded();
     let (a, r) = run(
         &s,
-        "route_nav",
+        Role::Route,
         goal("go_to", "sink", &classes),
         Pose::new(0.6, 0.8, 0.0),
         PerceptionConfig::default(),
@@ -242,7 +243,7 @@ fn route_nav_declares_success_at_a_look_alike() {
     };
     let (a, r) = run(
         &s,
-        "route_nav",
+        Role::Route,
         goal("go_to", "double_doors", &classes),
         Pose::new(4.0, 1.0, 0.0),
         cfg,
@@ -265,7 +266,7 @@ fn route_nav_explores_for_an_unknown_target_and_enters_rooms() {
     let classes = ClassTable::embedded();
     let (a, r) = run(
         &s,
-        "route_nav",
+        Role::Route,
         goal("enter", "bathroom", &classes),
         Pose::new(1.2, 1.2, 0.0),
         PerceptionConfig::default(),
@@ -282,7 +283,7 @@ fn local_search_keeps_searching_with_the_target_in_view_and_fails_in_corridors()
     let classes = ClassTable::embedded();
     let (a, r) = run(
         &s,
-        "local_search",
+        Role::Search,
         goal("search", "sink", &classes),
         Pose::new(0.6, 0.8, 0.0),
         PerceptionConfig::default(),
@@ -303,7 +304,7 @@ fn local_search_ends_on_a_close_confident_detection() {
     let classes = ClassTable::embedded();
     let (a, r) = run(
         &s,
-        "local_search",
+        Role::Search,
         goal("search", "sink", &classes),
         Pose::new(15.5, 0.0, 0.0),
         PerceptionConfig::default(),
@@ -325,7 +326,7 @@ fn endpoint_approach_stops_precisely_at_a_visible_target() {
     let classes = ClassTable::embedded();
     let (a, r) = run(
         &s,
-        "endpoint_approach",
+        Role::Approach,
         goal("stop", "sink", &classes),
         Pose::new(14.5, 0.9, 0.0),
         PerceptionConfig::default(),
@@ -347,7 +348,7 @@ fn endpoint_approach_fails_when_the_target_is_out_of_view() {
     let classes = ClassTable::embedded();
     let (a, r) = run(
         &s,
-        "endpoint_approach",
+        Role::Approach,
         goal("stop", "sink", &classes),
         Pose::new(14.5, 0.9, 180.0),
         PerceptionConfig::default(),
@@ -364,7 +365,7 @@ fn endpoint_approach_is_slow_over_long_distances() {
     let classes = ClassTable::embedded();
     let (route, _) = run(
         &s,
-        "route_nav",
+        Role::Route,
         goal("go_to", "sink", &classes),
         Pose::new(6.8, 0.8, 0.0),
         PerceptionConfig::default(),
@@ -373,7 +374,7 @@ fn endpoint_approach_is_slow_over_long_distances() {
     );
     let (approach, r) = run(
         &s,
-        "endpoint_approach",
+        Role::Approach,
         goal("stop", "sink", &classes),
         Pose::new(6.8, 0.8, 0.0),
         PerceptionConfig::default(),

@@ -12,7 +12,7 @@
 //! `docs/performance.md`).
 
 use crate::lang::eval::{absent, AnchorEntry, Evidence, Val};
-use crate::lang::schema::{FieldDecl, FieldKind, FieldNode, Schema, Type};
+use crate::lang::{FieldDecl, FieldKind, FieldNode, Schema, Type};
 use crate::ontology::Ontology;
 
 /// The packet, or `None` when the text is not a packet this path accepts.

@@ -1,10 +1,10 @@
 //! Evidence packets as JSON: reading (validated against the schema, with
 //! positioned errors) and writing (names, not ids, for traces and humans).
 
-use crate::diag::{did_you_mean, Diagnostic, Sink, SourceFile};
+use crate::diag::{did_you_mean, Diagnostic, EvidenceCode, Sink, SourceFile};
 use crate::json::{self, JKind, JNode};
-use crate::lang::eval::{AnchorEntry, Evidence, Val};
-use crate::lang::schema::{FieldDecl, Schema, Type};
+use crate::lang::{AnchorEntry, Evidence, Val};
+use crate::lang::{FieldDecl, Schema, Type};
 use crate::ontology::Ontology;
 use serde_json::Value;
 
@@ -95,8 +95,8 @@ struct Reader<'a> {
 impl Reader<'_> {
     fn err(
         &mut self,
-        node_span: crate::lang::ast::Span,
-        code: &'static str,
+        node_span: crate::lang::Span,
+        code: EvidenceCode,
         msg: String,
         expected: String,
     ) {
@@ -116,7 +116,7 @@ impl Reader<'_> {
             };
             self.err(
                 node.span,
-                "evidence",
+                EvidenceCode::Evidence,
                 format!("expected {what}, found {}", node.kind_name()),
                 "a JSON object".into(),
             );
@@ -149,7 +149,7 @@ impl Reader<'_> {
                     let help = did_you_mean(key, names.iter().copied());
                     self.diags.push(
                         Diagnostic::error(
-                            "unknown-field",
+                            EvidenceCode::UnknownField,
                             format!("unknown evidence field `{prefix}{key}`"),
                         )
                         .at(self.src, kspan.start, kspan.len())
@@ -166,7 +166,7 @@ impl Reader<'_> {
         let mismatch = |r: &mut Self| {
             r.err(
                 node.span,
-                "evidence-type",
+                EvidenceCode::EvidenceType,
                 format!("`{path}` must be a {want}, found {}", node.kind_name()),
                 format!("a {want}"),
             );
@@ -182,7 +182,7 @@ impl Reader<'_> {
                 } else {
                     self.err(
                         node.span,
-                        "range",
+                        EvidenceCode::Range,
                         format!("`{path}` = {n} is not a probability"),
                         "a number between 0 and 1".into(),
                     );
@@ -192,7 +192,7 @@ impl Reader<'_> {
             (Type::Length, JKind::Num(n)) if *n < 0.0 => {
                 self.err(
                     node.span,
-                    "range",
+                    EvidenceCode::Range,
                     format!("`{path}` = {n} is a negative distance"),
                     "metres, 0 or more".into(),
                 );
@@ -217,7 +217,7 @@ impl Reader<'_> {
                         _ => {
                             self.err(
                                 it.span,
-                                "evidence-type",
+                                EvidenceCode::EvidenceType,
                                 format!(
                                     "entries of `{path}` must be names, found {}",
                                     it.kind_name()
@@ -237,18 +237,18 @@ impl Reader<'_> {
                     let Some(label) = self.onto.lookup(key) else {
                         // A recorder writing raw detector classes can send
                         // thousands: past the cap, count them, search no hints.
-                        if !self.diags.wants("unknown-label") {
-                            self.diags.count_dropped("unknown-label");
+                        if !self.diags.wants(EvidenceCode::UnknownLabel) {
+                            self.diags.count_dropped(EvidenceCode::UnknownLabel);
                             continue;
                         }
-                        let help = if self.diags.wants_hint("unknown-label") {
+                        let help = if self.diags.wants_hint(EvidenceCode::UnknownLabel) {
                             self.onto.suggest(key)
                         } else {
                             None
                         };
                         self.diags.push(
                             Diagnostic::error(
-                                "unknown-label",
+                                EvidenceCode::UnknownLabel,
                                 format!("unknown label `{key}` in `{path}`"),
                             )
                             .at(self.src, kspan.start, kspan.len())
@@ -274,7 +274,7 @@ impl Reader<'_> {
                                         let help = did_you_mean(fk, names.iter().copied());
                                         self.diags.push(
                                             Diagnostic::error(
-                                                "unknown-field",
+                                                EvidenceCode::UnknownField,
                                                 format!("unknown anchor field `{fk}`"),
                                             )
                                             .at(self.src, fspan.start, fspan.len())
@@ -288,7 +288,7 @@ impl Reader<'_> {
                         _ => {
                             self.err(
                                 v.span,
-                                "evidence-type",
+                                EvidenceCode::EvidenceType,
                                 format!(
                                     "anchor `{key}` must be an object, found {}",
                                     v.kind_name()
@@ -315,11 +315,11 @@ impl Reader<'_> {
             _ => None,
         };
         if found.is_none() {
-            if !self.diags.wants("unknown-value") {
-                self.diags.count_dropped("unknown-value");
+            if !self.diags.wants(EvidenceCode::UnknownValue) {
+                self.diags.count_dropped(EvidenceCode::UnknownValue);
                 return None;
             }
-            let hint = self.diags.wants_hint("unknown-value");
+            let hint = self.diags.wants_hint(EvidenceCode::UnknownValue);
             let (expected, help) = match ty {
                 Type::Label => (
                     "a class of the label ontology".to_string(),
@@ -340,7 +340,7 @@ impl Reader<'_> {
             };
             self.diags.push(
                 Diagnostic::error(
-                    "unknown-value",
+                    EvidenceCode::UnknownValue,
                     format!(
                         "`{s}` is not a valid {} for `{path}`",
                         ty.describe(self.schema)

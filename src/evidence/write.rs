@@ -1,8 +1,8 @@
 //! Evidence back to JSON, straight from the slots: one serialisation that
 //! the trace writer sends to its buffer and [`super::to_json`] to a value.
 
-use crate::lang::eval::{Evidence, Val};
-use crate::lang::schema::{FieldDecl, Schema, Type};
+use crate::lang::{Evidence, Val};
+use crate::lang::{FieldDecl, Schema, Type};
 use crate::ontology::Ontology;
 use serde::ser::{SerializeMap, SerializeSeq, Serializer};
 use serde::Serialize;

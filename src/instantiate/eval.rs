@@ -17,7 +17,7 @@
 
 use super::offline::{Action, OfflineInstantiator};
 use super::text::{lemma, words};
-use crate::diag::Diagnostic;
+use crate::diag::{Diagnostic, ReadCode, RunCode};
 use crate::ontology::{LabelId, Ontology};
 use serde::Serialize;
 
@@ -34,18 +34,22 @@ pub struct Example {
 
 /// Reads `FGR2R_val_seen.json`: one example per (path, instruction).
 pub fn load(path: &std::path::Path) -> Result<Vec<Example>, Diagnostic> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Diagnostic::error("io", format!("cannot read `{}`: {e}", path.display())))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Diagnostic::error(
+            ReadCode::Io,
+            format!("cannot read `{}`: {e}", path.display()),
+        )
+    })?;
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
         Diagnostic::error(
-            "json",
+            ReadCode::Json,
             format!("`{}` is not valid JSON: {e}", path.display()),
         )
         .in_file(&path.display().to_string())
         .expected("the FGR2R JSON list")
     })?;
     let bad = |what: &str| {
-        Diagnostic::error("data", format!("`{}`: {what}", path.display()))
+        Diagnostic::error(RunCode::Data, format!("`{}`: {what}", path.display()))
             .expected("FGR2R entries with instructions and new_instructions")
     };
     let mut out = vec![];

@@ -26,9 +26,9 @@ use super::offline::{
 };
 use super::text::words;
 use crate::contract::ACTIONS;
-use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use crate::diag::{did_you_mean, Diagnostic, InstantiateCode, SourceFile};
 use crate::json::{self, JKind, JNode};
-use crate::lang::schema::Schema;
+use crate::lang::Schema;
 use crate::ontology::Ontology;
 use serde_json::{json, Value};
 
@@ -144,7 +144,7 @@ pub fn json_schema(v: &Vocabulary) -> Value {
 /// A GBNF literal (llama.cpp's grammar format) that matches `s` exactly:
 /// its escapes are the DSL's own.
 fn lit(s: &str) -> String {
-    crate::lang::ast::quote(s)
+    crate::lang::quote(s)
 }
 
 /// `s` as a JSON string literal.
@@ -407,7 +407,7 @@ pub fn parse_reply(
     let vocab = Vocabulary::new(schema, onto);
     let root = json::parse(reply).map_err(|d| vec![d])?;
     let mut diags = vec![];
-    let err = |node: &JNode, code: &'static str, msg: String, expected: String| {
+    let err = |node: &JNode, code: InstantiateCode, msg: String, expected: String| {
         Diagnostic::error(code, msg)
             .at(reply, node.span.start, node.span.end - node.span.start)
             .expected(expected)
@@ -420,7 +420,7 @@ pub fn parse_reply(
         Some(other) => {
             return Err(vec![err(
                 other,
-                "reply-shape",
+                InstantiateCode::ReplyShape,
                 format!("`stages` is {}", other.kind_name()),
                 "an array of stage objects".into(),
             )])
@@ -428,7 +428,7 @@ pub fn parse_reply(
         None => {
             return Err(vec![err(
                 &root,
-                "reply-shape",
+                InstantiateCode::ReplyShape,
                 "the reply has no `stages`".into(),
                 "{\"stages\": [...]}".into(),
             )])
@@ -437,7 +437,7 @@ pub fn parse_reply(
     if stages.is_empty() || stages.len() > MAX_STAGES {
         return Err(vec![err(
             &root,
-            "reply-shape",
+            InstantiateCode::ReplyShape,
             format!("the reply has {} stages", stages.len()),
             format!("1 to {MAX_STAGES} stages"),
         )]);
@@ -455,7 +455,7 @@ pub fn parse_reply(
             Some(other) => {
                 diags.push(err(
                     other,
-                    "reply-shape",
+                    InstantiateCode::ReplyShape,
                     format!("stage {n}'s `text` is {}", other.kind_name()),
                     "the clause quoted from the instruction".into(),
                 ));
@@ -464,7 +464,7 @@ pub fn parse_reply(
             None => {
                 diags.push(err(
                     st,
-                    "reply-shape",
+                    InstantiateCode::ReplyShape,
                     format!("stage {n} has no `text`"),
                     "the clause quoted from the instruction".into(),
                 ));
@@ -477,7 +477,7 @@ pub fn parse_reply(
                 let before = locate(instruction, t, 0).is_some();
                 diags.push(err(
                     node,
-                    "reply-span",
+                    InstantiateCode::ReplySpan,
                     if before {
                         format!("stage {n}'s text repeats or overlaps an earlier stage's")
                     } else {
@@ -511,7 +511,7 @@ pub fn parse_reply(
                         _ => diags.push(
                             err(
                                 m,
-                                "reply-vocabulary",
+                                InstantiateCode::ReplyVocabulary,
                                 format!("stage {n} has an unknown modifier"),
                                 format!("one of {}", vocab.modifiers.join(", ")),
                             )
@@ -527,7 +527,7 @@ pub fn parse_reply(
             }
             Some(other) => diags.push(err(
                 other,
-                "reply-shape",
+                InstantiateCode::ReplyShape,
                 format!("stage {n}'s `modifiers` is {}", other.kind_name()),
                 "an array of modifiers".into(),
             )),
@@ -540,7 +540,7 @@ pub fn parse_reply(
             Some(other) => {
                 diags.push(err(
                     other,
-                    "reply-shape",
+                    InstantiateCode::ReplyShape,
                     format!("stage {n}'s `terminal` is {}", other.kind_name()),
                     "true or false".into(),
                 ));
@@ -552,7 +552,7 @@ pub fn parse_reply(
         if terminal != last {
             diags.push(err(
                 field(st, "terminal").unwrap_or(st),
-                "reply-terminal",
+                InstantiateCode::ReplyTerminal,
                 if last {
                     format!("the last stage ({n}) is not terminal: the route has no stop")
                 } else {
@@ -665,7 +665,7 @@ fn enum_field(
             let shown: Vec<&str> = names.iter().take(12).map(String::as_str).collect();
             let more = if names.len() > 12 { ", ..." } else { "" };
             diags.push(
-                Diagnostic::error("reply-vocabulary", msg)
+                Diagnostic::error(InstantiateCode::ReplyVocabulary, msg)
                     .at(reply, node.span.start, node.span.end - node.span.start)
                     .expected(format!(
                         "{}one of {}{more}",

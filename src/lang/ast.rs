@@ -261,8 +261,8 @@ pub struct SchemaAst {
     pub enums: Vec<(Name, Vec<Name>)>,
     /// Records and their fields.
     pub records: Vec<(Name, Vec<FieldAst>)>,
-    /// The `executors { … }` block: names and doc strings.
-    pub executors: Vec<(Name, Option<String>)>,
+    /// The `executors { … }` block: names, roles and doc strings.
+    pub executors: Vec<ExecutorAst>,
     /// The evidence packet's fields.
     pub packet: Vec<FieldAst>,
     /// The memory's fields.
@@ -315,4 +315,16 @@ pub struct WorkflowAst {
     pub instruction: Option<String>,
     /// Its stages, in order.
     pub stages: Vec<StageAst>,
+}
+
+/// One executor of the `executors { … }` block as written:
+/// `route_nav: route "doc"`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExecutorAst {
+    /// Its name.
+    pub name: Name,
+    /// The role after the colon, if one is written.
+    pub role: Option<Name>,
+    /// Its doc string.
+    pub doc: Option<String>,
 }

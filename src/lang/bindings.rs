@@ -7,7 +7,7 @@
 use super::ast::{FieldAst, SchemaAst, Span};
 use super::eval::{Evidence, Val};
 use super::schema::{Schema, Type};
-use crate::diag::{Diagnostic, SourceFile};
+use crate::diag::{CheckCode, Diagnostic, SourceFile};
 
 /// A field of enum type and the variants the runtime writes, in the order
 /// of the runtime's own enum (`ExecStatus`, the recovery states).
@@ -296,7 +296,7 @@ impl Resolver<'_> {
         let field = path.strip_prefix("memory.").unwrap_or(path);
         self.diags.push(
             Diagnostic::error(
-                "missing-field",
+                CheckCode::MissingField,
                 format!(
                     "the runtime needs the {block} field `{field}`, which this schema does not declare"
                 ),
@@ -320,7 +320,7 @@ impl Resolver<'_> {
             .unwrap_or_else(|| "a record".into());
         self.diags.push(
             Diagnostic::error(
-                "binding-type",
+                CheckCode::BindingType,
                 format!(
                     "the runtime reads `{path}` as {}, but it is declared {found}",
                     want.describe()
@@ -385,7 +385,7 @@ impl Resolver<'_> {
             .unwrap_or(self.ast.name.span);
         self.diags.push(
             Diagnostic::error(
-                "missing-variant",
+                CheckCode::MissingVariant,
                 format!(
                     "`{path}` is of enum `{decl}`, which lacks the variant(s) {} the runtime reports",
                     missing.join(", ")
@@ -439,7 +439,7 @@ impl Resolver<'_> {
             .unwrap_or(self.ast.name.span);
         self.diags.push(
             Diagnostic::error(
-                "binding-type",
+                CheckCode::BindingType,
                 format!(
                     "the anchor record `{}` lacks what the runtime writes: {}",
                     rec.name,

@@ -5,7 +5,7 @@
 use super::ast::*;
 use super::eval::{Absent, CtxVar, Ir};
 use super::schema::{Schema, Type};
-use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use crate::diag::{did_you_mean, CheckCode, Diagnostic, SourceFile};
 use crate::ontology::Ontology;
 
 /// What an expression may refer to.
@@ -59,7 +59,7 @@ pub const FUNCTIONS: [(&str, &str); 10] = [
 type Checked = Result<(Ir, Type), Diagnostic>;
 
 impl<'a> Scope<'a> {
-    fn err(&self, src: &SourceFile, span: Span, code: &'static str, msg: String) -> Diagnostic {
+    fn err(&self, src: &SourceFile, span: Span, code: CheckCode, msg: String) -> Diagnostic {
         Diagnostic::error(code, msg).at(src, span.start, span.len())
     }
 
@@ -71,7 +71,7 @@ impl<'a> Scope<'a> {
                 .err(
                     src,
                     e.span,
-                    "type",
+                    CheckCode::Type,
                     format!(
                         "this condition is a {}, not a bool",
                         ty.describe(self.schema)
@@ -95,7 +95,7 @@ impl<'a> Scope<'a> {
                 .err(
                     src,
                     e.span,
-                    "type",
+                    CheckCode::Type,
                     "strings cannot appear in conditions".into(),
                 )
                 .expected("a field, a label, a number or a call")
@@ -141,7 +141,7 @@ impl<'a> Scope<'a> {
                             .err(
                                 src,
                                 span,
-                                "type",
+                                CheckCode::Type,
                                 format!("`{path}` is free text and cannot be tested"),
                             )
                             .expected("a bool, number, label or enum field"))
@@ -150,7 +150,7 @@ impl<'a> Scope<'a> {
                         .err(
                             src,
                             span,
-                            "type",
+                            CheckCode::Type,
                             format!("`{path}` is a {}, not a value", t.describe(self.schema)),
                         )
                         .expected("a scalar field")
@@ -176,7 +176,7 @@ impl<'a> Scope<'a> {
                 .err(
                     src,
                     span,
-                    "type",
+                    CheckCode::Type,
                     format!("`{path}` is a record, not a value"),
                 )
                 .expected(format!("one of its fields: {}", fields.join(", "))));
@@ -189,7 +189,7 @@ impl<'a> Scope<'a> {
             .err(
                 src,
                 span,
-                "unknown-field",
+                CheckCode::UnknownField,
                 format!("unknown field `{path}`"),
             )
             .expected("a field of the evidence schema")
@@ -217,7 +217,7 @@ impl<'a> Scope<'a> {
                 .err(
                     src,
                     e.span,
-                    "type",
+                    CheckCode::Type,
                     format!("expected a {} name here", want.describe(self.schema)),
                 )
                 .expected(format!("a bare {} name", want.describe(self.schema))));
@@ -231,7 +231,7 @@ impl<'a> Scope<'a> {
                     .err(
                         src,
                         e.span,
-                        "unknown-executor",
+                        CheckCode::UnknownExecutor,
                         format!("unknown executor `{name}`"),
                     )
                     .expected("an executor declared in the schema")
@@ -248,7 +248,7 @@ impl<'a> Scope<'a> {
                         .err(
                             src,
                             e.span,
-                            "unknown-variant",
+                            CheckCode::UnknownVariant,
                             format!("`{name}` is not a variant of {}", decl.name),
                         )
                         .expected(format!("one of {}", decl.variants.join(", ")))
@@ -269,7 +269,7 @@ impl<'a> Scope<'a> {
                 .err(
                     src,
                     span,
-                    "unknown-label",
+                    CheckCode::UnknownLabel,
                     format!("unknown label `{name}`"),
                 )
                 .expected("a class of the label ontology (contracts/ontology.yaml)")
@@ -329,7 +329,7 @@ impl<'a> Scope<'a> {
                     .err(
                         src,
                         plain_e.span,
-                        "type",
+                        CheckCode::Type,
                         format!(
                             "cannot compare a {} with a {}",
                             dim.describe(self.schema),
@@ -349,7 +349,7 @@ impl<'a> Scope<'a> {
                                 .err(
                                     src,
                                     e.span,
-                                    "range",
+                                    CheckCode::Range,
                                     format!("{} is not a probability", fmt_num(n)),
                                 )
                                 .expected("a number between 0 and 1"));
@@ -375,7 +375,7 @@ impl<'a> Scope<'a> {
                 .err(
                     src,
                     Span::new(at, at + 1),
-                    "type",
+                    CheckCode::Type,
                     format!(
                         "cannot compare a {} with a {}",
                         ta.describe(self.schema),
@@ -392,7 +392,7 @@ impl<'a> Scope<'a> {
                     .err(
                         src,
                         Span::new(at, at + 1),
-                        "type",
+                        CheckCode::Type,
                         format!(
                             "`{}` orders numbers; a {} can only be tested with == or !=",
                             op.symbol(),
@@ -410,7 +410,7 @@ impl<'a> Scope<'a> {
                     .err(
                         src,
                         Span::new(at, at + 1),
-                        "type",
+                        CheckCode::Type,
                         format!("a {} cannot be compared", t.describe(self.schema)),
                     )
                     .expected("bool, number, label or enum operands"))
@@ -436,7 +436,7 @@ impl<'a> Scope<'a> {
                     .err(
                         src,
                         fspan,
-                        "unknown-function",
+                        CheckCode::UnknownFunction,
                         format!("unknown function `{f}`"),
                     )
                     .expected(format!(
@@ -460,7 +460,7 @@ impl<'a> Scope<'a> {
                 .err(
                     src,
                     span,
-                    "arity",
+                    CheckCode::Arity,
                     format!("`{f}` takes {arity} argument(s), got {}", args.len()),
                 )
                 .expected(sig.split(':').next().unwrap_or(sig).to_string()));
@@ -495,7 +495,7 @@ impl<'a> Scope<'a> {
                 .err(
                     src,
                     e.span,
-                    "type",
+                    CheckCode::Type,
                     format!("the argument of `{f}` must be a label"),
                 )
                 .expected("a class of the label ontology, e.g. `sink`")),
@@ -525,7 +525,7 @@ impl<'a> Scope<'a> {
                             .err(
                                 src,
                                 args[1].span,
-                                "type",
+                                CheckCode::Type,
                                 "the radius of `near` must be a length literal".into(),
                             )
                             .expected("a length such as `1.5m`"))
@@ -588,7 +588,7 @@ impl<'a> Scope<'a> {
                 .err(
                     src,
                     args[0].span,
-                    "type",
+                    CheckCode::Type,
                     "the first argument of `has` must be a set field".into(),
                 )
                 .expected("a `set<label>` field such as `discoveries`"));
@@ -612,13 +612,18 @@ impl<'a> Scope<'a> {
         {
             Some((i, Type::Set(t))) if **t == Type::Label => Ok(i as u16),
             Some(_) => Err(self
-                .err(src, at, "type", format!("`{path}` is not a set of labels"))
+                .err(
+                    src,
+                    at,
+                    CheckCode::Type,
+                    format!("`{path}` is not a set of labels"),
+                )
                 .expected("a `set<label>` field")),
             None => Err(self
                 .err(
                     src,
                     at,
-                    "schema",
+                    CheckCode::Schema,
                     format!("`{f}` needs the field `{path}: set<label>`"),
                 )
                 .expected("a `set<label>` field of the schema")

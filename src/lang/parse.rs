@@ -1,7 +1,7 @@
 //! pest front end: source text → untyped AST, with errors as [`Diagnostic`]s.
 
 use super::ast::*;
-use crate::diag::{Diagnostic, SourceFile};
+use crate::diag::{Diagnostic, ParseCode, SourceFile};
 use pest::iterators::Pair;
 use pest::Parser;
 
@@ -40,6 +40,7 @@ fn rule_name(r: Rule) -> &'static str {
         Rule::executors_decl => "`executors`",
         Rule::section_decl => "`packet` or `memory`",
         Rule::executor => "an executor name",
+        Rule::executor_role => "`: ROLE` (route, search or approach)",
         Rule::stage => "`stage` or `terminal stage`",
         Rule::kw_terminal => "`terminal`",
         Rule::instruction => "`instruction \"...\"`",
@@ -96,7 +97,7 @@ fn pest_error(src: &SourceFile, base: usize, e: pest::error::Error<Rule>) -> Dia
         ),
         ErrorVariant::CustomError { message } => (message.clone(), "valid syntax".to_string()),
     };
-    Diagnostic::error("syntax", msg)
+    Diagnostic::error(ParseCode::Syntax, msg)
         .at(src, base + pos, 1)
         .expected(expected)
 }
@@ -284,7 +285,7 @@ pub fn parse_schema(src: &SourceFile) -> Result<SchemaAst, Diagnostic> {
     let name = name_of(&inner.next().expect("schema name"), 0);
     let version_pair = inner.next().expect("version");
     let version = version_pair.as_str().parse::<u32>().map_err(|_| {
-        Diagnostic::error("syntax", "schema version is too large")
+        Diagnostic::error(ParseCode::Syntax, "schema version is too large")
             .at(
                 src,
                 version_pair.as_span().start(),
@@ -318,9 +319,18 @@ pub fn parse_schema(src: &SourceFile) -> Result<SchemaAst, Diagnostic> {
             Rule::executors_decl => {
                 for ex in item.into_inner() {
                     let mut it = ex.into_inner();
-                    let n = name_of(&it.next().expect("executor name"), 0);
-                    let doc = it.next().map(|d| unquote(d.as_str()));
-                    ast.executors.push((n, doc));
+                    let name = name_of(&it.next().expect("executor name"), 0);
+                    let mut role = None;
+                    let mut doc = None;
+                    for p in it {
+                        match p.as_rule() {
+                            Rule::executor_role => {
+                                role = Some(name_of(&p.into_inner().next().expect("role"), 0));
+                            }
+                            _ => doc = Some(unquote(p.as_str())),
+                        }
+                    }
+                    ast.executors.push(ExecutorAst { name, role, doc });
                 }
             }
             Rule::section_decl => {
@@ -459,9 +469,11 @@ fn build_stage(src: &SourceFile, p: Pair<Rule>) -> Result<StageAst, Diagnostic> 
                 let (a, b) = match (a.parse::<usize>(), b.parse::<usize>()) {
                     (Ok(a), Ok(b)) => (a, b),
                     _ => {
-                        return Err(Diagnostic::error("syntax", "span bound is too large")
-                            .at(src, sp.start, sp.len())
-                            .expected("byte offsets into the instruction"))
+                        return Err(
+                            Diagnostic::error(ParseCode::Syntax, "span bound is too large")
+                                .at(src, sp.start, sp.len())
+                                .expected("byte offsets into the instruction"),
+                        )
                     }
                 };
                 st.instruction_span.replace((a, b, sp)).is_some()

@@ -9,7 +9,7 @@
 use super::ast::*;
 use super::bindings::Bindings;
 use super::parse::parse_schema;
-use crate::diag::{did_you_mean, Diagnostic, SourceFile};
+use crate::diag::{did_you_mean, CheckCode, Diagnostic, SourceFile};
 use serde::Serialize;
 
 /// The type of a schema field or a DSL expression.
@@ -114,8 +114,49 @@ pub struct RecordDecl {
 pub struct ExecutorDecl {
     /// Its name (`route_nav`).
     pub name: String,
+    /// The part it plays, if declared: what the offline instantiator names
+    /// it for and what a world builds for it.
+    pub role: Option<ExecutorRole>,
     /// What it does.
     pub doc: Option<String>,
+}
+
+/// The part an executor plays in a task, as the paper splits them (written
+/// after its name: `route_nav: route "..."`). The instantiator chooses
+/// carriers by role, never by name, so a schema may call its executors
+/// anything.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ExecutorRole {
+    /// Route-scale navigation towards a door, room or landmark.
+    Route,
+    /// Room-scale search for an object.
+    Search,
+    /// The precise final approach to a visible target.
+    Approach,
+}
+
+impl ExecutorRole {
+    /// Every role, in the order the schema language lists them.
+    pub const ALL: [ExecutorRole; 3] = [
+        ExecutorRole::Route,
+        ExecutorRole::Search,
+        ExecutorRole::Approach,
+    ];
+
+    /// The role as written in a schema.
+    pub const fn name(self) -> &'static str {
+        match self {
+            ExecutorRole::Route => "route",
+            ExecutorRole::Search => "search",
+            ExecutorRole::Approach => "approach",
+        }
+    }
+
+    /// The role written `name`, if there is one.
+    pub fn parse(name: &str) -> Option<ExecutorRole> {
+        ExecutorRole::ALL.into_iter().find(|r| r.name() == name)
+    }
 }
 
 /// One flattened, scalar-or-collection evidence value.
@@ -268,6 +309,11 @@ impl Schema {
         self.executors.iter().position(|e| e.name == name)
     }
 
+    /// The index of the first executor declared with `role`.
+    pub fn executor_for(&self, role: ExecutorRole) -> Option<usize> {
+        self.executors.iter().position(|e| e.role == Some(role))
+    }
+
     /// The index of variant `name` of enum `e`.
     pub fn enum_variant(&self, e: usize, name: &str) -> Option<usize> {
         self.enums[e].variants.iter().position(|v| v == name)
@@ -303,10 +349,13 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
         if let Some((_, first)) = declared.iter().find(|(t, _)| *t == n.text) {
             let (l, c) = src.line_col(first.start);
             diags.push(
-                Diagnostic::error("duplicate", format!("`{}` is declared twice", n.text))
-                    .at(src, n.span.start, n.span.len())
-                    .expected("a new name")
-                    .help(format!("first declared at {}:{l}:{c}", src.name)),
+                Diagnostic::error(
+                    CheckCode::Duplicate,
+                    format!("`{}` is declared twice", n.text),
+                )
+                .at(src, n.span.start, n.span.len())
+                .expected("a new name")
+                .help(format!("first declared at {}:{l}:{c}", src.name)),
             );
         } else {
             declared.push((n.text.clone(), n.span));
@@ -318,9 +367,12 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
         for v in vs {
             if variants.contains(&v.text) {
                 diags.push(
-                    Diagnostic::error("duplicate", format!("variant `{}` appears twice", v.text))
-                        .at(src, v.span.start, v.span.len())
-                        .expected("distinct variants"),
+                    Diagnostic::error(
+                        CheckCode::Duplicate,
+                        format!("variant `{}` appears twice", v.text),
+                    )
+                    .at(src, v.span.start, v.span.len())
+                    .expected("distinct variants"),
                 );
             }
             variants.push(v.text.clone());
@@ -337,16 +389,38 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
             fields: vec![],
         });
     }
-    for (n, doc) in &ast.executors {
+    for ExecutorAst { name: n, role, doc } in &ast.executors {
         if schema.executors.iter().any(|e| e.name == n.text) {
             diags.push(
-                Diagnostic::error("duplicate", format!("executor `{}` appears twice", n.text))
-                    .at(src, n.span.start, n.span.len())
-                    .expected("distinct executor names"),
+                Diagnostic::error(
+                    CheckCode::Duplicate,
+                    format!("executor `{}` appears twice", n.text),
+                )
+                .at(src, n.span.start, n.span.len())
+                .expected("distinct executor names"),
             );
         }
+        let role = role.as_ref().and_then(|r| {
+            let known = ExecutorRole::parse(&r.text);
+            if known.is_none() {
+                diags.push(
+                    Diagnostic::error(
+                        CheckCode::UnknownRole,
+                        format!("unknown executor role `{}`", r.text),
+                    )
+                    .at(src, r.span.start, r.span.len())
+                    .expected("`route`, `search` or `approach`")
+                    .maybe_help(did_you_mean(
+                        &r.text,
+                        ExecutorRole::ALL.map(ExecutorRole::name),
+                    )),
+                );
+            }
+            known
+        });
         schema.executors.push(ExecutorDecl {
             name: n.text.clone(),
+            role,
             doc: doc.clone(),
         });
     }
@@ -361,10 +435,13 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
         if let Some(tag) = &f.tag {
             if !PACKET_TAGS.contains(&tag.text.as_str()) {
                 diags.push(
-                    Diagnostic::error("unknown-tag", format!("unknown packet tag `@{}`", tag.text))
-                        .at(src, tag.span.start, tag.span.len())
-                        .expected("one of @o @a @p @r @d @u @q")
-                        .maybe_help(did_you_mean(&tag.text, PACKET_TAGS)),
+                    Diagnostic::error(
+                        CheckCode::UnknownTag,
+                        format!("unknown packet tag `@{}`", tag.text),
+                    )
+                    .at(src, tag.span.start, tag.span.len())
+                    .expected("one of @o @a @p @r @d @u @q")
+                    .maybe_help(did_you_mean(&tag.text, PACKET_TAGS)),
                 );
             }
         }
@@ -375,7 +452,7 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
             let (n, _) = &ast.records[i];
             diags.push(
                 Diagnostic::error(
-                    "recursive-record",
+                    CheckCode::RecursiveRecord,
                     format!("record `{}` contains itself", r.name),
                 )
                 .at(src, n.span.start, n.span.len())
@@ -416,7 +493,7 @@ fn resolve_fields(
         if out.iter().any(|o| o.name == f.name.text) {
             diags.push(
                 Diagnostic::error(
-                    "duplicate",
+                    CheckCode::Duplicate,
                     format!("field `{}` is declared twice", f.name.text),
                 )
                 .at(src, f.name.span.start, f.name.span.len())
@@ -432,9 +509,12 @@ fn resolve_fields(
                 }
                 Some(_) => {
                     diags.push(
-                        Diagnostic::error("type", "sets hold labels, executors or enum values")
-                            .at(src, n.span.start, n.span.len())
-                            .expected("`set<label>`, `set<executor>` or `set<SomeEnum>`"),
+                        Diagnostic::error(
+                            CheckCode::Type,
+                            "sets hold labels, executors or enum values",
+                        )
+                        .at(src, n.span.start, n.span.len())
+                        .expected("`set<label>`, `set<executor>` or `set<SomeEnum>`"),
                     );
                     None
                 }
@@ -443,7 +523,7 @@ fn resolve_fields(
             TypeExpr::Map(k, v) => {
                 if k.text != "label" {
                     diags.push(
-                        Diagnostic::error("type", "maps are keyed by label")
+                        Diagnostic::error(CheckCode::Type, "maps are keyed by label")
                             .at(src, k.span.start, k.span.len())
                             .expected("`label`"),
                     );
@@ -452,7 +532,7 @@ fn resolve_fields(
                     Some(Type::Record(r)) => Some(Type::Map(r)),
                     Some(_) => {
                         diags.push(
-                            Diagnostic::error("type", "map values must be records")
+                            Diagnostic::error(CheckCode::Type, "map values must be records")
                                 .at(src, v.span.start, v.span.len())
                                 .expected("the name of a record declared in this schema"),
                         );
@@ -502,7 +582,7 @@ fn named_type(
                     .chain(schema.enums.iter().map(|e| e.name.as_str()))
                     .chain(schema.records.iter().map(|r| r.name.as_str()));
                 diags.push(
-                    Diagnostic::error("unknown-type", format!("unknown type `{other}`"))
+                    Diagnostic::error(CheckCode::UnknownType, format!("unknown type `{other}`"))
                         .at(src, n.span.start, n.span.len())
                         .expected("a primitive type or an enum/record declared in this schema")
                         .maybe_help(did_you_mean(other, candidates)),

@@ -6,14 +6,13 @@
 //! (`coverage.rs`).
 
 use super::*;
+use crate::diag::{ReadCode, RulesCode};
 use crate::lang::check::Scope;
-use crate::lang::schema::{Schema, Type};
+use crate::lang::{Schema, Type};
 use crate::ontology::Ontology;
 
 use super::coverage::{analyse, warn_empty_files};
-pub use super::table::{
-    Atom, CompiledFactor, CompiledRow, DecisionTable, FactorKind, FactorValues, DENSE_ATOMS,
-};
+use super::table::{Atom, CompiledFactor, CompiledRow, DecisionTable, FactorKind};
 
 /// Placeholders an explanation may use besides factor names.
 pub const TEMPLATE_VARS: [&str; 5] = ["active", "goal", "executor", "target", "next"];
@@ -59,7 +58,7 @@ pub fn compile_with(
     }
     if rows.is_empty() && diags.is_empty() {
         diags.push(
-            Diagnostic::error("empty-table", "the rule set has no rows")
+            Diagnostic::error(RulesCode::EmptyTable, "the rule set has no rows")
                 .in_file(
                     rules
                         .sources
@@ -112,7 +111,7 @@ fn compile_factors(
                 diags.push(
                     rules.diag_at(
                         Diagnostic::error(
-                            "type",
+                            RulesCode::Type,
                             format!("factor `{}` is a {}", f.name, t.describe(scope.schema)),
                         )
                         .expected("a bool or numeric factor")
@@ -157,7 +156,7 @@ fn compile_row(
                 diags.push(
                     rules.diag_at(
                         Diagnostic::error(
-                            "unknown-factor",
+                            RulesCode::UnknownFactor,
                             format!("row `{}` tests unknown factor `{}`", r.id, c.factor),
                         )
                         .expected("a factor defined under `factors:`")
@@ -197,7 +196,7 @@ fn compile_row(
                 diags.push(
                     rules.diag_at(
                         Diagnostic::error(
-                            "too-large",
+                            ReadCode::TooLarge,
                             "the table tests more than 64 distinct conditions",
                         )
                         .expected("at most 64 distinct factor tests"),
@@ -214,7 +213,7 @@ fn compile_row(
             diags.push(
                 rules.diag_at(
                     Diagnostic::error(
-                        "duplicate",
+                        RulesCode::Duplicate,
                         format!("row `{}` tests `{}` twice", r.id, c.factor),
                     )
                     .expected("one condition per factor"),
@@ -247,7 +246,7 @@ fn check_condition(rules: &RuleSet, c: &RowCond, f: &CompiledFactor) -> Result<(
     match (f.kind, &c.spec) {
         (FactorKind::Bool, CondSpec::Cmp(..)) => Err(rules.diag_at(
             Diagnostic::error(
-                "type",
+                RulesCode::Type,
                 format!("`{}` is a bool factor; a threshold cannot apply", c.factor),
             )
             .expected("`true`, `false` or `-`"),
@@ -256,7 +255,7 @@ fn check_condition(rules: &RuleSet, c: &RowCond, f: &CompiledFactor) -> Result<(
         )),
         (FactorKind::Num, CondSpec::Is(_)) => Err(rules.diag_at(
             Diagnostic::error(
-                "type",
+                RulesCode::Type,
                 format!("`{}` is a {} factor; it needs a threshold", c.factor, f.ty),
             )
             .expected("a threshold such as `< 0.35` or `-`"),
@@ -277,7 +276,7 @@ fn check_condition(rules: &RuleSet, c: &RowCond, f: &CompiledFactor) -> Result<(
                 };
                 return Err(rules.diag_at(
                     Diagnostic::error(
-                        "type",
+                        RulesCode::Type,
                         format!(
                             "threshold unit does not match the {} factor `{}`",
                             f.ty, c.factor
@@ -291,7 +290,7 @@ fn check_condition(rules: &RuleSet, c: &RowCond, f: &CompiledFactor) -> Result<(
             if f.ty == "prob" && !(0.0..=1.0).contains(v) {
                 return Err(rules.diag_at(
                     Diagnostic::error(
-                        "range",
+                        RulesCode::Range,
                         format!("{} is not a probability", crate::lang::ast::fmt_num(*v)),
                     )
                     .expected("a threshold between 0 and 1"),
@@ -322,7 +321,7 @@ fn warn_unused_factors(
             diags.push(
                 rules.diag_at(
                     Diagnostic::warning(
-                        "unused-factor",
+                        RulesCode::UnusedFactor,
                         format!("factor `{}` is not tested by any row", f.name),
                     )
                     .expected("a row that tests it, or remove the factor"),
@@ -347,7 +346,7 @@ fn check_template(
             diags.push(
                 rules.diag_at(
                     Diagnostic::error(
-                        "template",
+                        RulesCode::Template,
                         format!("row `{}`: unclosed `{{` in explanation", r.id),
                     )
                     .expected("`{name}` placeholders closed with `}`"),
@@ -363,7 +362,7 @@ fn check_template(
             diags.push(
                 rules.diag_at(
                     Diagnostic::error(
-                        "template",
+                        RulesCode::Template,
                         format!("row `{}`: unknown placeholder `{{{name}}}`", r.id),
                     )
                     .expected(format!(

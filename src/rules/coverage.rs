@@ -17,6 +17,7 @@
 
 use super::table::{Atom, DecisionTable, FactorKind};
 use super::*;
+use crate::diag::RulesCode;
 
 /// Disjoint cubes one region may be split into before the analysis gives
 /// up with a warning. Real tables stay orders of magnitude below it; only
@@ -330,7 +331,7 @@ pub(super) fn warn_empty_files(rules: &RuleSet, diags: &mut Vec<Diagnostic>) {
         if !used {
             diags.push(
                 Diagnostic::warning(
-                    "empty-rule-file",
+                    RulesCode::EmptyRuleFile,
                     format!("rule file `{}` declares no factors and no rows", src.name),
                 )
                 .in_file(&src.name)
@@ -417,7 +418,7 @@ pub(super) fn analyse(rules: &RuleSet, table: &DecisionTable, diags: &mut Vec<Di
     let space = Space::new(table);
     let Ok(found) = find(&space, table) else {
         diags.push(
-            Diagnostic::warning("analysis-skipped", "the table is too large to check exactly")
+            Diagnostic::warning(RulesCode::AnalysisSkipped, "the table is too large to check exactly")
                 .in_file(&rules.sources[0].name)
                 .expected(format!(
                     "rows whose conditions split the situations into at most {MAX_PIECES} disjoint cubes"
@@ -459,7 +460,7 @@ fn report(
             };
             diags.push(
                 rules.diag_at(
-                    Diagnostic::error("unreachable-row", msg)
+                    Diagnostic::error(RulesCode::UnreachableRow, msg)
                         .expected("a row that some situation reaches first")
                         .help("move it above the rows that cover it, or narrow them"),
                     def.pos,
@@ -473,7 +474,7 @@ fn report(
         diags.push(
             rules.diag_at(
                 Diagnostic::error(
-                    "uncovered",
+                    RulesCode::Uncovered,
                     format!(
                         "{} factor situation(s) match no row, e.g. {}",
                         found.gaps,
@@ -492,7 +493,7 @@ fn report(
         diags.push(
             rules.diag_at(
                 Diagnostic::error(
-                    "overlap",
+                    RulesCode::Overlap,
                     format!(
                         "rows `{}` and `{}` both match {} but choose different updates ({} vs {})",
                         table.rows[*a].id,

@@ -4,8 +4,8 @@
 //! the baseline its speed is measured against. Not used on the hot path.
 
 use super::*;
-use crate::lang::ast::ExprKind;
-use crate::lang::schema::{Schema, Type};
+use crate::lang::ExprKind;
+use crate::lang::{Schema, Type};
 use crate::ontology::Ontology;
 use serde_json::Value;
 use std::collections::HashMap;

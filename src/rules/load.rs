@@ -2,8 +2,8 @@
 //! report errors inside expression strings at their real line and column.
 
 use super::*;
-use crate::diag::{did_you_mean, Diagnostic, SourceFile};
-use crate::lang::parse::parse_expr;
+use crate::diag::{did_you_mean, Diagnostic, ReadCode, RulesCode, SourceFile};
+use crate::lang::parse_expr;
 use crate::yamlx;
 use std::path::{Path, PathBuf};
 
@@ -40,7 +40,7 @@ impl RuleSet {
         if set.rows.len() > max {
             diags.push(
                 Diagnostic::error(
-                    "too-large",
+                    ReadCode::TooLarge,
                     format!("the rule set has {} rows (limit {max})", set.rows.len()),
                 )
                 .in_file(sources.first().map(|s| s.name.as_str()).unwrap_or("rules"))
@@ -68,7 +68,7 @@ pub fn rule_files(path: &Path) -> Result<Vec<PathBuf>, Vec<Diagnostic>> {
     if path.is_dir() {
         let rd = std::fs::read_dir(path).map_err(|e| {
             vec![Diagnostic::error(
-                "io",
+                ReadCode::Io,
                 format!("cannot read directory `{}`: {e}", path.display()),
             )]
         })?;
@@ -82,7 +82,7 @@ pub fn rule_files(path: &Path) -> Result<Vec<PathBuf>, Vec<Diagnostic>> {
         files.sort();
         if files.is_empty() {
             return Err(vec![Diagnostic::error(
-                "io",
+                ReadCode::Io,
                 format!("no rule files (*.yaml) in `{}`", path.display()),
             )
             .help("point --rules at a rule file or a directory holding one")]);
@@ -92,7 +92,7 @@ pub fn rule_files(path: &Path) -> Result<Vec<PathBuf>, Vec<Diagnostic>> {
         Ok(vec![path.to_path_buf()])
     } else {
         Err(vec![Diagnostic::error(
-            "io",
+            ReadCode::Io,
             format!("`{}` does not exist", path.display()),
         )])
     }
@@ -134,7 +134,7 @@ fn load_file(
         if v.as_str() != "1" {
             diags.push(yamlx::at(
                 Diagnostic::error(
-                    "version",
+                    RulesCode::Version,
                     format!("unsupported rule file version `{}`", v.as_str()),
                 )
                 .expected("version: 1"),
@@ -156,9 +156,12 @@ fn load_file(
             "unique" => HitPolicy::Unique,
             other => {
                 return Err(yamlx::at(
-                    Diagnostic::error("hit-policy", format!("unknown hit policy `{other}`"))
-                        .expected("`first` or `unique`")
-                        .maybe_help(did_you_mean(other, ["first", "unique"])),
+                    Diagnostic::error(
+                        RulesCode::HitPolicy,
+                        format!("unknown hit policy `{other}`"),
+                    )
+                    .expected("`first` or `unique`")
+                    .maybe_help(did_you_mean(other, ["first", "unique"])),
                     src,
                     s.span(),
                     other.len(),
@@ -167,8 +170,11 @@ fn load_file(
         };
         match policy {
             Some((prev, pf)) if *prev != p => diags.push(yamlx::at(
-                Diagnostic::error("hit-policy", "rule files disagree on the hit policy")
-                    .expected(format!("the same hit policy as file #{}", *pf + 1)),
+                Diagnostic::error(
+                    RulesCode::HitPolicy,
+                    "rule files disagree on the hit policy",
+                )
+                .expected(format!("the same hit policy as file #{}", *pf + 1)),
                 src,
                 s.span(),
                 s.as_str().len(),
@@ -184,7 +190,7 @@ fn load_file(
                     if let Some(prev) = set.factors.iter().find(|p| p.name == f.name) {
                         diags.push(yamlx::at(
                             Diagnostic::error(
-                                "duplicate",
+                                RulesCode::Duplicate,
                                 format!("factor `{}` is defined twice", f.name),
                             )
                             .expected("a unique factor name")
@@ -210,7 +216,7 @@ fn load_file(
                     if !row_ids.insert(row.id.clone()) {
                         diags.push(
                             Diagnostic::error(
-                                "duplicate",
+                                RulesCode::Duplicate,
                                 format!("row `{}` is defined twice", row.id),
                             )
                             .at_line_col(src, row.pos.line, row.pos.column, row.id.len())
@@ -238,8 +244,11 @@ fn load_factor(
         || name.starts_with(|c: char| c.is_ascii_digit())
     {
         return Err(yamlx::at(
-            Diagnostic::error("name", format!("`{name}` is not a valid factor name"))
-                .expected("letters, digits and `_`, not starting with a digit"),
+            Diagnostic::error(
+                RulesCode::Name,
+                format!("`{name}` is not a valid factor name"),
+            )
+            .expected("letters, digits and `_`, not starting with a digit"),
             src,
             k.span(),
             name.len(),
@@ -257,7 +266,7 @@ fn load_factor(
         other => {
             return Err(yamlx::at(
                 Diagnostic::error(
-                    "shape",
+                    ReadCode::Shape,
                     format!("factor `{name}` must be an expression or a mapping"),
                 )
                 .expected("`name: <expression>` or `name: { expr: ..., doc: ... }`"),
@@ -318,7 +327,7 @@ fn load_row(
                 Err(expected) => {
                     diags.push(yamlx::at(
                         Diagnostic::error(
-                            "condition",
+                            RulesCode::Condition,
                             format!("cannot read condition `{}`", s.as_str()),
                         )
                         .expected(expected),
@@ -410,7 +419,7 @@ pub fn parse_cond(s: &str) -> Result<Option<CondSpec>, String> {
 fn parse_update(src: &SourceFile, n: &marked_yaml::Node) -> Result<UpdateSpec, Diagnostic> {
     let bad = |span: &marked_yaml::Span, what: &str, len: usize, help: Option<String>| {
         yamlx::at(
-            Diagnostic::error("update", format!("unknown update `{what}`"))
+            Diagnostic::error(RulesCode::Update, format!("unknown update `{what}`"))
                 .expected("continue, refine, transfer, complete, {promote: next|supported|furthest_supported} or {repair: suffix|suffix_from_previous|global}")
                 .maybe_help(help),
             src,
@@ -464,18 +473,21 @@ fn parse_update(src: &SourceFile, n: &marked_yaml::Node) -> Result<UpdateSpec, D
                     start: RepairStart::Active,
                 }),
                 ("promote", other) => Err(yamlx::at(
-                    Diagnostic::error("update", format!("unknown promote target `{other}`"))
-                        .expected("next, supported or furthest_supported")
-                        .maybe_help(did_you_mean(
-                            other,
-                            ["next", "supported", "furthest_supported"],
-                        )),
+                    Diagnostic::error(
+                        RulesCode::Update,
+                        format!("unknown promote target `{other}`"),
+                    )
+                    .expected("next, supported or furthest_supported")
+                    .maybe_help(did_you_mean(
+                        other,
+                        ["next", "supported", "furthest_supported"],
+                    )),
                     src,
                     arg.span(),
                     other.len(),
                 )),
                 ("repair", other) => Err(yamlx::at(
-                    Diagnostic::error("update", format!("unknown repair scope `{other}`"))
+                    Diagnostic::error(RulesCode::Update, format!("unknown repair scope `{other}`"))
                         .expected("suffix, suffix_from_previous or global")
                         .maybe_help(did_you_mean(
                             other,

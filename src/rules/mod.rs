@@ -2,19 +2,27 @@
 //! that map factor conditions to a scoped update. See `rules/default.yaml`.
 //!
 //! This module holds the rule set's syntax tree; `load.rs` reads it from
-//! YAML, keeping every position; [`compile`] turns it into a [`table`].
+//! YAML, keeping every position; [`compile`] turns it into a
+//! [`DecisionTable`]; [`Interpreter`] is the reference it is tested against.
+//! The modules are the crate's own: what embedders use is re-exported here.
 
-pub mod ablation;
-pub mod compile;
+pub(crate) mod ablation;
+pub(crate) mod compile;
 mod coverage;
-pub mod interpret;
+pub(crate) mod interpret;
 mod load;
-pub mod table;
+pub(crate) mod table;
 
+pub use ablation::Ablation;
+pub use compile::{compile, compile_with, Compiled, TEMPLATE_VARS};
+pub use interpret::{IVal, Interpreter};
 pub use load::{parse_cond, rule_files};
+pub use table::{
+    Atom, CompiledFactor, CompiledRow, DecisionTable, FactorKind, FactorValues, DENSE_ATOMS,
+};
 
 use crate::diag::{did_you_mean, Diagnostic, SourceFile};
-use crate::lang::ast::{CmpOp, Expr, Unit};
+use crate::lang::{CmpOp, Expr, Unit};
 use serde::Serialize;
 
 /// How a table picks among matching rows (the rule file's `hit_policy`).

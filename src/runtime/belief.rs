@@ -24,9 +24,9 @@
 
 use super::events::ExecStatus;
 use crate::contract::{Condition, StageStatus, Workflow};
-use crate::lang::bindings::Bindings;
-use crate::lang::eval::{Context, Evidence, Val};
-use crate::lang::schema::Schema;
+use crate::lang::Bindings;
+use crate::lang::Schema;
+use crate::lang::{Context, Evidence, Val};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 

@@ -8,7 +8,7 @@
 //! speak it; it imports none of them, so none imports another for it.
 
 use crate::contract::StageStatus;
-use crate::lang::eval::Evidence;
+use crate::lang::Evidence;
 use crate::ontology::LabelId;
 use crate::rules::RepairScope;
 use serde::{Deserialize, Serialize};

@@ -11,7 +11,7 @@
 
 use super::events::Packet;
 use crate::decide::Engine;
-use crate::diag::{Diagnostic, SourceFile};
+use crate::diag::{Diagnostic, EvidenceCode, RunCode, SourceFile};
 use crate::json::{self, JKind, JNode};
 use std::path::{Path, PathBuf};
 
@@ -32,7 +32,7 @@ pub fn read(path: &Path, engine: &Engine) -> Result<EvidenceSequence, Vec<Diagno
     let src = SourceFile::read(path).map_err(|d| vec![d])?;
     let root = json::parse(&src).map_err(|d| vec![d])?;
     let err = |n: &JNode, msg: &str, exp: &str| {
-        vec![Diagnostic::error("sequence", msg.to_string())
+        vec![Diagnostic::error(RunCode::Sequence, msg.to_string())
             .at(&src, n.span.start, 1)
             .expected(exp.to_string())]
     };
@@ -47,7 +47,7 @@ pub fn read(path: &Path, engine: &Engine) -> Result<EvidenceSequence, Vec<Diagno
     for (k, ks, _) in entries {
         if !["workflow", "description", "packets"].contains(&k.as_str()) {
             return Err(vec![Diagnostic::error(
-                "unknown-field",
+                EvidenceCode::UnknownField,
                 format!("unknown key `{k}` in an evidence sequence"),
             )
             .at(&src, ks.start, ks.len())
@@ -120,7 +120,7 @@ pub fn read(path: &Path, engine: &Engine) -> Result<EvidenceSequence, Vec<Diagno
         };
         if n.fract() != 0.0 || *n < 0.0 || *n > u32::MAX as f64 {
             diags.push(
-                Diagnostic::error("sequence", format!("step {n} is not a step number"))
+                Diagnostic::error(RunCode::Sequence, format!("step {n} is not a step number"))
                     .at(&src, span.start, span.len())
                     .expected("a whole number"),
             );
@@ -130,7 +130,7 @@ pub fn read(path: &Path, engine: &Engine) -> Result<EvidenceSequence, Vec<Diagno
         if last_step.is_some_and(|l| step <= l) {
             diags.push(
                 Diagnostic::error(
-                    "sequence",
+                    RunCode::Sequence,
                     format!(
                         "step {step} does not follow step {}",
                         last_step.unwrap_or(0)

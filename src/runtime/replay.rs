@@ -6,7 +6,7 @@ use super::belief::StageBelief;
 use super::trace::{Trace, TraceHeader, TraceRecord};
 use crate::contract::Workflow;
 use crate::decide::{Engine, UpdateRecord};
-use crate::diag::{Diagnostic, SourceFile};
+use crate::diag::{Diagnostic, RunCode, SourceFile};
 use serde::Serialize;
 
 /// A recorded decision that the current rules would take differently.
@@ -149,7 +149,7 @@ fn replay_records(
         for st in &r.state {
             let Some(s) = wf.stages.iter_mut().find(|s| s.id == st.id) else {
                 return Err(vec![Diagnostic::error(
-                    "trace",
+                    RunCode::Trace,
                     format!("record {} names unknown stage `{}`", i + 1, st.id),
                 )
                 .in_file(trace_name)

@@ -13,7 +13,7 @@ use super::trace::{Annotation, TraceHeader, TRACE_FORMAT, TRACE_VERSION};
 use super::trace_writer::{Decided, TraceWriter};
 use crate::contract::Workflow;
 use crate::decide::{Engine, Update, UpdateRecord};
-use crate::lang::eval::{CtxVar, Val};
+use crate::lang::{CtxVar, Val};
 use serde_json::Value;
 use std::io::Write;
 

@@ -1,5 +1,5 @@
 //! The decision trace: the audit log, one JSON record per decision, written
-//! line by line and flushed ([`super::trace_writer`]), so a crash loses at
+//! line by line and flushed ([`TraceWriter`](super::TraceWriter)), so a crash loses at
 //! most the record being written. The first line is a header carrying the
 //! workflow as contract DSL; each record carries the workflow state it was
 //! decided in, so a trace can be replayed against edited rules (see
@@ -12,9 +12,9 @@ use super::events::CueKind;
 use super::planner::PlanDiff;
 use crate::contract::StageStatus;
 use crate::decide::{FactorValue, UpdateRecord};
-use crate::diag::{Diagnostic, SourceFile};
-use crate::rules::compile::DecisionTable;
+use crate::diag::{Diagnostic, ReadCode, RunCode, SourceFile};
 use crate::rules::CondSpec;
+use crate::rules::DecisionTable;
 use crate::runtime::belief::BeliefConfig;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -66,7 +66,7 @@ pub struct TraceHeader {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub digest: Option<String>,
     /// The stage belief's parameters, when the session ran one
-    /// ([`crate::runtime::belief`]): a replay recomputes the belief with
+    /// ([`StageBelief`](crate::runtime::StageBelief)): a replay recomputes the belief with
     /// them and checks it against each record's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub belief: Option<BeliefConfig>,
@@ -258,9 +258,9 @@ impl TraceRecord {
     pub fn evidence(
         &self,
         name: &str,
-        schema: &crate::lang::schema::Schema,
+        schema: &crate::lang::Schema,
         onto: &crate::ontology::Ontology,
-    ) -> Result<crate::lang::eval::Evidence, Vec<Diagnostic>> {
+    ) -> Result<crate::lang::Evidence, Vec<Diagnostic>> {
         let text = serde_json::to_string(&self.packet).unwrap_or_default();
         crate::evidence::from_str(&format!("{name} (step {})", self.step), &text, schema, onto)
     }
@@ -372,7 +372,7 @@ pub fn open(
 ) -> Result<TraceStream<std::io::BufReader<std::fs::File>>, Diagnostic> {
     let name = path.display().to_string();
     let f = std::fs::File::open(path).map_err(|e| {
-        Diagnostic::error("io", format!("cannot read `{name}`: {e}")).in_file(&name)
+        Diagnostic::error(ReadCode::Io, format!("cannot read `{name}`: {e}")).in_file(&name)
     })?;
     TraceStream::new(&name, std::io::BufReader::new(f))
 }
@@ -436,17 +436,18 @@ impl<R: std::io::BufRead> TraceStream<R> {
         match s.next_line()? {
             Line::Complete => {}
             Line::End | Line::Cut => {
-                return Err(
-                    Diagnostic::error("trace", "the trace has no complete header line")
-                        .in_file(name)
-                        .expected(format!("a `{TRACE_FORMAT}` header line")),
+                return Err(Diagnostic::error(
+                    RunCode::Trace,
+                    "the trace has no complete header line",
                 )
+                .in_file(name)
+                .expected(format!("a `{TRACE_FORMAT}` header line")))
             }
         }
         s.header = serde_json::from_slice(&s.buf).map_err(|e| s.located(&e, "the trace header"))?;
         if s.header.format != TRACE_FORMAT {
             return Err(Diagnostic::error(
-                "trace",
+                RunCode::Trace,
                 format!("not a ContextFlow trace (format `{}`)", s.header.format),
             )
             .in_file(name)
@@ -459,7 +460,7 @@ impl<R: std::io::BufRead> TraceStream<R> {
                 "a newer contextflow wrote it; read it with that version"
             };
             return Err(Diagnostic::error(
-                "trace",
+                RunCode::Trace,
                 format!(
                     "trace version {} cannot be read by this contextflow (it reads versions {OLDEST_TRACE_VERSION} to {TRACE_VERSION})",
                     s.header.version
@@ -483,7 +484,7 @@ impl<R: std::io::BufRead> TraceStream<R> {
             .take(limit as u64 + 1)
             .read_until(b'\n', &mut self.buf)
             .map_err(|e| {
-                Diagnostic::error("io", format!("cannot read `{}`: {e}", self.name))
+                Diagnostic::error(ReadCode::Io, format!("cannot read `{}`: {e}", self.name))
                     .in_file(&self.name)
             })?;
         if n == 0 {
@@ -496,7 +497,7 @@ impl<R: std::io::BufRead> TraceStream<R> {
         }
         if self.buf.len() > limit {
             return Err(Diagnostic::error(
-                "too-large",
+                ReadCode::TooLarge,
                 format!(
                     "line {} of the trace is longer than {}",
                     self.line,
@@ -552,7 +553,7 @@ impl<R: std::io::BufRead> TraceStream<R> {
     fn at_line(&self, msg: String, expected: &str) -> Diagnostic {
         let text = String::from_utf8_lossy(&self.buf);
         let src = SourceFile::new(self.name.clone(), text.into_owned());
-        let mut d = Diagnostic::error("trace", msg)
+        let mut d = Diagnostic::error(RunCode::Trace, msg)
             .at(&src, 0, 1)
             .expected(expected);
         if let Some(loc) = &mut d.location {
@@ -572,7 +573,7 @@ impl<R: std::io::BufRead> TraceStream<R> {
         let offset = src.offset_of(1, e.column().max(1));
         let msg = e.to_string();
         let msg = msg.split(" at line").next().unwrap_or(&msg).to_string();
-        let mut d = Diagnostic::error("trace", format!("cannot read {what}: {msg}"))
+        let mut d = Diagnostic::error(RunCode::Trace, format!("cannot read {what}: {msg}"))
             .at(&src, offset, 1)
             .expected(format!("{what} as one JSON object per line"));
         if let Some(loc) = &mut d.location {

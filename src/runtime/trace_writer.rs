@@ -21,10 +21,10 @@ use super::trace::{
 use crate::contract::{StageStatus, Workflow};
 use crate::decide::{Decision, Engine, FactorValue, UpdateRecord};
 use crate::evidence::write::{slot_paths, PacketJson};
-use crate::lang::eval::{Context, CtxVar, Evidence};
-use crate::lang::schema::Type;
+use crate::lang::Type;
+use crate::lang::{Context, CtxVar, Evidence};
 use crate::ontology::Ontology;
-use crate::rules::compile::{FactorKind, FactorValues};
+use crate::rules::{FactorKind, FactorValues};
 use serde::ser::{SerializeMap, SerializeSeq, Serializer};
 use serde::Serialize;
 use std::io::Write;

@@ -8,8 +8,8 @@
 use crate::contract::{Condition, StageStatus, Workflow};
 use crate::decide::{Engine, UpdateKind};
 use crate::diag::{Diagnostic, SourceFile};
-use crate::lang::ast::{Expr, ExprKind};
-use crate::rules::interpret::Interpreter;
+use crate::lang::{Expr, ExprKind};
+use crate::rules::Interpreter;
 use crate::rules::{HitPolicy, RuleSet};
 use crate::runtime::trace::{Trace, TraceHeader, TraceRecord};
 use serde::Serialize;

@@ -15,7 +15,7 @@
 //! platform dependency; the files are small and read only every interval.
 
 use super::live::LiveEngine;
-use crate::diag::Diagnostic;
+use crate::diag::{Diagnostic, RunCode};
 use crate::project::{self, Project, ONTOLOGY_PATH, RULES_PATH, SCHEMA_PATH};
 use crate::rules::RuleSet;
 use std::path::{Path, PathBuf};
@@ -78,7 +78,7 @@ impl RuleWatch {
         let Some(root) = &project.root else {
             if rules.is_none() {
                 return Err(Diagnostic::error(
-                    "watch",
+                    RunCode::Watch,
                     "there is nothing to watch: the project runs on the embedded defaults",
                 )
                 .expected("a project root (`--root DIR`) or a rule file (`--rules FILE`)"));
@@ -166,7 +166,7 @@ impl RuleWatch {
         self.seen = now;
         if now[2] != self.base {
             let d = Diagnostic::error(
-                "reload-schema",
+                RunCode::ReloadSchema,
                 "the schema or ontology changed while agents run: every running workflow was checked against the old one, so the change is not taken",
             )
             .in_file(&self.fixed[0].display().to_string())

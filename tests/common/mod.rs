@@ -3,11 +3,11 @@
 
 pub mod runtime;
 
-use contextflow::decide::Engine;
 use contextflow::diag::{Diagnostic, SourceFile};
-use contextflow::lang::schema::Schema;
-use contextflow::ontology::Ontology;
+use contextflow::lang::Schema;
 use contextflow::project::Project;
+use contextflow::Engine;
+use contextflow::Ontology;
 use std::path::{Path, PathBuf};
 
 pub fn root() -> PathBuf {

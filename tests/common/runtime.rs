@@ -2,16 +2,16 @@
 #![allow(dead_code)]
 
 use super::*;
-use contextflow::contract::Workflow;
-use contextflow::decide::{Engine, Update};
 use contextflow::diag::SourceFile;
 use contextflow::rules::RepairScope;
-use contextflow::runtime::events::{Detection, Observation, PlanView};
 use contextflow::runtime::fixture::{self, FollowedStep};
-use contextflow::runtime::monitor::MonitorConfig;
-use contextflow::runtime::planner::Planner;
-use contextflow::runtime::port::{ExecStatus, ExecutorReport, LoggingPort};
-use contextflow::runtime::session::{Session, SessionConfig};
+use contextflow::runtime::MonitorConfig;
+use contextflow::runtime::Planner;
+use contextflow::runtime::{Detection, Observation, PlanView};
+use contextflow::runtime::{ExecStatus, ExecutorReport, LoggingPort};
+use contextflow::runtime::{Session, SessionConfig};
+use contextflow::Workflow;
+use contextflow::{Engine, Update};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -90,7 +90,7 @@ pub fn arbitrary_update(
 }
 
 /// An evidence packet from JSON text, checked against the engine's schema.
-pub fn read_packet(engine: &Engine, text: String) -> contextflow::lang::eval::Evidence {
+pub fn read_packet(engine: &Engine, text: String) -> contextflow::lang::Evidence {
     contextflow::evidence::from_source(
         &SourceFile::new("p.json", text),
         &engine.schema,
@@ -121,11 +121,7 @@ pub fn obs(engine: &Engine, dets: &[(&str, f64, f64)], region: &str) -> Observat
     }
 }
 
-pub fn anchor_conf(
-    engine: &Engine,
-    ev: &contextflow::lang::eval::Evidence,
-    label: &str,
-) -> Option<f64> {
+pub fn anchor_conf(engine: &Engine, ev: &contextflow::lang::Evidence, label: &str) -> Option<f64> {
     let json = contextflow::evidence::to_json(ev, &engine.schema, &engine.ontology);
     json["anchors"][label]["confidence"].as_f64()
 }
@@ -219,11 +215,7 @@ pub fn renamed_handoff_rules(new_id: &str) -> contextflow::RuleSet {
 }
 
 /// The sink workflow's first packet with the host moved `metres`.
-pub fn moved_packet(
-    engine: &Engine,
-    metres: f64,
-    extra: &str,
-) -> contextflow::lang::eval::Evidence {
+pub fn moved_packet(engine: &Engine, metres: f64, extra: &str) -> contextflow::lang::Evidence {
     read_packet(
         engine,
         format!(r#"{{"travelled": {metres}, "region": "closet"{extra}}}"#),

@@ -8,7 +8,7 @@ mod protocol;
 mod remote_port;
 
 use crate::error::{fail, CmdResult};
-use contextflow::diag::render_all;
+use contextflow::diag::{render_all, ReadCode, RunCode};
 use contextflow::project::Project;
 use contextflow::{LiveEngine, ReloadOutcome, RuleWatch};
 use protocol::{Connection, Shared};
@@ -88,7 +88,7 @@ pub fn cmd_serve(project: &Project, args: ServeArgs) -> CmdResult {
                             .push(event);
                     },
                 )
-                .map_err(|e| fail("io", format!("cannot start the watcher: {e}")))?,
+                .map_err(|e| fail(ReadCode::Io, format!("cannot start the watcher: {e}")))?,
         )
     } else {
         None
@@ -104,7 +104,7 @@ pub fn cmd_serve(project: &Project, args: ServeArgs) -> CmdResult {
                 stdout.lock(),
                 args.max_message,
             )
-            .map_err(|e| fail("io", format!("serve: {e}")))?;
+            .map_err(|e| fail(ReadCode::Io, format!("serve: {e}")))?;
         }
         Some(addr) => listen(&shared, addr, args.max_message)?,
     }
@@ -119,21 +119,21 @@ fn listen(
 ) -> Result<(), Vec<contextflow::Diagnostic>> {
     let parsed: SocketAddr = addr.parse().map_err(|_| {
         fail(
-            "usage",
+            RunCode::Usage,
             format!("`--listen {addr}` is not an address and port (127.0.0.1:7878, [::1]:7878)"),
         )
     })?;
     if !parsed.ip().is_loopback() {
         return Err(fail(
-            "usage",
+            RunCode::Usage,
             format!("`--listen {addr}` is not a loopback address: the protocol has no authentication, so serve listens on 127.0.0.1 or ::1 only (reach it from elsewhere through a tunnel)"),
         ));
     }
     let listener = TcpListener::bind(parsed)
-        .map_err(|e| fail("io", format!("cannot listen on {addr}: {e}")))?;
+        .map_err(|e| fail(ReadCode::Io, format!("cannot listen on {addr}: {e}")))?;
     let bound = listener
         .local_addr()
-        .map_err(|e| fail("io", format!("cannot listen on {addr}: {e}")))?;
+        .map_err(|e| fail(ReadCode::Io, format!("cannot listen on {addr}: {e}")))?;
     // The first line on stdout says where to connect (port 0 picks one).
     println!(
         "{}",
@@ -200,7 +200,7 @@ fn serve_stream(
         if buf.last() != Some(&b'\n') && buf.len() > max_message {
             // Too long: answer once, then skip to the end of the line.
             lines.push(conn.refuse(
-                "too-large",
+                ReadCode::TooLarge,
                 format!("the message is longer than {max_message} bytes"),
                 "one message per line, at most --max-message bytes",
             ));
@@ -215,7 +215,7 @@ fn serve_stream(
             match std::str::from_utf8(&buf) {
                 Ok(text) => lines.push(conn.handle(text)),
                 Err(e) => lines.push(conn.refuse(
-                    "message",
+                    RunCode::Message,
                     format!(
                         "the message is not UTF-8 text (byte {})",
                         e.valid_up_to() + 1

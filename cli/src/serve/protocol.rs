@@ -10,16 +10,18 @@
 //! and column, and the connection goes on.
 
 use super::remote_port::{port_calls, RemotePort};
-use contextflow::contract::Workflow;
-use contextflow::decide::Engine;
-use contextflow::diag::{did_you_mean, render_all, Diagnostic, SourceFile};
-use contextflow::instantiate::offline::OfflineInstantiator;
-use contextflow::runtime::events::{Detection, Observation, Packet};
-use contextflow::runtime::monitor::MonitorConfig;
-use contextflow::runtime::port::{ExecStatus, ExecutorReport};
-use contextflow::runtime::session::{Session, SessionConfig, StepOutcome};
+use contextflow::diag::{
+    did_you_mean, render_all, Code, Diagnostic, EvidenceCode, ReadCode, RunCode, SourceFile,
+};
+use contextflow::instantiate::OfflineInstantiator;
 use contextflow::runtime::trace;
+use contextflow::runtime::MonitorConfig;
+use contextflow::runtime::{Detection, Observation, Packet};
+use contextflow::runtime::{ExecStatus, ExecutorReport};
+use contextflow::runtime::{Session, SessionConfig, StepOutcome};
+use contextflow::Engine;
 use contextflow::LiveEngine;
+use contextflow::Workflow;
 use serde::Deserialize;
 use serde_json::value::RawValue;
 use serde_json::{json, Map, Value};
@@ -219,7 +221,7 @@ impl<'s> Connection<'s> {
 
     /// A message that is too long or not text: counted, answered with an
     /// error, and skipped.
-    pub fn refuse(&mut self, code: &'static str, message: String, expected: &str) -> String {
+    pub fn refuse(&mut self, code: impl Into<Code>, message: String, expected: &str) -> String {
         self.line += 1;
         let d = Diagnostic::error(code, message).expected(expected.to_string());
         let d = self.locate(d, 1);
@@ -246,7 +248,7 @@ impl<'s> Connection<'s> {
                             _ => "null",
                         };
                         let d = Diagnostic::error(
-                            "message",
+                            RunCode::Message,
                             format!("a message is a JSON object, not {kind}"),
                         )
                         .expected(expected);
@@ -256,8 +258,11 @@ impl<'s> Connection<'s> {
                     _ => {
                         let msg = e.to_string();
                         let msg = msg.split(" at line").next().unwrap_or(&msg).to_string();
-                        Diagnostic::error("message", format!("cannot read the message: {msg}"))
-                            .expected(expected)
+                        Diagnostic::error(
+                            RunCode::Message,
+                            format!("cannot read the message: {msg}"),
+                        )
+                        .expected(expected)
                     }
                 };
                 let src = SourceFile::new(self.name.clone(), text);
@@ -309,7 +314,7 @@ impl<'s> Connection<'s> {
         req: Request<'_>,
     ) -> Result<String, (Option<&'static str>, Vec<Diagnostic>)> {
         let Some(op) = OPS.iter().find(|(n, _)| *n == req.op).map(|(_, o)| *o) else {
-            let d = Diagnostic::error("message", format!("unknown op `{}`", req.op))
+            let d = Diagnostic::error(RunCode::Message, format!("unknown op `{}`", req.op))
                 .expected("open, decide, step, close or status")
                 .maybe_help(did_you_mean(&req.op, OPS.iter().map(|(n, _)| *n)));
             return Err((None, vec![self.locate_text(d, text, "\"op\"")]));
@@ -322,7 +327,7 @@ impl<'s> Connection<'s> {
         for f in &present {
             if !required.contains(f) && !optional.contains(f) {
                 let d = Diagnostic::error(
-                    "message",
+                    RunCode::Message,
                     format!("`{f}` is not a field of `{}`", op.name()),
                 )
                 .expected(fields_text(required, optional));
@@ -331,9 +336,11 @@ impl<'s> Connection<'s> {
         }
         for f in required {
             if !present.contains(f) {
-                let d =
-                    Diagnostic::error("message", format!("`{}` needs the field `{f}`", op.name()))
-                        .expected(fields_text(required, optional));
+                let d = Diagnostic::error(
+                    RunCode::Message,
+                    format!("`{}` needs the field `{f}`", op.name()),
+                )
+                .expected(fields_text(required, optional));
                 return Err(fail(self, d, "{"));
             }
         }
@@ -367,7 +374,7 @@ impl<'s> Connection<'s> {
         ];
         if sources.iter().filter(|s| **s).count() != 1 {
             let d = Diagnostic::error(
-                "message",
+                RunCode::Message,
                 "`open` needs exactly one of `workflow`, `contracts` and `instruction`",
             )
             .expected("a contract file (`workflow`), contract text (`contracts`) or a route instruction (`instruction`)");
@@ -377,7 +384,7 @@ impl<'s> Connection<'s> {
             None | Some("packets") => Mode::Packets,
             Some("observations") => Mode::Observations,
             Some(other) => {
-                let d = Diagnostic::error("message", format!("unknown mode `{other}`"))
+                let d = Diagnostic::error(RunCode::Message, format!("unknown mode `{other}`"))
                     .expected("packets or observations")
                     .maybe_help(did_you_mean(other, ["packets", "observations"]));
                 return Err(vec![self.locate_text(d, text, "\"mode\"")]);
@@ -385,7 +392,7 @@ impl<'s> Connection<'s> {
         };
         if req.latency.is_some() && mode == Mode::Packets {
             let d = Diagnostic::error(
-                "message",
+                RunCode::Message,
                 "`latency` is the monitor's, and a `packets` session runs none",
             )
             .expected("`latency` with `\"mode\": \"observations\"`");
@@ -396,13 +403,13 @@ impl<'s> Connection<'s> {
             None => format!("s{}", self.opened + 1),
         };
         if self.sessions.contains_key(&id) {
-            let d = Diagnostic::error("session", format!("session `{id}` is already open"))
+            let d = Diagnostic::error(RunCode::Session, format!("session `{id}` is already open"))
                 .expected("a session id not open on this connection");
             return Err(vec![self.locate_text(d, text, "\"session\"")]);
         }
         if self.sessions.len() >= MAX_SESSIONS {
             let d = Diagnostic::error(
-                "too-many",
+                RunCode::TooMany,
                 format!("this connection holds {MAX_SESSIONS} sessions open already"),
             )
             .expected("`close` some before opening more");
@@ -435,7 +442,7 @@ impl<'s> Connection<'s> {
                 };
                 Session::new(engine.clone(), workflow, port, cfg).map_err(|e| {
                     vec![Diagnostic::error(
-                        "io",
+                        ReadCode::Io,
                         format!("cannot start the monitor: {e}"),
                     )]
                 })?
@@ -449,7 +456,10 @@ impl<'s> Connection<'s> {
                 .and_then(|w| session.record_to(w, meta))
                 .map_err(|e| {
                     vec![self.locate_text(
-                        Diagnostic::error("io", format!("cannot write the trace `{path}`: {e}")),
+                        Diagnostic::error(
+                            ReadCode::Io,
+                            format!("cannot write the trace `{path}`: {e}"),
+                        ),
                         text,
                         "\"trace\"",
                     )]
@@ -498,7 +508,7 @@ impl<'s> Connection<'s> {
     ) -> Result<&mut Open, Vec<Diagnostic>> {
         let located = |d: Diagnostic| self.locate_text(d, text, "\"session\"");
         let Some(open) = self.sessions.get(id) else {
-            let d = Diagnostic::error("session", format!("no session `{id}` is open"))
+            let d = Diagnostic::error(RunCode::Session, format!("no session `{id}` is open"))
                 .expected("the id an `open` reply gave")
                 .maybe_help(did_you_mean(id, self.sessions.keys().map(String::as_str)));
             return Err(vec![located(d)]);
@@ -510,7 +520,7 @@ impl<'s> Connection<'s> {
                 Mode::Observations => ("packets", "decide"),
             };
             let d = Diagnostic::error(
-                "session",
+                RunCode::Session,
                 format!(
                     "session `{id}` was opened with `\"mode\": \"{was}\"`: it takes `{takes}`, not `{}`",
                     op.name()
@@ -624,10 +634,10 @@ impl<'s> Connection<'s> {
         text: &str,
         engine: &Engine,
         name: &str,
-    ) -> Result<contextflow::ontology::LabelId, Vec<Diagnostic>> {
+    ) -> Result<contextflow::LabelId, Vec<Diagnostic>> {
         engine.ontology.lookup(name).ok_or_else(|| {
             let d = Diagnostic::error(
-                "unknown-label",
+                EvidenceCode::UnknownLabel,
                 format!("`{name}` is not a label of the ontology"),
             )
             .expected("an object, room or landmark of contracts/ontology.yaml")
@@ -638,9 +648,12 @@ impl<'s> Connection<'s> {
 
     fn status_of(&self, text: &str, name: &str) -> Result<ExecStatus, Vec<Diagnostic>> {
         ExecStatus::parse(name).ok_or_else(|| {
-            let d = Diagnostic::error("message", format!("unknown executor status `{name}`"))
-                .expected("idle, running, succeeded, failed or blocked")
-                .maybe_help(did_you_mean(name, ExecStatus::ALL.map(ExecStatus::name)));
+            let d = Diagnostic::error(
+                RunCode::Message,
+                format!("unknown executor status `{name}`"),
+            )
+            .expected("idle, running, succeeded, failed or blocked")
+            .maybe_help(did_you_mean(name, ExecStatus::ALL.map(ExecStatus::name)));
             vec![self.locate_text(d, text, "\"status\"")]
         })
     }
@@ -652,7 +665,7 @@ impl<'s> Connection<'s> {
     ) -> Result<Map<String, Value>, Vec<Diagnostic>> {
         let id = req.session.unwrap_or_default();
         let Some(open) = self.sessions.remove(&id) else {
-            let d = Diagnostic::error("session", format!("no session `{id}` is open"))
+            let d = Diagnostic::error(RunCode::Session, format!("no session `{id}` is open"))
                 .expected("the id an `open` reply gave")
                 .maybe_help(did_you_mean(&id, self.sessions.keys().map(String::as_str)));
             return Err(vec![self.locate_text(d, text, "\"session\"")]);
@@ -694,7 +707,7 @@ impl<'s> Connection<'s> {
 /// A session's trace could not be written (the decision was taken).
 fn trace_error(e: std::io::Error) -> Vec<Diagnostic> {
     vec![Diagnostic::error(
-        "io",
+        ReadCode::Io,
         format!("cannot write the trace: {e}"),
     )]
 }

@@ -2,8 +2,8 @@
 //! for the reply (the client carries them out), and its report is what the
 //! client last said.
 
-use contextflow::runtime::port::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
-use contextflow::runtime::session::Session;
+use contextflow::runtime::Session;
+use contextflow::runtime::{ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
 use serde_json::{json, Value};
 
 /// A call the engine made on the executor port, for the client to carry out.

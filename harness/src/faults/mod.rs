@@ -22,8 +22,8 @@ pub mod study;
 
 use crate::align::{gold, lar2r_ties, overlapping_most, word_at, Gold};
 use crate::r2r::GraphEpisode;
-use contextflow::instantiate::text::{words, Token};
-use contextflow::runtime::port::StageGoal;
+use contextflow::instantiate::{words, Token};
+use contextflow::runtime::StageGoal;
 use contextflow_sim::executors::Report;
 use contextflow_sim::graph::data::{Building, LandmarkAlignment};
 use contextflow_sim::graph::executors::{Fault, GraphExecutor, GuidedFollower, GuidedRoute};

@@ -22,6 +22,7 @@
 
 use crate::agent::{Action, Pose};
 use crate::perception::Observation;
+use crate::role::Role;
 use crate::world::{Grid, P2};
 use serde::Serialize;
 
@@ -125,17 +126,14 @@ pub trait Executor: Send {
     fn committed(&self) -> Option<P2>;
 }
 
-/// Builds one of the three executors by name.
-pub fn make(name: &str) -> Option<Box<dyn Executor>> {
-    match name {
-        "route_nav" => Some(Box::new(RouteNav::default())),
-        "local_search" => Some(Box::new(LocalSearch::default())),
-        "endpoint_approach" => Some(Box::new(EndpointApproach::default())),
-        _ => None,
+/// Builds the houses' executor for `role`.
+pub fn make(role: Role) -> Box<dyn Executor> {
+    match role {
+        Role::Route => Box::new(RouteNav::default()),
+        Role::Search => Box::new(LocalSearch::default()),
+        Role::Approach => Box::new(EndpointApproach::default()),
     }
 }
-
-pub const EXECUTORS: [&str; 3] = ["route_nav", "local_search", "endpoint_approach"];
 
 mod endpoint_approach;
 mod local_search;

@@ -2,6 +2,7 @@
 //! that follow from each clause's action.
 
 use super::*;
+use ExecutorRole::{Approach, Route, Search};
 
 impl OfflineInstantiator<'_> {
     pub(super) fn emit(&self, instruction: &str, clauses: &[Clause], learned: &Learned) -> String {
@@ -9,7 +10,10 @@ impl OfflineInstantiator<'_> {
         s.push_str(&format!("  instruction {}\n", quote(instruction)));
         if clauses.is_empty() {
             // Nothing to read: a single terminal stage that waits for the executor.
-            s.push_str("  terminal stage S1 {\n    goal \"stop\"\n    action stop\n    handoff executor.status == succeeded;\n    carriers endpoint_approach, local_search\n  }\n}\n");
+            s.push_str(&format!(
+                "  terminal stage S1 {{\n    goal \"stop\"\n    action stop\n    handoff executor.status == succeeded;\n    carriers {}\n  }}\n}}\n",
+                self.carriers(&[Approach, Search])
+            ));
             return s;
         }
         // A route that ends on a search or approach without saying "stop"
@@ -115,9 +119,10 @@ impl OfflineInstantiator<'_> {
                     left.push(t);
                 }
             }
+            let carriers = self.carriers(carriers);
             let mut carriers = match lesson {
-                Some(l) => l.order_carriers(carriers),
-                None => carriers.to_string(),
+                Some(l) => l.order_carriers(&carriers),
+                None => carriers,
             };
             if let Some(pref) = c.carrier.as_deref() {
                 let mut list: Vec<&str> = carriers.split(", ").collect();
@@ -258,6 +263,18 @@ impl OfflineInstantiator<'_> {
         pick.map(|l| l.label)
     }
 
+    /// The schema's executors for `roles`, in that order, as a carriers
+    /// list. [`OfflineInstantiator::instantiate_learned`] has checked that
+    /// every role is declared.
+    fn carriers(&self, roles: &[ExecutorRole]) -> String {
+        let names: Vec<&str> = roles
+            .iter()
+            .filter_map(|&r| self.schema.executor_for(r))
+            .map(|i| self.schema.executors[i].name.as_str())
+            .collect();
+        names.join(", ")
+    }
+
     /// (expected, handoff, refine, carriers) for one stage.
     fn conditions(
         &self,
@@ -265,7 +282,12 @@ impl OfflineInstantiator<'_> {
         target: Option<LabelId>,
         terminal: bool,
         lesson: Option<&ClauseLesson>,
-    ) -> (Option<String>, String, Option<String>, &'static str) {
+    ) -> (
+        Option<String>,
+        String,
+        Option<String>,
+        &'static [ExecutorRole],
+    ) {
         let kind = target.and_then(|t| self.onto.kind(t));
         let name = target
             .map(|t| self.onto.name(t).to_string())
@@ -305,7 +327,7 @@ impl OfflineInstantiator<'_> {
                     Some(format!("{} or {}", in_room(&name), sighted(&name))),
                     format!("region == {name} and executor.status == succeeded"),
                     None,
-                    "endpoint_approach, local_search",
+                    &[Approach, Search],
                 ),
                 (Some(_), false) => (
                     Some(sighted(&name)),
@@ -313,9 +335,9 @@ impl OfflineInstantiator<'_> {
                     Some(format!(
                         "near({name}, {close}) and confidence({name}) >= 0.75 and bearing({name}) <= 30deg and bearing({name}) >= -30deg"
                     )),
-                    "endpoint_approach, local_search",
+                    &[Approach, Search],
                 ),
-                (None, _) => (None, "executor.status == succeeded".to_string(), None, "endpoint_approach, local_search"),
+                (None, _) => (None, "executor.status == succeeded".to_string(), None, &[Approach, Search]),
             };
         }
         match (action, target) {
@@ -328,9 +350,9 @@ impl OfflineInstantiator<'_> {
                     out_of(&name)
                 ),
                 None,
-                "route_nav",
+                &[Route],
             ),
-            (Action::Exit, _) => (Some(format!("{} or {changed}", sighted("door"))), changed.clone(), None, "route_nav"),
+            (Action::Exit, _) => (Some(format!("{} or {changed}", sighted("door"))), changed.clone(), None, &[Route]),
             // Through a room or along it: being in it is needed, not enough.
             // How much of a space is "followed" only its executor can say;
             // the room is what its claim is checked against.
@@ -338,37 +360,37 @@ impl OfflineInstantiator<'_> {
                 Some(format!("{} or {}", sighted(&name), in_room(&name))),
                 format!("{} and executor.status == succeeded", in_room(&name)),
                 None,
-                "route_nav",
+                &[Route],
             ),
             (Action::Enter | Action::Turn | Action::GoTo, Some(_)) if is_room => {
                 // Any door in view is no evidence of this room: the room itself
                 // must be seen (through its door) or entered.
                 let (exp, hand) = (format!("{} or {}", sighted(&name), in_room(&name)), in_room(&name));
-                (Some(exp), hand, None, "route_nav")
+                (Some(exp), hand, None, &[Route])
             }
             (Action::Enter | Action::Cross, Some(_)) if is_door => (
                 Some(sighted(&name)),
                 format!("{changed} or (remembered({name}) and not near({name}, {touch}) and not seen({name}))"),
                 None,
-                "route_nav",
+                &[Route],
             ),
             (Action::Pass, Some(_)) => (
                 Some(sighted(&name)),
                 format!("remembered({name}) and (not seen({name}) or bearing({name}) >= 75deg or bearing({name}) <= -75deg)"),
                 None,
-                "route_nav",
+                &[Route],
             ),
             (Action::Search, Some(_)) => (
                 Some(sighted(&name)),
                 format!("seen({name}) and confidence({name}) >= 0.6"),
                 Some(format!("seen({name}) and confidence({name}) >= 0.8 and distance({name}) <= 3m")),
-                "local_search, route_nav",
+                &[Search, Route],
             ),
             (Action::Approach, Some(_)) => (
                 Some(sighted(&name)),
                 format!("near({name}, {close})"),
                 None,
-                "endpoint_approach, route_nav",
+                &[Approach, Route],
             ),
             // A look-alike seen with low confidence must not count as arriving.
             (_, Some(_)) => (
@@ -376,9 +398,9 @@ impl OfflineInstantiator<'_> {
                 format!("near({name}, {near}) and confidence({name}) >= 0.6"),
                 Some(format!("near({name}, {close}) and confidence({name}) >= 0.7")),
                 // Route navigation stops within 1.5 m; the approach gets there.
-                "route_nav, endpoint_approach",
+                &[Route, Approach],
             ),
-            (_, None) => (None, "executor.status == succeeded".into(), None, "route_nav"),
+            (_, None) => (None, "executor.status == succeeded".into(), None, &[Route]),
         }
     }
 }

@@ -11,9 +11,9 @@ mod emit;
 
 use super::text::{lemma, tokenize, Token};
 use crate::contract::Workflow;
-use crate::diag::{Diagnostic, SourceFile};
-use crate::lang::ast::quote;
-use crate::lang::schema::Schema;
+use crate::diag::{CheckCode, Diagnostic, ReadCode, SourceFile};
+use crate::lang::quote;
+use crate::lang::{ExecutorRole, Schema};
 use crate::ontology::{LabelId, LabelKind, Ontology};
 use serde::Serialize;
 
@@ -315,7 +315,7 @@ impl<'a> OfflineInstantiator<'a> {
         let max = crate::limits::MAX_INSTRUCTION_BYTES;
         if instruction.len() > max {
             return Err(vec![Diagnostic::error(
-                "too-large",
+                ReadCode::TooLarge,
                 format!(
                     "the instruction is {} (limit {})",
                     crate::limits::bytes(instruction.len() as u64),
@@ -338,6 +338,25 @@ impl<'a> OfflineInstantiator<'a> {
         clauses: Vec<Clause>,
         learned: &Learned,
     ) -> Result<Instantiated, Vec<Diagnostic>> {
+        // Carriers are chosen by role: a schema that leaves one without an
+        // executor cannot be written for.
+        let missing: Vec<Diagnostic> = ExecutorRole::ALL
+            .into_iter()
+            .filter(|&r| self.schema.executor_for(r).is_none())
+            .map(|r| {
+                Diagnostic::error(
+                    CheckCode::Schema,
+                    format!("the schema declares no executor with role `{}`", r.name()),
+                )
+                .expected(format!(
+                    "`NAME: {}` in the schema's `executors {{ … }}` block",
+                    r.name()
+                ))
+            })
+            .collect();
+        if !missing.is_empty() {
+            return Err(missing);
+        }
         let dsl = self.emit(instruction, &clauses, learned);
         let src = SourceFile::new("<offline instantiator>", dsl.clone());
         let workflow = Workflow::from_source(&src, self.schema, self.onto)?;

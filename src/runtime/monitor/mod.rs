@@ -14,8 +14,8 @@ use super::memory::{
     RepairSummary,
 };
 use super::port::{ExecStatus, ExecutorReport};
-use crate::lang::bindings::Bindings;
-use crate::lang::schema::Schema;
+use crate::lang::Bindings;
+use crate::lang::Schema;
 use crate::ontology::{LabelId, LabelKind, Ontology};
 use std::collections::VecDeque;
 

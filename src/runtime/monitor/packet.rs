@@ -2,7 +2,7 @@
 //! schema's bindings name, and the memory cues for the active stage.
 
 use super::Monitor;
-use crate::lang::eval::{AnchorEntry, Evidence, Val};
+use crate::lang::{AnchorEntry, Evidence, Val};
 use crate::ontology::LabelId;
 use crate::runtime::events::Packet;
 use crate::runtime::memory::MemoryCue;

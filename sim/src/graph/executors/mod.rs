@@ -35,6 +35,7 @@ pub use route_nav::GraphRouteNav;
 
 use super::{GraphObservation, Neighbour};
 use crate::executors::{Goal, Report, Status};
+use crate::role::Role;
 use std::collections::BTreeSet;
 
 /// Objects are annotated at a viewpoint when within this distance (REVERIE):
@@ -66,12 +67,12 @@ pub trait GraphExecutor: Send {
     fn report(&self) -> Report;
 }
 
-pub fn make(name: &str) -> Option<Box<dyn GraphExecutor>> {
-    match name {
-        "route_nav" => Some(Box::new(GraphRouteNav::default())),
-        "local_search" => Some(Box::new(GraphLocalSearch::default())),
-        "endpoint_approach" => Some(Box::new(GraphEndpointApproach::default())),
-        _ => None,
+/// Builds the graph world's executor for `role`.
+pub fn make(role: Role) -> Box<dyn GraphExecutor> {
+    match role {
+        Role::Route => Box::new(GraphRouteNav::default()),
+        Role::Search => Box::new(GraphLocalSearch::default()),
+        Role::Approach => Box::new(GraphEndpointApproach::default()),
     }
 }
 

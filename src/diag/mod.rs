@@ -12,6 +12,12 @@
 //!    = help: did you mean `sink`?
 //! ```
 
+mod code;
+
+pub use code::{
+    CheckCode, Code, EvidenceCode, InstantiateCode, ParseCode, ReadCode, RulesCode, RunCode,
+};
+
 use serde::{Serialize, Serializer};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -49,8 +55,9 @@ pub struct Location {
 pub struct Diagnostic {
     /// Error or warning.
     pub severity: Severity,
-    /// Stable, kebab-case identifier of the error class, e.g. `unknown-field`.
-    pub code: &'static str,
+    /// The error class and the phase that found it; it renders as a
+    /// stable kebab-case name, e.g. `unknown-field`.
+    pub code: Code,
     /// One sentence for a person: what is wrong.
     pub message: String,
     /// Where, when the input has a place to point at.
@@ -128,7 +135,7 @@ impl Diagnostic {
     pub fn too_large(name: &str, size: u64, max: u64) -> Diagnostic {
         use crate::limits::bytes;
         Diagnostic::error(
-            "too-large",
+            ReadCode::TooLarge,
             format!("`{name}` is {} (limit {})", bytes(size), bytes(max)),
         )
         .in_file(name)
@@ -137,10 +144,10 @@ impl Diagnostic {
     }
 
     /// An error of class `code`, not yet located.
-    pub fn error(code: &'static str, message: impl Into<String>) -> Self {
+    pub fn error(code: impl Into<Code>, message: impl Into<String>) -> Self {
         Diagnostic {
             severity: Severity::Error,
-            code,
+            code: code.into(),
             message: message.into(),
             location: None,
             expected: None,
@@ -150,7 +157,7 @@ impl Diagnostic {
     }
 
     /// A warning of class `code`, not yet located.
-    pub fn warning(code: &'static str, message: impl Into<String>) -> Self {
+    pub fn warning(code: impl Into<Code>, message: impl Into<String>) -> Self {
         Diagnostic {
             severity: Severity::Warning,
             ..Diagnostic::error(code, message)
@@ -333,7 +340,7 @@ impl SourceFile {
     pub fn read_limited(path: &std::path::Path, max_bytes: u64) -> Result<Self, Diagnostic> {
         let name = path.display().to_string();
         let io = |e: std::io::Error| {
-            Diagnostic::error("io", format!("cannot read `{name}`: {e}")).in_file(&name)
+            Diagnostic::error(ReadCode::Io, format!("cannot read `{name}`: {e}")).in_file(&name)
         };
         let size = std::fs::metadata(path).map_err(io)?.len();
         if size > max_bytes {
@@ -341,7 +348,7 @@ impl SourceFile {
         }
         let bytes = std::fs::read(path).map_err(io)?;
         let text = String::from_utf8(bytes).map_err(|e| {
-            Diagnostic::error("encoding", format!("`{name}` is not valid UTF-8"))
+            Diagnostic::error(ReadCode::Encoding, format!("`{name}` is not valid UTF-8"))
                 .in_file(&name)
                 .expected(format!(
                     "UTF-8 text (invalid byte at offset {})",
@@ -486,7 +493,9 @@ pub fn render_capped(diags: &[Diagnostic], per_kind: usize) -> String {
     let mut shown: BTreeMap<(Option<&str>, &str, Severity), usize> = BTreeMap::new();
     for d in diags {
         let file = d.location.as_ref().map(|l| l.file.as_str());
-        let n = shown.entry((file, d.code, d.severity)).or_default();
+        let n = shown
+            .entry((file, d.code.as_str(), d.severity))
+            .or_default();
         *n += 1;
         if *n <= per_kind {
             out.push_str(&d.to_string());
@@ -517,6 +526,8 @@ pub fn render_capped(diags: &[Diagnostic], per_kind: usize) -> String {
 pub struct Sink {
     /// The diagnostics kept, in the order pushed.
     pub diags: Vec<Diagnostic>,
+    // Kinds are counted by name: one bound per name a reader sees, and the
+    // closing diagnostics in the order of their names.
     kept: BTreeMap<&'static str, usize>,
     dropped: BTreeMap<&'static str, usize>,
     file: Option<String>,
@@ -525,14 +536,15 @@ pub struct Sink {
 impl Sink {
     /// Whether one more diagnostic of `code` would be kept. Check it before
     /// building an expensive one (a "did you mean" search).
-    pub fn wants(&self, code: &'static str) -> bool {
-        self.kept.get(code).copied().unwrap_or(0) < crate::limits::MAX_DIAGNOSTICS_PER_KIND
+    pub fn wants(&self, code: impl Into<Code>) -> bool {
+        self.kept.get(code.into().as_str()).copied().unwrap_or(0)
+            < crate::limits::MAX_DIAGNOSTICS_PER_KIND
     }
 
     /// Keeps `d` if its kind is under the bound, else only counts it.
     pub fn push(&mut self, d: Diagnostic) {
         if self.wants(d.code) {
-            *self.kept.entry(d.code).or_default() += 1;
+            *self.kept.entry(d.code.as_str()).or_default() += 1;
             if self.file.is_none() {
                 self.file = d.location.as_ref().map(|l| l.file.clone());
             }
@@ -545,13 +557,14 @@ impl Sink {
     /// Whether a diagnostic of `code` should still search for a "did you
     /// mean" hint: only the first [`crate::limits::MAX_HINTS_PER_KIND`] do,
     /// since a search costs an edit distance per known name.
-    pub fn wants_hint(&self, code: &'static str) -> bool {
-        self.kept.get(code).copied().unwrap_or(0) < crate::limits::MAX_HINTS_PER_KIND
+    pub fn wants_hint(&self, code: impl Into<Code>) -> bool {
+        self.kept.get(code.into().as_str()).copied().unwrap_or(0)
+            < crate::limits::MAX_HINTS_PER_KIND
     }
 
     /// Counts a diagnostic that was not built because [`Sink::wants`] said no.
-    pub fn count_dropped(&mut self, code: &'static str) {
-        *self.dropped.entry(code).or_default() += 1;
+    pub fn count_dropped(&mut self, code: impl Into<Code>) {
+        *self.dropped.entry(code.into().as_str()).or_default() += 1;
     }
 
     /// Whether nothing was kept.
@@ -563,7 +576,7 @@ impl Sink {
     pub fn finish(mut self) -> Vec<Diagnostic> {
         for (code, n) in std::mem::take(&mut self.dropped) {
             let mut d = Diagnostic::error(
-                "too-many-errors",
+                ReadCode::TooManyErrors,
                 format!(
                     "{n} more `{code}` errors were not recorded (at most {} per kind)",
                     crate::limits::MAX_DIAGNOSTICS_PER_KIND
@@ -596,17 +609,17 @@ mod tests {
     fn long_lines_are_quoted_as_a_window_without_copying() {
         let line = format!("{}é{}", "a".repeat(50_000), "b".repeat(50_000));
         let src = SourceFile::new("t", line.clone());
-        let d = Diagnostic::error("x", "m").at(&src, 50_000, 1);
+        let d = Diagnostic::error(CheckCode::Type, "m").at(&src, 50_000, 1);
         assert_eq!(d.location.as_ref().map(|l| l.column), Some(50_001));
         let (quote, col) = d.source_line.as_ref().expect("quoted").quote();
         assert!(quote.chars().count() <= MAX_QUOTE + 2, "{}", quote.len());
         assert_eq!(quote.chars().nth(col - 1), Some('é'));
         // Many diagnostics share the one text.
         let ds: Vec<Diagnostic> = (0..1000)
-            .map(|k| Diagnostic::error("x", "m").at(&src, k * 90, 1))
+            .map(|k| Diagnostic::error(CheckCode::Type, "m").at(&src, k * 90, 1))
             .collect();
         assert_eq!(Arc::strong_count(&src.text), 1 + 1 + ds.len());
-        assert!(render_all(&ds).contains("… and 980 more `x` errors in t"));
+        assert!(render_all(&ds).contains("… and 980 more `type` errors in t"));
     }
 
     #[test]
