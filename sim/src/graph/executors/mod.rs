@@ -8,9 +8,12 @@
 //!   (only for the first move: "turn left and go" turns once), the target
 //!   room or object in that direction, and novelty. Coarse: it ends as soon
 //!   as the target is annotated around the viewpoint (within 3 m), on the
-//!   first region change for an exit, and after a fixed count of moves (2,
-//!   or 1 for a bare turn) when the stage names nothing it can check. Gives
-//!   up after 6 moves.
+//!   first region change for an exit (of the named room, or of the one it
+//!   stands in), and after a fixed count of moves (2, or 1 for a bare turn)
+//!   when the stage names nothing it can check. A landmark to pass is passed
+//!   once it has been ahead and no longer is; a room to follow ("down the
+//!   hall", "to the end of the room") ends where no unvisited viewpoint of it
+//!   lies ahead. Gives up after 6 moves.
 //! * [`GraphLocalSearch`] — looks for its target where it stands, then
 //!   visits unvisited neighbours towards any sighting of it, at most 4 moves;
 //!   ends on a sighting within 3 m or when its moves are spent.
