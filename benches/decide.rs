@@ -65,6 +65,8 @@ fn paired_ns(
     (median(xs), median(ys), ratio)
 }
 
+// Kept whole: the measurements run and print in one sitting, in the order
+// docs/performance.md quotes them; pieces would only pass the engine around.
 fn main() {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let project = Project::locate(Some(&root));

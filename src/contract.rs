@@ -269,6 +269,8 @@ impl Workflow {
     }
 }
 
+// Kept whole: one pass over a stage's clauses, each checked in the scope the
+// ones before it built.
 fn check_stage(
     src: &SourceFile,
     scope: &Scope,

@@ -109,6 +109,8 @@ impl Ontology {
 
     /// Parses and checks ontology YAML already read; every error found is
     /// returned, located in `src`.
+    // Kept whole: one pass over the YAML document, every error collected in
+    // the order of the file.
     pub fn from_source(src: &SourceFile) -> Result<Ontology, Vec<Diagnostic>> {
         let root = yamlx::parse(src).map_err(|d| vec![d])?;
         let mut diags = vec![];

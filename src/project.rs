@@ -180,6 +180,7 @@ pub fn walk(p: &Path, out: &mut Vec<PathBuf>) {
 /// Parses, type-checks and lints everything under `paths` (default: the
 /// project's grammar, contracts and rules). Rule files in one directory form
 /// one rule set, as `--rules DIR` would load them.
+// Kept whole: one pass over the files, in the order the report lists them.
 pub fn check(project: &Project, paths: &[PathBuf]) -> CheckReport {
     let mut report = CheckReport {
         items: vec![],

@@ -198,6 +198,8 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
     Ok(ExitCode::SUCCESS)
 }
 
+// Kept whole: one command's flow in the order a user sees it (choose the
+// episode, load the rules, run with the board and the trace, print).
 pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
     let agent = Agent::parse(&a.agent).map_err(|e| fail(RunCode::Usage, e))?;
     match a.env.as_str() {

@@ -220,6 +220,8 @@ impl Driver {
 }
 
 #[test]
+// Kept whole: one browser session; each step reads the page the previous one
+// left.
 fn html_report_in_headless_chromium_follows_the_slider() {
     need("chromium");
     need("chromedriver");

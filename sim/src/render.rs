@@ -43,6 +43,7 @@ pub struct Track<'a> {
 }
 
 /// Renders the world, trajectories and an optional goal as a standalone SVG.
+// Kept whole: one SVG document, drawn back to front, layer after layer.
 pub fn svg(world: &World, tracks: &[Track], goal: Option<(f32, f32)>) -> String {
     let (lo, hi) = world.bounds();
     let (w, h) = (

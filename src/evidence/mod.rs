@@ -161,6 +161,7 @@ impl Reader<'_> {
         }
     }
 
+    // Kept whole: one match over the schema's types, an arm per type.
     fn value(&mut self, node: &JNode, ty: &Type, path: &str) -> Option<Val> {
         let want = ty.describe(self.schema);
         let mismatch = |r: &mut Self| {

@@ -407,11 +407,7 @@ pub fn parse_reply(
     let vocab = Vocabulary::new(schema, onto);
     let root = json::parse(reply).map_err(|d| vec![d])?;
     let mut diags = vec![];
-    let err = |node: &JNode, code: InstantiateCode, msg: String, expected: String| {
-        Diagnostic::error(code, msg)
-            .at(reply, node.span.start, node.span.end - node.span.start)
-            .expected(expected)
-    };
+    let err = |node: &JNode, code, msg, expected| reply_error(reply, node, code, msg, expected);
     let stages = match field(&root, "stages") {
         Some(JNode {
             kind: JKind::Arr(items),
@@ -447,124 +443,14 @@ pub fn parse_reply(
     let mut from = 0usize;
     for (k, st) in stages.iter().enumerate() {
         let n = k + 1;
-        let text = match field(st, "text") {
-            Some(JNode {
-                kind: JKind::Str(s),
-                ..
-            }) => Some((s.as_str(), field(st, "text").unwrap_or(st))),
-            Some(other) => {
-                diags.push(err(
-                    other,
-                    InstantiateCode::ReplyShape,
-                    format!("stage {n}'s `text` is {}", other.kind_name()),
-                    "the clause quoted from the instruction".into(),
-                ));
-                None
-            }
-            None => {
-                diags.push(err(
-                    st,
-                    InstantiateCode::ReplyShape,
-                    format!("stage {n} has no `text`"),
-                    "the clause quoted from the instruction".into(),
-                ));
-                None
-            }
-        };
-        let span = text.and_then(|(t, node)| match locate(instruction, t, from) {
-            Some(span) => Some(span),
-            None => {
-                let before = locate(instruction, t, 0).is_some();
-                diags.push(err(
-                    node,
-                    InstantiateCode::ReplySpan,
-                    if before {
-                        format!("stage {n}'s text repeats or overlaps an earlier stage's")
-                    } else {
-                        format!("stage {n}'s text is not in the instruction")
-                    },
-                    format!(
-                        "words of the instruction after byte {from}, in order: {}",
-                        preview(&instruction[from.min(instruction.len())..])
-                    ),
-                ));
-                None
-            }
-        });
+        let span = stage_span(st, n, instruction, from, reply, &mut diags);
         let action = enum_field(st, "action", &vocab.actions, false, n, reply, &mut diags);
         let target = enum_field(st, "target", &vocab.labels, true, n, reply, &mut diags);
         let relation = enum_field(st, "relation", &vocab.relations, true, n, reply, &mut diags);
         let executor = enum_field(st, "executor", &vocab.executors, true, n, reply, &mut diags);
-        let mut modifiers = vec![];
-        match field(st, "modifiers") {
-            None
-            | Some(JNode {
-                kind: JKind::Null, ..
-            }) => {}
-            Some(JNode {
-                kind: JKind::Arr(items),
-                ..
-            }) => {
-                for m in items.iter().take(MAX_MODIFIERS) {
-                    match &m.kind {
-                        JKind::Str(s) if vocab.modifiers.contains(s) => modifiers.push(s.clone()),
-                        _ => diags.push(
-                            err(
-                                m,
-                                InstantiateCode::ReplyVocabulary,
-                                format!("stage {n} has an unknown modifier"),
-                                format!("one of {}", vocab.modifiers.join(", ")),
-                            )
-                            .maybe_help(match &m.kind {
-                                JKind::Str(s) => {
-                                    did_you_mean(s, vocab.modifiers.iter().map(String::as_str))
-                                }
-                                _ => None,
-                            }),
-                        ),
-                    }
-                }
-            }
-            Some(other) => diags.push(err(
-                other,
-                InstantiateCode::ReplyShape,
-                format!("stage {n}'s `modifiers` is {}", other.kind_name()),
-                "an array of modifiers".into(),
-            )),
-        }
-        let terminal = match field(st, "terminal") {
-            Some(JNode {
-                kind: JKind::Bool(b),
-                ..
-            }) => *b,
-            Some(other) => {
-                diags.push(err(
-                    other,
-                    InstantiateCode::ReplyShape,
-                    format!("stage {n}'s `terminal` is {}", other.kind_name()),
-                    "true or false".into(),
-                ));
-                false
-            }
-            None => false,
-        };
+        let modifiers = stage_modifiers(st, n, &vocab, reply, &mut diags);
         let last = n == stages.len();
-        if terminal != last {
-            diags.push(err(
-                field(st, "terminal").unwrap_or(st),
-                InstantiateCode::ReplyTerminal,
-                if last {
-                    format!("the last stage ({n}) is not terminal: the route has no stop")
-                } else {
-                    format!(
-                        "stage {n} is terminal but {} more follow{}",
-                        stages.len() - n,
-                        if stages.len() - n == 1 { "s" } else { "" }
-                    )
-                },
-                "exactly the last stage terminal".into(),
-            ));
-        }
+        stage_terminal(st, n, stages.len(), reply, &mut diags);
         let (Some((start, end)), Some(action)) = (span, action.flatten()) else {
             continue;
         };
@@ -618,6 +504,170 @@ pub fn parse_reply(
         Ok(clauses)
     } else {
         Err(diags)
+    }
+}
+
+/// A located error in a reply.
+fn reply_error(
+    reply: &SourceFile,
+    node: &JNode,
+    code: InstantiateCode,
+    msg: String,
+    expected: String,
+) -> Diagnostic {
+    Diagnostic::error(code, msg)
+        .at(reply, node.span.start, node.span.end - node.span.start)
+        .expected(expected)
+}
+
+/// Where stage `n`'s quoted text lies in the instruction, at or after byte
+/// `from` (stages quote it in order, without overlap).
+fn stage_span(
+    st: &JNode,
+    n: usize,
+    instruction: &str,
+    from: usize,
+    reply: &SourceFile,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<(usize, usize)> {
+    let err = |node: &JNode, code, msg, expected| reply_error(reply, node, code, msg, expected);
+    let text = match field(st, "text") {
+        Some(JNode {
+            kind: JKind::Str(s),
+            ..
+        }) => Some((s.as_str(), field(st, "text").unwrap_or(st))),
+        Some(other) => {
+            diags.push(err(
+                other,
+                InstantiateCode::ReplyShape,
+                format!("stage {n}'s `text` is {}", other.kind_name()),
+                "the clause quoted from the instruction".into(),
+            ));
+            None
+        }
+        None => {
+            diags.push(err(
+                st,
+                InstantiateCode::ReplyShape,
+                format!("stage {n} has no `text`"),
+                "the clause quoted from the instruction".into(),
+            ));
+            None
+        }
+    };
+    text.and_then(|(t, node)| match locate(instruction, t, from) {
+        Some(span) => Some(span),
+        None => {
+            let before = locate(instruction, t, 0).is_some();
+            diags.push(err(
+                node,
+                InstantiateCode::ReplySpan,
+                if before {
+                    format!("stage {n}'s text repeats or overlaps an earlier stage's")
+                } else {
+                    format!("stage {n}'s text is not in the instruction")
+                },
+                format!(
+                    "words of the instruction after byte {from}, in order: {}",
+                    preview(&instruction[from.min(instruction.len())..])
+                ),
+            ));
+            None
+        }
+    })
+}
+
+/// Stage `n`'s modifiers, the unknown ones reported.
+fn stage_modifiers(
+    st: &JNode,
+    n: usize,
+    vocab: &Vocabulary,
+    reply: &SourceFile,
+    diags: &mut Vec<Diagnostic>,
+) -> Vec<String> {
+    let err = |node: &JNode, code, msg, expected| reply_error(reply, node, code, msg, expected);
+    let mut modifiers = vec![];
+    match field(st, "modifiers") {
+        None
+        | Some(JNode {
+            kind: JKind::Null, ..
+        }) => {}
+        Some(JNode {
+            kind: JKind::Arr(items),
+            ..
+        }) => {
+            for m in items.iter().take(MAX_MODIFIERS) {
+                match &m.kind {
+                    JKind::Str(s) if vocab.modifiers.contains(s) => modifiers.push(s.clone()),
+                    _ => diags.push(
+                        err(
+                            m,
+                            InstantiateCode::ReplyVocabulary,
+                            format!("stage {n} has an unknown modifier"),
+                            format!("one of {}", vocab.modifiers.join(", ")),
+                        )
+                        .maybe_help(match &m.kind {
+                            JKind::Str(s) => {
+                                did_you_mean(s, vocab.modifiers.iter().map(String::as_str))
+                            }
+                            _ => None,
+                        }),
+                    ),
+                }
+            }
+        }
+        Some(other) => diags.push(err(
+            other,
+            InstantiateCode::ReplyShape,
+            format!("stage {n}'s `modifiers` is {}", other.kind_name()),
+            "an array of modifiers".into(),
+        )),
+    }
+    modifiers
+}
+
+/// Checks that stage `n` of `count` says it is terminal exactly when it is
+/// the last.
+fn stage_terminal(
+    st: &JNode,
+    n: usize,
+    count: usize,
+    reply: &SourceFile,
+    diags: &mut Vec<Diagnostic>,
+) {
+    let err = |node: &JNode, code, msg, expected| reply_error(reply, node, code, msg, expected);
+    let terminal = match field(st, "terminal") {
+        Some(JNode {
+            kind: JKind::Bool(b),
+            ..
+        }) => *b,
+        Some(other) => {
+            diags.push(err(
+                other,
+                InstantiateCode::ReplyShape,
+                format!("stage {n}'s `terminal` is {}", other.kind_name()),
+                "true or false".into(),
+            ));
+            false
+        }
+        None => false,
+    };
+    let last = n == count;
+    if terminal != last {
+        diags.push(err(
+            field(st, "terminal").unwrap_or(st),
+            InstantiateCode::ReplyTerminal,
+            if last {
+                format!("the last stage ({n}) is not terminal: the route has no stop")
+            } else {
+                format!(
+                    "stage {n} is terminal but {} more follow{}",
+                    count - n,
+                    if count - n == 1 { "s" } else { "" }
+                )
+            },
+            "exactly the last stage terminal".into(),
+        ));
     }
 }
 

@@ -330,6 +330,8 @@ impl Schema {
     }
 }
 
+// Kept whole: declarations resolve in dependency order (names, records,
+// sections, slots, bindings), each step reading the ones before.
 fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>> {
     let mut diags = vec![];
     let mut schema = Schema {

@@ -28,6 +28,7 @@ pub struct EvidenceSequence {
 
 /// Reads a sequence file, every packet checked against `engine`'s schema;
 /// errors point into the file.
+// Kept whole: one pass over the sequence file, its errors in file order.
 pub fn read(path: &Path, engine: &Engine) -> Result<EvidenceSequence, Vec<Diagnostic>> {
     let src = SourceFile::read(path).map_err(|d| vec![d])?;
     let root = json::parse(&src).map_err(|d| vec![d])?;

@@ -162,6 +162,7 @@ impl<'e> BoardBuilder<'e> {
 
     /// The next record's view (records must come in trace order: a repair's
     /// workflow carries forward).
+    // Kept whole: one record replayed into the view in trace order.
     pub fn push(&mut self, r: &TraceRecord) -> Result<StepView, Vec<Diagnostic>> {
         let engine = self.engine;
         let wf = &mut self.workflow;

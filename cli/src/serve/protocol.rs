@@ -361,6 +361,8 @@ impl<'s> Connection<'s> {
         Ok(Value::Object(head).to_string())
     }
 
+    // Kept whole: one request, its fields checked in the order the protocol
+    // documents its errors (docs/serve.md), then the session opened.
     fn open(
         &mut self,
         text: &str,

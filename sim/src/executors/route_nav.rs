@@ -134,6 +134,8 @@ impl Executor for RouteNav {
         self.report = Report::running(self.config.start_confidence);
     }
 
+    // Kept whole: one policy step, its documented flaws (docs/simulator.md) in
+    // the order they act; split, they would read as independent parts.
     fn act(&mut self, obs: &Observation, pose: &Pose, map: &Grid) -> Option<Action> {
         if self.report.status != Status::Running {
             return None;

@@ -16,39 +16,7 @@ impl OfflineInstantiator<'_> {
             ));
             return s;
         }
-        // A route that ends on a search or approach without saying "stop"
-        // still needs an endpoint: an implicit stop stage at its target.
-        let mut stages: Vec<Clause> = clauses.to_vec();
-        if let Some(last) = clauses.last() {
-            let ends_open = !matches!(last.action, Action::Stop | Action::Wait) && !last.stop_cue;
-            if let (true, Some(t)) = (ends_open, self.main_landmark(last, last.action)) {
-                if let Some(l) = last.landmarks.iter().find(|l| l.label == t) {
-                    // Word indices count the words left after blanking directives.
-                    let ws = crate::instantiate::text::words(
-                        &crate::instantiate::directive::blank(instruction),
-                    );
-                    let mut k = l.word;
-                    while k > last.words.0 && {
-                        let w = ws[k - 1].text.as_str();
-                        MODIFIERS.contains(&w) || matches!(w, "the" | "a" | "an" | "your")
-                    } {
-                        k -= 1;
-                    }
-                    let start = ws[k].start;
-                    stages.push(Clause {
-                        start,
-                        end: last.end,
-                        text: format!("stop at {}", &instruction[start..last.end]),
-                        words: (k, last.words.1),
-                        action: Action::Stop,
-                        direction: None,
-                        landmarks: vec![l.clone()],
-                        stop_cue: false,
-                        carrier: None,
-                    });
-                }
-            }
-        }
+        let stages = self.with_implicit_stop(instruction, clauses);
         let clauses = &stages;
         let n = clauses.len();
         let mut prev_target: Option<LabelId> = None;
@@ -119,19 +87,7 @@ impl OfflineInstantiator<'_> {
                     left.push(t);
                 }
             }
-            let carriers = self.carriers(carriers);
-            let mut carriers = match lesson {
-                Some(l) => l.order_carriers(&carriers),
-                None => carriers,
-            };
-            if let Some(pref) = c.carrier.as_deref() {
-                let mut list: Vec<&str> = carriers.split(", ").collect();
-                if let Some(k) = list.iter().position(|e| *e == pref) {
-                    let first = list.remove(k);
-                    list.insert(0, first);
-                    carriers = list.join(", ");
-                }
-            }
+            let carriers = self.ordered_carriers(carriers, lesson, c.carrier.as_deref());
             let target_is_room = target.and_then(|t| self.onto.kind(t)) == Some(LabelKind::Room);
             if let (Some(r), false) = (room, target_is_room) {
                 let r = self.onto.name(r);
@@ -148,36 +104,113 @@ impl OfflineInstantiator<'_> {
                 _ if target_is_room => room = target,
                 _ => {}
             }
-            s.push('\n');
-            s.push_str(&format!(
-                "  {}stage S{} {{\n",
-                if terminal { "terminal " } else { "" },
-                i + 1
-            ));
-            s.push_str(&format!("    goal {}\n", quote(&c.text)));
-            s.push_str(&format!("    action {}\n", action.dsl()));
-            if let Some(t) = target {
-                s.push_str(&format!("    target {}\n", self.onto.name(t)));
-            }
-            s.push_str(&format!("    span {}..{}\n", c.start, c.end));
-            if let Some(e) = expected {
-                s.push_str(&format!("    expected {e};\n"));
-            }
-            s.push_str(&format!("    handoff {handoff};\n"));
-            if let Some(r) = refine {
-                s.push_str(&format!("    refine {r};\n"));
-            }
-            s.push_str(&format!("    carriers {carriers}\n"));
-            if i == 0 {
-                s.push_str("    status active\n");
-            }
-            s.push_str("  }\n");
+            let conditions = (expected, handoff, refine, carriers);
+            let target_name = target.map(|t| self.onto.name(t));
+            Self::write_stage(&mut s, i, terminal, c, action, target_name, conditions);
             if target.is_some() {
                 prev_target = target;
             }
         }
         s.push_str("}\n");
         s
+    }
+
+    /// The clauses, and after them an implicit stop at the last clause's
+    /// target when the route ends on a search or an approach without saying
+    /// "stop": the route still needs an endpoint.
+    fn with_implicit_stop(&self, instruction: &str, clauses: &[Clause]) -> Vec<Clause> {
+        let mut stages: Vec<Clause> = clauses.to_vec();
+        if let Some(last) = clauses.last() {
+            let ends_open = !matches!(last.action, Action::Stop | Action::Wait) && !last.stop_cue;
+            if let (true, Some(t)) = (ends_open, self.main_landmark(last, last.action)) {
+                if let Some(l) = last.landmarks.iter().find(|l| l.label == t) {
+                    // Word indices count the words left after blanking directives.
+                    let ws = crate::instantiate::text::words(
+                        &crate::instantiate::directive::blank(instruction),
+                    );
+                    let mut k = l.word;
+                    while k > last.words.0 && {
+                        let w = ws[k - 1].text.as_str();
+                        MODIFIERS.contains(&w) || matches!(w, "the" | "a" | "an" | "your")
+                    } {
+                        k -= 1;
+                    }
+                    let start = ws[k].start;
+                    stages.push(Clause {
+                        start,
+                        end: last.end,
+                        text: format!("stop at {}", &instruction[start..last.end]),
+                        words: (k, last.words.1),
+                        action: Action::Stop,
+                        direction: None,
+                        landmarks: vec![l.clone()],
+                        stop_cue: false,
+                        carrier: None,
+                    });
+                }
+            }
+        }
+        stages
+    }
+
+    /// The carriers of `roles`, those that failed at this clause before put
+    /// last, and the reading's preferred one (a model's `executor`) first.
+    fn ordered_carriers(
+        &self,
+        roles: &[ExecutorRole],
+        lesson: Option<&ClauseLesson>,
+        preferred: Option<&str>,
+    ) -> String {
+        let carriers = self.carriers(roles);
+        let mut carriers = match lesson {
+            Some(l) => l.order_carriers(&carriers),
+            None => carriers,
+        };
+        if let Some(pref) = preferred {
+            let mut list: Vec<&str> = carriers.split(", ").collect();
+            if let Some(k) = list.iter().position(|e| *e == pref) {
+                let first = list.remove(k);
+                list.insert(0, first);
+                carriers = list.join(", ");
+            }
+        }
+        carriers
+    }
+
+    /// Writes stage `i` (S{i+1}) as contract DSL.
+    fn write_stage(
+        s: &mut String,
+        i: usize,
+        terminal: bool,
+        c: &Clause,
+        action: Action,
+        target: Option<&str>,
+        (expected, handoff, refine, carriers): (Option<String>, String, Option<String>, String),
+    ) {
+        s.push('\n');
+        s.push_str(&format!(
+            "  {}stage S{} {{\n",
+            if terminal { "terminal " } else { "" },
+            i + 1
+        ));
+        s.push_str(&format!("    goal {}\n", quote(&c.text)));
+        s.push_str(&format!("    action {}\n", action.dsl()));
+        if let Some(t) = target {
+            s.push_str(&format!("    target {t}\n"));
+        }
+        s.push_str(&format!("    span {}..{}\n", c.start, c.end));
+        if let Some(e) = expected {
+            s.push_str(&format!("    expected {e};\n"));
+        }
+        s.push_str(&format!("    handoff {handoff};\n"));
+        if let Some(r) = refine {
+            s.push_str(&format!("    refine {r};\n"));
+        }
+        s.push_str(&format!("    carriers {carriers}\n"));
+        if i == 0 {
+            s.push_str("    status active\n");
+        }
+        s.push_str("  }\n");
     }
 
     /// The landmark a clause is about, its contradicted landmarks set aside

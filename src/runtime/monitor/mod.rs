@@ -236,6 +236,8 @@ impl Monitor {
         self.memory.short.anchors.retain(|a| a.confidence >= drop);
     }
 
+    // Kept whole: one observation's effects in the order they depend on each
+    // other (place, distance, anchors, memory cues).
     fn observe(&mut self, step: u32, obs: Observation) {
         self.decay(step);
         // The place first: what is seen this step is attributed to it.
