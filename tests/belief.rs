@@ -95,7 +95,8 @@ fn evidence_for_the_active_handoff_adds_to_the_prior() {
 #[test]
 fn a_traced_belief_replays_identically_and_an_edited_one_is_caught() {
     let engine = engine();
-    let dir = temp_dir("belief-replay");
+    let scratch = temp_dir("belief-replay");
+    let dir = scratch.path();
     for name in CASES {
         let p = dir.join(format!("{name}.jsonl"));
         follow(&engine, name, Some(&p));

@@ -312,7 +312,8 @@ fn threaded_monitor_gives_the_same_trace_as_inline_byte_for_byte() {
 #[test]
 fn replay_of_unchanged_rules_reports_nothing() {
     let engine = engine();
-    let dir = temp_dir("replay-same");
+    let scratch = temp_dir("replay-same");
+    let dir = scratch.path();
     for name in CASES {
         let p = dir.join(format!("{name}.jsonl"));
         let rows = follow(&engine, name, Some(&p));
@@ -326,7 +327,8 @@ fn replay_of_unchanged_rules_reports_nothing() {
 #[test]
 fn editing_one_rule_reports_exactly_the_steps_it_affects() {
     let engine = engine();
-    let dir = temp_dir("replay-edit");
+    let scratch = temp_dir("replay-edit");
+    let dir = scratch.path();
     let trace_path = dir.join("stage_lock.jsonl");
     let rows = follow(&engine, "stage_lock", Some(&trace_path));
     let lock_steps: Vec<u32> = rows
@@ -368,7 +370,8 @@ proptest! {
     #[test]
     fn a_trace_cut_at_any_byte_replays_up_to_its_last_whole_record(cut_frac in 0.0f64..1.0) {
         let engine = engine();
-        let dir = temp_dir("truncate");
+        let scratch = temp_dir("truncate");
+    let dir = scratch.path();
         let p = dir.join("over_scoped_repair.jsonl");
         if !p.exists() {
             follow(&engine, "over_scoped_repair", Some(&p));
@@ -396,7 +399,8 @@ proptest! {
 #[test]
 fn streamed_replay_equals_replay_of_the_whole_trace() {
     let engine = engine();
-    let dir = temp_dir("stream");
+    let scratch = temp_dir("stream");
+    let dir = scratch.path();
     let p = dir.join("stage_lock.jsonl");
     follow(&engine, "stage_lock", Some(&p));
     let text = std::fs::read_to_string(&p).unwrap();

@@ -117,7 +117,8 @@ fn a_trace_whose_first_record_leaves_a_field_out_is_refused_at_its_line() {
     let seq = fixture::read(&fixture_path("normal_progress"), &engine).expect("fixture");
     let wf = Workflow::load(&seq.workflow, &engine.schema, &engine.ontology).expect("wf");
     let mut s = Session::without_monitor(&engine, wf, LoggingPort::default());
-    let path = std::env::temp_dir().join(format!("cf-omit-{}.jsonl", std::process::id()));
+    let scratch = tempfile::tempdir().expect("temp dir");
+    let path = scratch.path().join("omit.jsonl");
     s.record_to(
         Box::new(std::fs::File::create(&path).expect("create")),
         serde_json::Value::Null,

@@ -21,10 +21,15 @@ fn run(args: &[&str]) -> (i32, String, String) {
     )
 }
 
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("contextflow-bench-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+/// A scratch path for a command's `--out` (not created: the command makes
+/// it); the folder it is in is removed when the guard drops.
+fn tmp(tag: &str) -> (tempfile::TempDir, PathBuf) {
+    let d = tempfile::Builder::new()
+        .prefix(&format!("contextflow-bench-{tag}-"))
+        .tempdir()
+        .expect("temp dir");
+    let out = d.path().join("out");
+    (d, out)
 }
 
 fn read(p: &Path) -> String {
@@ -34,7 +39,7 @@ fn read(p: &Path) -> String {
 #[test]
 fn results_are_identical_whatever_the_thread_count_and_shards_merge_back() {
     let agents = "contextflow,exec-driven,full-replan,no-promote";
-    let (one, two) = (tmp("j1"), tmp("j2"));
+    let ((_g1, one), (_g2, two)) = (tmp("j1"), tmp("j2"));
     let common = [
         "bench",
         "--generate",
@@ -91,9 +96,10 @@ fn results_are_identical_whatever_the_thread_count_and_shards_merge_back() {
         );
     }
     // Three shards cover the run exactly once; merged, they give the same tables.
-    let mut dirs = vec![];
+    let (mut dirs, mut guards) = (vec![], vec![]);
     for i in 0..3 {
-        let d = tmp(&format!("shard{i}"));
+        let (guard, d) = tmp(&format!("shard{i}"));
+        guards.push(guard);
         let shard = format!("{i}/3");
         let mut s = common.to_vec();
         s.extend(["--shard", &shard, "--out", d.to_str().unwrap()]);
@@ -101,7 +107,7 @@ fn results_are_identical_whatever_the_thread_count_and_shards_merge_back() {
         assert_eq!(code, 0, "{err}");
         dirs.push(d);
     }
-    let merged = tmp("merged");
+    let (_gm, merged) = tmp("merged");
     let mut m = vec!["merge"];
     m.extend(dirs.iter().map(|d| d.to_str().unwrap()));
     m.extend(["--out", merged.to_str().unwrap()]);
@@ -120,7 +126,7 @@ fn results_are_identical_whatever_the_thread_count_and_shards_merge_back() {
 /// and says the shipped splits are examples.
 #[test]
 fn the_main_job_leads_with_a_paired_headline() {
-    let dir = tmp("headline");
+    let (_g, dir) = tmp("headline");
     let (code, tables, err) = run(&[
         "bench",
         "--split",
@@ -271,7 +277,7 @@ fn usage_errors_say_what_was_expected() {
 /// trace, on the real data in `../shared/data` (read-only).
 #[test]
 fn the_r2r_commands_run_on_the_public_files() {
-    let out = tmp("r2r");
+    let (_g, out) = tmp("r2r");
     let o = out.to_str().unwrap();
     let (code, stdout, stderr) = run(&[
         "bench",
@@ -399,7 +405,7 @@ fn the_r2r_commands_run_on_the_public_files() {
 /// them from `report --bench`.
 #[test]
 fn the_fault_study_sweeps_its_rates_and_draws_them() {
-    let out = tmp("faults");
+    let (_g, out) = tmp("faults");
     let o = out.to_str().unwrap();
     let (code, stdout, stderr) = run(&[
         "bench",
@@ -469,7 +475,7 @@ fn the_fault_study_sweeps_its_rates_and_draws_them() {
 /// `budget-outs` finds the same budget-outs as the scores.
 #[test]
 fn handoffs_from_the_traces_agree_with_the_audit() {
-    let out = tmp("handoffs");
+    let (_g, out) = tmp("handoffs");
     let (code, _, err) = run(&[
         "bench",
         "--generate",

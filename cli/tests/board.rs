@@ -16,11 +16,12 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_contextflow")
 }
 
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("contextflow-board-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A scratch folder, removed when the guard drops.
+fn tmp(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("contextflow-board-{tag}-"))
+        .tempdir()
+        .expect("temp dir")
 }
 
 /// Runs the binary in the project and insists it succeeds.
@@ -86,8 +87,9 @@ fn wait_for(session: &str, needle: &str) -> String {
 #[test]
 fn terminal_board_moves_between_steps_with_keys() {
     need("tmux");
-    let dir = tmp("tmux");
-    let (trace, view) = demo_trace(&dir);
+    let scratch = tmp("tmux");
+    let dir = scratch.path();
+    let (trace, view) = demo_trace(dir);
     let steps = view["steps"].as_array().unwrap();
     let session = format!("cfboard{}", std::process::id());
     let cmd = format!("{} board {}", bin(), trace.display());
@@ -225,8 +227,9 @@ impl Driver {
 fn html_report_in_headless_chromium_follows_the_slider() {
     need("chromium");
     need("chromedriver");
-    let dir = tmp("chromium");
-    let (trace, view) = demo_trace(&dir);
+    let scratch = tmp("chromium");
+    let dir = scratch.path();
+    let (trace, view) = demo_trace(dir);
     let html = dir.join("demo.html");
     contextflow(&[
         "report",

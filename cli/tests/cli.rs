@@ -116,8 +116,11 @@ fn embedded_defaults_work_outside_the_project() {
 
 #[test]
 fn replay_gates_a_rule_edit_with_its_exit_code_and_a_side_by_side_report() {
-    let dir = std::env::temp_dir().join(format!("contextflow-cli-replay-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let scratch = tempfile::Builder::new()
+        .prefix("contextflow-cli-replay-")
+        .tempdir()
+        .expect("temp dir");
+    let dir = scratch.path();
     let trace_path = dir.join("stage_lock.jsonl");
     let (code, out, err) = run(&[
         "follow",

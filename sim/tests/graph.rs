@@ -178,13 +178,13 @@ fn python_literal_sub_instructions_parse_and_bad_ones_say_where() {
 }
 
 /// A copy of the layout in a temporary folder with one file replaced.
-fn broken(file: &str, text: &str) -> PathBuf {
-    let root = std::env::temp_dir().join(format!(
-        "cf-graph-{}-{}",
-        std::process::id(),
-        file.replace('/', "_")
-    ));
-    let _ = std::fs::remove_dir_all(&root);
+/// The folder is removed when the guard drops.
+fn broken(file: &str, text: &str) -> tempfile::TempDir {
+    let scratch = tempfile::Builder::new()
+        .prefix("cf-graph-")
+        .tempdir()
+        .expect("temp dir");
+    let root = scratch.path();
     for sub in ["mp3d/connectivity", "mp3d/objects", "r2r"] {
         std::fs::create_dir_all(root.join(sub)).unwrap();
     }
@@ -193,16 +193,16 @@ fn broken(file: &str, text: &str) -> PathBuf {
         std::fs::copy(src.join(f), root.join(f)).unwrap();
     }
     std::fs::write(root.join(file), text).unwrap();
-    root
+    scratch
 }
 
 #[test]
 fn bad_data_files_are_named_with_line_column_and_entry() {
-    let root = broken(
+    let scratch = broken(
         "mp3d/connectivity/X_connectivity.json",
         "[{\"image_id\": \"a\",\n \"pose\": [1, 2]}]",
     );
-    let dir = DataDir::open(&root).unwrap();
+    let dir = DataDir::open(scratch.path()).unwrap();
     let regions = Regions::load(&dir.regions()).unwrap();
     let cats = CategoryMap::load(&dir.category_mapping()).unwrap();
     let e = Building::load(&dir, "X", &regions, &cats).unwrap_err();
@@ -210,17 +210,17 @@ fn bad_data_files_are_named_with_line_column_and_entry() {
     assert!(text.contains("X_connectivity.json:2:"), "{text}");
     assert!(text.contains("missing field `included`"), "{text}");
 
-    let root = broken(
+    let scratch = broken(
         "mp3d/connectivity/Y_connectivity.json",
         "[{\"image_id\": \"a\", \"pose\": [1, 2], \"included\": true, \"visible\": [false], \"unobstructed\": [false], \"height\": 1.0}]",
     );
-    let dir = DataDir::open(&root).unwrap();
+    let dir = DataDir::open(scratch.path()).unwrap();
     let e = Building::load(&dir, "Y", &regions, &cats).unwrap_err();
     assert_eq!(e.entry.as_deref(), Some("Y/a"));
     assert!(e.to_string().contains("pose has 2 numbers"), "{e}");
 
-    let root = broken("r2r/R2R_tiny.json", "[{\"scan\": \"s\", \"path_id\": 7, \"path\": [\"a\"], \"heading\": 0, \"instructions\": [\"go\"]}]");
-    let dir = DataDir::open(&root).unwrap();
+    let scratch = broken("r2r/R2R_tiny.json", "[{\"scan\": \"s\", \"path_id\": 7, \"path\": [\"a\"], \"heading\": 0, \"instructions\": [\"go\"]}]");
+    let dir = DataDir::open(scratch.path()).unwrap();
     let e = load_split(&dir.split("tiny").unwrap()).unwrap_err();
     assert_eq!(e.entry.as_deref(), Some("path_id 7"));
     let e = dir.split("val_unseen").unwrap_err();
@@ -230,7 +230,7 @@ fn bad_data_files_are_named_with_line_column_and_entry() {
         "{e}"
     );
 
-    let e = DataDir::open(&root.join("nowhere")).unwrap_err();
+    let e = DataDir::open(&scratch.path().join("nowhere")).unwrap_err();
     assert!(e.to_string().contains("missing"), "{e}");
 }
 
@@ -249,8 +249,8 @@ fn shortest_paths_end_across_zero_length_edges() {
         vp("b", 0.0, [true, false, true]),
         vp("c", 2.0, [false, true, false])
     );
-    let root = broken("mp3d/connectivity/Z_connectivity.json", &text);
-    let dir = DataDir::open(&root).unwrap();
+    let scratch = broken("mp3d/connectivity/Z_connectivity.json", &text);
+    let dir = DataDir::open(scratch.path()).unwrap();
     let regions = Regions::load(&dir.regions()).unwrap();
     let cats = CategoryMap::load(&dir.category_mapping()).unwrap();
     let b = Building::load(&dir, "Z", &regions, &cats).unwrap();

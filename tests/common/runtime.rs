@@ -171,10 +171,12 @@ pub fn run_scripted(engine: &Engine, threaded: bool, latency: u32) -> Vec<u8> {
     buf.bytes()
 }
 
-pub fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("contextflow-test-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+/// A scratch folder, removed when the guard drops.
+pub fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("contextflow-test-{tag}-"))
+        .tempdir()
+        .expect("temp dir")
 }
 
 /// The engine with the shipped rules edited by `edit` (a rule-file edit, as
