@@ -297,7 +297,7 @@ impl OfflineInstantiator<'_> {
     }
 
     /// The schema's executors for `roles`, in that order, as a carriers
-    /// list. [`OfflineInstantiator::instantiate_learned`] has checked that
+    /// list. [`OfflineInstantiator::build`] has checked that
     /// every role is declared.
     fn carriers(&self, roles: &[ExecutorRole]) -> String {
         let names: Vec<&str> = roles
