@@ -34,7 +34,7 @@ mod route_nav;
 pub use endpoint_approach::{GraphEndpointApproach, APPROACH_NEAR_M};
 pub use guided::{Fault, GuidedFollower, GuidedRoute, FAULT_STALL_STEPS};
 pub use local_search::GraphLocalSearch;
-pub use route_nav::GraphRouteNav;
+pub use route_nav::{GraphRouteNav, GraphRouteNavConfig};
 
 use super::{GraphObservation, Neighbour};
 use crate::executors::{Goal, Report, Status};

@@ -9,20 +9,62 @@ use crate::graph::GraphObservation;
 
 #[derive(Debug, Clone, Default)]
 pub struct GraphRouteNav {
+    /// Its knobs, the same in every episode.
+    pub config: GraphRouteNavConfig,
     t: Track,
     /// A landmark to pass has been seen ahead during this stage.
     seen_ahead: bool,
 }
 
-/// A landmark is ahead within this many degrees of the heading, and behind
-/// beyond it.
-const AHEAD_DEG: f32 = 90.0;
+/// The graph route navigation's knobs (see the module doc of
+/// `graph::executors` for what it does with them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraphRouteNavConfig {
+    /// Moves before it gives up on a stage (reports failure).
+    pub max_moves: u32,
+    /// Moves a stage that names nothing it can check takes, and a bare turn.
+    pub unchecked_moves: u32,
+    pub bare_turn_moves: u32,
+    /// Self-confidence it reports at the start.
+    pub start_confidence: f32,
+    /// A landmark is ahead within this many degrees of the heading, and
+    /// behind beyond it.
+    pub ahead_deg: f32,
+    /// A neighbour this close to straight on (degrees) still continues a
+    /// room the agent is following to its end.
+    pub onward_deg: f32,
+    /// Neighbour scores: heading towards the named direction counts
+    /// cos(angle off it); with no direction, `straight_weight` times
+    /// cos(angle off straight on).
+    pub straight_weight: f32,
+    /// The stairway the words name, up or down: this times the rise's sign.
+    pub stairs_weight: f32,
+    /// A neighbour in the room to enter, or out of the room to leave.
+    pub region_weight: f32,
+    /// Along a room being followed: a neighbour that stays in it.
+    pub along_weight: f32,
+    /// A sighting of the target towards the neighbour: this times its
+    /// confidence (a room sighted counts `region_weight` times).
+    pub sighting_weight: f32,
+}
 
-/// A neighbour this close to straight on still continues a room the agent
-/// is following to its end.
-const ONWARD_DEG: f32 = 60.0;
-
-const ROUTE_MOVES: u32 = 6;
+impl Default for GraphRouteNavConfig {
+    fn default() -> Self {
+        GraphRouteNavConfig {
+            max_moves: 6,
+            unchecked_moves: 2,
+            bare_turn_moves: 1,
+            start_confidence: 0.6,
+            ahead_deg: 90.0,
+            onward_deg: 60.0,
+            straight_weight: 0.5,
+            stairs_weight: 1.5,
+            region_weight: 2.0,
+            along_weight: 1.0,
+            sighting_weight: 3.0,
+        }
+    }
+}
 
 impl GraphExecutor for GraphRouteNav {
     fn name(&self) -> &'static str {
@@ -30,7 +72,7 @@ impl GraphExecutor for GraphRouteNav {
     }
 
     fn start(&mut self, goal: Goal, obs: &GraphObservation) {
-        self.t.start(goal, obs, 0.6);
+        self.t.start(goal, obs, self.config.start_confidence);
         self.seen_ahead = false;
     }
 
@@ -51,6 +93,7 @@ impl GraphRouteNav {
         if self.t.report.status != Status::Running {
             return None;
         }
+        let c = self.config;
         let exit = g.action == "exit";
         let moved = self.t.moves > 0;
         // "Walk past the table": passed once it has been ahead and is no
@@ -59,7 +102,7 @@ impl GraphRouteNav {
         let ahead = |t: &str| {
             obs.detections
                 .iter()
-                .any(|d| d.class == t && d.bearing.abs() <= AHEAD_DEG)
+                .any(|d| d.class == t && d.bearing.abs() <= c.ahead_deg)
         };
         if let (true, Some(t)) = (passing, g.target.as_deref()) {
             self.seen_ahead |= ahead(t);
@@ -70,7 +113,7 @@ impl GraphRouteNav {
         let onward_in = |room: &str| {
             obs.neighbours.iter().any(|n| {
                 n.region.as_deref() == Some(room)
-                    && angle_diff(n.bearing, 0.0) <= ONWARD_DEG
+                    && angle_diff(n.bearing, 0.0) <= c.onward_deg
                     && !self.t.visited.contains(&n.viewpoint)
             })
         };
@@ -97,13 +140,18 @@ impl GraphRouteNav {
                     ]
                     .iter()
                     .any(|w| g.text.to_lowercase().contains(w));
-                self.t.moves >= if bare_turn { 1 } else { 2 }
+                self.t.moves
+                    >= if bare_turn {
+                        c.bare_turn_moves
+                    } else {
+                        c.unchecked_moves
+                    }
             }
         };
         if done {
             return self.t.end(Status::Succeeded);
         }
-        if self.t.moves >= ROUTE_MOVES {
+        if self.t.moves >= c.max_moves {
             return self.t.end(Status::Failed);
         }
         let desired = if moved {
@@ -120,35 +168,37 @@ impl GraphRouteNav {
         let pick = self.t.best(obs, |n| {
             let mut s = match desired {
                 Some(a) => (angle_diff(n.bearing, a).to_radians()).cos(),
-                None => 0.5 * (angle_diff(n.bearing, 0.0).to_radians()).cos(),
+                None => c.straight_weight * (angle_diff(n.bearing, 0.0).to_radians()).cos(),
             };
             if vertical != 0.0 {
-                s += 1.5 * (n.rise * vertical).clamp(-1.0, 1.0);
+                s += c.stairs_weight * (n.rise * vertical).clamp(-1.0, 1.0);
             }
             match g.target.as_deref() {
                 Some(room) if g.target_is_room => {
                     let there = n.region.as_deref() == Some(room);
                     if along && there && obs.region.as_deref() == Some(room) {
                         // Along the room: keep to it, the straightest way on.
-                        s += 1.0;
+                        s += c.along_weight;
                     } else if exit {
                         if n.region.is_some() && n.region != from_region {
-                            s += 2.0;
+                            s += c.region_weight;
                         }
                     } else if there {
-                        s += 2.0;
+                        s += c.region_weight;
                     } else {
-                        s += sighted_towards(obs, room, n.bearing) * 2.0;
+                        s += sighted_towards(obs, room, n.bearing) * c.region_weight;
                     }
                 }
-                Some(target) => s += 3.0 * sighted_towards(obs, target, n.bearing),
-                None if exit && n.region.is_some() && n.region != from_region => s += 2.0,
+                Some(target) => s += c.sighting_weight * sighted_towards(obs, target, n.bearing),
+                None if exit && n.region.is_some() && n.region != from_region => {
+                    s += c.region_weight
+                }
                 None => {}
             }
             s
         });
         match pick {
-            Some(v) => self.t.go(obs.viewpoint, v, ROUTE_MOVES),
+            Some(v) => self.t.go(obs.viewpoint, v, c.max_moves),
             None => self.t.end(Status::Blocked),
         }
     }
