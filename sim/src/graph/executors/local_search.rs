@@ -6,10 +6,34 @@ use crate::graph::GraphObservation;
 
 #[derive(Debug, Clone, Default)]
 pub struct GraphLocalSearch {
+    /// Its knobs, the same in every episode.
+    pub config: GraphLocalSearchConfig,
     t: Track,
 }
 
-const SEARCH_MOVES: u32 = 4;
+/// The graph local search's knobs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraphLocalSearchConfig {
+    /// Moves before it gives up (reports failure).
+    pub max_moves: u32,
+    /// Self-confidence it reports at the start.
+    pub start_confidence: f32,
+    /// Neighbour scores: a sighting of the target towards it, times its
+    /// confidence; a neighbour in the room searched for.
+    pub sighting_weight: f32,
+    pub region_weight: f32,
+}
+
+impl Default for GraphLocalSearchConfig {
+    fn default() -> Self {
+        GraphLocalSearchConfig {
+            max_moves: 4,
+            start_confidence: 0.5,
+            sighting_weight: 3.0,
+            region_weight: 2.0,
+        }
+    }
+}
 
 impl GraphExecutor for GraphLocalSearch {
     fn name(&self) -> &'static str {
@@ -17,7 +41,7 @@ impl GraphExecutor for GraphLocalSearch {
     }
 
     fn start(&mut self, goal: Goal, obs: &GraphObservation) {
-        self.t.start(goal, obs, 0.5);
+        self.t.start(goal, obs, self.config.start_confidence);
     }
 
     fn act(&mut self, obs: &GraphObservation) -> GraphStep {
@@ -33,6 +57,7 @@ impl GraphExecutor for GraphLocalSearch {
 impl GraphLocalSearch {
     /// The neighbour to move to next, or `None` once it has ended.
     fn choose(&mut self, obs: &GraphObservation) -> Option<usize> {
+        let c = self.config;
         let g = self.t.goal.clone()?;
         if self.t.report.status != Status::Running {
             return None;
@@ -49,18 +74,18 @@ impl GraphLocalSearch {
         if found {
             return self.t.end(Status::Succeeded);
         }
-        if self.t.moves >= SEARCH_MOVES {
+        if self.t.moves >= c.max_moves {
             return self.t.end(Status::Failed);
         }
         let pick = self.t.best(obs, |n| {
-            let mut s = 3.0 * sighted_towards(obs, &target, n.bearing);
+            let mut s = c.sighting_weight * sighted_towards(obs, &target, n.bearing);
             if g.target_is_room && n.region.as_deref() == Some(target.as_str()) {
-                s += 2.0;
+                s += c.region_weight;
             }
             s
         });
         match pick {
-            Some(v) => self.t.go(obs.viewpoint, v, SEARCH_MOVES),
+            Some(v) => self.t.go(obs.viewpoint, v, c.max_moves),
             None => self.t.end(Status::Failed),
         }
     }

@@ -31,9 +31,9 @@ mod guided;
 mod local_search;
 mod route_nav;
 
-pub use endpoint_approach::{GraphEndpointApproach, APPROACH_NEAR_M};
+pub use endpoint_approach::{GraphEndpointApproach, GraphEndpointApproachConfig, APPROACH_NEAR_M};
 pub use guided::{Fault, GuidedFollower, GuidedRoute, FAULT_STALL_STEPS};
-pub use local_search::GraphLocalSearch;
+pub use local_search::{GraphLocalSearch, GraphLocalSearchConfig};
 pub use route_nav::{GraphRouteNav, GraphRouteNavConfig};
 
 use super::{GraphObservation, Neighbour};
