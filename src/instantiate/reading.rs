@@ -407,14 +407,14 @@ pub fn parse_reply(
     let vocab = Vocabulary::new(schema, onto);
     let root = json::parse(reply).map_err(|d| vec![d])?;
     let mut diags = vec![];
-    let err = |node: &JNode, code, msg, expected| reply_error(reply, node, code, msg, expected);
     let stages = match field(&root, "stages") {
         Some(JNode {
             kind: JKind::Arr(items),
             ..
         }) => items,
         Some(other) => {
-            return Err(vec![err(
+            return Err(vec![reply_error(
+                reply,
                 other,
                 InstantiateCode::ReplyShape,
                 format!("`stages` is {}", other.kind_name()),
@@ -422,7 +422,8 @@ pub fn parse_reply(
             )])
         }
         None => {
-            return Err(vec![err(
+            return Err(vec![reply_error(
+                reply,
                 &root,
                 InstantiateCode::ReplyShape,
                 "the reply has no `stages`".into(),
@@ -431,7 +432,8 @@ pub fn parse_reply(
         }
     };
     if stages.is_empty() || stages.len() > MAX_STAGES {
-        return Err(vec![err(
+        return Err(vec![reply_error(
+            reply,
             &root,
             InstantiateCode::ReplyShape,
             format!("the reply has {} stages", stages.len()),
@@ -530,14 +532,14 @@ fn stage_span(
     reply: &SourceFile,
     diags: &mut Vec<Diagnostic>,
 ) -> Option<(usize, usize)> {
-    let err = |node: &JNode, code, msg, expected| reply_error(reply, node, code, msg, expected);
     let text = match field(st, "text") {
         Some(JNode {
             kind: JKind::Str(s),
             ..
         }) => Some((s.as_str(), field(st, "text").unwrap_or(st))),
         Some(other) => {
-            diags.push(err(
+            diags.push(reply_error(
+                reply,
                 other,
                 InstantiateCode::ReplyShape,
                 format!("stage {n}'s `text` is {}", other.kind_name()),
@@ -546,7 +548,8 @@ fn stage_span(
             None
         }
         None => {
-            diags.push(err(
+            diags.push(reply_error(
+                reply,
                 st,
                 InstantiateCode::ReplyShape,
                 format!("stage {n} has no `text`"),
@@ -559,7 +562,8 @@ fn stage_span(
         Some(span) => Some(span),
         None => {
             let before = locate(instruction, t, 0).is_some();
-            diags.push(err(
+            diags.push(reply_error(
+                reply,
                 node,
                 InstantiateCode::ReplySpan,
                 if before {
@@ -585,7 +589,6 @@ fn stage_modifiers(
     reply: &SourceFile,
     diags: &mut Vec<Diagnostic>,
 ) -> Vec<String> {
-    let err = |node: &JNode, code, msg, expected| reply_error(reply, node, code, msg, expected);
     let mut modifiers = vec![];
     match field(st, "modifiers") {
         None
@@ -600,7 +603,8 @@ fn stage_modifiers(
                 match &m.kind {
                     JKind::Str(s) if vocab.modifiers.contains(s) => modifiers.push(s.clone()),
                     _ => diags.push(
-                        err(
+                        reply_error(
+                            reply,
                             m,
                             InstantiateCode::ReplyVocabulary,
                             format!("stage {n} has an unknown modifier"),
@@ -616,7 +620,8 @@ fn stage_modifiers(
                 }
             }
         }
-        Some(other) => diags.push(err(
+        Some(other) => diags.push(reply_error(
+            reply,
             other,
             InstantiateCode::ReplyShape,
             format!("stage {n}'s `modifiers` is {}", other.kind_name()),
@@ -635,14 +640,14 @@ fn stage_terminal(
     reply: &SourceFile,
     diags: &mut Vec<Diagnostic>,
 ) {
-    let err = |node: &JNode, code, msg, expected| reply_error(reply, node, code, msg, expected);
     let terminal = match field(st, "terminal") {
         Some(JNode {
             kind: JKind::Bool(b),
             ..
         }) => *b,
         Some(other) => {
-            diags.push(err(
+            diags.push(reply_error(
+                reply,
                 other,
                 InstantiateCode::ReplyShape,
                 format!("stage {n}'s `terminal` is {}", other.kind_name()),
@@ -654,7 +659,8 @@ fn stage_terminal(
     };
     let last = n == count;
     if terminal != last {
-        diags.push(err(
+        diags.push(reply_error(
+            reply,
             field(st, "terminal").unwrap_or(st),
             InstantiateCode::ReplyTerminal,
             if last {

@@ -12,8 +12,42 @@ pub struct GraphRouteNav {
     /// Its knobs, the same in every episode.
     pub config: GraphRouteNavConfig,
     t: Track,
+    /// What the stage's words ask for, read once at its start.
+    words: StageWords,
     /// A landmark to pass has been seen ahead during this stage.
     seen_ahead: bool,
+}
+
+/// What route navigation reads off a stage's words.
+#[derive(Debug, Clone, Copy, Default)]
+struct StageWords {
+    /// The first move's heading ([`direction_of`]).
+    direction: Option<f32>,
+    /// Up or down the stairway ([`vertical_of`]).
+    vertical: f32,
+    /// A turn and nothing to walk: "turn left".
+    bare_turn: bool,
+    /// To the far end of a room ([`ends_at_the_end`]).
+    to_the_end: bool,
+}
+
+impl StageWords {
+    fn read(text: &str) -> StageWords {
+        let direction = direction_of(text);
+        let lower = text.to_lowercase();
+        let walks = [
+            "walk", "go", "continue", "head", "move", "proceed", "down", "through", "past",
+            "along", "enter", "exit", "leave",
+        ]
+        .iter()
+        .any(|w| lower.contains(w));
+        StageWords {
+            direction,
+            vertical: vertical_of(text),
+            bare_turn: direction.is_some() && !walks,
+            to_the_end: ends_at_the_end(text),
+        }
+    }
 }
 
 /// The graph route navigation's knobs (see the module doc of
@@ -72,6 +106,7 @@ impl GraphExecutor for GraphRouteNav {
     }
 
     fn start(&mut self, goal: Goal, obs: &GraphObservation) {
+        self.words = StageWords::read(&goal.text);
         self.t.start(goal, obs, self.config.start_confidence);
         self.seen_ahead = false;
     }
@@ -109,7 +144,8 @@ impl GraphRouteNav {
         }
         // "Walk down the hallway", "to the end of the room": a room to go
         // along, which ends where it does not go on ahead.
-        let along = matches!(g.action.as_str(), "follow" | "cross") || ends_at_the_end(&g.text);
+        let words = self.words;
+        let along = matches!(g.action.as_str(), "follow" | "cross") || words.to_the_end;
         let onward_in = |room: &str| {
             obs.neighbours.iter().any(|n| {
                 n.region.as_deref() == Some(room)
@@ -133,15 +169,8 @@ impl GraphRouteNav {
             // "Exit the room": out of the one it stands in.
             None if exit => moved && obs.region != self.t.start_region,
             None => {
-                let bare_turn = direction_of(&g.text).is_some()
-                    && ![
-                        "walk", "go", "continue", "head", "move", "proceed", "down", "through",
-                        "past", "along", "enter", "exit", "leave",
-                    ]
-                    .iter()
-                    .any(|w| g.text.to_lowercase().contains(w));
                 self.t.moves
-                    >= if bare_turn {
+                    >= if words.bare_turn {
                         c.bare_turn_moves
                     } else {
                         c.unchecked_moves
@@ -154,12 +183,8 @@ impl GraphRouteNav {
         if self.t.moves >= c.max_moves {
             return self.t.end(Status::Failed);
         }
-        let desired = if moved {
-            Some(0.0)
-        } else {
-            direction_of(&g.text)
-        };
-        let vertical = vertical_of(&g.text);
+        let desired = if moved { Some(0.0) } else { words.direction };
+        let vertical = words.vertical;
         let from_region = if exit {
             g.target.clone()
         } else {
