@@ -114,14 +114,18 @@ pub struct Segmentation {
     pub stage_at: Vec<usize>,
 }
 
-/// The layer on the reference path, teacher-forced.
+/// The layer on the reference path, teacher-forced: its promotions, and
+/// its stage belief's own timing (stage j is reached at the first viewpoint
+/// where the belief puts half its mass on j or later — the planner's
+/// completions included, which the belief takes as facts), the model
+/// judged apart from the rows that decide with it.
 pub fn teacher_forced(
     engine: &Engine,
     data: &R2rData,
     e: &GraphEpisode,
     belief: &BeliefConfig,
     trace: Option<Recording>,
-) -> Result<Segmentation, String> {
+) -> Result<(Segmentation, Segmentation), String> {
     let world = data.world(e);
     let profile = graph_profile();
     let wf = workflow_for(engine, &e.episode.instruction, profile.reach)?;
@@ -151,6 +155,8 @@ pub fn teacher_forced(
     }
     let mut promoted: Vec<Option<usize>> = vec![None; n_stages];
     let mut stage_at = vec![];
+    let mut believed: Vec<Option<usize>> = vec![None; n_stages];
+    let mut believed_at = vec![];
     let mut t = 0u32;
     let building = &world.building;
     'path: for (i, &v) in e.reference.iter().enumerate() {
@@ -166,8 +172,26 @@ pub fn teacher_forced(
             t += 1;
             active = s.planner.workflow.active().unwrap_or(n_stages - 1);
             let reached = if o.stop { n_stages - 1 } else { active };
-            for p in promoted.iter_mut().take(reached + 1).skip(1) {
+            for (p, b) in promoted
+                .iter_mut()
+                .zip(&mut believed)
+                .take(reached + 1)
+                .skip(1)
+            {
                 p.get_or_insert(i);
+                // The planner's completions are facts to the belief too.
+                b.get_or_insert(i);
+            }
+            if let Some(b) = s.belief() {
+                // Mass on stage j or later: it grows as j falls, so a stage
+                // is never reached before a later one.
+                let mut tail = 0.0;
+                for j in (1..n_stages).rev() {
+                    tail += b.p.get(j).copied().unwrap_or(0.0);
+                    if tail >= 0.5 {
+                        believed[j].get_or_insert(i);
+                    }
+                }
             }
             if o.stop {
                 stage_at.push(n_stages - 1);
@@ -181,13 +205,23 @@ pub fn teacher_forced(
             }
         }
         stage_at.push(active);
+        let b = (1..n_stages).filter(|&j| believed[j].is_some()).count();
+        believed_at.push(b.max(active));
     }
     promoted.remove(0);
-    Ok(Segmentation {
-        starts,
-        promoted,
-        stage_at,
-    })
+    believed.remove(0);
+    Ok((
+        Segmentation {
+            starts: starts.clone(),
+            promoted,
+            stage_at,
+        },
+        Segmentation {
+            starts,
+            promoted: believed,
+            stage_at: believed_at,
+        },
+    ))
 }
 
 /// The index of the word at (or first after) byte offset `at`.
@@ -418,6 +452,13 @@ pub const LAYER_ROWS: [(&str, BeliefSources); 4] = [
 ];
 /// The references that look at no evidence.
 pub const REFERENCE_ROWS: [&str; 2] = ["proportional", "one per step"];
+/// The belief's own timing (stage j reached where P(stage ≥ j) ≥ ½), for
+/// each layer row that has a belief.
+pub const BELIEF_ROWS: [&str; 3] = [
+    "belief's own timing",
+    "belief's own timing: prior only",
+    "belief's own timing: evidence only",
+];
 
 /// Teacher-forced timing of the layer (with its belief, without, and the
 /// belief's ablations) and the two references on every instruction of the
@@ -442,6 +483,7 @@ pub fn align(
         .iter()
         .map(|(n, _)| *n)
         .chain(REFERENCE_ROWS)
+        .chain(BELIEF_ROWS)
         .collect();
     let rows = || {
         names
@@ -463,6 +505,7 @@ pub fn align(
             }
             let n = e.reference.len();
             let mut segs = vec![];
+            let mut own = vec![];
             for (k, (_, sources)) in LAYER_ROWS.iter().enumerate() {
                 let trace = match (traces, k) {
                     (Some(d), 0) => {
@@ -486,7 +529,11 @@ pub fn align(
                     sources: *sources,
                     ..belief.clone()
                 };
-                segs.push(teacher_forced(engine, data, e, &cfg, trace)?);
+                let (seg, believed) = teacher_forced(engine, data, e, &cfg, trace)?;
+                segs.push(seg);
+                if *sources != BeliefSources::Off {
+                    own.push(believed);
+                }
             }
             let words = words(&e.episode.instruction).len();
             let starts = match &g {
@@ -495,6 +542,7 @@ pub fn align(
             };
             segs.push(proportional(&starts, words, n));
             segs.push(per_step(&starts, n));
+            segs.extend(own);
             let fg = g.as_ref().map(|g| {
                 let mut fg = rows();
                 for (k, seg) in segs.iter().enumerate() {

@@ -5,7 +5,7 @@ use contextflow::project::Project;
 use contextflow::runtime::replay::replay_stream;
 use contextflow::runtime::BeliefConfig;
 use contextflow_harness::agents::{Agent, Engines};
-use contextflow_harness::align::{align, classify, Timing};
+use contextflow_harness::align::{align, classify, teacher_forced, Timing};
 use contextflow_harness::bench::Traces;
 use contextflow_harness::r2r::{aggregate, run, R2rData, R2rOptions};
 use contextflow_sim::graph::data::DataDir;
@@ -178,9 +178,34 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
             "belief: prior only",
             "belief: evidence only",
             "proportional",
-            "one per step"
+            "one per step",
+            "belief's own timing",
+            "belief's own timing: prior only",
+            "belief's own timing: evidence only"
         ]
     );
+    // The belief's own timing reaches a stage no later than the layer does:
+    // once the layer promotes, the stages before carry no mass.
+    for e in data.episodes.iter().take(10) {
+        let (layer, own) = teacher_forced(
+            engines.get(Agent::ContextFlow),
+            &data,
+            e,
+            &BeliefConfig::default(),
+            None,
+        )
+        .unwrap();
+        for (j, (l, b)) in layer.promoted.iter().zip(&own.promoted).enumerate() {
+            if let Some(l) = l {
+                assert!(
+                    b.is_some_and(|b| b <= *l),
+                    "{} stage {}: layer at {l}, belief at {b:?}",
+                    e.episode.id,
+                    j + 1
+                );
+            }
+        }
+    }
     // Same inputs, same report.
     assert_eq!(
         report,

@@ -407,6 +407,15 @@ impl OfflineInstantiator<'_> {
                 None,
                 &[Route],
             ),
+            // "Turn right at the stairs": the turn is made there, and only
+            // the executor knows it has made it; the landmark, once seen,
+            // is what its claim is checked against.
+            (Action::Turn, Some(_)) => (
+                Some(sighted(&name)),
+                format!("remembered({name}) and executor.status == succeeded"),
+                None,
+                &[Route],
+            ),
             (Action::Pass, Some(_)) => (
                 Some(sighted(&name)),
                 format!("remembered({name}) and (not seen({name}) or bearing({name}) >= 75deg or bearing({name}) <= -75deg)"),

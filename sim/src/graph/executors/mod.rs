@@ -13,7 +13,10 @@
 //!   when the stage names nothing it can check. A landmark to pass is passed
 //!   once it has been ahead and no longer is; a room to follow ("down the
 //!   hall", "to the end of the room") ends where no unvisited viewpoint of it
-//!   lies ahead. Gives up after 6 moves.
+//!   lies ahead. A turn at a landmark ("turn right at the stairs", "once you
+//!   reach the chair, turn left") goes on towards the landmark, turns there
+//!   (one move in the named direction) and ends. Gives up after 4 moves
+//!   (chosen on R2R train: 3–4 beat 6 and 8 for every agent).
 //! * [`GraphLocalSearch`] — looks for its target where it stands, then
 //!   visits unvisited neighbours towards any sighting of it, at most 4 moves;
 //!   ends on a sighting within 3 m or when its moves are spent.

@@ -16,6 +16,11 @@ pub struct GraphRouteNav {
     words: StageWords,
     /// A landmark to pass has been seen ahead during this stage.
     seen_ahead: bool,
+    /// "Turn left at the door": the landmark has been reached, so the next
+    /// move is the turn.
+    turn_due: bool,
+    /// That turn has been made.
+    turned: bool,
 }
 
 /// What route navigation reads off a stage's words.
@@ -29,6 +34,9 @@ struct StageWords {
     bare_turn: bool,
     /// To the far end of a room ([`ends_at_the_end`]).
     to_the_end: bool,
+    /// The turn is made at a landmark, not where the stage begins
+    /// ([`turns_at_a_landmark`]).
+    turn_at: bool,
 }
 
 impl StageWords {
@@ -46,6 +54,7 @@ impl StageWords {
             vertical: vertical_of(text),
             bare_turn: direction.is_some() && !walks,
             to_the_end: ends_at_the_end(text),
+            turn_at: direction.is_some_and(|d| d != 0.0) && turns_at_a_landmark(text),
         }
     }
 }
@@ -85,7 +94,7 @@ pub struct GraphRouteNavConfig {
 impl Default for GraphRouteNavConfig {
     fn default() -> Self {
         GraphRouteNavConfig {
-            max_moves: 6,
+            max_moves: 4,
             unchecked_moves: 2,
             bare_turn_moves: 1,
             start_confidence: 0.6,
@@ -109,6 +118,8 @@ impl GraphExecutor for GraphRouteNav {
         self.words = StageWords::read(&goal.text);
         self.t.start(goal, obs, self.config.start_confidence);
         self.seen_ahead = false;
+        self.turn_due = false;
+        self.turned = false;
     }
 
     fn act(&mut self, obs: &GraphObservation) -> GraphStep {
@@ -142,9 +153,14 @@ impl GraphRouteNav {
         if let (true, Some(t)) = (passing, g.target.as_deref()) {
             self.seen_ahead |= ahead(t);
         }
+        // "Turn right at the stairs": on to the landmark, then the turn.
+        let words = self.words;
+        let turning_at = g.action == "turn" && !g.target_is_room && words.turn_at;
+        if let (true, Some(t)) = (turning_at, g.target.as_deref()) {
+            self.turn_due |= here(obs, t, ANNOTATION_RADIUS_M).is_some();
+        }
         // "Walk down the hallway", "to the end of the room": a room to go
         // along, which ends where it does not go on ahead.
-        let words = self.words;
         let along = matches!(g.action.as_str(), "follow" | "cross") || words.to_the_end;
         let onward_in = |room: &str| {
             obs.neighbours.iter().any(|n| {
@@ -165,6 +181,7 @@ impl GraphRouteNav {
                 }
             }
             Some(target) if passing => moved && self.seen_ahead && !ahead(target),
+            Some(_) if turning_at => self.turned,
             Some(target) => here(obs, target, ANNOTATION_RADIUS_M).is_some() && (moved || !exit),
             // "Exit the room": out of the one it stands in.
             None if exit => moved && obs.region != self.t.start_region,
@@ -183,13 +200,27 @@ impl GraphRouteNav {
         if self.t.moves >= c.max_moves {
             return self.t.end(Status::Failed);
         }
-        let desired = if moved { Some(0.0) } else { words.direction };
+        let desired = if turning_at {
+            // Towards the landmark (its sightings decide) until it is
+            // reached; then the turn, from the heading there.
+            self.turned = self.turn_due;
+            if self.turn_due {
+                words.direction
+            } else {
+                None
+            }
+        } else if moved {
+            Some(0.0)
+        } else {
+            words.direction
+        };
         let vertical = words.vertical;
         let from_region = if exit {
             g.target.clone()
         } else {
             self.t.start_region.clone()
         };
+        let turn_now = turning_at && self.turn_due;
         let pick = self.t.best(obs, |n| {
             let mut s = match desired {
                 Some(a) => (angle_diff(n.bearing, a).to_radians()).cos(),
@@ -214,6 +245,8 @@ impl GraphRouteNav {
                         s += sighted_towards(obs, room, n.bearing) * c.region_weight;
                     }
                 }
+                // At the landmark the turn leads, not the landmark.
+                Some(_) if turn_now => {}
                 Some(target) => s += c.sighting_weight * sighted_towards(obs, target, n.bearing),
                 None if exit && n.region.is_some() && n.region != from_region => {
                     s += c.region_weight
@@ -238,9 +271,90 @@ fn ends_at_the_end(text: &str) -> bool {
         .any(|p| t.contains(p))
 }
 
+/// Whether the words place the turn at a landmark ("turn right at the
+/// stairs", "once you reach the chair, turn left", "turn left after the
+/// door", "in front of the statue") rather than where the stage begins
+/// ("turn left into the kitchen", "turn left towards the door").
+fn turns_at_a_landmark(text: &str) -> bool {
+    let t = text.to_lowercase();
+    t.split(|c: char| !c.is_alphanumeric()).any(|w| {
+        matches!(
+            w,
+            "at" | "when" | "once" | "after" | "reach" | "reaching" | "front"
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
-    use super::ends_at_the_end;
+    use super::{ends_at_the_end, turns_at_a_landmark, GraphRouteNav};
+    use crate::executors::{Goal, Status};
+    use crate::graph::executors::{GraphExecutor, GraphStep};
+    use crate::graph::{GraphObservation, Neighbour};
+    use crate::perception::Detection;
+
+    /// Standing on `at` with neighbours (viewpoint, bearing) and the stairs
+    /// seen at `stairs_m` straight ahead.
+    fn view(at: usize, neighbours: &[(usize, f32)], stairs_m: f32) -> GraphObservation {
+        GraphObservation {
+            viewpoint: at,
+            region: Some("hallway".into()),
+            detections: vec![Detection {
+                class: "stairs".into(),
+                distance: stairs_m,
+                bearing: 0.0,
+                confidence: 0.8,
+            }],
+            neighbours: neighbours
+                .iter()
+                .map(|&(viewpoint, bearing)| Neighbour {
+                    viewpoint,
+                    bearing,
+                    distance: 2.0,
+                    rise: 0.0,
+                    region: Some("hallway".into()),
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn a_turn_at_a_landmark_goes_on_to_it_and_turns_there() {
+        let mut nav = GraphRouteNav::default();
+        let goal = Goal {
+            action: "turn".into(),
+            target: Some("stairs".into()),
+            text: "turn right at the stairs".into(),
+            target_is_room: false,
+            target_is_door: false,
+            avoid: vec![],
+        };
+        let far = view(0, &[(1, 0.0), (2, -90.0)], 6.0);
+        nav.start(goal, &far);
+        assert_eq!(
+            nav.act(&far),
+            GraphStep::Move(1),
+            "on towards the stairs first"
+        );
+        let at_stairs = view(1, &[(3, 0.0), (4, -90.0)], 1.0);
+        assert_eq!(
+            nav.act(&at_stairs),
+            GraphStep::Move(4),
+            "the right turn, there"
+        );
+        assert_eq!(nav.act(&view(4, &[(5, 0.0)], 2.5)), GraphStep::Ended);
+        assert_eq!(nav.report().status, Status::Succeeded);
+    }
+
+    #[test]
+    fn a_turn_at_a_landmark_is_told_from_a_turn_where_the_stage_begins() {
+        assert!(turns_at_a_landmark("turn right at the stairs"));
+        assert!(turns_at_a_landmark("Once you reach the chair, turn left"));
+        assert!(turns_at_a_landmark("Turn left after doorway"));
+        assert!(turns_at_a_landmark("Turn left in front of the statue"));
+        assert!(!turns_at_a_landmark("turn left into the kitchen"));
+        assert!(!turns_at_a_landmark("Turn left towards the door"));
+    }
 
     #[test]
     fn the_far_end_of_a_room_is_read_from_the_words() {
