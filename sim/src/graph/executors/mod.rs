@@ -16,7 +16,8 @@
 //!   lies ahead. A turn at a landmark ("turn right at the stairs", "once you
 //!   reach the chair, turn left") goes on towards the landmark, turns there
 //!   (one move in the named direction) and ends. Gives up after 4 moves
-//!   (chosen on R2R train: 3–4 beat 6 and 8 for every agent).
+//!   (chosen on R2R train, where 4 beat 6 and 8 for the layer and both
+//!   baselines).
 //! * [`GraphLocalSearch`] — looks for its target where it stands, then
 //!   visits unvisited neighbours towards any sighting of it, at most 4 moves;
 //!   ends on a sighting within 3 m or when its moves are spent.
