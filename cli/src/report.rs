@@ -51,6 +51,7 @@ table{border-collapse:collapse}td,th{padding:2px 8px;border-bottom:1px solid #ee
 code{font-size:12px}
 .kind-continue{color:#888}.kind-promote{color:#2980b9}.kind-transfer{color:#8e44ad}.kind-refine{color:#d35400}.kind-repair{color:#c0392b}.kind-complete{color:#1e7e34}
 .legend span{margin-right:10px}
+.bar{display:inline-block;height:10px;background:#2980b9;vertical-align:middle;margin:0 6px}
 "#;
 
 const SCRIPT: &str = r#"
@@ -74,6 +75,12 @@ function render(k){
   $('panel-contract').innerHTML = '<h2>Active contract</h2>' + (c ? '<div><b>'+e(c.id)+'</b> '+e(c.action||'')+(c.terminal?' (terminal)':'')+' — “'+e(c.goal)+'” · carriers '+e(c.carriers.join(', '))+'</div>'
     + '<div>expected: '+parts(c.expected)+'</div><div>handoff: '+parts(c.handoff)+(c.refined?' (refined)':'')+'</div>'
     + (c.refine.length ? '<div>refine: '+parts(c.refine)+'</div>' : '') : 'none active');
+  // A record carries the belief when it changed: the last one stands.
+  let b = null;
+  for (let i = k; i >= 0 && !b; i--) b = D.steps[i].belief;
+  $('panel-belief').innerHTML = '<h2>Stage belief</h2>' + (b && b.length === s.stages.length
+    ? s.stages.map(([id], i) => '<div><code>'+e(id)+'</code><span class="bar" style="width:'+Math.round(b[i]*160)+'px"></span>'+b[i].toFixed(2)+'</div>').join('')
+    : '– (recorded without a stage belief)');
   $('panel-memory').innerHTML = '<h2>Retrieved memory</h2>' + (s.memory.length ? s.memory.map(m => '<div><code>'+e(m)+'</code></div>').join('') : '–');
   $('panel-evidence').innerHTML = '<h2>Live evidence (packet of step '+s.packet_step+')</h2>' + kv(s.evidence);
   $('panel-executor').innerHTML = '<h2>Executor</h2>' + e(s.executor || 'none') + ' — ' + e(s.executor_status);
@@ -166,6 +173,7 @@ pub fn trace_page(
 <div class="grid"><div id="map">{map}</div><div>
 <section class="panel" id="panel-instruction"></section>
 <section class="panel" id="panel-contract"></section>
+<section class="panel" id="panel-belief"></section>
 <section class="panel" id="panel-update"></section>
 <section class="panel" id="panel-diff"></section>
 <section class="panel" id="panel-executor"></section>

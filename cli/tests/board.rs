@@ -286,6 +286,7 @@ fn html_report_in_headless_chromium_follows_the_slider() {
             evidence: document.getElementById('panel-evidence').textContent,
             executor: document.getElementById('panel-executor').textContent,
             memory: document.getElementById('panel-memory').textContent,
+            belief: document.getElementById('panel-belief').textContent,
             instruction: document.getElementById('panel-instruction').textContent,
             traj: (document.getElementById('traj').getAttribute('points') || '').trim().split(' ').filter(x => x).length
         };", "args": []}))
@@ -367,6 +368,22 @@ fn html_report_in_headless_chromium_follows_the_slider() {
                 "{k}: {p}"
             );
         }
+        // The belief a record carries stands until the next one.
+        let belief = steps[..=k]
+            .iter()
+            .rev()
+            .find_map(|s| s["belief"].as_array())
+            .expect("the demo runs with a stage belief");
+        let first = s["stages"][0][0].as_str().unwrap();
+        assert!(
+            p["belief"]
+                .as_str()
+                .unwrap()
+                // + 0.0: a belief of -0 reads 0.00 on the page, as in JavaScript.
+                .contains(&format!("{first}{:.2}", belief[0].as_f64().unwrap() + 0.0)),
+            "{k}: {:?} in {p}",
+            belief[0]
+        );
         let with_pose = steps[..=k].iter().filter(|s| !s["pose"].is_null()).count();
         assert_eq!(
             p["traj"].as_u64().unwrap() as usize,
