@@ -2,7 +2,8 @@
 
 use super::ANNOTATION_RADIUS_M;
 use super::{
-    angle_diff, direction_of, here, sighted_towards, vertical_of, GraphExecutor, GraphStep, Track,
+    angle_diff, direction_of, here, sighted_towards, vertical_of, words_of, GraphExecutor,
+    GraphStep, Track,
 };
 use crate::executors::{Goal, Report, Status};
 use crate::graph::GraphObservation;
@@ -16,11 +17,17 @@ pub struct GraphRouteNav {
     words: StageWords,
     /// A landmark to pass has been seen ahead during this stage.
     seen_ahead: bool,
-    /// "Turn left at the door": the landmark has been reached, so the next
-    /// move is the turn.
-    turn_due: bool,
-    /// That turn has been made.
-    turned: bool,
+    /// Where a turn at a landmark stands ("turn left at the door").
+    turn: TurnAtLandmark,
+}
+
+/// A turn at a landmark: on the way to it, due (the next move turns), made.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+enum TurnAtLandmark {
+    #[default]
+    Approaching,
+    Due,
+    Made,
 }
 
 /// What route navigation reads off a stage's words.
@@ -118,8 +125,7 @@ impl GraphExecutor for GraphRouteNav {
         self.words = StageWords::read(&goal.text);
         self.t.start(goal, obs, self.config.start_confidence);
         self.seen_ahead = false;
-        self.turn_due = false;
-        self.turned = false;
+        self.turn = TurnAtLandmark::Approaching;
     }
 
     fn act(&mut self, obs: &GraphObservation) -> GraphStep {
@@ -157,7 +163,11 @@ impl GraphRouteNav {
         let words = self.words;
         let turning_at = g.action == "turn" && !g.target_is_room && words.turn_at;
         if let (true, Some(t)) = (turning_at, g.target.as_deref()) {
-            self.turn_due |= here(obs, t, ANNOTATION_RADIUS_M).is_some();
+            if self.turn == TurnAtLandmark::Approaching
+                && here(obs, t, ANNOTATION_RADIUS_M).is_some()
+            {
+                self.turn = TurnAtLandmark::Due;
+            }
         }
         // "Walk down the hallway", "to the end of the room": a room to go
         // along, which ends where it does not go on ahead.
@@ -181,7 +191,7 @@ impl GraphRouteNav {
                 }
             }
             Some(target) if passing => moved && self.seen_ahead && !ahead(target),
-            Some(_) if turning_at => self.turned,
+            Some(_) if turning_at => self.turn == TurnAtLandmark::Made,
             Some(target) => here(obs, target, ANNOTATION_RADIUS_M).is_some() && (moved || !exit),
             // "Exit the room": out of the one it stands in.
             None if exit => moved && obs.region != self.t.start_region,
@@ -200,11 +210,12 @@ impl GraphRouteNav {
         if self.t.moves >= c.max_moves {
             return self.t.end(Status::Failed);
         }
+        let turn_now = turning_at && self.turn == TurnAtLandmark::Due;
         let desired = if turning_at {
             // Towards the landmark (its sightings decide) until it is
             // reached; then the turn, from the heading there.
-            self.turned = self.turn_due;
-            if self.turn_due {
+            if turn_now {
+                self.turn = TurnAtLandmark::Made;
                 words.direction
             } else {
                 None
@@ -220,7 +231,6 @@ impl GraphRouteNav {
         } else {
             self.t.start_region.clone()
         };
-        let turn_now = turning_at && self.turn_due;
         let pick = self.t.best(obs, |n| {
             let mut s = match desired {
                 Some(a) => (angle_diff(n.bearing, a).to_radians()).cos(),
@@ -276,10 +286,9 @@ fn ends_at_the_end(text: &str) -> bool {
 /// door", "in front of the statue") rather than where the stage begins
 /// ("turn left into the kitchen", "turn left towards the door").
 fn turns_at_a_landmark(text: &str) -> bool {
-    let t = text.to_lowercase();
-    t.split(|c: char| !c.is_alphanumeric()).any(|w| {
+    words_of(text).iter().any(|w| {
         matches!(
-            w,
+            w.as_str(),
             "at" | "when" | "once" | "after" | "reach" | "reaching" | "front"
         )
     })
