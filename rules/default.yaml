@@ -106,6 +106,11 @@ rows:
     update: { repair: global }
     explain: "the contradiction also invalidates completed stages; replan the whole workflow"
 
+  - id: repeated_endpoint_claim
+    when: { terminal: true, handoff_met: false, executor_succeeded: true, stage_failures: ">= 1" }
+    update: complete
+    explain: "{executor} claims arrival at {active} again after a failure to ground it (the first claim was refined or handed on); a third pass would stop where this one did, so stop on the executor's word (an unsupported stop unless the truth says otherwise)"
+
   - id: stage_lock
     when: { handoff_met: false, downstream_supported: true, supported_past_exit: false, belief_done: ">= 0.9" }
     update: { promote: supported }

@@ -66,6 +66,32 @@ fn the_sink_instruction_gives_the_papers_four_contracts() {
     insta::assert_snapshot!("instantiate_sink", out.dsl);
 }
 
+/// People put words of their own between a preposition and its landmark:
+/// adjectives the ontology has no name for, misspellings, "flight of".
+#[test]
+fn a_relation_is_read_across_the_landmarks_own_words() {
+    let (schema, onto) = (schema(), ontology());
+    let inst = OfflineInstantiator::new(&schema, &onto);
+    for text in [
+        "Walk left past the dinning table.",
+        "Go past the salon chair.",
+        "Go passed the clawfoot tub.",
+    ] {
+        let out = inst.instantiate(text).expect("checks");
+        let first = &out.workflow.stages[0];
+        assert_eq!(first.action.as_deref(), Some("pass"), "{text}");
+        assert!(
+            first.handoff.source.contains("remembered("),
+            "{text}: {}",
+            first.handoff.source
+        );
+    }
+    let out = inst
+        .instantiate("Go up the small flight of stairs.")
+        .expect("checks");
+    assert_eq!(out.workflow.stages[0].action.as_deref(), Some("follow"));
+}
+
 #[test]
 fn pass_through_landmarks_are_not_endpoints() {
     let (schema, onto) = (schema(), ontology());

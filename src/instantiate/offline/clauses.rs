@@ -292,7 +292,7 @@ impl OfflineInstantiator<'_> {
             }
             match found {
                 Some((label, len)) => {
-                    let before: Vec<&str> = words[a.max(i.saturating_sub(4))..i]
+                    let before: Vec<&str> = words[a.max(i.saturating_sub(6))..i]
                         .iter()
                         .map(|t| t.text.as_str())
                         .collect();
@@ -331,17 +331,49 @@ impl OfflineInstantiator<'_> {
     }
 }
 
-/// The spatial relation a landmark has, from the words before it.
+/// The words a landmark's relation can be read from.
+const RELATION_WORDS: [&str; 26] = [
+    "of", "to", "outside", "past", "passed", "by", "beyond", "through", "across", "via", "towards",
+    "toward", "into", "in", "inside", "onto", "near", "beside", "besides", "at", "along", "down",
+    "up", "around", "between", "from",
+];
+
+/// Nouns that count things ("a flight of stairs", "the set of doors"): the
+/// relation is the one before them.
+const QUANTITY_NOUNS: [&str; 6] = ["flight", "set", "pair", "row", "couple", "series"];
+
+/// Words the look-back for a relation does not cross: a verb or a new
+/// clause means the landmark has no preposition of its own.
+const RELATION_BARRIERS: [&str; 10] = [
+    "and", "then", "until", "once", "when", "after", "before", "while", "you", "it",
+];
+
+/// The spatial relation a landmark has, from the words before it. The
+/// look-back crosses the landmark's noun phrase: articles, known modifiers,
+/// counting nouns ("flight of") and up to two words the ontology has no
+/// name for ("past the dinning table", "by the salon chair": people's
+/// adjectives and misspellings are open-ended).
 fn relation_before(before: &[&str]) -> Relation {
     let n = before.len();
     let last = |k: usize| if k <= n { before[n - k] } else { "" };
-    // Look back over articles and modifiers to the preposition.
     let mut k = 1;
-    while k <= n
-        && (matches!(last(k), "the" | "a" | "an" | "your" | "this" | "that")
-            || MODIFIERS.contains(&last(k)))
-    {
-        k += 1;
+    let mut unknown = 0;
+    while k <= n {
+        let w = last(k);
+        if matches!(w, "the" | "a" | "an" | "your" | "this" | "that") || MODIFIERS.contains(&w) {
+            k += 1;
+        } else if w == "of" && QUANTITY_NOUNS.contains(&last(k + 1)) {
+            k += 2;
+        } else if RELATION_WORDS.contains(&w)
+            || RELATION_BARRIERS.contains(&w)
+            || is_verb(w)
+            || unknown == 2
+        {
+            break;
+        } else {
+            unknown += 1;
+            k += 1;
+        }
     }
     let p = last(k);
     let p2 = if k < n { last(k + 1) } else { "" };
@@ -351,7 +383,8 @@ fn relation_before(before: &[&str]) -> Relation {
         ("out", "of") | (_, "outside") => Relation::OutOf,
         ("next", "to") => Relation::NextTo,
         ("up", "to") => Relation::Towards,
-        (_, "past") | (_, "by") | (_, "beyond") => Relation::Past,
+        // "passed" as people often write "past": "go passed the tub".
+        (_, "past") | (_, "passed") | (_, "by") | (_, "beyond") => Relation::Past,
         (_, "through") | (_, "across") | (_, "via") => Relation::Through,
         (_, "to") | (_, "towards") | (_, "toward") => Relation::Towards,
         (_, "into") | (_, "in") | (_, "inside") | (_, "onto") => Relation::Into,

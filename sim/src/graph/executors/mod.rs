@@ -172,12 +172,30 @@ pub(crate) fn angle_diff(a: f32, b: f32) -> f32 {
     d.abs()
 }
 
-/// How strongly a target is sighted towards `bearing` (0 when not at all).
+/// A sighting counts for a neighbour by how near its bearing is to the
+/// neighbour's: a Gaussian of this spread (degrees), nothing from 45° on. A
+/// far sighting's bearing is that of the viewpoint it is annotated around,
+/// so the neighbour on that line should win over one 40° off it; with a flat
+/// 45° window (before) the straight-on prior decided between them (R2R
+/// train, first 3,000: +0.9 ± 0.6 SR for the layer at 20°; 10° +0.5, 15°
+/// and 30° +0.8).
+pub const SIGHTING_SPREAD_DEG: f32 = 20.0;
+
+/// How strongly a target is sighted towards `bearing` (0 when not at all):
+/// the best sighting's confidence, weighed by [`SIGHTING_SPREAD_DEG`].
 fn sighted_towards(obs: &GraphObservation, target: &str, bearing: f32) -> f32 {
     obs.detections
         .iter()
-        .filter(|d| d.class == target && angle_diff(d.bearing, bearing) < 45.0)
-        .map(|d| d.confidence)
+        .filter(|d| d.class == target)
+        .map(|d| {
+            let off = angle_diff(d.bearing, bearing);
+            if off < 45.0 {
+                let x = off / SIGHTING_SPREAD_DEG;
+                d.confidence * (-0.5 * x * x).exp()
+            } else {
+                0.0
+            }
+        })
         .fold(0.0, f32::max)
 }
 

@@ -355,6 +355,31 @@ mod tests {
         assert_eq!(nav.report().status, Status::Succeeded);
     }
 
+    /// The 4678_0 case of R2R train ("walk towards vanity"): the sighting
+    /// lies on the line of one neighbour, another is 42° off it and
+    /// straighter; the sighting's line wins.
+    #[test]
+    fn a_sighting_leads_to_the_neighbour_on_its_line() {
+        let mut nav = GraphRouteNav::default();
+        let goal = Goal {
+            action: "go_to".into(),
+            target: Some("counter".into()),
+            text: "walk towards vanity".into(),
+            target_is_room: false,
+            target_is_door: false,
+            avoid: vec![],
+        };
+        let mut start = view(0, &[(1, -153.0), (2, -111.0), (3, 68.0)], 9.0);
+        start.detections = vec![Detection {
+            class: "counter".into(),
+            distance: 3.7,
+            bearing: -153.0,
+            confidence: 0.33,
+        }];
+        nav.start(goal, &start);
+        assert_eq!(nav.act(&start), GraphStep::Move(1));
+    }
+
     #[test]
     fn a_turn_at_a_landmark_is_told_from_a_turn_where_the_stage_begins() {
         assert!(turns_at_a_landmark("turn right at the stairs"));
