@@ -450,6 +450,29 @@ fn a_claim_that_failed_to_ground_twice_is_advanced_by_its_own_row() {
     assert_ne!(update, Update::Promote { from: 0, to: 1 }, "{row}");
 }
 
+/// The stop stage gets one check fewer: its executor's arrival claim is
+/// refined the first time it does not ground, and taken the second.
+#[test]
+fn a_stop_claimed_again_after_one_failure_completes() {
+    let dsl = r#"workflow mirror {
+  terminal stage S1 { goal "stop at the mirror" action stop target mirror
+    expected seen(mirror); handoff near(mirror, 1.0m); refine near(mirror, 1.0m) and confidence(mirror) >= 0.9;
+    carriers endpoint_approach, local_search status active }
+}"#;
+    let packet = |failures: u32| {
+        format!(
+            r#"{{"region": "hallway", "executor": {{"kind": "endpoint_approach", "status": "succeeded", "steps": 4}},
+            "anchors": {{"mirror": {{"visible": true, "distance": 4.0, "bearing": 0, "confidence": 0.5, "held": 1}}}},
+            "memory": {{"prefix_valid": true, "stage_failures": {failures}}}}}"#
+        )
+    };
+    let (row, update) = decide_on(&engine(), dsl, &packet(1));
+    assert_eq!(row, "repeated_endpoint_claim");
+    assert_eq!(update, Update::Complete { stage: 0 });
+    let (row, update) = decide_on(&engine(), dsl, &packet(0));
+    assert_eq!(row, "unsupported_handoff_refine", "{update:?}");
+}
+
 /// The monitor's place moves only when readings of another room outweigh the
 /// current one by the margin, counts visits, and says when the place differs
 /// from the one the active stage began in; a contract can test all of it.

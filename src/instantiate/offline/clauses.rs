@@ -350,9 +350,9 @@ const RELATION_BARRIERS: [&str; 10] = [
 
 /// The spatial relation a landmark has, from the words before it. The
 /// look-back crosses the landmark's noun phrase: articles, known modifiers,
-/// counting nouns ("flight of") and up to two words the ontology has no
-/// name for ("past the dinning table", "by the salon chair": people's
-/// adjectives and misspellings are open-ended).
+/// counting nouns ("flight of") and up to two other words ("past the
+/// dinning table", "by the salon chair": people's adjectives, nouns used as
+/// modifiers and misspellings are open-ended), but no verb or clause word.
 fn relation_before(before: &[&str]) -> Relation {
     let n = before.len();
     let last = |k: usize| if k <= n { before[n - k] } else { "" };
