@@ -93,6 +93,8 @@ pub struct BenchArgs {
     pub out: PathBuf,
     pub traces: String,
     pub rules: Option<PathBuf>,
+    /// `--belief FILE`: overrides of the world's stage belief.
+    pub belief: Option<PathBuf>,
     pub quiet: bool,
     pub sensing: SensingArgs,
     pub repair: RepairArgs,
@@ -253,6 +255,7 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
         progress: !a.quiet,
         sensing,
         repairs: a.repair.repairs()?,
+        belief: belief_config(BeliefConfig::house(), a.belief.as_deref())?,
     };
     // The shipped splits are examples to open; the headline is drawn from
     // enough episodes to carry a conclusion.
@@ -413,6 +416,7 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
         traces,
         progress: !a.quiet,
         repairs: a.repair.repairs()?,
+        belief: belief_config(BeliefConfig::default(), a.belief.as_deref())?,
         faults: None,
     };
     let t1 = Instant::now();
@@ -512,6 +516,7 @@ fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
         rates.len(),
         threads(a.threads)
     );
+    let belief = belief_config(BeliefConfig::default(), a.belief.as_deref())?;
     let mut runs = vec![];
     for &rate in &rates {
         let dir = a.out.join(format!("rate-{:02.0}", 100.0 * rate));
@@ -521,6 +526,7 @@ fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
             traces,
             progress: !a.quiet,
             repairs: a.repair.repairs()?,
+            belief: belief.clone(),
             faults: Some(FaultRun {
                 rate,
                 lar2r: lar2r.clone(),
@@ -560,6 +566,20 @@ pub struct AlignArgs {
     pub json: bool,
 }
 
+/// A world's stage belief with the overrides of `--belief FILE` (a JSON
+/// object of `BeliefConfig` fields), or as it is without one.
+fn belief_config(
+    world: BeliefConfig,
+    file: Option<&Path>,
+) -> Result<BeliefConfig, Vec<Diagnostic>> {
+    let Some(p) = file else { return Ok(world) };
+    let text = std::fs::read_to_string(p)
+        .map_err(|e| fail(ReadCode::Io, format!("cannot read {}: {e}", p.display())))?;
+    world
+        .with_overrides(&text)
+        .map_err(|e| fail(RunCode::Belief, format!("{}: {e}", p.display())))
+}
+
 pub fn cmd_align(project: &Project, a: AlignArgs) -> CmdResult {
     let engines = Engines::load(project, a.rules.as_deref(), &[Agent::ContextFlow])?;
     let t0 = Instant::now();
@@ -570,16 +590,7 @@ pub fn cmd_align(project: &Project, a: AlignArgs) -> CmdResult {
         std::fs::create_dir_all(t)
             .map_err(|e| fail(ReadCode::Io, format!("cannot create {}: {e}", t.display())))?;
     }
-    let belief = match &a.belief {
-        Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| fail(ReadCode::Io, format!("cannot read {}: {e}", p.display())))?;
-            BeliefConfig::default()
-                .with_overrides(&text)
-                .map_err(|e| fail(RunCode::Belief, format!("{}: {e}", p.display())))?
-        }
-        None => BeliefConfig::default(),
-    };
+    let belief = belief_config(BeliefConfig::default(), a.belief.as_deref())?;
     let report = align::align(
         engines.get(Agent::ContextFlow),
         &set,

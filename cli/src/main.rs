@@ -204,6 +204,11 @@ enum Command {
         traces: String,
         #[arg(long)]
         rules: Option<PathBuf>,
+        /// The stage belief's parameters for the aligned agents: a JSON
+        /// object overriding the world's defaults (docs/belief.md; the
+        /// houses' stage means are 4x R2R's), e.g. {"sources": "prior"}.
+        #[arg(long)]
+        belief: Option<PathBuf>,
         /// No progress bar.
         #[arg(short, long)]
         quiet: bool,
@@ -420,6 +425,7 @@ fn main() -> ExitCode {
             out,
             traces,
             rules,
+            belief,
             quiet,
             sensing,
             repair,
@@ -440,6 +446,7 @@ fn main() -> ExitCode {
                 out,
                 traces,
                 rules,
+                belief,
                 quiet,
                 sensing,
                 repair,

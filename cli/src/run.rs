@@ -164,6 +164,7 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
         },
         progress: false,
         repairs: a.repair.repairs()?,
+        belief: Default::default(),
         faults: None,
     };
     let r = r2r::run_one(&set, index, agent, &engines, &opts).map_err(|e| fail(RunCode::Run, e))?;

@@ -549,3 +549,66 @@ fn handoffs_from_the_traces_agree_with_the_audit() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `--belief FILE` changes the aligned agents' stage belief on top of the
+/// world's own (the houses' stage means stay 4x R2R's), the trace header
+/// records what ran so `replay` recomputes it, and a misspelt field is
+/// refused before any episode runs.
+#[test]
+fn a_belief_file_overrides_the_worlds_belief_and_is_recorded() {
+    let (g, out) = tmp("belief");
+    let file = g.path().join("prior.json");
+    std::fs::write(&file, r#"{"sources": "prior"}"#).expect("write");
+    let args = |out: &Path, file: &Path| {
+        [
+            "bench",
+            "--generate",
+            "1",
+            "--seed",
+            "5",
+            "--agents",
+            "contextflow",
+            "-q",
+            "--out",
+            out.to_str().unwrap(),
+            "--belief",
+            file.to_str().unwrap(),
+        ]
+        .map(String::from)
+    };
+    let a = args(&out, &file);
+    let (code, _, err) = run(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{err}");
+    let trace = walk(&out.join("traces"))
+        .into_iter()
+        .find(|p| p.extension().is_some_and(|e| e == "jsonl"))
+        .expect("a trace");
+    let header: serde_json::Value =
+        serde_json::from_str(read(&trace).lines().next().expect("header")).expect("json");
+    assert_eq!(header["belief"]["sources"], "prior");
+    assert_eq!(header["belief"]["durations"]["exit"]["mean_m"], 3.2);
+
+    std::fs::write(&file, r#"{"sorces": "prior"}"#).expect("write");
+    let (_g2, out2) = tmp("belief-bad");
+    let a = args(&out2, &file);
+    let (code, _, err) = run(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("prior.json") && err.contains("unknown field `sorces`"),
+        "{err}"
+    );
+    assert!(!out2.join("episodes.jsonl").exists(), "nothing ran");
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut out = vec![];
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}

@@ -38,6 +38,9 @@ pub struct EpisodeSpec {
     pub sensing: Sensing,
     /// How the aligned agents' repairs rewrite the suffix.
     pub repairs: Repairs,
+    /// The stage belief the aligned agents' sessions run
+    /// ([`BeliefConfig::house`] unless a run says otherwise).
+    pub belief: BeliefConfig,
 }
 
 impl EpisodeSpec {
@@ -63,6 +66,7 @@ impl EpisodeSpec {
             budget: DEFAULT_BUDGET,
             sensing: Sensing::default(),
             repairs: Repairs::default(),
+            belief: BeliefConfig::house(),
         })
     }
 }
@@ -104,6 +108,7 @@ pub fn sink_demo_spec(
         budget: DEFAULT_BUDGET,
         sensing: Sensing::default(),
         repairs: Repairs::default(),
+        belief: BeliefConfig::house(),
     })
 }
 
@@ -361,6 +366,7 @@ pub fn run_episode_following(
         &mut house,
         &WorldProfile {
             repairs: spec.repairs.clone(),
+            belief: spec.belief.clone(),
             live,
             ..WorldProfile::house(spec.budget)
         },

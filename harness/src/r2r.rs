@@ -14,6 +14,7 @@ use crate::faults::{EpisodeFaults, Stretches};
 use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
 use crate::repairs::Repairs;
 use crate::trace_meta::{Place, TraceMeta};
+use contextflow::runtime::BeliefConfig;
 use contextflow::Ontology;
 use contextflow_sim::graph::data::{
     load_split, Building, CategoryMap, DataDir, LandmarkAlignment, R2rEpisode, Regions,
@@ -146,15 +147,14 @@ pub struct GraphOutcome {
     pub faults: Vec<Fault>,
 }
 
-/// One agent on one episode; with `faults`, a run of the fault study
-/// ([`crate::faults`]).
+/// One agent on one episode, with the run's repairs and belief; with
+/// `opts.faults`, a run of the fault study ([`crate::faults`]).
 pub fn run_graph_episode(
     engines: &Engines,
     world: &GraphWorld,
     e: &GraphEpisode,
     agent: Agent,
-    repairs: &Repairs,
-    faults: Option<&FaultRun>,
+    opts: &R2rOptions,
     trace: Option<Recording>,
 ) -> Result<GraphOutcome, String> {
     let b = &world.building;
@@ -198,12 +198,13 @@ pub fn run_graph_episode(
         _ => {
             let engine = engines.get(agent);
             let profile = WorldProfile {
-                repairs: repairs.clone(),
+                repairs: opts.repairs.clone(),
+                belief: opts.belief.clone(),
                 ..graph_profile()
             };
             let workflow = workflow_for(engine, &e.episode.instruction, profile.reach)?;
             let mut g = GraphEmbodied::new(engine, world, e.start, e.episode.heading, e.seed())?;
-            if let Some(run) = faults {
+            if let Some(run) = &opts.faults {
                 let stretches = Stretches::new(e, b, run.lar2r.as_deref()).ok_or(
                     "the fault study follows FGR2R's (or LAR2R's) annotation of the route, which this instruction does not have",
                 )?;
@@ -259,6 +260,9 @@ pub struct R2rOptions {
     pub progress: bool,
     /// How the aligned agents' repairs rewrite the suffix.
     pub repairs: Repairs,
+    /// The stage belief the aligned agents run (R2R's, the default, unless
+    /// `bench --belief` says otherwise).
+    pub belief: BeliefConfig,
     /// A run of the fault study ([`crate::faults`]).
     pub faults: Option<FaultRun>,
 }
@@ -338,8 +342,7 @@ pub fn run_one(
         world,
         e,
         agent,
-        &opts.repairs,
-        opts.faults.as_ref(),
+        opts,
         trace,
     )
     .map_err(|err| format!("episode {} ({}): {err}", e.episode.id, agent.name()))?;

@@ -106,6 +106,7 @@ fn an_episode_reports_its_judged_handoffs() {
         budget: DEFAULT_BUDGET,
         sensing: Default::default(),
         repairs: Default::default(),
+        belief: contextflow::runtime::BeliefConfig::house(),
     };
     let engine = Project::locate(Some(&root())).engine(None).expect("engine");
     let wf = spec.workflow(&engine).expect("instantiates");

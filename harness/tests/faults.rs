@@ -40,6 +40,7 @@ fn study(engines: &Engines, data: &R2rData, rate: f64) -> Vec<R2rResult> {
         traces: Traces::None,
         progress: false,
         repairs: Default::default(),
+        belief: Default::default(),
         faults: Some(FaultRun { rate, lar2r: None }),
     };
     run(data, &AGENTS, engines, &opts).expect("the study runs")

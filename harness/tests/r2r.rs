@@ -39,6 +39,7 @@ fn opts(out: Option<PathBuf>) -> R2rOptions {
         traces: Traces::ContextFlow,
         progress: false,
         repairs: Default::default(),
+        belief: Default::default(),
         faults: None,
     }
 }

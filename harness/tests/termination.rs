@@ -30,6 +30,7 @@ fn corridor(instruction: &str, start_x: f32, goal: P2, budget: u32) -> EpisodeSp
         budget,
         sensing: Default::default(),
         repairs: Default::default(),
+        belief: contextflow::runtime::BeliefConfig::house(),
     }
 }
 

@@ -12,6 +12,7 @@ use crate::audit::Support;
 use crate::episode::{run_episode, EpisodeSpec, Recording};
 use crate::repairs::Repairs;
 use crate::trace_meta::{HouseMeta, Place, TraceMeta};
+use contextflow::runtime::BeliefConfig;
 use contextflow_sim::episodes::{Episode, DIAGNOSTIC_TYPES};
 use contextflow_sim::mapping::Sensing;
 use contextflow_sim::metrics::{summarise, EpisodeMetrics, Summary};
@@ -88,6 +89,8 @@ pub struct RunOptions {
     pub sensing: Sensing,
     /// How the aligned agents' repairs rewrite the suffix.
     pub repairs: Repairs,
+    /// The stage belief the aligned agents run (the houses' by default).
+    pub belief: BeliefConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -178,6 +181,7 @@ fn run_job(
     let spec = EpisodeSpec {
         sensing: opts.sensing,
         repairs: opts.repairs.clone(),
+        belief: opts.belief.clone(),
         ..EpisodeSpec::from_episode(e, classes)?
     };
     // Every engine shares the schema and ontology: any instantiates.
