@@ -337,15 +337,8 @@ pub fn run_one(
         }
         _ => None,
     };
-    let o = run_graph_episode(
-        engines,
-        world,
-        e,
-        agent,
-        opts,
-        trace,
-    )
-    .map_err(|err| format!("episode {} ({}): {err}", e.episode.id, agent.name()))?;
+    let o = run_graph_episode(engines, world, e, agent, opts, trace)
+        .map_err(|err| format!("episode {} ({}): {err}", e.episode.id, agent.name()))?;
     let mut updates = BTreeMap::new();
     for (_, k) in &o.updates {
         *updates.entry(k.clone()).or_insert(0) += 1;

@@ -327,17 +327,22 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_turn_at_a_landmark_goes_on_to_it_and_turns_there() {
-        let mut nav = GraphRouteNav::default();
-        let goal = Goal {
-            action: "turn".into(),
-            target: Some("stairs".into()),
-            text: "turn right at the stairs".into(),
+    /// A stage's goal with an object target.
+    fn goal(action: &str, target: &str, text: &str) -> Goal {
+        Goal {
+            action: action.into(),
+            target: Some(target.into()),
+            text: text.into(),
             target_is_room: false,
             target_is_door: false,
             avoid: vec![],
-        };
+        }
+    }
+
+    #[test]
+    fn a_turn_at_a_landmark_goes_on_to_it_and_turns_there() {
+        let mut nav = GraphRouteNav::default();
+        let goal = goal("turn", "stairs", "turn right at the stairs");
         let far = view(0, &[(1, 0.0), (2, -90.0)], 6.0);
         nav.start(goal, &far);
         assert_eq!(
@@ -361,14 +366,7 @@ mod tests {
     #[test]
     fn a_sighting_leads_to_the_neighbour_on_its_line() {
         let mut nav = GraphRouteNav::default();
-        let goal = Goal {
-            action: "go_to".into(),
-            target: Some("counter".into()),
-            text: "walk towards vanity".into(),
-            target_is_room: false,
-            target_is_door: false,
-            avoid: vec![],
-        };
+        let goal = goal("go_to", "counter", "walk towards vanity");
         let mut start = view(0, &[(1, -153.0), (2, -111.0), (3, 68.0)], 9.0);
         start.detections = vec![Detection {
             class: "counter".into(),
