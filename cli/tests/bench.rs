@@ -579,10 +579,7 @@ fn a_belief_file_overrides_the_worlds_belief_and_is_recorded() {
     let a = args(&out, &file);
     let (code, _, err) = run(&a.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(code, 0, "{err}");
-    let trace = walk(&out.join("traces"))
-        .into_iter()
-        .find(|p| p.extension().is_some_and(|e| e == "jsonl"))
-        .expect("a trace");
+    let trace = out.join("traces/native/seed-5/native-0000/contextflow.jsonl");
     let header: serde_json::Value =
         serde_json::from_str(read(&trace).lines().next().expect("header")).expect("json");
     assert_eq!(header["belief"]["sources"], "prior");
@@ -598,17 +595,4 @@ fn a_belief_file_overrides_the_worlds_belief_and_is_recorded() {
         "{err}"
     );
     assert!(!out2.join("episodes.jsonl").exists(), "nothing ran");
-}
-
-fn walk(dir: &Path) -> Vec<PathBuf> {
-    let mut out = vec![];
-    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
-        let p = e.path();
-        if p.is_dir() {
-            out.extend(walk(&p));
-        } else {
-            out.push(p);
-        }
-    }
-    out
 }
