@@ -45,6 +45,9 @@ factors:
   executor_succeeded:
     expr: executor.status == succeeded
     doc: The executor reports its subtask done (a claim, checked against the handoff).
+  executor_acted:
+    expr: not (executor.steps == 0)
+    doc: The stage's executor has acted since it was started on the stage (true where the packet gives no executor steps, so a host that does not report them is not held back).
   executor_settled:
     expr: executor.steps >= 10
     doc: The executor has run long enough to be judged (no transfer ping-pong).
@@ -77,9 +80,14 @@ rows:
     explain: "endpoint evidence for {active} holds; stop"
 
   - id: handoff
-    when: { terminal: false, handoff_met: true }
+    when: { terminal: false, handoff_met: true, executor_acted: true }
     update: { promote: next }
     explain: "handoff of {active} holds; advance to {target}"
+
+  - id: handoff_before_acting
+    when: { terminal: false, handoff_met: true }
+    update: continue
+    explain: "the handoff of {active} already holds where the stage begins, before {executor} has acted on its words; let it act, then judge the handoff"
 
   - id: unobservable_endpoint
     when: { terminal: true, handoff_met: false, executor_stopped: true, target_unseen: true, stage_failures: ">= 2", room_lost: false }

@@ -473,6 +473,43 @@ fn a_stop_claimed_again_after_one_failure_completes() {
     assert_eq!(row, "unsupported_handoff_refine", "{update:?}");
 }
 
+/// A handoff that already holds where a stage begins waits for the stage's
+/// executor to act; once it has, or where the packet does not say, it fires.
+#[test]
+fn a_handoff_met_before_the_executor_acts_waits_for_it() {
+    let dsl = r#"workflow table {
+  stage S1 { goal "walk to the table" action go_to target table
+    expected seen(table); handoff near(table, 3m); carriers route_nav status active }
+  terminal stage S2 { goal "stop" action stop handoff executor.status == succeeded; carriers endpoint_approach }
+}"#;
+    let packet = |executor: &str| {
+        format!(
+            r#"{{"region": "hallway", {executor}
+            "anchors": {{"table": {{"visible": true, "distance": 2.0, "bearing": 0, "confidence": 0.9, "held": 1}}}},
+            "memory": {{"prefix_valid": true}}}}"#
+        )
+    };
+    let at = |steps: u32| {
+        packet(&format!(
+            r#""executor": {{"kind": "route_nav", "status": "running", "steps": {steps}}},"#
+        ))
+    };
+    let (row, update) = decide_on(&engine(), dsl, &at(0));
+    assert_eq!(
+        (row.as_str(), update),
+        ("handoff_before_acting", Update::Continue)
+    );
+    let promoted = Update::Promote { from: 0, to: 1 };
+    assert_eq!(
+        decide_on(&engine(), dsl, &at(1)),
+        ("handoff".to_string(), promoted.clone())
+    );
+    assert_eq!(
+        decide_on(&engine(), dsl, &packet("")),
+        ("handoff".to_string(), promoted)
+    );
+}
+
 /// The monitor's place moves only when readings of another room outweigh the
 /// current one by the margin, counts visits, and says when the place differs
 /// from the one the active stage began in; a contract can test all of it.

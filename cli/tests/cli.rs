@@ -73,7 +73,7 @@ fn table_prints_the_compiled_default_table() {
     snapshot!("table_default", stdout);
     let (_, json, _) = run(&["table", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&json).expect("json");
-    assert_eq!(v["rows"].as_array().expect("rows").len(), 17);
+    assert_eq!(v["rows"].as_array().expect("rows").len(), 18);
 }
 
 #[test]
@@ -95,8 +95,8 @@ fn decide_explains_one_decision() {
     assert_eq!(v["fired"], "stage_lock");
     assert_eq!(v["update"]["kind"], "promote");
     let tried = v["rows_tried"].as_array().expect("rows tried");
-    assert_eq!(tried.len(), 9);
-    assert!(tried[..8]
+    assert_eq!(tried.len(), 10);
+    assert!(tried[..9]
         .iter()
         .all(|r| r["matched"] == false && !r["failed"].as_array().unwrap().is_empty()));
 }

@@ -95,13 +95,26 @@ fn every_agent_meets_the_same_first_fault_and_the_study_repeats_exactly() {
         "val_seen",
         report.instructions,
         report.buildings,
-        &[(0.5, a)],
+        &[(0.5, a.clone())],
     );
     let md = s.markdown();
     assert!(
         md.contains("| exec-driven |") && md.contains("SR lead, paired"),
         "{md}"
     );
+    // Every run is in exactly one group of the faults it met, and a group's
+    // SR is its runs' (the `none` group: runs whose every report was true).
+    assert!(md.contains("SR at 50% by the faults a run met"), "{md}");
+    for agent in AGENTS {
+        let runs: Vec<_> = a.iter().filter(|r| r.agent == agent).collect();
+        let groups: Vec<_> = s.by_fault.iter().filter(|g| g.agent == agent).collect();
+        assert_eq!(groups.iter().map(|g| g.episodes).sum::<usize>(), runs.len());
+        let clean: Vec<_> = runs.iter().filter(|r| r.faults.is_empty()).collect();
+        let none = groups.iter().find(|g| g.met == "none").unwrap();
+        assert_eq!(none.episodes, clean.len());
+        let won = clean.iter().filter(|r| r.metrics.success).count();
+        assert_eq!(none.sr, won as f64 / clean.len().max(1) as f64);
+    }
     let svg = s.svg();
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
     assert_eq!(svg.matches("<polyline").count(), 3 * AGENTS.len());

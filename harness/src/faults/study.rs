@@ -3,6 +3,7 @@
 
 use crate::agents::Agent;
 use crate::r2r::R2rResult;
+use contextflow_sim::graph::executors::Fault;
 use contextflow_sim::graph::metrics::{summarise, GraphMetrics, GraphSummary};
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -17,6 +18,29 @@ pub struct StudyRow {
     pub summary: GraphSummary,
     /// Faults the followers committed, per instruction.
     pub faults_per_instruction: f64,
+}
+
+/// SR of one agent's runs at one rate, grouped by the faults the run met:
+/// `none` (every report true: what the agent's own overrides cost), one
+/// fault of a kind ([`Fault::KINDS`]), or `several`. Each agent draws its own
+/// faults (a stage it restarts is a new run of the follower, with a new
+/// draw), so the groups are the agent's, not shared episodes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FaultGroup {
+    pub rate: f64,
+    pub agent: Agent,
+    pub met: String,
+    pub episodes: usize,
+    pub sr: f64,
+}
+
+/// The group of a run that committed `faults`, as [`FaultGroup::met`] names it.
+fn group_of(faults: &[String]) -> &str {
+    match faults {
+        [] => "none",
+        [one] => one,
+        _ => "several",
+    }
 }
 
 /// The layer's SR minus another agent's on the same instructions.
@@ -39,6 +63,8 @@ pub struct FaultStudy {
     pub agents: Vec<Agent>,
     pub rows: Vec<StudyRow>,
     pub leads: Vec<StudyLead>,
+    /// SR by the faults each run met, at every rate above 0.
+    pub by_fault: Vec<FaultGroup>,
 }
 
 /// Paired SR difference of `a` over `b` on the instructions both ran.
@@ -73,7 +99,7 @@ impl FaultStudy {
             .collect();
         agents.sort();
         agents.dedup();
-        let (mut rows, mut leads) = (vec![], vec![]);
+        let (mut rows, mut leads, mut by_fault) = (vec![], vec![], vec![]);
         for (rate, results) in runs {
             let of =
                 |a: Agent| -> Vec<&R2rResult> { results.iter().filter(|r| r.agent == a).collect() };
@@ -87,6 +113,23 @@ impl FaultStudy {
                     summary: summarise(&ms),
                     faults_per_instruction: committed as f64 / rs.len().max(1) as f64,
                 });
+                if *rate > 0.0 {
+                    for met in std::iter::once("none")
+                        .chain(Fault::KINDS)
+                        .chain(std::iter::once("several"))
+                    {
+                        let group: Vec<_> =
+                            rs.iter().filter(|r| group_of(&r.faults) == met).collect();
+                        let won = group.iter().filter(|r| r.metrics.success).count();
+                        by_fault.push(FaultGroup {
+                            rate: *rate,
+                            agent,
+                            met: met.to_string(),
+                            episodes: group.len(),
+                            sr: won as f64 / group.len().max(1) as f64,
+                        });
+                    }
+                }
             }
             let layer = of(Agent::ContextFlow);
             for over in agents.iter().copied().filter(|&a| a != Agent::ContextFlow) {
@@ -109,6 +152,7 @@ impl FaultStudy {
             agents,
             rows,
             leads,
+            by_fault,
         }
     }
 
@@ -177,6 +221,40 @@ impl FaultStudy {
                         .iter()
                         .find(|l| l.over == o && l.rate == r)
                         .map(|l| format!("{:+.1} ± {:.1}", 100.0 * l.lead, 100.0 * l.se))
+                        .unwrap_or_else(|| "–".into());
+                    let _ = write!(s, " {cell} |");
+                }
+                s.push('\n');
+            }
+            s.push('\n');
+        }
+        for &r in self.rates.iter().filter(|&&r| r > 0.0) {
+            let _ = write!(
+                s,
+                "#### SR at {:.0}% by the faults a run met (runs)\n\n\
+                 `none`: every report was true, so the gap to 100% is what the agent's own \
+                 decisions cost; a kind: that one fault and no other.\n\n| Met |",
+                100.0 * r
+            );
+            for a in &self.agents {
+                let _ = write!(s, " {} |", a.name());
+            }
+            let _ = writeln!(s, "\n|---|{}", "---|".repeat(self.agents.len()));
+            let groups: Vec<&str> = self
+                .by_fault
+                .iter()
+                .filter(|g| g.rate == r && g.agent == self.agents[0])
+                .map(|g| g.met.as_str())
+                .collect();
+            for met in groups {
+                let _ = write!(s, "| {met} |");
+                for &a in &self.agents {
+                    let cell = self
+                        .by_fault
+                        .iter()
+                        .find(|g| g.rate == r && g.agent == a && g.met == met)
+                        .filter(|g| g.episodes > 0)
+                        .map(|g| format!("{:.1}% ({})", 100.0 * g.sr, g.episodes))
                         .unwrap_or_else(|| "–".into());
                     let _ = write!(s, " {cell} |");
                 }
