@@ -568,7 +568,7 @@ pub struct AlignArgs {
 
 /// A world's stage belief with the overrides of `--belief FILE` (a JSON
 /// object of `BeliefConfig` fields), or as it is without one.
-fn belief_config(
+pub(crate) fn belief_config(
     world: BeliefConfig,
     file: Option<&Path>,
 ) -> Result<BeliefConfig, Vec<Diagnostic>> {

@@ -251,6 +251,10 @@ enum Command {
         trace: Option<PathBuf>,
         #[arg(long)]
         rules: Option<PathBuf>,
+        /// The stage belief's parameters for an aligned agent: a JSON object
+        /// overriding the world's defaults, as `bench --belief` takes it.
+        #[arg(long)]
+        belief: Option<PathBuf>,
         /// Re-check the rule files while the episode runs and decide with
         /// each edit that checks from the next step on (houses; best with
         /// --board, whose delay leaves time to edit).
@@ -464,6 +468,7 @@ fn main() -> ExitCode {
             agent,
             trace,
             rules,
+            belief,
             watch,
             json,
             sensing,
@@ -479,6 +484,7 @@ fn main() -> ExitCode {
                 agent,
                 trace,
                 rules,
+                belief,
                 watch,
                 json,
                 board,

@@ -2,10 +2,11 @@
 //! sink demo or an R2R building, printed step by step, traced, on the live
 //! board, or following rule edits as they are saved (`--watch`).
 
-use crate::bench::{RepairArgs, SensingArgs};
+use crate::bench::{belief_config, RepairArgs, SensingArgs};
 use crate::error::{fail, out, CmdResult};
 use contextflow::diag::{ReadCode, RunCode};
 use contextflow::project::Project;
+use contextflow::runtime::BeliefConfig;
 use contextflow_harness::bench::{self, Traces};
 use contextflow_harness::r2r::{self, R2rData, R2rOptions};
 use contextflow_harness::splits::find_episode;
@@ -24,6 +25,8 @@ pub struct RunArgs {
     pub agent: String,
     pub trace: Option<PathBuf>,
     pub rules: Option<PathBuf>,
+    /// `--belief FILE`: overrides of the world's stage belief.
+    pub belief: Option<PathBuf>,
     pub watch: bool,
     pub json: bool,
     pub board: bool,
@@ -164,7 +167,7 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
         },
         progress: false,
         repairs: a.repair.repairs()?,
-        belief: Default::default(),
+        belief: belief_config(BeliefConfig::default(), a.belief.as_deref())?,
         faults: None,
     };
     let r = r2r::run_one(&set, index, agent, &engines, &opts).map_err(|e| fail(RunCode::Run, e))?;
@@ -203,6 +206,15 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
 // episode, load the rules, run with the board and the trace, print).
 pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
     let agent = Agent::parse(&a.agent).map_err(|e| fail(RunCode::Usage, e))?;
+    if a.belief.is_some() && !agent.aligned() {
+        return Err(fail(
+            RunCode::Usage,
+            format!(
+                "--belief sets the stage belief of an aligned agent; `{}` has none",
+                agent.name()
+            ),
+        ));
+    }
     match a.env.as_str() {
         "houses" => {}
         "r2r" => return cmd_run_r2r(project, a, agent),
@@ -232,6 +244,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         let spec = EpisodeSpec {
             sensing,
             repairs: a.repair.repairs()?,
+            belief: belief_config(BeliefConfig::house(), a.belief.as_deref())?,
             ..contextflow_harness::sink_demo_spec(&root, &classes, a.seed)
                 .map_err(|m| fail(RunCode::Scene, m))?
         };
@@ -263,6 +276,7 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
         let spec = EpisodeSpec {
             sensing,
             repairs: a.repair.repairs()?,
+            belief: belief_config(BeliefConfig::house(), a.belief.as_deref())?,
             ..EpisodeSpec::from_episode(&e, &classes).map_err(|m| fail(RunCode::Episode, m))?
         };
         let meta = bench::episode_meta(&split, "shipped", &e, agent, &sensing, &spec.repairs);

@@ -596,3 +596,27 @@ fn a_belief_file_overrides_the_worlds_belief_and_is_recorded() {
     );
     assert!(!out2.join("episodes.jsonl").exists(), "nothing ran");
 }
+
+/// `run --belief FILE` is the same override as bench's: recorded in the
+/// trace header; refused for an agent without a belief.
+#[test]
+fn run_takes_a_belief_file_for_an_aligned_agent_only() {
+    let (g, _) = tmp("run-belief");
+    let file = g.path().join("prior.json");
+    std::fs::write(&file, r#"{"sources": "prior"}"#).expect("write");
+    let trace = g.path().join("demo.jsonl");
+    let (f, t) = (file.to_str().unwrap(), trace.to_str().unwrap());
+    let (code, _, err) = run(&["run", "--demo", "--belief", f, "--trace", t]);
+    assert_eq!(code, 0, "{err}");
+    let header: serde_json::Value =
+        serde_json::from_str(read(&trace).lines().next().expect("header")).expect("json");
+    assert_eq!(header["belief"]["sources"], "prior");
+    assert_eq!(header["belief"]["durations"]["exit"]["mean_m"], 3.2);
+
+    let (code, _, err) = run(&["run", "--demo", "--agent", "exec-driven", "--belief", f]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--belief") && err.contains("exec-driven"),
+        "{err}"
+    );
+}
