@@ -120,7 +120,7 @@ rows:
     explain: "{executor} claims arrival at {active} again after a failure to ground it (the first claim was refined or handed on); a third pass would stop where this one did, so stop on the executor's word (an unsupported stop unless the truth says otherwise)"
 
   - id: stage_lock
-    when: { handoff_met: false, downstream_supported: true, supported_past_exit: false, belief_done: ">= 0.9" }
+    when: { handoff_met: false, downstream_supported: true, supported_past_exit: false, belief_done: ">= 0.7" }
     update: { promote: supported }
     explain: "evidence for a later stage ({target}) is already grounded while {active} is still active, and the stage belief agrees that {active} is done (p {belief_done}; 1 without a belief); promote the frontier"
 

@@ -583,7 +583,7 @@ fn a_belief_file_overrides_the_worlds_belief_and_is_recorded() {
     let header: serde_json::Value =
         serde_json::from_str(read(&trace).lines().next().expect("header")).expect("json");
     assert_eq!(header["belief"]["sources"], "prior");
-    assert_eq!(header["belief"]["durations"]["exit"]["mean_m"], 3.2);
+    assert_eq!(header["belief"]["durations"]["exit"]["mean_m"], 6.4);
 
     std::fs::write(&file, r#"{"sorces": "prior"}"#).expect("write");
     let (_g2, out2) = tmp("belief-bad");
@@ -611,7 +611,7 @@ fn run_takes_a_belief_file_for_an_aligned_agent_only() {
     let header: serde_json::Value =
         serde_json::from_str(read(&trace).lines().next().expect("header")).expect("json");
     assert_eq!(header["belief"]["sources"], "prior");
-    assert_eq!(header["belief"]["durations"]["exit"]["mean_m"], 3.2);
+    assert_eq!(header["belief"]["durations"]["exit"]["mean_m"], 6.4);
 
     let (code, _, err) = run(&["run", "--demo", "--agent", "exec-driven", "--belief", f]);
     assert_eq!(code, 2, "{err}");

@@ -371,16 +371,23 @@ fn lar2r_tokens(text: &str) -> Vec<usize> {
 }
 
 /// LAR2R's ties of an instruction: the byte offset of each of its tokens,
-/// and the path index of the last viewpoint annotators tied the token to
-/// (`None` when the path has no LAR2R entry).
+/// and the path indices of the first and last viewpoints annotators tied
+/// the token to (`None` when the path has no LAR2R entry).
+pub(crate) struct Ties {
+    pub offsets: Vec<usize>,
+    pub first: Vec<Option<usize>>,
+    pub last: Vec<Option<usize>>,
+}
+
 pub(crate) fn lar2r_ties(
     e: &GraphEpisode,
     building: &Building,
     lar: &LandmarkAlignment,
-) -> Option<(Vec<usize>, Vec<Option<usize>>)> {
+) -> Option<Ties> {
     let per_vp = lar.get(&e.episode.path_id)?;
-    let toks = lar2r_tokens(&e.episode.instruction);
-    let mut last_vp: Vec<Option<usize>> = vec![None; toks.len()];
+    let offsets = lar2r_tokens(&e.episode.instruction);
+    let mut first: Vec<Option<usize>> = vec![None; offsets.len()];
+    let mut last: Vec<Option<usize>> = vec![None; offsets.len()];
     for (i, &v) in e.reference.iter().enumerate() {
         let id = &building.viewpoints[v].id;
         if let Some(idx) = per_vp
@@ -388,26 +395,47 @@ pub(crate) fn lar2r_ties(
             .and_then(|m| m.get(&e.episode.instruction_index))
         {
             for &w in idx {
-                if let Some(slot) = last_vp.get_mut(w) {
+                if let Some(slot) = last.get_mut(w) {
                     *slot = Some(slot.map_or(i, |x: usize| x.max(i)));
+                }
+                if let Some(slot) = first.get_mut(w) {
+                    *slot = Some(slot.map_or(i, |x: usize| x.min(i)));
                 }
             }
         }
     }
-    Some((toks, last_vp))
+    Some(Ties {
+        offsets,
+        first,
+        last,
+    })
 }
 
-/// Scores a segmentation's boundaries against LAR2R: stage j ends at the last
-/// path index annotators tied one of its words to (stages with no tied word
-/// are not scored).
+/// Where a stage ends by LAR2R's ties.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LarEnd {
+    /// At the last viewpoint tied to one of its words.
+    LastTied,
+    /// Where the next stage's words begin: the first viewpoint tied to a
+    /// word of a later stage. LAR2R ties each viewpoint to the words carried
+    /// out there, so this is mostly one past the last tied (68% of train's
+    /// boundaries); it is FGR2R's convention, whose sub-instructions share
+    /// their boundary viewpoint (each `chunk_view` ends where the next
+    /// begins), which is what `align` scores against FGR2R.
+    NextBegins,
+}
+
+/// Scores a segmentation's boundaries against LAR2R: stage j ends where
+/// `end` says (stages the ties say nothing of are not scored).
 fn score_lar2r(
     seg: &Segmentation,
     e: &GraphEpisode,
     data: &R2rData,
     lar: &LandmarkAlignment,
+    end: LarEnd,
     row: &mut TimingRow,
 ) {
-    let Some((toks, last_vp)) = lar2r_ties(e, &data.world(e).building, lar) else {
+    let Some(ties) = lar2r_ties(e, &data.world(e).building, lar) else {
         return;
     };
     let ws = words(&e.episode.instruction);
@@ -416,16 +444,22 @@ fn score_lar2r(
             .map(|t| t.start)
             .unwrap_or(e.episode.instruction.len())
     };
+    let tied = |a: usize, z: usize, at: &[Option<usize>]| {
+        ties.offsets
+            .iter()
+            .zip(at)
+            .filter(|(&c, _)| c >= a && c < z)
+            .filter_map(|(_, &v)| v)
+            .collect::<Vec<usize>>()
+    };
     for j in 0..seg.starts.len().saturating_sub(1) {
         let (a, z) = (char_of(seg.starts[j]), char_of(seg.starts[j + 1]));
-        let end = toks
-            .iter()
-            .enumerate()
-            .filter(|(_, &c)| c >= a && c < z)
-            .filter_map(|(k, _)| last_vp[k])
-            .max();
-        if let Some(end) = end {
-            row.add(classify(seg.promoted[j], end));
+        let gold = match end {
+            LarEnd::LastTied => tied(a, z, &ties.last).into_iter().max(),
+            LarEnd::NextBegins => tied(z, usize::MAX, &ties.first).into_iter().min(),
+        };
+        if let Some(gold) = gold {
+            row.add(classify(seg.promoted[j], gold));
         }
     }
 }
@@ -438,7 +472,11 @@ pub struct AlignReport {
     /// Instructions scored against LAR2R.
     pub lar2r_instructions: usize,
     pub fgr2r: Vec<TimingRow>,
+    /// Against LAR2R, a stage ending at the last viewpoint tied to its words.
     pub lar2r: Vec<TimingRow>,
+    /// Against LAR2R, a stage ending where the next stage's words begin
+    /// (FGR2R's convention; the truth the belief is tuned against on train).
+    pub lar2r_next: Vec<TimingRow>,
 }
 
 /// The layer's rows of an align report: the shipped layer (its stage
@@ -491,7 +529,7 @@ pub fn align(
             .map(|n| TimingRow::named(n))
             .collect::<Vec<_>>()
     };
-    type PerEpisode = (Option<Vec<TimingRow>>, Option<Vec<TimingRow>>);
+    type PerEpisode = (Option<Vec<TimingRow>>, Option<[Vec<TimingRow>; 2]>);
     let per: Vec<PerEpisode> = data
         .episodes
         .par_iter()
@@ -551,17 +589,20 @@ pub fn align(
                 fg
             });
             let la = lar.as_ref().filter(|_| scored_lar).map(|l| {
-                let mut la = rows();
-                for (k, seg) in segs.iter().enumerate() {
-                    score_lar2r(seg, e, data, l, &mut la[k]);
-                }
-                la
+                [LarEnd::LastTied, LarEnd::NextBegins].map(|end| {
+                    let mut la = rows();
+                    for (k, seg) in segs.iter().enumerate() {
+                        score_lar2r(seg, e, data, l, end, &mut la[k]);
+                    }
+                    la
+                })
             });
             Ok((fg, la))
         })
         .collect::<Result<_, String>>()?;
     let mut fgr2r = rows();
     let mut lar2r = rows();
+    let mut lar2r_next = rows();
     let (mut n_fg, mut n_la) = (0, 0);
     for (fg, la) in &per {
         if let Some(fg) = fg {
@@ -570,15 +611,19 @@ pub fn align(
                 acc.merge(r);
             }
         }
-        if let Some(la) = la {
+        if let Some([last, next]) = la {
             n_la += 1;
-            for (acc, r) in lar2r.iter_mut().zip(la) {
+            for (acc, r) in lar2r.iter_mut().zip(last) {
+                acc.merge(r);
+            }
+            for (acc, r) in lar2r_next.iter_mut().zip(next) {
                 acc.merge(r);
             }
         }
     }
     if lar.is_none() {
         lar2r.clear();
+        lar2r_next.clear();
     }
     Ok(AlignReport {
         split: data.split.clone(),
@@ -586,6 +631,7 @@ pub fn align(
         lar2r_instructions: n_la,
         fgr2r,
         lar2r,
+        lar2r_next,
     })
 }
 
@@ -638,6 +684,11 @@ impl AlignReport {
             s.push_str(&table(
                 &self.lar2r,
                 "Against LAR2R (last viewpoint tied to a stage's words)",
+                false,
+            ));
+            s.push_str(&table(
+                &self.lar2r_next,
+                "Against LAR2R where the next stage's words begin (FGR2R's convention)",
                 false,
             ));
         }

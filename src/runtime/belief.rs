@@ -138,20 +138,22 @@ pub struct BeliefConfig {
 impl Default for BeliefConfig {
     fn default() -> Self {
         let d = |mean_m: f64, zero_p: f64| StageDuration { mean_m, zero_p };
-        // Chosen on R2R train against LAR2R (docs/belief.md): people's
-        // stages there mostly end within a move or two of where they begin.
+        // Chosen on R2R train against LAR2R, a stage ending where the next
+        // stage's words begin (FGR2R's convention; docs/belief.md): most
+        // stages end a move or two from where they begin, a turn after its
+        // one move.
         let durations = [
-            ("exit", d(0.8, 0.1)),
-            ("enter", d(1.2, 0.1)),
-            ("go_to", d(1.6, 0.05)),
-            ("pass", d(1.2, 0.05)),
-            ("follow", d(2.0, 0.0)),
-            ("turn", d(0.4, 0.6)),
-            ("search", d(1.2, 0.1)),
-            ("approach", d(0.8, 0.2)),
+            ("exit", d(1.6, 0.1)),
+            ("enter", d(2.4, 0.1)),
+            ("go_to", d(3.2, 0.05)),
+            ("pass", d(2.4, 0.05)),
+            ("follow", d(4.0, 0.0)),
+            ("turn", d(1.5, 0.1)),
+            ("search", d(2.4, 0.1)),
+            ("approach", d(1.6, 0.2)),
             ("stop", d(0.0, 1.0)),
             ("wait", d(0.0, 1.0)),
-            ("cross", d(1.6, 0.0)),
+            ("cross", d(3.2, 0.0)),
         ]
         .into_iter()
         .map(|(a, d)| (a.to_string(), d))
@@ -163,8 +165,8 @@ impl Default for BeliefConfig {
             horizon_m: 40.0,
             shape: 2,
             durations,
-            default_duration: d(1.2, 0.1),
-            per_word_m: 0.05,
+            default_duration: d(2.4, 0.1),
+            per_word_m: 0.1,
             memoryless_mean_m: 1.6,
             handoff_hit: 0.8,
             handoff_false: 0.1,

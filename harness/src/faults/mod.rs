@@ -91,7 +91,8 @@ impl Stretches {
                 tokens: words(&e.episode.instruction),
             },
             None => {
-                let (offsets, last) = lar2r_ties(e, building, lar2r?)?;
+                let ties = lar2r_ties(e, building, lar2r?)?;
+                let (offsets, last) = (ties.offsets, ties.last);
                 Annotation::Lar2r { offsets, last }
             }
         };
