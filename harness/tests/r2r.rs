@@ -170,6 +170,28 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
         "a reference timing promotes every boundary"
     );
     assert!(!report.lar2r.is_empty(), "val_seen has LAR2R");
+    // Where the next stage's words begin is mostly one past the last
+    // viewpoint tied to a stage's words: the same promotions are early
+    // against it more often, late less often.
+    assert_eq!(report.lar2r_next.len(), report.lar2r.len());
+    for (last, next) in report.lar2r.iter().zip(&report.lar2r_next) {
+        assert_eq!(last.name, next.name);
+        assert_eq!(
+            next.exact + next.within_one + next.early + next.late + next.never,
+            next.boundaries
+        );
+    }
+    let share =
+        |r: &contextflow_harness::align::TimingRow, x: usize| x as f64 / r.boundaries as f64;
+    let (last, next) = (&report.lar2r[1], &report.lar2r_next[1]);
+    assert!(
+        share(next, next.early) > share(last, last.early),
+        "{last:?} {next:?}"
+    );
+    assert!(
+        share(next, next.late) < share(last, last.late),
+        "{last:?} {next:?}"
+    );
     let names: Vec<&str> = report.fgr2r.iter().map(|r| r.name.as_str()).collect();
     assert_eq!(
         names,
