@@ -66,10 +66,12 @@ REGIONS = {
     'r2r-subinstructions': ('r2r', table_after('#### SR by FGR2R sub-instruction count')),
     'align-fgr2r': ('align', table_after('#### Against FGR2R sub-instruction boundaries (chunk_view)')),
     'align-lar2r': ('align', table_after('#### Against LAR2R (last viewpoint tied to a stage\'s words)')),
+    'align-lar2r-next': ('align', table_after("#### Against LAR2R where the next stage's words begin (FGR2R's convention)")),
     'faults-sr': ('faults', table_after('#### SR by fault rate')),
     'faults-spl': ('faults', table_after('#### SPL by fault rate')),
     'faults-ndtw': ('faults', table_after('#### nDTW by fault rate')),
     'faults-lead': ('faults', table_after("#### The layer's SR lead, paired (± standard error)")),
+    'faults-by-fault': ('faults', table_after('#### SR at 30% by the faults a run met (runs)')),
 }
 
 MARK = re.compile(r'<!-- generated: ([\w-]+) -->\n(.*?)<!-- /generated -->', re.S)

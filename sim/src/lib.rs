@@ -15,6 +15,7 @@
 //! * [`render`] — SVG pictures
 //! * [`graph`] — the second world: a real building as R2R's navigation graph
 //! * [`rng`] — the seeded PRNG behind every random draw
+//! * [`words`] — what executors read off a stage's words (its turn), in both worlds
 
 pub mod agent;
 pub mod episodes;
@@ -29,4 +30,5 @@ pub mod render;
 pub mod rng;
 pub mod role;
 pub mod scene;
+pub mod words;
 pub mod world;

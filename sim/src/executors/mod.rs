@@ -96,17 +96,10 @@ impl Goal {
         self.avoid.iter().any(|a| (*a - p).norm() < AVOID_RADIUS_M)
     }
 
+    /// The turn the stage's words ask for, in degrees positive to the left
+    /// ([`crate::words::direction_of`], the graph executors' reading too).
     pub fn direction(&self) -> Option<f32> {
-        let t = self.text.to_lowercase();
-        if t.contains("left") {
-            Some(1.0)
-        } else if t.contains("right") {
-            Some(-1.0)
-        } else if t.contains("around") {
-            Some(2.0)
-        } else {
-            None
-        }
+        crate::words::direction_of(&self.text)
     }
 }
 

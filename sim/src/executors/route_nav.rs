@@ -2,7 +2,7 @@
 
 use super::parts::{Beliefs, Explored, Nav, Stuck};
 use super::{Executor, Goal, Report, Status};
-use crate::agent::{Action, Pose};
+use crate::agent::{Action, Pose, TURN_DEG};
 use crate::perception::Observation;
 use crate::world::{Grid, P2};
 
@@ -14,11 +14,6 @@ use crate::world::{Grid, P2};
 pub struct RouteNavConfig {
     /// Radius (m) of the disc marked explored around the agent each step.
     pub explore_radius_m: f32,
-    /// A turn whose direction exceeds this (rad) is sharp.
-    pub sharp_turn_rad: f32,
-    /// Turn steps for a sharp and for a slight turn.
-    pub sharp_turn_steps: u32,
-    pub slight_turn_steps: u32,
     /// Arrival tolerance (m) at a believed landmark.
     pub arrive_m: f32,
     /// A pass comes close within this (m), and is done once the landmark is
@@ -56,9 +51,6 @@ impl Default for RouteNavConfig {
     fn default() -> Self {
         RouteNavConfig {
             explore_radius_m: 3.5,
-            sharp_turn_rad: 1.5,
-            sharp_turn_steps: 12,
-            slight_turn_steps: 6,
             arrive_m: 1.5,
             pass_close_m: 1.2,
             pass_behind_deg: 100.0,
@@ -155,16 +147,14 @@ impl Executor for RouteNav {
             return self.finish(Status::Succeeded, c.endpoint_confidence);
         }
         if action == "turn" && target.is_none() {
-            let want = match goal.direction() {
-                Some(d) if d > c.sharp_turn_rad => c.sharp_turn_steps,
-                Some(_) => c.slight_turn_steps,
-                None => 0,
-            };
+            // The turn the words name, in the agent's turn steps.
+            let turn_deg = goal.direction().unwrap_or(0.0);
+            let want = (turn_deg.abs() / TURN_DEG).round() as u32;
             if self.turned >= want {
                 return self.finish(Status::Succeeded, c.turn_confidence);
             }
             self.turned += 1;
-            return Some(if goal.direction().unwrap_or(1.0) < 0.0 {
+            return Some(if turn_deg < 0.0 {
                 Action::TurnRight
             } else {
                 Action::TurnLeft
