@@ -231,6 +231,38 @@ fn route_nav_reaches_a_visible_target_with_coarse_tolerance() {
     );
 }
 
+/// A bare turn turns the angle the words name (the graph executors'
+/// reading), in the agent's 15° steps, and ends there.
+#[test]
+fn route_nav_turns_the_angle_the_words_name() {
+    let s = scene("corridor");
+    let classes = ClassTable::embedded();
+    for (text, degrees) in [
+        ("turn left", 90.0),
+        ("turn slightly right", -45.0),
+        ("turn around", 180.0),
+        ("turn with the sink on your left", 0.0),
+    ] {
+        let g = Goal::new("turn", None, text, &classes);
+        let (a, r) = run(
+            &s,
+            Role::Route,
+            g,
+            Pose::new(0.6, 0.8, 0.0),
+            PerceptionConfig::default(),
+            1,
+            40,
+        );
+        assert_eq!(r.status, Status::Succeeded, "{text}");
+        let turned = a.pose.heading.to_degrees();
+        let off = ((turned - degrees) % 360.0 + 540.0) % 360.0 - 180.0;
+        assert!(
+            off.abs() < 1.0,
+            "{text}: turned {turned:.1}°, expected {degrees}°"
+        );
+    }
+}
+
 #[test]
 fn route_nav_declares_success_at_a_look_alike() {
     let s = scene("lookalike");
