@@ -88,6 +88,18 @@ fn watch_rules(
     Ok((Some(live), Some(watching)))
 }
 
+/// A usage error unless `agent` has an alignment layer: `consequence` says
+/// what it lacks for the option asked.
+fn needs_alignment(agent: Agent, consequence: &str) -> Result<(), Vec<contextflow::Diagnostic>> {
+    if agent.aligned() {
+        return Ok(());
+    }
+    Err(fail(
+        RunCode::Usage,
+        format!("{} has no alignment layer: {consequence}", agent.name()),
+    ))
+}
+
 /// `run --env r2r`: one R2R instruction for one agent.
 fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
     if a.watch {
@@ -140,14 +152,8 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
                 ),
             )
         })?;
-    if a.trace.is_some() && !agent.aligned() {
-        return Err(fail(
-            RunCode::Usage,
-            format!(
-                "{} has no alignment layer: it writes no decision trace",
-                agent.name()
-            ),
-        ));
+    if a.trace.is_some() {
+        needs_alignment(agent, "it writes no decision trace")?;
     }
     let engines = Engines::load(project, a.rules.as_deref(), &[agent])?;
     let (trace, dir) = match &a.trace {
@@ -206,14 +212,8 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
 // episode, load the rules, run with the board and the trace, print).
 pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
     let agent = Agent::parse(&a.agent).map_err(|e| fail(RunCode::Usage, e))?;
-    if a.belief.is_some() && !agent.aligned() {
-        return Err(fail(
-            RunCode::Usage,
-            format!(
-                "--belief sets the stage belief of an aligned agent; `{}` has none",
-                agent.name()
-            ),
-        ));
+    if a.belief.is_some() {
+        needs_alignment(agent, "it runs no stage belief for --belief to set")?;
     }
     match a.env.as_str() {
         "houses" => {}
@@ -287,14 +287,8 @@ pub fn cmd_run(project: &Project, a: RunArgs) -> CmdResult {
             meta,
         )
     };
-    if (a.trace.is_some() || a.board) && !agent.aligned() {
-        return Err(fail(
-            RunCode::Usage,
-            format!(
-                "{} has no alignment layer: it writes no decision trace and has no board",
-                agent.name()
-            ),
-        ));
+    if a.trace.is_some() || a.board {
+        needs_alignment(agent, "it writes no decision trace and has no board")?;
     }
     let workflow = spec
         .workflow(engine)

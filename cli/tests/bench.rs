@@ -616,7 +616,7 @@ fn run_takes_a_belief_file_for_an_aligned_agent_only() {
     let (code, _, err) = run(&["run", "--demo", "--agent", "exec-driven", "--belief", f]);
     assert_eq!(code, 2, "{err}");
     assert!(
-        err.contains("--belief") && err.contains("exec-driven"),
+        err.contains("exec-driven has no alignment layer") && err.contains("--belief"),
         "{err}"
     );
 }

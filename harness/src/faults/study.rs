@@ -34,6 +34,13 @@ pub struct FaultGroup {
     pub sr: f64,
 }
 
+/// The groups of [`FaultGroup::met`], in the order the report lists them.
+fn fault_groups() -> impl Iterator<Item = &'static str> {
+    std::iter::once("none")
+        .chain(Fault::KINDS)
+        .chain(std::iter::once("several"))
+}
+
 /// The group of a run that committed `faults`, as [`FaultGroup::met`] names it.
 fn group_of(faults: &[String]) -> &str {
     match faults {
@@ -114,10 +121,7 @@ impl FaultStudy {
                     faults_per_instruction: committed as f64 / rs.len().max(1) as f64,
                 });
                 if *rate > 0.0 {
-                    for met in std::iter::once("none")
-                        .chain(Fault::KINDS)
-                        .chain(std::iter::once("several"))
-                    {
+                    for met in fault_groups() {
                         let group: Vec<_> =
                             rs.iter().filter(|r| group_of(&r.faults) == met).collect();
                         let won = group.iter().filter(|r| r.metrics.success).count();
@@ -240,13 +244,7 @@ impl FaultStudy {
                 let _ = write!(s, " {} |", a.name());
             }
             let _ = writeln!(s, "\n|---|{}", "---|".repeat(self.agents.len()));
-            let groups: Vec<&str> = self
-                .by_fault
-                .iter()
-                .filter(|g| g.rate == r && g.agent == self.agents[0])
-                .map(|g| g.met.as_str())
-                .collect();
-            for met in groups {
+            for met in fault_groups() {
                 let _ = write!(s, "| {met} |");
                 for &a in &self.agents {
                     let cell = self
