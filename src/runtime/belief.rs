@@ -234,7 +234,8 @@ impl BeliefConfig {
 /// How much longer the houses' stage means are than R2R's: their stages
 /// run room to room (a 16 m route in four stages). 4 and 30 did the same on
 /// house seeds of our own (901–905; docs/belief.md); 4 is the one that
-/// matches the houses' geometry.
+/// matches the houses' geometry. Kept when R2R's means doubled (2026-12-22):
+/// no house outcome changed on 901–905 or 9101–9104.
 pub const HOUSE_STAGE_SCALE: f64 = 4.0;
 
 /// What the belief says after a packet.
