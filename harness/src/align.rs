@@ -379,6 +379,23 @@ pub(crate) struct Ties {
     pub last: Vec<Option<usize>>,
 }
 
+impl Ties {
+    /// The path indices in `at` (`first` or `last`) of the tokens that start
+    /// in bytes `a..z`.
+    fn tied<'a>(
+        &'a self,
+        a: usize,
+        z: usize,
+        at: &'a [Option<usize>],
+    ) -> impl Iterator<Item = usize> + 'a {
+        self.offsets
+            .iter()
+            .zip(at)
+            .filter(move |(&c, _)| c >= a && c < z)
+            .filter_map(|(_, &v)| v)
+    }
+}
+
 pub(crate) fn lar2r_ties(
     e: &GraphEpisode,
     building: &Building,
@@ -425,38 +442,27 @@ enum LarEnd {
     NextBegins,
 }
 
-/// Scores a segmentation's boundaries against LAR2R: stage j ends where
-/// `end` says (stages the ties say nothing of are not scored).
+/// Scores a segmentation's boundaries against LAR2R's `ties` of the
+/// episode's instruction: stage j ends where `end` says (stages the ties
+/// say nothing of are not scored).
 fn score_lar2r(
     seg: &Segmentation,
     e: &GraphEpisode,
-    data: &R2rData,
-    lar: &LandmarkAlignment,
+    ties: &Ties,
     end: LarEnd,
     row: &mut TimingRow,
 ) {
-    let Some(ties) = lar2r_ties(e, &data.world(e).building, lar) else {
-        return;
-    };
     let ws = words(&e.episode.instruction);
     let char_of = |w: usize| {
         ws.get(w)
             .map(|t| t.start)
             .unwrap_or(e.episode.instruction.len())
     };
-    let tied = |a: usize, z: usize, at: &[Option<usize>]| {
-        ties.offsets
-            .iter()
-            .zip(at)
-            .filter(|(&c, _)| c >= a && c < z)
-            .filter_map(|(_, &v)| v)
-            .collect::<Vec<usize>>()
-    };
     for j in 0..seg.starts.len().saturating_sub(1) {
         let (a, z) = (char_of(seg.starts[j]), char_of(seg.starts[j + 1]));
         let gold = match end {
-            LarEnd::LastTied => tied(a, z, &ties.last).into_iter().max(),
-            LarEnd::NextBegins => tied(z, usize::MAX, &ties.first).into_iter().min(),
+            LarEnd::LastTied => ties.tied(a, z, &ties.last).max(),
+            LarEnd::NextBegins => ties.tied(z, usize::MAX, &ties.first).min(),
         };
         if let Some(gold) = gold {
             row.add(classify(seg.promoted[j], gold));
@@ -588,11 +594,17 @@ pub fn align(
                 }
                 fg
             });
-            let la = lar.as_ref().filter(|_| scored_lar).map(|l| {
+            let ties = lar
+                .as_ref()
+                .filter(|_| scored_lar)
+                .map(|l| lar2r_ties(e, &data.world(e).building, l));
+            let la = ties.map(|ties| {
                 [LarEnd::LastTied, LarEnd::NextBegins].map(|end| {
                     let mut la = rows();
-                    for (k, seg) in segs.iter().enumerate() {
-                        score_lar2r(seg, e, data, l, end, &mut la[k]);
+                    if let Some(ties) = &ties {
+                        for (k, seg) in segs.iter().enumerate() {
+                            score_lar2r(seg, e, ties, end, &mut la[k]);
+                        }
                     }
                     la
                 })
