@@ -354,10 +354,11 @@ fn the_r2r_commands_run_on_the_public_files() {
     assert_eq!(code, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).expect("json");
     assert_eq!(v["instructions"], 12);
-    assert_eq!(v["fgr2r"].as_array().unwrap().len(), 9);
+    assert_eq!(v["fgr2r"].as_array().unwrap().len(), 10);
     assert_eq!(v["fgr2r"][0]["name"], "contextflow");
     assert_eq!(v["fgr2r"][1]["name"], "contextflow without belief");
     assert_eq!(v["fgr2r"][6]["name"], "belief's own timing");
+    assert_eq!(v["fgr2r"][9]["name"], "people: LAR2R against FGR2R");
 
     for (args, says) in [
         (vec!["bench", "--env", "r2r"], "needs --data DIR"),

@@ -13,7 +13,11 @@
 //! (sub-instruction k ends after the share of the path its words have) and
 //! *one per step* (sub-instruction k ends at viewpoint k + 1). LAR2R, where
 //! present, is a second ground truth: a stage ends at the last viewpoint
-//! annotators tied any of its words to.
+//! annotators tied any of its words to, or where the next stage's words
+//! begin. Where both annotated an instruction, LAR2R read the second way is
+//! also scored against FGR2R as a row of its own (*people*): how well two
+//! human annotations of the same boundaries agree, the ceiling a timing
+//! judged against one of them can be expected to reach.
 
 use crate::episode::{workflow_for, Recording};
 use crate::graph::{graph_profile, GraphEmbodied};
@@ -382,7 +386,7 @@ pub(crate) struct Ties {
 impl Ties {
     /// The path indices in `at` (`first` or `last`) of the tokens that start
     /// in bytes `a..z`.
-    fn tied<'a>(
+    pub(crate) fn tied<'a>(
         &'a self,
         a: usize,
         z: usize,
@@ -426,6 +430,23 @@ pub(crate) fn lar2r_ties(
         first,
         last,
     })
+}
+
+/// LAR2R's annotators against FGR2R's on one instruction: each FGR2R
+/// boundary as LAR2R places it (where the next sub-instruction's words are
+/// first tied), scored like a timing; boundaries LAR2R tied no later word
+/// to are left out, and so is stage accuracy (LAR2R gives no stage per
+/// viewpoint of its own).
+fn people_against(g: &Gold, e: &GraphEpisode, ties: &Ties) -> TimingRow {
+    let ws = words(&e.episode.instruction);
+    let mut row = TimingRow::named(PEOPLE_ROW);
+    for k in 0..g.ends.len().saturating_sub(1) {
+        let at = ws.get(g.starts[k + 1]).map_or(usize::MAX, |t| t.start);
+        if let Some(end) = ties.tied(at, usize::MAX, &ties.first).min() {
+            row.add(classify(Some(end), g.ends[k]));
+        }
+    }
+    row
 }
 
 /// Where a stage ends by LAR2R's ties.
@@ -496,6 +517,9 @@ pub const LAYER_ROWS: [(&str, BeliefSources); 4] = [
 ];
 /// The references that look at no evidence.
 pub const REFERENCE_ROWS: [&str; 2] = ["proportional", "one per step"];
+/// The last row of the FGR2R table, where LAR2R annotated the split too:
+/// LAR2R's annotators, read by FGR2R's convention, against FGR2R's.
+pub const PEOPLE_ROW: &str = "people: LAR2R against FGR2R";
 /// The belief's own timing (stage j reached where P(stage ≥ j) ≥ ½), for
 /// each layer row that has a belief.
 pub const BELIEF_ROWS: [&str; 3] = [
@@ -535,7 +559,11 @@ pub fn align(
             .map(|n| TimingRow::named(n))
             .collect::<Vec<_>>()
     };
-    type PerEpisode = (Option<Vec<TimingRow>>, Option<[Vec<TimingRow>; 2]>);
+    type PerEpisode = (
+        Option<Vec<TimingRow>>,
+        Option<[Vec<TimingRow>; 2]>,
+        Option<TimingRow>,
+    );
     let per: Vec<PerEpisode> = data
         .episodes
         .par_iter()
@@ -545,7 +573,7 @@ pub fn align(
                 .as_ref()
                 .is_some_and(|l| l.contains_key(&e.episode.path_id));
             if g.is_none() && !scored_lar {
-                return Ok((None, None));
+                return Ok((None, None, None));
             }
             let n = e.reference.len();
             let mut segs = vec![];
@@ -598,6 +626,10 @@ pub fn align(
                 .as_ref()
                 .filter(|_| scored_lar)
                 .map(|l| lar2r_ties(e, &data.world(e).building, l));
+            let people = match (&g, &ties) {
+                (Some(g), Some(Some(ties))) => Some(people_against(g, e, ties)),
+                _ => None,
+            };
             let la = ties.map(|ties| {
                 [LarEnd::LastTied, LarEnd::NextBegins].map(|end| {
                     let mut la = rows();
@@ -609,14 +641,20 @@ pub fn align(
                     la
                 })
             });
-            Ok((fg, la))
+            Ok((fg, la, people))
         })
         .collect::<Result<_, String>>()?;
     let mut fgr2r = rows();
     let mut lar2r = rows();
     let mut lar2r_next = rows();
+    let mut people: Option<TimingRow> = None;
     let (mut n_fg, mut n_la) = (0, 0);
-    for (fg, la) in &per {
+    for (fg, la, p) in &per {
+        if let Some(p) = p {
+            people
+                .get_or_insert_with(|| TimingRow::named(PEOPLE_ROW))
+                .merge(p);
+        }
         if let Some(fg) = fg {
             n_fg += 1;
             for (acc, r) in fgr2r.iter_mut().zip(fg) {
@@ -637,6 +675,7 @@ pub fn align(
         lar2r.clear();
         lar2r_next.clear();
     }
+    fgr2r.extend(people);
     Ok(AlignReport {
         split: data.split.clone(),
         instructions: n_fg,

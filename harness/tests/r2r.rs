@@ -5,7 +5,7 @@ use contextflow::project::Project;
 use contextflow::runtime::replay::replay_stream;
 use contextflow::runtime::BeliefConfig;
 use contextflow_harness::agents::{Agent, Engines};
-use contextflow_harness::align::{align, classify, teacher_forced, Timing};
+use contextflow_harness::align::{align, classify, teacher_forced, Timing, PEOPLE_ROW};
 use contextflow_harness::bench::Traces;
 use contextflow_harness::r2r::{aggregate, run, R2rData, R2rOptions};
 use contextflow_sim::graph::data::DataDir;
@@ -148,7 +148,8 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
         .filter_map(|e| e.episode.sub_instructions.as_ref())
         .map(|s| s.len() - 1)
         .sum();
-    for r in &report.fgr2r {
+    let (people, timings) = report.fgr2r.split_last().unwrap();
+    for r in timings {
         assert_eq!(
             r.boundaries, gold_boundaries,
             "{}: every gold boundary is scored",
@@ -160,11 +161,28 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
         );
         assert!(r.stage_correct <= r.viewpoints);
     }
+    // The last row is people: LAR2R's annotators against FGR2R's, on the
+    // boundaries LAR2R tied a later word to. It places each one somewhere,
+    // and two annotations of one route agree more often than any timing
+    // that reads no annotation.
+    assert_eq!(people.name, PEOPLE_ROW);
+    assert!(people.boundaries <= gold_boundaries && people.boundaries * 10 >= gold_boundaries * 9);
+    assert_eq!(people.never, 0);
+    assert_eq!(
+        people.exact + people.within_one + people.early + people.late,
+        people.boundaries
+    );
+    assert_eq!(people.viewpoints, 0, "no stage accuracy for people");
     let proportional = report
         .fgr2r
         .iter()
         .find(|r| r.name == "proportional")
         .unwrap();
+    assert!(
+        people.exact as f64 / people.boundaries as f64
+            > proportional.exact as f64 / proportional.boundaries as f64,
+        "{people:?} {proportional:?}"
+    );
     assert_eq!(
         proportional.never, 0,
         "a reference timing promotes every boundary"
@@ -204,7 +222,8 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
             "one per step",
             "belief's own timing",
             "belief's own timing: prior only",
-            "belief's own timing: evidence only"
+            "belief's own timing: evidence only",
+            PEOPLE_ROW
         ]
     );
     // The belief's own timing reaches a stage no later than the layer does:

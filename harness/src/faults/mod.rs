@@ -11,16 +11,17 @@
 //! sub-instructions: it ends where the sub-instruction the stage's words
 //! overlap most ends (its `chunk_view`), and begins where the
 //! sub-instruction of the stage's first word begins (the end of the one
-//! before). The train split has no FGR2R; there LAR2R's ties stand in (a
-//! stage ends at the last viewpoint its words were tied to, and begins
-//! where the words before it were), so the study can be developed on train
-//! and reported once on val_seen. The executors a stage is transferred to are the heuristic ones:
+//! before). The train split has no FGR2R; there LAR2R's ties stand in, read
+//! by FGR2R's convention as `align`'s LAR2R-next truth reads them (a stage
+//! ends at the first viewpoint tied to a later stage's words, and begins
+//! where its own words do), so the study can be developed on train and
+//! reported once on val_seen. The executors a stage is transferred to are the heuristic ones:
 //! transferring is the layer's way round an executor that fails, and it
 //! should cost what it costs.
 
 pub mod study;
 
-use crate::align::{gold, lar2r_ties, overlapping_most, word_at, Gold};
+use crate::align::{gold, lar2r_ties, overlapping_most, word_at, Gold, Ties};
 use crate::r2r::GraphEpisode;
 use contextflow::instantiate::{words, Token};
 use contextflow::runtime::StageGoal;
@@ -61,12 +62,9 @@ type Stretch = (usize, usize);
 enum Annotation {
     /// FGR2R: sub-instructions with their `chunk_view` ends.
     Fgr2r { gold: Gold, tokens: Vec<Token> },
-    /// LAR2R (the train split has no FGR2R): each token's byte offset and
-    /// the last path index annotators tied it to.
-    Lar2r {
-        offsets: Vec<usize>,
-        last: Vec<Option<usize>>,
-    },
+    /// LAR2R (the train split has no FGR2R): the path indices annotators
+    /// tied each token to.
+    Lar2r(Ties),
 }
 
 /// An episode's stretches: its reference path cut where people said the
@@ -90,11 +88,7 @@ impl Stretches {
                 gold,
                 tokens: words(&e.episode.instruction),
             },
-            None => {
-                let ties = lar2r_ties(e, building, lar2r?)?;
-                let (offsets, last) = (ties.offsets, ties.last);
-                Annotation::Lar2r { offsets, last }
-            }
+            None => Annotation::Lar2r(lar2r_ties(e, building, lar2r?)?),
         };
         Some(Stretches {
             annotation,
@@ -119,20 +113,16 @@ impl Stretches {
                 };
                 (begin, end)
             }
-            Annotation::Lar2r { offsets, last } => {
-                // Begins where the words before it were last tied, ends where its own were.
-                let tied = |keep: &dyn Fn(usize) -> bool| {
-                    offsets
-                        .iter()
-                        .zip(last)
-                        .filter(|(&c, _)| keep(c))
-                        .filter_map(|(_, &l)| l)
-                        .max()
+            Annotation::Lar2r(ties) => {
+                // As FGR2R cuts a route: a stage's part ends where the next
+                // one's words begin, and the last one at the route's end.
+                let begins = |from: usize| ties.tied(from, usize::MAX, &ties.first).min();
+                let tied_before = ties.tied(0, span.0, &ties.first).next().is_some();
+                let begin = match tied_before {
+                    false => 0,
+                    true => begins(span.0).unwrap_or(n).min(n),
                 };
-                let begin = tied(&|c| c < span.0).unwrap_or(0).min(n);
-                let end = tied(&|c| c >= span.0 && c < span.1)
-                    .unwrap_or(begin)
-                    .clamp(begin, n);
+                let end = begins(span.1).unwrap_or(n).clamp(begin, n);
                 (begin, end)
             }
         }
@@ -237,5 +227,46 @@ impl EpisodeFaults {
 
     pub fn committed(&self) -> &[Fault] {
         &self.committed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// LAR2R's stretches chain as FGR2R's do: each ends where the next
+    /// stage's words are first tied, the last at the route's end.
+    #[test]
+    fn lar2r_stretches_end_where_the_next_stage_begins() {
+        // "Exit the room. Turn right. Stop at the bed."
+        let offsets = vec![0, 5, 9, 13, 15, 20, 25, 27, 32, 35, 39, 42];
+        let tied = |v: &[Option<usize>]| v.to_vec();
+        let first = tied(&[
+            Some(0),
+            Some(0),
+            Some(1),
+            None,
+            Some(2),
+            Some(3),
+            None,
+            Some(4),
+            None,
+            None,
+            Some(5),
+            None,
+        ]);
+        let last = first.iter().map(|f| f.map(|i| i + 1)).collect();
+        let stretches = Stretches {
+            annotation: Annotation::Lar2r(Ties {
+                offsets,
+                first,
+                last,
+            }),
+            reference: (0..7).collect(),
+            heading: 0.0,
+        };
+        assert_eq!(stretches.stretch((0, 13)), (0, 2));
+        assert_eq!(stretches.stretch((15, 25)), (2, 4));
+        assert_eq!(stretches.stretch((27, 43)), (4, 6));
     }
 }
