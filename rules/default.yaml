@@ -42,6 +42,9 @@ factors:
   executor_stopped:
     expr: executor.status == succeeded or executor.status == failed or executor.status == blocked
     doc: The executor ended its own loop.
+  executor_finished:
+    expr: executor.status == succeeded or executor.status == failed
+    doc: The executor ended its own loop having run its course (a claim or a failure); not `blocked`, which says it could not carry the stage out at all.
   executor_succeeded:
     expr: executor.status == succeeded
     doc: The executor reports its subtask done (a claim, checked against the handoff).
@@ -135,9 +138,14 @@ rows:
     explain: "{executor} fits {active} poorly (fitness {executor_fitness}); keep the goal, transfer to {target}"
 
   - id: unobservable_handoff
-    when: { terminal: false, handoff_met: false, executor_stopped: true, target_unseen: true }
+    when: { terminal: false, handoff_met: false, executor_succeeded: true, target_unseen: true }
     update: { promote: next }
-    explain: "{executor} ended {active} and perception has nothing on its target to check the handoff against, for or against; advance rather than wait for evidence that cannot come"
+    explain: "{executor} claims {active} done and perception has nothing on its target to check the claim against, for or against; advance rather than wait for evidence that cannot come"
+
+  - id: unobservable_failure_late
+    when: { terminal: false, handoff_met: false, executor_finished: true, target_unseen: true, belief_done: ">= 0.5" }
+    update: { promote: next }
+    explain: "{executor} gave {active} up, perception has nothing on its target, and the stage belief says the stage is more likely done than not (p {belief_done}; 1 without a belief): advance rather than search again for what cannot be seen"
 
   - id: unsupported_handoff_refine
     when: { executor_stopped: true, handoff_met: false, can_refine: true }

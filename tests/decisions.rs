@@ -473,6 +473,52 @@ fn a_stop_claimed_again_after_one_failure_completes() {
     assert_eq!(row, "unsupported_handoff_refine", "{update:?}");
 }
 
+/// An executor that gives a stage up where perception has nothing on the
+/// stage's target advances the plan only once the stage belief makes the
+/// stage more likely done than not; a claim advances it at once, and a
+/// blocked executor, which did not carry the stage out, never does.
+#[test]
+fn a_stage_given_up_unseen_advances_only_when_the_belief_says_done() {
+    let dsl = r#"workflow stairs {
+  stage S1 { goal "walk to the stairs" action go_to target stairs
+    expected seen(stairs); handoff near(stairs, 3m); carriers route_nav status active }
+  terminal stage S2 { goal "stop" action stop handoff executor.status == succeeded; carriers endpoint_approach }
+}"#;
+    let packet = |status: &str| {
+        format!(
+            r#"{{"region": "hallway", "executor": {{"kind": "route_nav", "status": "{status}", "steps": 4}},
+            "memory": {{"prefix_valid": true}}}}"#
+        )
+    };
+    let believing = |done_p: f64| contextflow::runtime::BeliefView {
+        p: vec![1.0 - done_p, done_p],
+        done_p,
+        downstream_p: 0.0,
+        entropy: 0.5,
+    };
+    let promoted = Update::Promote { from: 0, to: 1 };
+    let decide = |status: &str, done_p: f64| {
+        decide_believing(&engine(), dsl, &packet(status), Some(&believing(done_p)))
+    };
+    assert_eq!(
+        decide("succeeded", 0.1),
+        ("unobservable_handoff".to_string(), promoted.clone())
+    );
+    assert_eq!(
+        decide("failed", 0.8),
+        ("unobservable_failure_late".to_string(), promoted.clone())
+    );
+    for (status, done_p) in [("failed", 0.2), ("blocked", 0.8), ("blocked", 0.2)] {
+        let (row, update) = decide(status, done_p);
+        assert_ne!(update, promoted, "{status} at {done_p}: {row}");
+    }
+    // Without a belief `done_p` reads 1: a failure advances as it did before.
+    assert_eq!(
+        decide_on(&engine(), dsl, &packet("failed")),
+        ("unobservable_failure_late".to_string(), promoted)
+    );
+}
+
 /// A handoff that already holds where a stage begins waits for the stage's
 /// executor to act; once it has, or where the packet does not say, it fires.
 #[test]

@@ -73,7 +73,7 @@ fn table_prints_the_compiled_default_table() {
     snapshot!("table_default", stdout);
     let (_, json, _) = run(&["table", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&json).expect("json");
-    assert_eq!(v["rows"].as_array().expect("rows").len(), 18);
+    assert_eq!(v["rows"].as_array().expect("rows").len(), 19);
 }
 
 #[test]

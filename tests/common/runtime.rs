@@ -189,6 +189,16 @@ pub fn engine_with(edit: impl FnOnce(&mut contextflow::rules::RuleSet)) -> Engin
 }
 
 pub fn decide_on(engine: &Engine, dsl: &str, packet: &str) -> (String, Update) {
+    decide_believing(engine, dsl, packet, None)
+}
+
+/// [`decide_on`] with the stage belief's view beside the packet.
+pub fn decide_believing(
+    engine: &Engine,
+    dsl: &str,
+    packet: &str,
+    belief: Option<&contextflow::runtime::BeliefView>,
+) -> (String, Update) {
     let wf = Workflow::from_source(
         &SourceFile::new("t.cf", dsl),
         &engine.schema,
@@ -197,7 +207,7 @@ pub fn decide_on(engine: &Engine, dsl: &str, packet: &str) -> (String, Update) {
     .expect("workflow checks");
     let ev = contextflow::evidence::from_str("p.json", packet, &engine.schema, &engine.ontology)
         .expect("packet reads");
-    let d = engine.decide(&wf, &ev);
+    let d = engine.decide_with(&wf, &ev, belief);
     let row = d
         .row
         .map(|r| engine.table.rows[r].id.clone())
