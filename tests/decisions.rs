@@ -473,17 +473,25 @@ fn a_stop_claimed_again_after_one_failure_completes() {
     assert_eq!(row, "unsupported_handoff_refine", "{update:?}");
 }
 
+/// Two stages: walk to `target` (its handoff within 3 m of it), then stop
+/// on the executor's word.
+fn walk_to_then_stop(target: &str) -> String {
+    format!(
+        r#"workflow walk {{
+  stage S1 {{ goal "walk to the {target}" action go_to target {target}
+    expected seen({target}); handoff near({target}, 3m); carriers route_nav status active }}
+  terminal stage S2 {{ goal "stop" action stop handoff executor.status == succeeded; carriers endpoint_approach }}
+}}"#
+    )
+}
+
 /// An executor that gives a stage up where perception has nothing on the
 /// stage's target advances the plan only once the stage belief makes the
 /// stage more likely done than not; a claim advances it at once, and a
 /// blocked executor, which did not carry the stage out, never does.
 #[test]
 fn a_stage_given_up_unseen_advances_only_when_the_belief_says_done() {
-    let dsl = r#"workflow stairs {
-  stage S1 { goal "walk to the stairs" action go_to target stairs
-    expected seen(stairs); handoff near(stairs, 3m); carriers route_nav status active }
-  terminal stage S2 { goal "stop" action stop handoff executor.status == succeeded; carriers endpoint_approach }
-}"#;
+    let dsl = &walk_to_then_stop("stairs");
     let packet = |status: &str| {
         format!(
             r#"{{"region": "hallway", "executor": {{"kind": "route_nav", "status": "{status}", "steps": 4}},
@@ -523,11 +531,7 @@ fn a_stage_given_up_unseen_advances_only_when_the_belief_says_done() {
 /// executor to act; once it has, or where the packet does not say, it fires.
 #[test]
 fn a_handoff_met_before_the_executor_acts_waits_for_it() {
-    let dsl = r#"workflow table {
-  stage S1 { goal "walk to the table" action go_to target table
-    expected seen(table); handoff near(table, 3m); carriers route_nav status active }
-  terminal stage S2 { goal "stop" action stop handoff executor.status == succeeded; carriers endpoint_approach }
-}"#;
+    let dsl = &walk_to_then_stop("table");
     let packet = |executor: &str| {
         format!(
             r#"{{"region": "hallway", {executor}

@@ -384,6 +384,12 @@ pub(crate) struct Ties {
 }
 
 impl Ties {
+    /// Where the words from byte `at` on begin: the first path index tied
+    /// to any of them (FGR2R's convention for where the words before end).
+    pub(crate) fn begin_from(&self, at: usize) -> Option<usize> {
+        self.tied(at, usize::MAX, &self.first).min()
+    }
+
     /// The path indices in `at` (`first` or `last`) of the tokens that start
     /// in bytes `a..z`.
     pub(crate) fn tied<'a>(
@@ -442,7 +448,7 @@ fn people_against(g: &Gold, e: &GraphEpisode, ties: &Ties) -> TimingRow {
     let mut row = TimingRow::named(PEOPLE_ROW);
     for k in 0..g.ends.len().saturating_sub(1) {
         let at = ws.get(g.starts[k + 1]).map_or(usize::MAX, |t| t.start);
-        if let Some(end) = ties.tied(at, usize::MAX, &ties.first).min() {
+        if let Some(end) = ties.begin_from(at) {
             row.add(classify(Some(end), g.ends[k]));
         }
     }
@@ -483,7 +489,7 @@ fn score_lar2r(
         let (a, z) = (char_of(seg.starts[j]), char_of(seg.starts[j + 1]));
         let gold = match end {
             LarEnd::LastTied => ties.tied(a, z, &ties.last).max(),
-            LarEnd::NextBegins => ties.tied(z, usize::MAX, &ties.first).min(),
+            LarEnd::NextBegins => ties.begin_from(z),
         };
         if let Some(gold) = gold {
             row.add(classify(seg.promoted[j], gold));

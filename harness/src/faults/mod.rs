@@ -116,13 +116,12 @@ impl Stretches {
             Annotation::Lar2r(ties) => {
                 // As FGR2R cuts a route: a stage's part ends where the next
                 // one's words begin, and the last one at the route's end.
-                let begins = |from: usize| ties.tied(from, usize::MAX, &ties.first).min();
                 let tied_before = ties.tied(0, span.0, &ties.first).next().is_some();
                 let begin = match tied_before {
                     false => 0,
-                    true => begins(span.0).unwrap_or(n).min(n),
+                    true => ties.begin_from(span.0).unwrap_or(n).min(n),
                 };
-                let end = begins(span.1).unwrap_or(n).clamp(begin, n);
+                let end = ties.begin_from(span.1).unwrap_or(n).clamp(begin, n);
                 (begin, end)
             }
         }
