@@ -116,10 +116,11 @@ impl Stretches {
             Annotation::Lar2r(ties) => {
                 // As FGR2R cuts a route: a stage's part ends where the next
                 // one's words begin, and the last one at the route's end.
-                let tied_before = ties.tied(0, span.0, &ties.first).next().is_some();
-                let begin = match tied_before {
-                    false => 0,
-                    true => ties.begin_from(span.0).unwrap_or(n).min(n),
+                // The first stage begins at the start, as FGR2R's first does.
+                let begin = if ties.tied(0, span.0, &ties.first).next().is_some() {
+                    ties.begin_from(span.0).unwrap_or(n).min(n)
+                } else {
+                    0
                 };
                 let end = ties.begin_from(span.1).unwrap_or(n).clamp(begin, n);
                 (begin, end)
@@ -239,8 +240,7 @@ mod tests {
     fn lar2r_stretches_end_where_the_next_stage_begins() {
         // "Exit the room. Turn right. Stop at the bed."
         let offsets = vec![0, 5, 9, 13, 15, 20, 25, 27, 32, 35, 39, 42];
-        let tied = |v: &[Option<usize>]| v.to_vec();
-        let first = tied(&[
+        let first = vec![
             Some(0),
             Some(0),
             Some(1),
@@ -253,7 +253,7 @@ mod tests {
             None,
             Some(5),
             None,
-        ]);
+        ];
         let last = first.iter().map(|f| f.map(|i| i + 1)).collect();
         let stretches = Stretches {
             annotation: Annotation::Lar2r(Ties {
