@@ -443,8 +443,7 @@ pub(crate) fn lar2r_ties(
 /// first tied), scored like a timing; boundaries LAR2R tied no later word
 /// to are left out, and so is stage accuracy (LAR2R gives no stage per
 /// viewpoint of its own).
-fn people_against(g: &Gold, e: &GraphEpisode, ties: &Ties) -> TimingRow {
-    let ws = words(&e.episode.instruction);
+fn people_against(g: &Gold, ws: &[Token], ties: &Ties) -> TimingRow {
     let mut row = TimingRow::named(PEOPLE_ROW);
     for k in 0..g.ends.len().saturating_sub(1) {
         let at = ws.get(g.starts[k + 1]).map_or(usize::MAX, |t| t.start);
@@ -474,17 +473,12 @@ enum LarEnd {
 /// say nothing of are not scored).
 fn score_lar2r(
     seg: &Segmentation,
-    e: &GraphEpisode,
+    (ws, text): (&[Token], &str),
     ties: &Ties,
     end: LarEnd,
     row: &mut TimingRow,
 ) {
-    let ws = words(&e.episode.instruction);
-    let char_of = |w: usize| {
-        ws.get(w)
-            .map(|t| t.start)
-            .unwrap_or(e.episode.instruction.len())
-    };
+    let char_of = |w: usize| ws.get(w).map(|t| t.start).unwrap_or(text.len());
     for j in 0..seg.starts.len().saturating_sub(1) {
         let (a, z) = (char_of(seg.starts[j]), char_of(seg.starts[j + 1]));
         let gold = match end {
@@ -613,12 +607,12 @@ pub fn align(
                     own.push(believed);
                 }
             }
-            let words = words(&e.episode.instruction).len();
+            let ws = words(&e.episode.instruction);
             let starts = match &g {
                 Some(g) => g.starts.clone(),
                 None => segs[0].starts.clone(),
             };
-            segs.push(proportional(&starts, words, n));
+            segs.push(proportional(&starts, ws.len(), n));
             segs.push(per_step(&starts, n));
             segs.extend(own);
             let fg = g.as_ref().map(|g| {
@@ -633,7 +627,7 @@ pub fn align(
                 .filter(|_| scored_lar)
                 .map(|l| lar2r_ties(e, &data.world(e).building, l));
             let people = match (&g, &ties) {
-                (Some(g), Some(Some(ties))) => Some(people_against(g, e, ties)),
+                (Some(g), Some(Some(ties))) => Some(people_against(g, &ws, ties)),
                 _ => None,
             };
             let la = ties.map(|ties| {
@@ -641,7 +635,7 @@ pub fn align(
                     let mut la = rows();
                     if let Some(ties) = &ties {
                         for (k, seg) in segs.iter().enumerate() {
-                            score_lar2r(seg, e, ties, end, &mut la[k]);
+                            score_lar2r(seg, (&ws, &e.episode.instruction), ties, end, &mut la[k]);
                         }
                     }
                     la
