@@ -64,6 +64,7 @@ REGIONS = {
         '### R2R val_seen (1021 instructions, 340 paths, 56 buildings; STOP within 3 m required, 40-step budget)')),
     'r2r-length': ('r2r', table_after('#### SR by instruction length')),
     'r2r-subinstructions': ('r2r', table_after('#### SR by FGR2R sub-instruction count')),
+    'r2r-courses': ('r2r', table_after('#### Where runs go wrong (share of instructions)')),
     'align-fgr2r': ('align', table_after('#### Against FGR2R sub-instruction boundaries (chunk_view)')),
     'align-lar2r': ('align', table_after('#### Against LAR2R (last viewpoint tied to a stage\'s words)')),
     'align-lar2r-next': ('align', table_after("#### Against LAR2R where the next stage's words begin (FGR2R's convention)")),

@@ -375,6 +375,93 @@ pub struct R2rRow {
     /// SR per instruction-length bucket and per sub-instruction-count bucket.
     pub by_length: BTreeMap<String, (usize, f64)>,
     pub by_subs: BTreeMap<String, (usize, f64)>,
+    /// Where its runs go wrong: the share of instructions in each
+    /// [`Course`].
+    pub courses: BTreeMap<Course, f64>,
+}
+
+/// Where a run went wrong, read off its path against the reference path:
+/// the standard error analysis of VLN, told apart so that a fix can be
+/// aimed (an executor that leaves the route in its first move needs other
+/// work than a layer that walks past the goal). A run belongs to the first
+/// that applies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Course {
+    /// Stopped within 3 m of the goal.
+    Succeeded,
+    /// Came within 3 m of the goal and ended elsewhere (a stop too late or
+    /// too early on the way back, or the budget): the stop was the fault.
+    PassedGoal,
+    /// Walked only the reference path's first viewpoints and stopped short
+    /// of the goal's 3 m.
+    ShortOnRoute,
+    /// Left the reference path on its first move.
+    LeftAtFirstMove,
+    /// Left it on the second move.
+    LeftAtSecondMove,
+    /// Left it later.
+    LeftLater,
+}
+
+impl Course {
+    pub const ALL: [Course; 6] = [
+        Course::Succeeded,
+        Course::PassedGoal,
+        Course::ShortOnRoute,
+        Course::LeftAtFirstMove,
+        Course::LeftAtSecondMove,
+        Course::LeftLater,
+    ];
+
+    /// The course of a run that walked `path` (viewpoint ids, start first)
+    /// for an instruction whose reference path is `reference`.
+    pub fn of(metrics: &GraphMetrics, path: &[String], reference: &[String]) -> Course {
+        if metrics.success {
+            return Course::Succeeded;
+        }
+        if metrics.oracle_success {
+            return Course::PassedGoal;
+        }
+        let followed = path
+            .iter()
+            .zip(reference)
+            .take_while(|(a, b)| a == b)
+            .count();
+        if followed == path.len() {
+            return Course::ShortOnRoute;
+        }
+        match followed {
+            0 | 1 => Course::LeftAtFirstMove,
+            2 => Course::LeftAtSecondMove,
+            _ => Course::LeftLater,
+        }
+    }
+
+    fn heading(self) -> &'static str {
+        match self {
+            Course::Succeeded => "Succeeded",
+            Course::PassedGoal => "Came within 3 m, ended elsewhere",
+            Course::ShortOnRoute => "Stopped on the route, short",
+            Course::LeftAtFirstMove => "Left the route: 1st move",
+            Course::LeftAtSecondMove => "2nd move",
+            Course::LeftLater => "later",
+        }
+    }
+}
+
+fn courses(of: &[&R2rResult], reference: &BTreeMap<&str, &[String]>) -> BTreeMap<Course, f64> {
+    let mut counts: BTreeMap<Course, usize> = Course::ALL.iter().map(|&c| (c, 0)).collect();
+    for r in of {
+        let path = reference.get(r.episode.as_str()).copied().unwrap_or(&[]);
+        *counts
+            .entry(Course::of(&r.metrics, &r.path, path))
+            .or_insert(0) += 1;
+    }
+    counts
+        .into_iter()
+        .map(|(c, n)| (c, n as f64 / of.len().max(1) as f64))
+        .collect()
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -425,6 +512,11 @@ fn bucket_sr(
 }
 
 pub fn aggregate(data: &R2rData, results: Vec<R2rResult>) -> R2rReport {
+    let reference: BTreeMap<&str, &[String]> = data
+        .episodes
+        .iter()
+        .map(|e| (e.episode.id.as_str(), e.episode.path.as_slice()))
+        .collect();
     let mut agents: Vec<Agent> = results.iter().map(|r| r.agent).collect();
     agents.sort();
     agents.dedup();
@@ -443,6 +535,7 @@ pub fn aggregate(data: &R2rData, results: Vec<R2rResult>) -> R2rReport {
                 support,
                 by_length: bucket_sr(&of, &LENGTH_BUCKETS, |r| Some(r.words)),
                 by_subs: bucket_sr(&of, &SUB_BUCKETS, |r| r.sub_instructions),
+                courses: courses(&of, &reference),
             }
         })
         .collect();
@@ -557,6 +650,22 @@ impl R2rReport {
             }
             s.push('\n');
         }
+        s.push_str("#### Where runs go wrong (share of instructions)\n\n| Method |");
+        for c in Course::ALL {
+            s.push_str(&format!(" {} |", c.heading()));
+        }
+        s.push_str(&format!("\n|---|{}\n", "---|".repeat(Course::ALL.len())));
+        for r in &self.rows {
+            s.push_str(&format!("| {} |", r.agent.name()));
+            for c in Course::ALL {
+                s.push_str(&format!(
+                    " {} |",
+                    pct(r.courses.get(&c).copied().unwrap_or(0.0))
+                ));
+            }
+            s.push('\n');
+        }
+        s.push_str("\n(A run counts in the first column that applies; \"left the route\" is the first move off the reference path.)\n\n");
         if !self.without_objects.is_empty() {
             s.push_str(&format!(
                 "Buildings without object annotations (region labels only): {}.\n",
@@ -569,5 +678,53 @@ impl R2rReport {
     /// Writes `tables.md`, `bench.json` and `episodes.jsonl` under `out`.
     pub fn write(&self, out: &Path) -> Result<(), String> {
         write_outputs(out, &self.markdown(), self, &self.episodes)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Course;
+    use contextflow_sim::graph::metrics::GraphMetrics;
+    use contextflow_sim::metrics::Outcome;
+
+    fn ended(success: bool, oracle_success: bool) -> GraphMetrics {
+        GraphMetrics {
+            success,
+            oracle_success,
+            ne: 5.0,
+            tl: 8.0,
+            spl: 0.0,
+            ndtw: 0.3,
+            sdtw: 0.0,
+            moves: 3,
+            steps: 4,
+            reference_length: 10.0,
+            outcome: Outcome::WrongStop,
+        }
+    }
+
+    fn ids(s: &str) -> Vec<String> {
+        s.split_whitespace().map(String::from).collect()
+    }
+
+    #[test]
+    fn a_run_goes_wrong_where_it_first_leaves_the_reference() {
+        let reference = ids("a b c d e");
+        let wrong = ended(false, false);
+        let course = |path: &str| Course::of(&wrong, &ids(path), &reference);
+        assert_eq!(course("a x y"), Course::LeftAtFirstMove);
+        assert_eq!(course("a"), Course::ShortOnRoute, "stopped where it began");
+        assert_eq!(course("a b c"), Course::ShortOnRoute);
+        assert_eq!(course("a b x"), Course::LeftAtSecondMove);
+        assert_eq!(course("a b c x b c d"), Course::LeftLater);
+        assert_eq!(
+            Course::of(&ended(false, true), &ids("a b c d e x"), &reference),
+            Course::PassedGoal,
+            "near the goal once: the stop was the fault, wherever it left the route"
+        );
+        assert_eq!(
+            Course::of(&ended(true, true), &ids("a x e"), &reference),
+            Course::Succeeded
+        );
     }
 }

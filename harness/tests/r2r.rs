@@ -7,7 +7,7 @@ use contextflow::runtime::BeliefConfig;
 use contextflow_harness::agents::{Agent, Engines};
 use contextflow_harness::align::{align, classify, teacher_forced, Timing, PEOPLE_ROW};
 use contextflow_harness::bench::Traces;
-use contextflow_harness::r2r::{aggregate, run, R2rData, R2rOptions};
+use contextflow_harness::r2r::{aggregate, run, Course, R2rData, R2rOptions};
 use contextflow_sim::graph::data::DataDir;
 use std::path::{Path, PathBuf};
 
@@ -70,7 +70,25 @@ fn every_agent_runs_on_the_graph_and_the_references_bracket_them() {
             a.name()
         );
         assert_eq!(s.episodes, 24);
+        let courses = &report.rows.iter().find(|r| r.agent == a).unwrap().courses;
+        let total: f64 = courses.values().sum();
+        assert!(
+            (total - 1.0).abs() < 1e-9,
+            "{}: every run has one course",
+            a.name()
+        );
+        assert!((courses[&Course::Succeeded] - s.sr).abs() < 1e-9);
     }
+    let random = &report
+        .rows
+        .iter()
+        .find(|r| r.agent == Agent::Random)
+        .unwrap()
+        .courses;
+    assert!(
+        random[&Course::LeftAtFirstMove] > 0.0,
+        "a random first move leaves the reference path sometimes"
+    );
     for r in &results {
         // Paths walk navigable edges from the episode's start.
         let e = &data.episodes[r.index];
