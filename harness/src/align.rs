@@ -441,14 +441,27 @@ pub(crate) fn lar2r_ties(
 /// LAR2R's annotators against FGR2R's on one instruction: each FGR2R
 /// boundary as LAR2R places it (where the next sub-instruction's words are
 /// first tied), scored like a timing; boundaries LAR2R tied no later word
-/// to are left out, and so is stage accuracy (LAR2R gives no stage per
-/// viewpoint of its own).
+/// to are left out. Stage accuracy is scored only where LAR2R places every
+/// boundary of the instruction (then each viewpoint is in the
+/// sub-instruction whose boundaries it has passed, as a timing's is), so it
+/// is over fewer viewpoints than the other rows'.
 fn people_against(g: &Gold, ws: &[Token], ties: &Ties) -> TimingRow {
     let mut row = TimingRow::named(PEOPLE_ROW);
-    for k in 0..g.ends.len().saturating_sub(1) {
-        let at = ws.get(g.starts[k + 1]).map_or(usize::MAX, |t| t.start);
-        if let Some(end) = ties.begin_from(at) {
+    let placed: Vec<Option<usize>> = (0..g.ends.len().saturating_sub(1))
+        .map(|k| ties.begin_from(ws.get(g.starts[k + 1]).map_or(usize::MAX, |t| t.start)))
+        .collect();
+    for (k, end) in placed.iter().enumerate() {
+        if let Some(end) = *end {
             row.add(classify(Some(end), g.ends[k]));
+        }
+    }
+    if placed.iter().all(Option::is_some) {
+        for (i, covering) in g.covering.iter().enumerate() {
+            let stage = placed.iter().filter(|p| p.is_some_and(|p| p <= i)).count();
+            row.viewpoints += 1;
+            if covering.contains(&stage) {
+                row.stage_correct += 1;
+            }
         }
     }
     row

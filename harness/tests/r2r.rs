@@ -190,12 +190,16 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
         people.exact + people.within_one + people.early + people.late,
         people.boundaries
     );
-    assert_eq!(people.viewpoints, 0, "no stage accuracy for people");
     let proportional = report
         .fgr2r
         .iter()
         .find(|r| r.name == "proportional")
         .unwrap();
+    assert!(
+        people.viewpoints > 0 && people.viewpoints <= proportional.viewpoints,
+        "people's stage accuracy is scored where LAR2R places every boundary"
+    );
+    assert!(people.stage_correct <= people.viewpoints);
     assert!(
         people.exact as f64 / people.boundaries as f64
             > proportional.exact as f64 / proportional.boundaries as f64,
