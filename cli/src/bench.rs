@@ -7,7 +7,7 @@ use contextflow::runtime::BeliefConfig;
 use contextflow_harness::align;
 use contextflow_harness::bench::{self, EpisodeSet, RunOptions, Traces};
 use contextflow_harness::faults::{self, study::FaultStudy};
-use contextflow_harness::r2r::{self, FaultRun, R2rData, R2rOptions};
+use contextflow_harness::r2r::{self, FaultRun, R2rData, R2rOptions, R2rReport};
 use contextflow_harness::repairs::Repairs;
 use contextflow_harness::splits::{shipped, split_kinds};
 use contextflow_harness::{Agent, Engines};
@@ -84,6 +84,8 @@ pub struct BenchArgs {
     pub limit: Option<usize>,
     /// With `env` r2r: the fault study's rates (a list, or `sweep`).
     pub fault_rate: Option<String>,
+    /// With `env` r2r: the first move taken along the reference path.
+    pub first_move_given: bool,
     pub generate: Option<usize>,
     pub seeds: String,
     /// Without `generate`: generated episodes per split behind the headline.
@@ -208,10 +210,10 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
             ))
         }
     }
-    if a.data.is_some() || a.limit.is_some() || a.fault_rate.is_some() {
+    if a.data.is_some() || a.limit.is_some() || a.fault_rate.is_some() || a.first_move_given {
         return Err(fail(
             RunCode::Usage,
-            "--data, --limit and --fault-rate go with --env r2r",
+            "--data, --limit, --fault-rate and --first-move-given go with --env r2r",
         ));
     }
     let sensing = a.sensing.sensing()?;
@@ -375,6 +377,12 @@ fn run_sets(
 /// `bench --env r2r`: R2R's instructions in the real buildings.
 fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
     if a.fault_rate.is_some() {
+        if a.first_move_given {
+            return Err(fail(
+                RunCode::Usage,
+                "--first-move-given is a diagnostic of the benchmark's executors; the fault study's followers walk the annotated route already",
+            ));
+        }
         return cmd_fault_study(project, a);
     }
     let Some(data) = a.data.as_deref() else {
@@ -418,12 +426,16 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
         repairs: a.repair.repairs()?,
         belief: belief_config(BeliefConfig::default(), a.belief.as_deref())?,
         faults: None,
+        first_move_given: a.first_move_given,
     };
     let t1 = Instant::now();
     let results = r2r::run(&data, &agents, &engines, &opts).map_err(|e| fail(RunCode::Bench, e))?;
     let secs = t1.elapsed().as_secs_f64();
     let runs = results.len();
-    let report = r2r::aggregate(&data, results);
+    let report = R2rReport {
+        first_move_given: opts.first_move_given,
+        ..r2r::aggregate(&data, results)
+    };
     report.write(&a.out).map_err(|e| fail(ReadCode::Io, e))?;
     out(&report.markdown());
     eprintln!(
@@ -531,6 +543,7 @@ fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
                 rate,
                 lar2r: lar2r.clone(),
             }),
+            first_move_given: false,
         };
         let t = Instant::now();
         let results =

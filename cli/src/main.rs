@@ -179,6 +179,12 @@ enum Command {
         /// Writes faults.md, faults.json, faults.svg and a run per rate.
         #[arg(long)]
         fault_rate: Option<String>,
+        /// With --env r2r: a diagnostic, not the benchmark. The layer and the
+        /// baselines start one move along the reference path, as if their
+        /// executors' first move had been right (it is the same for every
+        /// agent and wrong about half the time); the references walk as ever.
+        #[arg(long)]
+        first_move_given: bool,
         /// Draw N episodes per split and seed instead of the shipped splits.
         #[arg(long)]
         generate: Option<usize>,
@@ -421,6 +427,7 @@ fn main() -> ExitCode {
             data,
             limit,
             fault_rate,
+            first_move_given,
             generate,
             seed,
             headline,
@@ -442,6 +449,7 @@ fn main() -> ExitCode {
                 data,
                 limit,
                 fault_rate,
+                first_move_given,
                 generate,
                 seeds: seed,
                 headline,

@@ -204,6 +204,9 @@ pub fn run_graph_episode(
             };
             let workflow = workflow_for(engine, &e.episode.instruction, profile.reach)?;
             let mut g = GraphEmbodied::new(engine, world, e.start, e.episode.heading, e.seed())?;
+            if opts.first_move_given {
+                g.body.move_to(b, e.reference[1]);
+            }
             if let Some(run) = &opts.faults {
                 let stretches = Stretches::new(e, b, run.lar2r.as_deref()).ok_or(
                     "the fault study follows FGR2R's (or LAR2R's) annotation of the route, which this instruction does not have",
@@ -265,6 +268,12 @@ pub struct R2rOptions {
     pub belief: BeliefConfig,
     /// A run of the fault study ([`crate::faults`]).
     pub faults: Option<FaultRun>,
+    /// A diagnostic, not the benchmark: the layer and the baselines start
+    /// from the reference path's second viewpoint, as if their first move
+    /// had been right (the references walk as ever). The first move is the
+    /// executor's alone, the same for every agent, and the one most often
+    /// wrong; this says what the rest of a run is worth without it.
+    pub first_move_given: bool,
 }
 
 /// A run of the fault study: the rate, and LAR2R for splits FGR2R did not
@@ -473,6 +482,9 @@ pub struct R2rReport {
     pub buildings: usize,
     pub without_objects: Vec<String>,
     pub budget: u32,
+    /// The runs were given their first move (`R2rOptions::first_move_given`):
+    /// a diagnostic, not the benchmark.
+    pub first_move_given: bool,
     pub rows: Vec<R2rRow>,
     pub episodes: Vec<R2rResult>,
 }
@@ -557,6 +569,7 @@ pub fn aggregate(data: &R2rData, results: Vec<R2rResult>) -> R2rReport {
         buildings: scans.len(),
         without_objects: data.without_objects.clone(),
         budget: GRAPH_BUDGET,
+        first_move_given: false,
         rows,
         episodes: results,
     }
@@ -572,6 +585,9 @@ impl R2rReport {
             "### R2R {} ({} instructions, {} paths, {} buildings; STOP within 3 m required, {}-step budget)\n\n",
             self.split, self.instructions, self.paths, self.buildings, self.budget
         );
+        if self.first_move_given {
+            s.push_str("**A diagnostic, not the benchmark** (`--first-move-given`): the layer and the baselines were given their first move along the reference path; the references walked as ever.\n\n");
+        }
         s.push_str("| Method | SR ↑ | OSR ↑ | SPL ↑ | NE ↓ | TL | nDTW ↑ | SDTW ↑ | Moves | Wrong stop | Early stop | Budget | Unsupp. handoff ↓ | Unsupp. stop ↓ |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for r in &self.rows {
             let m = &r.summary;

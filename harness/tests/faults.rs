@@ -42,6 +42,7 @@ fn study(engines: &Engines, data: &R2rData, rate: f64) -> Vec<R2rResult> {
         repairs: Default::default(),
         belief: Default::default(),
         faults: Some(FaultRun { rate, lar2r: None }),
+        first_move_given: false,
     };
     run(data, &AGENTS, engines, &opts).expect("the study runs")
 }

@@ -41,7 +41,33 @@ fn opts(out: Option<PathBuf>) -> R2rOptions {
         repairs: Default::default(),
         belief: Default::default(),
         faults: None,
+        first_move_given: false,
     }
+}
+
+/// The diagnostic that gives the first move: the layer and the baselines
+/// walk on from the reference's second viewpoint, the references as ever.
+#[test]
+fn a_given_first_move_is_the_reference_path_s_for_the_agents_only() {
+    let agents = [Agent::ContextFlow, Agent::ExecDriven, Agent::Random];
+    let (engines, data) = setup(&agents, 12);
+    let given = R2rOptions {
+        first_move_given: true,
+        ..opts(None)
+    };
+    let plain = run(&data, &agents, &engines, &opts(None)).unwrap();
+    let results = run(&data, &agents, &engines, &given).unwrap();
+    let mut moved_otherwise = 0;
+    for (r, p) in results.iter().zip(&plain) {
+        let reference = &data.episodes[r.index].episode.path;
+        if r.agent == Agent::Random {
+            assert_eq!(r.path, p.path, "the random walk is not given a move");
+            continue;
+        }
+        assert_eq!(r.path[..2], reference[..2], "{}", r.episode);
+        moved_otherwise += usize::from(p.path.get(1) != reference.get(1));
+    }
+    assert!(moved_otherwise > 0, "some first moves are wrong without it");
 }
 
 #[test]
