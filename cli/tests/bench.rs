@@ -466,7 +466,22 @@ fn the_fault_study_sweeps_its_rates_and_draws_them() {
     let (code, _, stderr) = run(&["bench", "--fault-rate", "0.1"]);
     assert_eq!(code, 2);
     assert!(
-        stderr.contains("--fault-rate go with --env r2r"),
+        stderr.contains("--fault-rate and --first-move-given go with --env r2r"),
+        "{stderr}"
+    );
+    let (code, _, stderr) = run(&[
+        "bench",
+        "--env",
+        "r2r",
+        "--data",
+        "../shared/data",
+        "--fault-rate",
+        "0.1",
+        "--first-move-given",
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("--first-move-given is a diagnostic"),
         "{stderr}"
     );
     std::fs::remove_dir_all(&out).unwrap();
