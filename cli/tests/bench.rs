@@ -447,19 +447,23 @@ fn the_fault_study_sweeps_its_rates_and_draws_them() {
         "{html}"
     );
 
-    for (rate, says) in [
-        ("1.5", "1.5 is outside 0 to 1"),
-        ("often", "`often` is not a rate"),
+    let study = [
+        "bench",
+        "--env",
+        "r2r",
+        "--data",
+        "../shared/data",
+        "--fault-rate",
+    ];
+    for (args, says) in [
+        (&["1.5"][..], "1.5 is outside 0 to 1"),
+        (&["often"], "`often` is not a rate"),
+        (
+            &["0.1", "--first-move-given"],
+            "--first-move-given is a diagnostic",
+        ),
     ] {
-        let (code, _, stderr) = run(&[
-            "bench",
-            "--env",
-            "r2r",
-            "--data",
-            "../shared/data",
-            "--fault-rate",
-            rate,
-        ]);
+        let (code, _, stderr) = run(&[&study[..], args].concat());
         assert_eq!(code, 2, "{stderr}");
         assert!(stderr.contains(says), "{stderr}");
     }
@@ -467,21 +471,6 @@ fn the_fault_study_sweeps_its_rates_and_draws_them() {
     assert_eq!(code, 2);
     assert!(
         stderr.contains("--fault-rate and --first-move-given go with --env r2r"),
-        "{stderr}"
-    );
-    let (code, _, stderr) = run(&[
-        "bench",
-        "--env",
-        "r2r",
-        "--data",
-        "../shared/data",
-        "--fault-rate",
-        "0.1",
-        "--first-move-given",
-    ]);
-    assert_eq!(code, 2);
-    assert!(
-        stderr.contains("--first-move-given is a diagnostic"),
         "{stderr}"
     );
     std::fs::remove_dir_all(&out).unwrap();

@@ -390,7 +390,7 @@ pub struct R2rRow {
 }
 
 /// Where a run went wrong, read off its path against the reference path:
-/// the standard error analysis of VLN, told apart so that a fix can be
+/// the usual error analysis of VLN, told apart so that a fix can be
 /// aimed (an executor that leaves the route in its first move needs other
 /// work than a layer that walks past the goal). A run belongs to the first
 /// that applies.
