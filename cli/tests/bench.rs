@@ -467,12 +467,17 @@ fn the_fault_study_sweeps_its_rates_and_draws_them() {
         assert_eq!(code, 2, "{stderr}");
         assert!(stderr.contains(says), "{stderr}");
     }
-    let (code, _, stderr) = run(&["bench", "--fault-rate", "0.1"]);
-    assert_eq!(code, 2);
-    assert!(
-        stderr.contains("--fault-rate and --first-move-given go with --env r2r"),
-        "{stderr}"
-    );
+    for houses in [
+        ["bench", "--fault-rate", "0.1"],
+        ["bench", "--first-move-given", "-q"],
+    ] {
+        let (code, _, stderr) = run(&houses);
+        assert_eq!(code, 2);
+        assert!(
+            stderr.contains("--fault-rate and --first-move-given go with --env r2r"),
+            "{stderr}"
+        );
+    }
     std::fs::remove_dir_all(&out).unwrap();
 }
 
