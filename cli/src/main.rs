@@ -182,7 +182,8 @@ enum Command {
         /// With --env r2r: a diagnostic, not the benchmark. The layer and the
         /// baselines start one move along the reference path, as if their
         /// executors' first move had been right (it is the same for every
-        /// agent and wrong about half the time); the references walk as ever.
+        /// agent and wrong in over two instructions of five); the references
+        /// walk as ever.
         #[arg(long)]
         first_move_given: bool,
         /// Draw N episodes per split and seed instead of the shipped splits.
