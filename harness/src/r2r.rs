@@ -459,12 +459,12 @@ impl Course {
     }
 }
 
-fn courses(of: &[&R2rResult], reference: &BTreeMap<&str, &[String]>) -> BTreeMap<Course, f64> {
+fn courses(data: &R2rData, of: &[&R2rResult]) -> BTreeMap<Course, f64> {
     let mut counts: BTreeMap<Course, usize> = Course::ALL.iter().map(|&c| (c, 0)).collect();
     for r in of {
-        let path = reference.get(r.episode.as_str()).copied().unwrap_or(&[]);
+        let reference = &data.episodes[r.index].episode.path;
         *counts
-            .entry(Course::of(&r.metrics, &r.path, path))
+            .entry(Course::of(&r.metrics, &r.path, reference))
             .or_insert(0) += 1;
     }
     counts
@@ -524,11 +524,6 @@ fn bucket_sr(
 }
 
 pub fn aggregate(data: &R2rData, results: Vec<R2rResult>) -> R2rReport {
-    let reference: BTreeMap<&str, &[String]> = data
-        .episodes
-        .iter()
-        .map(|e| (e.episode.id.as_str(), e.episode.path.as_slice()))
-        .collect();
     let mut agents: Vec<Agent> = results.iter().map(|r| r.agent).collect();
     agents.sort();
     agents.dedup();
@@ -547,7 +542,7 @@ pub fn aggregate(data: &R2rData, results: Vec<R2rResult>) -> R2rReport {
                 support,
                 by_length: bucket_sr(&of, &LENGTH_BUCKETS, |r| Some(r.words)),
                 by_subs: bucket_sr(&of, &SUB_BUCKETS, |r| r.sub_instructions),
-                courses: courses(&of, &reference),
+                courses: courses(data, &of),
             }
         })
         .collect();
