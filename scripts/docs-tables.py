@@ -68,6 +68,7 @@ REGIONS = {
     'align-fgr2r': ('align', table_after('#### Against FGR2R sub-instruction boundaries (chunk_view)')),
     'align-lar2r': ('align', table_after('#### Against LAR2R (last viewpoint tied to a stage\'s words)')),
     'align-lar2r-next': ('align', table_after("#### Against LAR2R where the next stage's words begin (FGR2R's convention)")),
+    'align-grounding': ('align', table_after("#### What perception reports of the stages' targets along the reference path")),
     'faults-sr': ('faults', table_after('#### SR by fault rate')),
     'faults-spl': ('faults', table_after('#### SPL by fault rate')),
     'faults-ndtw': ('faults', table_after('#### nDTW by fault rate')),

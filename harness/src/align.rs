@@ -29,10 +29,12 @@ use contextflow::runtime::Embodied;
 use contextflow::runtime::{BeliefConfig, BeliefSources};
 use contextflow::runtime::{Session, SessionConfig};
 use contextflow::Engine;
+use contextflow::LabelId;
 use contextflow_sim::graph::data::{load_landmark_alignment, Building, DataDir, LandmarkAlignment};
 use contextflow_sim::graph::executors::GraphStep;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::collections::BTreeSet;
 use std::path::Path;
 
 /// Decisions the layer may take in place at one viewpoint while its
@@ -118,6 +120,53 @@ pub struct Segmentation {
     pub stage_at: Vec<usize>,
 }
 
+/// What perception reports of the stages' targets anywhere along the
+/// reference path (the teacher-forced run of the shipped layer): how many
+/// stages name no target (their handoff can read only the executor or a
+/// room change), how many name one perception reports somewhere on the
+/// path, how many name one it never reports there. A stage of the last
+/// kind cannot be grounded by any timing that reads evidence; "anywhere on
+/// the path" is generous, so this is a floor on what evidence cannot give.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct TargetsSeen {
+    pub stages: usize,
+    pub no_target: usize,
+    pub perceived: usize,
+    pub never_perceived: usize,
+}
+
+impl TargetsSeen {
+    fn add(&mut self, target: Option<LabelId>, seen: &BTreeSet<LabelId>) {
+        self.stages += 1;
+        match target {
+            None => self.no_target += 1,
+            Some(t) if seen.contains(&t) => self.perceived += 1,
+            Some(_) => self.never_perceived += 1,
+        }
+    }
+
+    fn merge(&mut self, o: &TargetsSeen) {
+        self.stages += o.stages;
+        self.no_target += o.no_target;
+        self.perceived += o.perceived;
+        self.never_perceived += o.never_perceived;
+    }
+}
+
+/// [`TargetsSeen`] for the route's stages and for its stop stage apart.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Grounding {
+    pub route: TargetsSeen,
+    pub stop: TargetsSeen,
+}
+
+impl Grounding {
+    fn merge(&mut self, o: &Grounding) {
+        self.route.merge(&o.route);
+        self.stop.merge(&o.stop);
+    }
+}
+
 /// The layer on the reference path, teacher-forced: its promotions, and
 /// its stage belief's own timing (stage j is reached at the first viewpoint
 /// where the belief puts half its mass on j or later — the planner's
@@ -129,7 +178,7 @@ pub fn teacher_forced(
     e: &GraphEpisode,
     belief: &BeliefConfig,
     trace: Option<Recording>,
-) -> Result<(Segmentation, Segmentation), String> {
+) -> Result<(Segmentation, Segmentation, Grounding), String> {
     let world = data.world(e);
     let profile = graph_profile();
     let wf = workflow_for(engine, &e.episode.instruction, profile.reach)?;
@@ -145,6 +194,9 @@ pub fn teacher_forced(
         })
         .collect();
     let n_stages = wf.stages.len();
+    let targets: Vec<(Option<LabelId>, bool)> =
+        wf.stages.iter().map(|s| (s.target, s.terminal)).collect();
+    let mut seen: BTreeSet<LabelId> = BTreeSet::new();
     let mut g = GraphEmbodied::new(engine, world, e.start, e.episode.heading, e.seed())?;
     let cfg = SessionConfig {
         monitor: profile.monitor,
@@ -171,6 +223,7 @@ pub fn teacher_forced(
         let mut active = 0;
         for _ in 0..SETTLE_STEPS {
             let obs = s.port.observe();
+            seen.extend(obs.detections.iter().map(|d| d.label).chain(obs.region));
             s.annotate(s.port.annotation());
             let o = s.step(t, Some(obs)).map_err(|e| e.to_string())?;
             t += 1;
@@ -214,6 +267,15 @@ pub fn teacher_forced(
     }
     promoted.remove(0);
     believed.remove(0);
+    let mut grounding = Grounding::default();
+    for (target, terminal) in targets {
+        let kind = if terminal {
+            &mut grounding.stop
+        } else {
+            &mut grounding.route
+        };
+        kind.add(target, &seen);
+    }
     Ok((
         Segmentation {
             starts: starts.clone(),
@@ -225,6 +287,7 @@ pub fn teacher_forced(
             promoted: believed,
             stage_at: believed_at,
         },
+        grounding,
     ))
 }
 
@@ -517,6 +580,9 @@ pub struct AlignReport {
     /// Against LAR2R, a stage ending where the next stage's words begin
     /// (FGR2R's convention; the truth the belief is tuned against on train).
     pub lar2r_next: Vec<TimingRow>,
+    /// What perception reports of the stages' targets along the reference
+    /// path, over every instruction scored.
+    pub grounding: Grounding,
 }
 
 /// The layer's rows of an align report: the shipped layer (its stage
@@ -576,6 +642,7 @@ pub fn align(
         Option<Vec<TimingRow>>,
         Option<[Vec<TimingRow>; 2]>,
         Option<TimingRow>,
+        Grounding,
     );
     let per: Vec<PerEpisode> = data
         .episodes
@@ -586,11 +653,12 @@ pub fn align(
                 .as_ref()
                 .is_some_and(|l| l.contains_key(&e.episode.path_id));
             if g.is_none() && !scored_lar {
-                return Ok((None, None, None));
+                return Ok((None, None, None, Grounding::default()));
             }
             let n = e.reference.len();
             let mut segs = vec![];
             let mut own = vec![];
+            let mut grounding = Grounding::default();
             for (k, (_, sources)) in LAYER_ROWS.iter().enumerate() {
                 let trace = match (traces, k) {
                     (Some(d), 0) => {
@@ -614,7 +682,10 @@ pub fn align(
                     sources: *sources,
                     ..belief.clone()
                 };
-                let (seg, believed) = teacher_forced(engine, data, e, &cfg, trace)?;
+                let (seg, believed, g) = teacher_forced(engine, data, e, &cfg, trace)?;
+                if k == 0 {
+                    grounding = g;
+                }
                 segs.push(seg);
                 if *sources != BeliefSources::Off {
                     own.push(believed);
@@ -654,7 +725,7 @@ pub fn align(
                     la
                 })
             });
-            Ok((fg, la, people))
+            Ok((fg, la, people, grounding))
         })
         .collect::<Result<_, String>>()?;
     let mut fgr2r = rows();
@@ -662,7 +733,9 @@ pub fn align(
     let mut lar2r_next = rows();
     let mut people: Option<TimingRow> = None;
     let (mut n_fg, mut n_la) = (0, 0);
-    for (fg, la, p) in &per {
+    let mut grounding = Grounding::default();
+    for (fg, la, p, g) in &per {
+        grounding.merge(g);
         if let Some(p) = p {
             people
                 .get_or_insert_with(|| TimingRow::named(PEOPLE_ROW))
@@ -696,6 +769,7 @@ pub fn align(
         fgr2r,
         lar2r,
         lar2r_next,
+        grounding,
     })
 }
 
@@ -756,6 +830,34 @@ impl AlignReport {
                 false,
             ));
         }
+        s.push_str(&self.grounding.markdown());
         s
+    }
+}
+
+impl Grounding {
+    fn markdown(&self) -> String {
+        let mut t = String::from(
+            "#### What perception reports of the stages' targets along the reference path\n\n\
+             | Stages | Count | Name no target | Target perceived on the path | Never perceived on the path |\n\
+             |---|---|---|---|---|\n",
+        );
+        for (name, k) in [
+            ("route stages", &self.route),
+            ("the stop stage", &self.stop),
+        ] {
+            t.push_str(&format!(
+                "| {name} | {} | {} | {} | {} |\n",
+                k.stages,
+                share(k.no_target, k.stages),
+                share(k.perceived, k.stages),
+                share(k.never_perceived, k.stages),
+            ));
+        }
+        t.push_str(
+            "\n(Anywhere on the path, at any viewpoint the teacher walks: a target never \
+             perceived there cannot ground its stage's handoff, whenever it is judged.)\n\n",
+        );
+        t
     }
 }

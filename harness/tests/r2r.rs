@@ -258,6 +258,23 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
         share(next, next.late) < share(last, last.late),
         "{last:?} {next:?}"
     );
+    // Every stage of every scored instruction is counted once, a stop
+    // stage per instruction; an instruction's stages all have words, so
+    // the route names its targets more often than not, and the stop
+    // stage, which the instantiator gives a target to check, almost
+    // always names one.
+    let g = report.grounding;
+    for k in [g.route, g.stop] {
+        assert_eq!(k.no_target + k.perceived + k.never_perceived, k.stages);
+    }
+    assert_eq!(g.stop.stages, 30);
+    assert!(g.route.stages >= 30, "{g:?}");
+    assert!(g.route.no_target * 2 < g.route.stages, "{g:?}");
+    assert!(g.stop.no_target * 5 < g.stop.stages, "{g:?}");
+    assert!(
+        g.route.perceived > 0 && g.route.never_perceived > 0,
+        "{g:?}"
+    );
     let names: Vec<&str> = report.fgr2r.iter().map(|r| r.name.as_str()).collect();
     assert_eq!(
         names,
@@ -277,7 +294,7 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
     // The belief's own timing reaches a stage no later than the layer does:
     // once the layer promotes, the stages before carry no mass.
     for e in data.episodes.iter().take(10) {
-        let (layer, own) = teacher_forced(
+        let (layer, own, _) = teacher_forced(
             engines.get(Agent::ContextFlow),
             &data,
             e,
