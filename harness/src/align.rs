@@ -215,6 +215,9 @@ pub fn teacher_forced(
     let mut believed_at = vec![];
     let mut t = 0u32;
     let building = &world.building;
+    // Where the teacher stood when the layer stopped (the path's end if it
+    // never did).
+    let mut stopped_at = e.reference.len();
     'path: for (i, &v) in e.reference.iter().enumerate() {
         if i > 0 {
             // The teacher moves the body; the executor's own choice is ignored.
@@ -252,6 +255,7 @@ pub fn teacher_forced(
             }
             if o.stop {
                 stage_at.push(n_stages - 1);
+                stopped_at = i;
                 break 'path;
             }
             // The teacher moves the body; the executor only chooses.
@@ -267,6 +271,13 @@ pub fn teacher_forced(
     }
     promoted.remove(0);
     believed.remove(0);
+    // The rest of the path after an early stop is still the people's:
+    // what perception reports there counts for the grounding too.
+    for &v in e.reference.iter().skip(stopped_at + 1) {
+        s.port.body.move_to(building, v);
+        let obs = s.port.observe();
+        seen.extend(obs.detections.iter().map(|d| d.label).chain(obs.region));
+    }
     let mut grounding = Grounding::default();
     for (target, terminal) in targets {
         let kind = if terminal {
