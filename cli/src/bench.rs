@@ -86,6 +86,9 @@ pub struct BenchArgs {
     pub fault_rate: Option<String>,
     /// With `env` r2r: the first move taken along the reference path.
     pub first_move_given: bool,
+    /// With `env` r2r: route navigation claims the object targets it never
+    /// sighted.
+    pub claim_unseen_targets: bool,
     pub generate: Option<usize>,
     pub seeds: String,
     /// Without `generate`: generated episodes per split behind the headline.
@@ -210,10 +213,15 @@ pub fn cmd_bench(project: &Project, a: BenchArgs) -> CmdResult {
             ))
         }
     }
-    if a.data.is_some() || a.limit.is_some() || a.fault_rate.is_some() || a.first_move_given {
+    if a.data.is_some()
+        || a.limit.is_some()
+        || a.fault_rate.is_some()
+        || a.first_move_given
+        || a.claim_unseen_targets
+    {
         return Err(fail(
             RunCode::Usage,
-            "--data, --limit, --fault-rate and --first-move-given go with --env r2r",
+            "--data, --limit, --fault-rate, --first-move-given and --claim-unseen-targets go with --env r2r",
         ));
     }
     let sensing = a.sensing.sensing()?;
@@ -377,10 +385,10 @@ fn run_sets(
 /// `bench --env r2r`: R2R's instructions in the real buildings.
 fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
     if a.fault_rate.is_some() {
-        if a.first_move_given {
+        if a.first_move_given || a.claim_unseen_targets {
             return Err(fail(
                 RunCode::Usage,
-                "--first-move-given is a diagnostic of the benchmark's executors; the fault study's followers walk the annotated route already",
+                "--first-move-given and --claim-unseen-targets are diagnostics of the benchmark's executors; the fault study's followers walk the annotated route already",
             ));
         }
         return cmd_fault_study(project, a);
@@ -427,6 +435,7 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
         belief: belief_config(BeliefConfig::default(), a.belief.as_deref())?,
         faults: None,
         first_move_given: a.first_move_given,
+        claim_unseen_targets: a.claim_unseen_targets,
     };
     let t1 = Instant::now();
     let results = r2r::run(&data, &agents, &engines, &opts).map_err(|e| fail(RunCode::Bench, e))?;
@@ -434,6 +443,7 @@ fn cmd_bench_r2r(project: &Project, a: BenchArgs) -> CmdResult {
     let runs = results.len();
     let report = R2rReport {
         first_move_given: opts.first_move_given,
+        claim_unseen_targets: opts.claim_unseen_targets,
         ..r2r::aggregate(&data, results)
     };
     report.write(&a.out).map_err(|e| fail(ReadCode::Io, e))?;
@@ -544,6 +554,7 @@ fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
                 lar2r: lar2r.clone(),
             }),
             first_move_given: false,
+            claim_unseen_targets: false,
         };
         let t = Instant::now();
         let results =

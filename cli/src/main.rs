@@ -186,6 +186,13 @@ enum Command {
         /// walk as ever.
         #[arg(long)]
         first_move_given: bool,
+        /// With --env r2r: a sensitivity check, not the benchmark. Graph route
+        /// navigation claims success, where it reports failure, when its moves
+        /// are spent and it never sighted its object target (on R2R mostly
+        /// there, unannotated). The baselines retry or replan on a failure;
+        /// this says how much of the layer's lead comes from that.
+        #[arg(long)]
+        claim_unseen_targets: bool,
         /// Draw N episodes per split and seed instead of the shipped splits.
         #[arg(long)]
         generate: Option<usize>,
@@ -429,6 +436,7 @@ fn main() -> ExitCode {
             limit,
             fault_rate,
             first_move_given,
+            claim_unseen_targets,
             generate,
             seed,
             headline,
@@ -451,6 +459,7 @@ fn main() -> ExitCode {
                 limit,
                 fault_rate,
                 first_move_given,
+                claim_unseen_targets,
                 generate,
                 seeds: seed,
                 headline,

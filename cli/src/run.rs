@@ -176,6 +176,7 @@ fn cmd_run_r2r(project: &Project, a: RunArgs, agent: Agent) -> CmdResult {
         belief: belief_config(BeliefConfig::default(), a.belief.as_deref())?,
         faults: None,
         first_move_given: false,
+        claim_unseen_targets: false,
     };
     let r = r2r::run_one(&set, index, agent, &engines, &opts).map_err(|e| fail(RunCode::Run, e))?;
     if let (Some(p), Some(d), Some(rel)) = (&trace, &dir, &r.trace) {

@@ -460,7 +460,11 @@ fn the_fault_study_sweeps_its_rates_and_draws_them() {
         (&["often"], "`often` is not a rate"),
         (
             &["0.1", "--first-move-given"],
-            "--first-move-given is a diagnostic",
+            "--first-move-given and --claim-unseen-targets are diagnostics",
+        ),
+        (
+            &["0.1", "--claim-unseen-targets"],
+            "--first-move-given and --claim-unseen-targets are diagnostics",
         ),
     ] {
         let (code, _, stderr) = run(&[&study[..], args].concat());
@@ -468,13 +472,16 @@ fn the_fault_study_sweeps_its_rates_and_draws_them() {
         assert!(stderr.contains(says), "{stderr}");
     }
     for houses in [
-        ["bench", "--fault-rate", "0.1"],
-        ["bench", "--first-move-given", "-q"],
+        &["bench", "--fault-rate", "0.1"][..],
+        &["bench", "--first-move-given", "-q"],
+        &["bench", "--claim-unseen-targets", "-q"],
     ] {
-        let (code, _, stderr) = run(&houses);
+        let (code, _, stderr) = run(houses);
         assert_eq!(code, 2);
         assert!(
-            stderr.contains("--fault-rate and --first-move-given go with --env r2r"),
+            stderr.contains(
+                "--fault-rate, --first-move-given and --claim-unseen-targets go with --env r2r"
+            ),
             "{stderr}"
         );
     }

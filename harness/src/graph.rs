@@ -15,7 +15,7 @@ use contextflow::Engine;
 use contextflow::{LabelKind, Ontology};
 use contextflow_sim::executors::Goal;
 use contextflow_sim::graph::data::Building;
-use contextflow_sim::graph::executors::{make, GraphExecutor, GraphStep};
+use contextflow_sim::graph::executors::{make, GraphExecutor, GraphRouteNavConfig, GraphStep};
 use contextflow_sim::graph::executors::{ANNOTATION_RADIUS_M, APPROACH_NEAR_M};
 use contextflow_sim::graph::{
     GraphBody, GraphObservation, GraphPerceptionConfig, GraphWorld, RegionNames,
@@ -101,7 +101,10 @@ impl<'w> GraphEmbodied<'w> {
         heading: f32,
         seed: u64,
     ) -> Result<GraphEmbodied<'w>, String> {
-        let execs = sim_roles(engine)?.into_iter().map(make).collect();
+        let execs = sim_roles(engine)?
+            .into_iter()
+            .map(|r| make(r, GraphRouteNavConfig::default()))
+            .collect();
         Ok(GraphEmbodied {
             world,
             engine,
@@ -116,6 +119,18 @@ impl<'w> GraphEmbodied<'w> {
             obs: GraphObservation::default(),
             faults: None,
         })
+    }
+
+    /// Route navigation with these knobs instead of the defaults.
+    pub fn with_route_nav(
+        mut self,
+        route: GraphRouteNavConfig,
+    ) -> Result<GraphEmbodied<'w>, String> {
+        self.execs = sim_roles(self.engine)?
+            .into_iter()
+            .map(|r| make(r, route))
+            .collect();
+        Ok(self)
     }
 
     /// A run of the fault study: stages' first executors are its followers.

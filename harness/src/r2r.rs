@@ -19,7 +19,7 @@ use contextflow::Ontology;
 use contextflow_sim::graph::data::{
     load_split, Building, CategoryMap, DataDir, LandmarkAlignment, R2rEpisode, Regions,
 };
-use contextflow_sim::graph::executors::Fault;
+use contextflow_sim::graph::executors::{Fault, GraphRouteNavConfig};
 use contextflow_sim::graph::metrics::{evaluate, summarise, GraphMetrics, GraphSummary};
 use contextflow_sim::graph::{GraphBody, GraphWorld};
 use contextflow_sim::metrics::Termination;
@@ -207,6 +207,12 @@ pub fn run_graph_episode(
             if opts.first_move_given {
                 g.body.move_to(b, e.reference[1]);
             }
+            if opts.claim_unseen_targets {
+                g = g.with_route_nav(GraphRouteNavConfig {
+                    claim_unseen_target: true,
+                    ..GraphRouteNavConfig::default()
+                })?;
+            }
             if let Some(run) = &opts.faults {
                 let stretches = Stretches::new(e, b, run.lar2r.as_deref()).ok_or(
                     "the fault study follows FGR2R's (or LAR2R's) annotation of the route, which this instruction does not have",
@@ -274,6 +280,12 @@ pub struct R2rOptions {
     /// executor's alone, the same for every agent, and the one most often
     /// wrong; this says what the rest of a run is worth without it.
     pub first_move_given: bool,
+    /// A sensitivity check, not the benchmark: route navigation claims
+    /// success where it would report failure for an object target it never
+    /// sighted ([`GraphRouteNavConfig::claim_unseen_target`]). It says how
+    /// much of the layer's lead is the baselines' handling of failures that
+    /// perception, blind to unannotated objects, makes the executor report.
+    pub claim_unseen_targets: bool,
 }
 
 /// A run of the fault study: the rate, and LAR2R for splits FGR2R did not
@@ -485,6 +497,10 @@ pub struct R2rReport {
     /// The runs were given their first move (`R2rOptions::first_move_given`):
     /// a diagnostic, not the benchmark.
     pub first_move_given: bool,
+    /// Route navigation claimed unseen targets
+    /// (`R2rOptions::claim_unseen_targets`): a sensitivity check, not the
+    /// benchmark.
+    pub claim_unseen_targets: bool,
     pub rows: Vec<R2rRow>,
     pub episodes: Vec<R2rResult>,
 }
@@ -565,6 +581,7 @@ pub fn aggregate(data: &R2rData, results: Vec<R2rResult>) -> R2rReport {
         without_objects: data.without_objects.clone(),
         budget: GRAPH_BUDGET,
         first_move_given: false,
+        claim_unseen_targets: false,
         rows,
         episodes: results,
     }
@@ -582,6 +599,9 @@ impl R2rReport {
         );
         if self.first_move_given {
             s.push_str("**A diagnostic, not the benchmark** (`--first-move-given`): the layer and the baselines were given their first move along the reference path; the references walked as ever.\n\n");
+        }
+        if self.claim_unseen_targets {
+            s.push_str("**A sensitivity check, not the benchmark** (`--claim-unseen-targets`): route navigation claimed success where it reports failure for an object target it never sighted.\n\n");
         }
         s.push_str("| Method | SR ↑ | OSR ↑ | SPL ↑ | NE ↓ | TL | nDTW ↑ | SDTW ↑ | Moves | Wrong stop | Early stop | Budget | Unsupp. handoff ↓ | Unsupp. stop ↓ |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for r in &self.rows {

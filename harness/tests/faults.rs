@@ -43,6 +43,7 @@ fn study(engines: &Engines, data: &R2rData, rate: f64) -> Vec<R2rResult> {
         belief: Default::default(),
         faults: Some(FaultRun { rate, lar2r: None }),
         first_move_given: false,
+        claim_unseen_targets: false,
     };
     run(data, &AGENTS, engines, &opts).expect("the study runs")
 }

@@ -42,7 +42,36 @@ fn opts(out: Option<PathBuf>) -> R2rOptions {
         belief: Default::default(),
         faults: None,
         first_move_given: false,
+        claim_unseen_targets: false,
     }
+}
+
+/// The sensitivity check that has route navigation claim the targets it
+/// never sighted: the reference agents walk as ever, and some of the
+/// others' runs go otherwise (a claim where there was a failure).
+#[test]
+fn claimed_unseen_targets_change_the_executor_s_report_only() {
+    let agents = [Agent::ExecDriven, Agent::Random];
+    let (engines, data) = setup(&agents, 12);
+    let claim = R2rOptions {
+        claim_unseen_targets: true,
+        ..opts(None)
+    };
+    let plain = run(&data, &agents, &engines, &opts(None)).unwrap();
+    let claimed = run(&data, &agents, &engines, &claim).unwrap();
+    let mut otherwise = 0;
+    for (c, p) in claimed.iter().zip(&plain) {
+        assert_eq!((c.index, c.agent), (p.index, p.agent));
+        if c.agent == Agent::Random {
+            assert_eq!(c.path, p.path, "the random walk has no executor");
+        } else {
+            otherwise += usize::from(c.path != p.path);
+        }
+    }
+    assert!(
+        otherwise > 0,
+        "some stages spend their moves on an unseen target"
+    );
 }
 
 /// The diagnostic that gives the first move: the layer and the baselines

@@ -17,7 +17,9 @@
 //!   reach the chair, turn left") goes on towards the landmark, turns there
 //!   (one move in the named direction) and ends. Gives up after 4 moves
 //!   (chosen on R2R train, where 4 beat 6 and 8 for the layer and both
-//!   baselines).
+//!   baselines), reporting failure; as a sensitivity check it can claim
+//!   success instead when it never sighted its object target
+//!   ([`GraphRouteNavConfig::claim_unseen_target`]).
 //! * [`GraphLocalSearch`] — looks for its target where it stands, then
 //!   visits unvisited neighbours towards any sighting of it, at most 4 moves;
 //!   ends on a sighting within 3 m or when its moves are spent.
@@ -76,10 +78,11 @@ pub trait GraphExecutor: Send {
     fn report(&self) -> Report;
 }
 
-/// Builds the graph world's executor for `role`.
-pub fn make(role: Role) -> Box<dyn GraphExecutor> {
+/// Builds the graph world's executor for `role`; route navigation with
+/// `route`'s knobs.
+pub fn make(role: Role, route: GraphRouteNavConfig) -> Box<dyn GraphExecutor> {
     match role {
-        Role::Route => Box::new(GraphRouteNav::default()),
+        Role::Route => Box::new(GraphRouteNav::with(route)),
         Role::Search => Box::new(GraphLocalSearch::default()),
         Role::Approach => Box::new(GraphEndpointApproach::default()),
     }

@@ -19,6 +19,8 @@ pub struct GraphRouteNav {
     seen_ahead: bool,
     /// Where a turn at a landmark stands ("turn left at the door").
     turn: TurnAtLandmark,
+    /// The stage's object target has been sighted during this stage.
+    target_sighted: bool,
 }
 
 /// A turn at a landmark: on the way to it, due (the next move turns), made.
@@ -96,6 +98,13 @@ pub struct GraphRouteNavConfig {
     /// A sighting of the target towards the neighbour: this times its
     /// confidence (a room sighted counts `region_weight` times).
     pub sighting_weight: f32,
+    /// A sensitivity check, not the benchmark's executor: when its moves are
+    /// spent and the stage's object target was never sighted, claim success
+    /// instead of reporting failure. On R2R most such targets are there,
+    /// only unannotated; the agents that retry or replan on a failure (the
+    /// baselines) gain from the claim, the layer reads that perception has
+    /// nothing on the target either way.
+    pub claim_unseen_target: bool,
 }
 
 impl Default for GraphRouteNavConfig {
@@ -112,6 +121,7 @@ impl Default for GraphRouteNavConfig {
             region_weight: 2.0,
             along_weight: 1.0,
             sighting_weight: 3.0,
+            claim_unseen_target: false,
         }
     }
 }
@@ -126,6 +136,7 @@ impl GraphExecutor for GraphRouteNav {
         self.t.start(goal, obs, self.config.start_confidence);
         self.seen_ahead = false;
         self.turn = TurnAtLandmark::Approaching;
+        self.target_sighted = false;
     }
 
     fn act(&mut self, obs: &GraphObservation) -> GraphStep {
@@ -139,6 +150,14 @@ impl GraphExecutor for GraphRouteNav {
 }
 
 impl GraphRouteNav {
+    /// Route navigation with these knobs.
+    pub fn with(config: GraphRouteNavConfig) -> GraphRouteNav {
+        GraphRouteNav {
+            config,
+            ..GraphRouteNav::default()
+        }
+    }
+
     /// The neighbour to move to next, or `None` once it has ended.
     fn choose(&mut self, obs: &GraphObservation) -> Option<usize> {
         let g = self.t.goal.clone()?;
@@ -158,6 +177,9 @@ impl GraphRouteNav {
         };
         if let (true, Some(t)) = (passing, g.target.as_deref()) {
             self.seen_ahead |= ahead(t);
+        }
+        if let (false, Some(t)) = (g.target_is_room, g.target.as_deref()) {
+            self.target_sighted |= obs.detections.iter().any(|d| d.class == t);
         }
         // "Turn right at the stairs": on to the landmark, then the turn.
         let words = self.words;
@@ -208,7 +230,12 @@ impl GraphRouteNav {
             return self.t.end(Status::Succeeded);
         }
         if self.t.moves >= c.max_moves {
-            return self.t.end(Status::Failed);
+            let never_sighted = !g.target_is_room && g.target.is_some() && !self.target_sighted;
+            return self.t.end(if c.claim_unseen_target && never_sighted {
+                Status::Succeeded
+            } else {
+                Status::Failed
+            });
         }
         let turn_now = turning_at && self.turn == TurnAtLandmark::Due;
         let desired = if turning_at {
@@ -296,7 +323,7 @@ fn turns_at_a_landmark(text: &str) -> bool {
 
 #[cfg(test)]
 mod tests {
-    use super::{ends_at_the_end, turns_at_a_landmark, GraphRouteNav};
+    use super::{ends_at_the_end, turns_at_a_landmark, GraphRouteNav, GraphRouteNavConfig};
     use crate::executors::{Goal, Status};
     use crate::graph::executors::{GraphExecutor, GraphStep};
     use crate::graph::{GraphObservation, Neighbour};
@@ -376,6 +403,36 @@ mod tests {
         }];
         nav.start(goal, &start);
         assert_eq!(nav.act(&start), GraphStep::Move(1));
+    }
+
+    /// Route navigation walked out of moves, its target seen or not: how
+    /// its report ends, by default and when it claims unseen targets.
+    fn spent(claim: bool, target: &str) -> Status {
+        let mut nav = GraphRouteNav::with(GraphRouteNavConfig {
+            claim_unseen_target: claim,
+            ..GraphRouteNavConfig::default()
+        });
+        let goal = goal("go_to", target, &format!("walk to the {target}"));
+        // Stairs always in view, 6 m off: seen, never reached.
+        let at = |v: usize| view(v, &[(v + 1, 0.0)], 6.0);
+        nav.start(goal, &at(0));
+        let mut v = 0;
+        while let GraphStep::Move(next) = nav.act(&at(v)) {
+            v = next;
+        }
+        assert_eq!(v as u32, nav.config.max_moves, "it walks all its moves");
+        nav.report().status
+    }
+
+    #[test]
+    fn a_target_never_sighted_fails_unless_claimed() {
+        assert_eq!(spent(false, "sofa"), Status::Failed);
+        assert_eq!(spent(true, "sofa"), Status::Succeeded);
+        assert_eq!(
+            spent(true, "stairs"),
+            Status::Failed,
+            "a target it saw and did not reach is a failure, claimed or not"
+        );
     }
 
     #[test]
