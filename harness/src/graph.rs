@@ -77,6 +77,18 @@ pub fn graph_world(building: Building, ontology: &Ontology) -> GraphWorld {
     GraphWorld::new(building, &RegionNames::embedded(), &resolve)
 }
 
+/// The graph world's executors for the roles the engine's schema declares,
+/// route navigation with `route`'s knobs.
+fn executors(
+    engine: &Engine,
+    route: GraphRouteNavConfig,
+) -> Result<Vec<Box<dyn GraphExecutor>>, String> {
+    Ok(sim_roles(engine)?
+        .into_iter()
+        .map(|r| make(r, route))
+        .collect())
+}
+
 pub struct GraphEmbodied<'w> {
     world: &'w GraphWorld,
     engine: &'w Engine,
@@ -101,10 +113,7 @@ impl<'w> GraphEmbodied<'w> {
         heading: f32,
         seed: u64,
     ) -> Result<GraphEmbodied<'w>, String> {
-        let execs = sim_roles(engine)?
-            .into_iter()
-            .map(|r| make(r, GraphRouteNavConfig::default()))
-            .collect();
+        let execs = executors(engine, GraphRouteNavConfig::default())?;
         Ok(GraphEmbodied {
             world,
             engine,
@@ -126,10 +135,7 @@ impl<'w> GraphEmbodied<'w> {
         mut self,
         route: GraphRouteNavConfig,
     ) -> Result<GraphEmbodied<'w>, String> {
-        self.execs = sim_roles(self.engine)?
-            .into_iter()
-            .map(|r| make(r, route))
-            .collect();
+        self.execs = executors(self.engine, route)?;
         Ok(self)
     }
 
