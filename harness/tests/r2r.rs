@@ -7,7 +7,7 @@ use contextflow::runtime::BeliefConfig;
 use contextflow_harness::agents::{Agent, Engines};
 use contextflow_harness::align::{align, classify, teacher_forced, Timing, PEOPLE_ROW};
 use contextflow_harness::bench::Traces;
-use contextflow_harness::r2r::{aggregate, run, Course, R2rData, R2rOptions};
+use contextflow_harness::r2r::{aggregate, run, Course, R2rData, R2rOptions, R2rResult};
 use contextflow_sim::graph::data::DataDir;
 use std::path::{Path, PathBuf};
 
@@ -46,19 +46,25 @@ fn opts(out: Option<PathBuf>) -> R2rOptions {
     }
 }
 
+/// The agents' runs on the first 12 val_seen instructions (the data, then
+/// the runs with the default options, then with `changed`), in job order.
+fn plain_and(agents: &[Agent], changed: R2rOptions) -> (R2rData, Vec<R2rResult>, Vec<R2rResult>) {
+    let (engines, data) = setup(agents, 12);
+    let plain = run(&data, agents, &engines, &opts(None)).unwrap();
+    let other = run(&data, agents, &engines, &changed).unwrap();
+    (data, plain, other)
+}
+
 /// The sensitivity check that has route navigation claim the targets it
 /// never sighted: the reference agents walk as ever, and some of the
 /// others' runs go otherwise (a claim where there was a failure).
 #[test]
 fn claimed_unseen_targets_change_the_executor_s_report_only() {
-    let agents = [Agent::ExecDriven, Agent::Random];
-    let (engines, data) = setup(&agents, 12);
     let claim = R2rOptions {
         claim_unseen_targets: true,
         ..opts(None)
     };
-    let plain = run(&data, &agents, &engines, &opts(None)).unwrap();
-    let claimed = run(&data, &agents, &engines, &claim).unwrap();
+    let (_, plain, claimed) = plain_and(&[Agent::ExecDriven, Agent::Random], claim);
     let mut otherwise = 0;
     for (c, p) in claimed.iter().zip(&plain) {
         assert_eq!((c.index, c.agent), (p.index, p.agent));
@@ -78,14 +84,12 @@ fn claimed_unseen_targets_change_the_executor_s_report_only() {
 /// walk on from the reference's second viewpoint, the references as ever.
 #[test]
 fn a_given_first_move_is_the_reference_path_s_for_the_agents_only() {
-    let agents = [Agent::ContextFlow, Agent::ExecDriven, Agent::Random];
-    let (engines, data) = setup(&agents, 12);
     let given = R2rOptions {
         first_move_given: true,
         ..opts(None)
     };
-    let plain = run(&data, &agents, &engines, &opts(None)).unwrap();
-    let results = run(&data, &agents, &engines, &given).unwrap();
+    let agents = [Agent::ContextFlow, Agent::ExecDriven, Agent::Random];
+    let (data, plain, results) = plain_and(&agents, given);
     let mut moved_otherwise = 0;
     for (r, p) in results.iter().zip(&plain) {
         let reference = &data.episodes[r.index].episode.path;
