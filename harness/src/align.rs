@@ -121,7 +121,7 @@ pub struct Segmentation {
 }
 
 /// What perception reports of the stages' targets anywhere along the
-/// reference path (the teacher-forced run of the shipped layer): how many
+/// reference path ([`grounding`]: every viewpoint, observed once): how many
 /// stages name no target (their handoff can read only the executor or a
 /// room change), how many name one perception reports somewhere on the
 /// path, how many name one it never reports there. A stage of the last
@@ -178,7 +178,7 @@ pub fn teacher_forced(
     e: &GraphEpisode,
     belief: &BeliefConfig,
     trace: Option<Recording>,
-) -> Result<(Segmentation, Segmentation, Grounding), String> {
+) -> Result<(Segmentation, Segmentation), String> {
     let world = data.world(e);
     let profile = graph_profile();
     let wf = workflow_for(engine, &e.episode.instruction, profile.reach)?;
@@ -194,9 +194,6 @@ pub fn teacher_forced(
         })
         .collect();
     let n_stages = wf.stages.len();
-    let targets: Vec<(Option<LabelId>, bool)> =
-        wf.stages.iter().map(|s| (s.target, s.terminal)).collect();
-    let mut seen: BTreeSet<LabelId> = BTreeSet::new();
     let mut g = GraphEmbodied::new(engine, world, e.start, e.episode.heading, e.seed())?;
     let cfg = SessionConfig {
         monitor: profile.monitor,
@@ -215,9 +212,6 @@ pub fn teacher_forced(
     let mut believed_at = vec![];
     let mut t = 0u32;
     let building = &world.building;
-    // Where the teacher stood when the layer stopped (the path's end if it
-    // never did).
-    let mut stopped_at = e.reference.len();
     'path: for (i, &v) in e.reference.iter().enumerate() {
         if i > 0 {
             // The teacher moves the body; the executor's own choice is ignored.
@@ -226,7 +220,6 @@ pub fn teacher_forced(
         let mut active = 0;
         for _ in 0..SETTLE_STEPS {
             let obs = s.port.observe();
-            seen.extend(obs.detections.iter().map(|d| d.label).chain(obs.region));
             s.annotate(s.port.annotation());
             let o = s.step(t, Some(obs)).map_err(|e| e.to_string())?;
             t += 1;
@@ -255,7 +248,6 @@ pub fn teacher_forced(
             }
             if o.stop {
                 stage_at.push(n_stages - 1);
-                stopped_at = i;
                 break 'path;
             }
             // The teacher moves the body; the executor only chooses.
@@ -271,22 +263,6 @@ pub fn teacher_forced(
     }
     promoted.remove(0);
     believed.remove(0);
-    // The rest of the path after an early stop is still the people's:
-    // what perception reports there counts for the grounding too.
-    for &v in e.reference.iter().skip(stopped_at + 1) {
-        s.port.body.move_to(building, v);
-        let obs = s.port.observe();
-        seen.extend(obs.detections.iter().map(|d| d.label).chain(obs.region));
-    }
-    let mut grounding = Grounding::default();
-    for (target, terminal) in targets {
-        let kind = if terminal {
-            &mut grounding.stop
-        } else {
-            &mut grounding.route
-        };
-        kind.add(target, &seen);
-    }
     Ok((
         Segmentation {
             starts: starts.clone(),
@@ -298,8 +274,34 @@ pub fn teacher_forced(
             promoted: believed,
             stage_at: believed_at,
         },
-        grounding,
     ))
+}
+
+/// [`Grounding`] of one instruction: its stages' targets against what
+/// perception reports at each viewpoint of the reference path (the
+/// people's path whole, wherever the layer would have stopped).
+pub fn grounding(engine: &Engine, data: &R2rData, e: &GraphEpisode) -> Result<Grounding, String> {
+    let world = data.world(e);
+    let wf = workflow_for(engine, &e.episode.instruction, graph_profile().reach)?;
+    let mut g = GraphEmbodied::new(engine, world, e.start, e.episode.heading, e.seed())?;
+    let mut seen: BTreeSet<LabelId> = BTreeSet::new();
+    for (i, &v) in e.reference.iter().enumerate() {
+        if i > 0 {
+            g.body.move_to(&world.building, v);
+        }
+        let obs = g.observe();
+        seen.extend(obs.detections.iter().map(|d| d.label).chain(obs.region));
+    }
+    let mut out = Grounding::default();
+    for stage in &wf.stages {
+        let kind = if stage.terminal {
+            &mut out.stop
+        } else {
+            &mut out.route
+        };
+        kind.add(stage.target, &seen);
+    }
+    Ok(out)
 }
 
 /// The index of the word at (or first after) byte offset `at`.
@@ -669,7 +671,6 @@ pub fn align(
             let n = e.reference.len();
             let mut segs = vec![];
             let mut own = vec![];
-            let mut grounding = Grounding::default();
             for (k, (_, sources)) in LAYER_ROWS.iter().enumerate() {
                 let trace = match (traces, k) {
                     (Some(d), 0) => {
@@ -693,10 +694,7 @@ pub fn align(
                     sources: *sources,
                     ..belief.clone()
                 };
-                let (seg, believed, g) = teacher_forced(engine, data, e, &cfg, trace)?;
-                if k == 0 {
-                    grounding = g;
-                }
+                let (seg, believed) = teacher_forced(engine, data, e, &cfg, trace)?;
                 segs.push(seg);
                 if *sources != BeliefSources::Off {
                     own.push(believed);
@@ -736,7 +734,7 @@ pub fn align(
                     la
                 })
             });
-            Ok((fg, la, people, grounding))
+            Ok((fg, la, people, grounding(engine, data, e)?))
         })
         .collect::<Result<_, String>>()?;
     let mut fgr2r = rows();

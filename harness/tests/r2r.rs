@@ -327,7 +327,7 @@ fn teacher_forced_timing_scores_every_gold_boundary() {
     // The belief's own timing reaches a stage no later than the layer does:
     // once the layer promotes, the stages before carry no mass.
     for e in data.episodes.iter().take(10) {
-        let (layer, own, _) = teacher_forced(
+        let (layer, own) = teacher_forced(
             engines.get(Agent::ContextFlow),
             &data,
             e,
