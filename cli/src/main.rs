@@ -15,7 +15,6 @@ mod handoffs;
 mod instantiate;
 mod report;
 mod run;
-mod serve;
 
 use authoring::{cmd_check, cmd_decide, cmd_follow, cmd_replay, cmd_table};
 use instantiate::{cmd_eval_instantiate, cmd_eval_llm, cmd_instantiate};
@@ -354,16 +353,38 @@ enum Command {
         out: PathBuf,
     },
     /// Serve the engine as a JSON-lines protocol (docs/serve.md): on standard
-    /// input and output, or over TCP on loopback with --listen. Sessions are
-    /// opened with a workflow or an instruction and fed packets, or
-    /// observations and executor reports; each message gets one reply.
+    /// input and output, on a Unix socket (--socket), or over TCP on
+    /// loopback (--listen, with a token). Sessions are opened with a
+    /// workflow or an instruction and fed packets, or observations and
+    /// executor reports; each message gets one reply.
     Serve {
+        /// Listen on a Unix domain socket at this path, created with mode
+        /// 0600 (the recommended local transport).
+        #[arg(long, conflicts_with = "listen")]
+        socket: Option<PathBuf>,
         /// Listen on this loopback address (127.0.0.1:7878; port 0 picks
         /// one and the first line printed names it) instead of stdio.
+        /// Needs --token-file or --no-auth.
         #[arg(long)]
         listen: Option<String>,
+        /// With --listen: clients present the token in this file in a first
+        /// `hello` message (a random one is written, mode 0600, if the file
+        /// does not exist).
+        #[arg(long, requires = "listen", conflicts_with = "no_auth")]
+        token_file: Option<PathBuf>,
+        /// With --listen: let any local process in, unauthenticated.
+        #[arg(long, requires = "listen")]
+        no_auth: bool,
         #[arg(long)]
         rules: Option<PathBuf>,
+        /// A folder, besides the project root, that `workflow` paths may
+        /// name files in (repeatable).
+        #[arg(long = "allow", value_name = "DIR")]
+        allow: Vec<PathBuf>,
+        /// The folder sessions' traces are written in (created if missing);
+        /// without it a `trace` request is refused.
+        #[arg(long, value_name = "DIR")]
+        trace_dir: Option<PathBuf>,
         /// Re-check the rule and contract files when they change and swap
         /// in a table that checks, between two decisions.
         #[arg(long)]
@@ -374,6 +395,22 @@ enum Command {
         /// Longest message accepted, in bytes.
         #[arg(long, default_value_t = 1 << 20)]
         max_message: usize,
+        /// Connections open at once (socket and TCP); one more is refused.
+        #[arg(long, default_value_t = 1024)]
+        max_connections: usize,
+        /// A connection with no message under way for this long is closed.
+        #[arg(long, default_value_t = 300_000)]
+        idle_timeout_ms: u64,
+        /// A message must arrive whole within this long of its first byte.
+        #[arg(long, default_value_t = 10_000)]
+        line_timeout_ms: u64,
+        /// With --token-file: how long a new connection has to say `hello`.
+        #[arg(long, default_value_t = 10_000)]
+        hello_timeout_ms: u64,
+        /// A client that takes no reply for this long (its socket buffer is
+        /// full) is disconnected.
+        #[arg(long, default_value_t = 10_000)]
+        write_timeout_ms: u64,
     },
     /// Re-decide every packet of a trace with the current rules; exit 1 when
     /// any decision would change (gate rule edits in CI).
@@ -406,21 +443,53 @@ fn main() -> ExitCode {
         } => cmd_follow(&project, sequence, rules, trace, json),
         Command::Replay { trace, rules, json } => cmd_replay(&project, trace, rules, json),
         Command::Serve {
+            socket,
             listen,
+            token_file,
+            no_auth,
             rules,
+            allow,
+            trace_dir,
             watch,
             poll_ms,
             max_message,
-        } => serve::cmd_serve(
-            &project,
-            serve::ServeArgs {
+            max_connections,
+            idle_timeout_ms,
+            line_timeout_ms,
+            hello_timeout_ms,
+            write_timeout_ms,
+        } => {
+            use contextflow_serve::{transport::Limits, Listen, ServeOptions, TcpAuth};
+            use std::time::Duration;
+            let listen = match (socket, listen) {
+                (Some(path), _) => Listen::Socket(path),
+                (None, Some(addr)) => Listen::Tcp(addr),
+                (None, None) => Listen::Stdio,
+            };
+            let auth = match (token_file, no_auth) {
+                (Some(f), _) => Some(TcpAuth::TokenFile(f)),
+                (None, true) => Some(TcpAuth::None),
+                (None, false) => None,
+            };
+            let opts = ServeOptions {
                 listen,
+                auth,
                 rules,
                 watch,
                 poll_ms,
-                max_message,
-            },
-        ),
+                allow,
+                trace_dir,
+                limits: Limits {
+                    max_message,
+                    max_connections,
+                    idle_timeout: Duration::from_millis(idle_timeout_ms),
+                    line_timeout: Duration::from_millis(line_timeout_ms),
+                    hello_timeout: Duration::from_millis(hello_timeout_ms),
+                    write_timeout: Duration::from_millis(write_timeout_ms),
+                },
+            };
+            contextflow_serve::run(&project, opts).map(|()| ExitCode::SUCCESS)
+        }
         Command::Split {
             split,
             count,

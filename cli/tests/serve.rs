@@ -92,8 +92,8 @@ impl Stdio_ {
     }
 }
 
-/// A fixture sequence: its workflow path (from the workspace root) and its
-/// (step, packet) pairs.
+/// A fixture sequence: its workflow path (relative to the workspace root,
+/// as the server confines paths to its folders) and its (step, packet) pairs.
 fn sequence(name: &str) -> (String, Vec<(u64, Value)>) {
     let path = root().join("tests/fixtures/runtime").join(name);
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&path).expect("fixture"))
@@ -103,6 +103,10 @@ fn sequence(name: &str) -> (String, Vec<(u64, Value)>) {
         .expect("dir")
         .join(v["workflow"].as_str().expect("workflow"));
     let wf = wf.canonicalize().expect("workflow exists");
+    let wf = wf
+        .strip_prefix(root().canonicalize().expect("root"))
+        .expect("the fixture is inside the workspace")
+        .to_path_buf();
     let packets = v["packets"]
         .as_array()
         .expect("packets")
@@ -343,10 +347,24 @@ fn watch_swaps_an_edited_row_in_between_decisions_and_keeps_it_through_a_broken_
     let rules = dir.join("rules/default.yaml");
     let original = std::fs::read_to_string(&rules).expect("rules");
     let root_arg = dir.display().to_string();
-    let mut s = Stdio_::start(&["--root", &root_arg, "--watch", "--poll-ms", "20"]);
+    let traces = dir.join("traces");
+    let workspace = root().display().to_string();
+    let mut s = Stdio_::start(&[
+        "--root",
+        &root_arg,
+        "--allow",
+        &workspace,
+        "--trace-dir",
+        &traces.display().to_string(),
+        "--watch",
+        "--poll-ms",
+        "20",
+    ]);
     let (wf, packets) = sequence("normal_progress.json");
-    let trace = dir.join("session.jsonl");
-    let open = s.send(json!({"op": "open", "session": "run", "workflow": wf, "trace": trace}));
+    let trace = traces.join("session.jsonl");
+    let open =
+        s.send(json!({"op": "open", "session": "run", "workflow": wf, "trace": "session.jsonl"}));
+    assert_eq!(open["ok"], json!(true), "{open}");
     let digest_before = open["rules"].clone();
     let mut replies = vec![];
     let mut packets = packets.into_iter();
@@ -450,7 +468,7 @@ fn watch_needs_something_on_disk() {
 #[test]
 fn listen_refuses_an_address_beyond_loopback() {
     let out = Command::new(env!("CARGO_BIN_EXE_contextflow"))
-        .args(["serve", "--listen", "0.0.0.0:0"])
+        .args(["serve", "--listen", "0.0.0.0:0", "--no-auth"])
         .stdin(Stdio::null())
         .output()
         .expect("serve runs");
@@ -473,8 +491,11 @@ impl Drop for Killed {
 fn a_hundred_tcp_sessions_of_a_thousand_packets_lose_and_reorder_nothing() {
     const CLIENTS: usize = 100;
     const PACKETS: usize = 1_000;
+    let token_dir = tempfile::tempdir().expect("tmp");
+    let token_file = token_dir.path().join("token");
     let mut child = Command::new(env!("CARGO_BIN_EXE_contextflow"))
-        .args(["serve", "--listen", "127.0.0.1:0"])
+        .args(["serve", "--listen", "127.0.0.1:0", "--token-file"])
+        .arg(&token_file)
         .current_dir(root())
         .env_remove("CONTEXTFLOW_ROOT")
         .stdout(Stdio::piped())
@@ -488,6 +509,8 @@ fn a_hundred_tcp_sessions_of_a_thousand_packets_lose_and_reorder_nothing() {
     let server = Killed(child);
     let listening: Value = serde_json::from_str(&first).expect("json");
     let address = listening["address"].as_str().expect("address").to_string();
+    let token = std::fs::read_to_string(&token_file).expect("token written");
+    let token = std::sync::Arc::new(token.trim().to_string());
     let fixtures: Vec<Fixture> = FIXTURES
         .iter()
         .map(|n| {
@@ -500,6 +523,7 @@ fn a_hundred_tcp_sessions_of_a_thousand_packets_lose_and_reorder_nothing() {
         .map(|c| {
             let address = address.clone();
             let fixtures = fixtures.clone();
+            let token = token.clone();
             std::thread::spawn(move || {
                 let stream = std::net::TcpStream::connect(&address).expect("connect");
                 stream.set_nodelay(true).expect("nodelay");
@@ -519,6 +543,7 @@ fn a_hundred_tcp_sessions_of_a_thousand_packets_lose_and_reorder_nothing() {
                     assert_eq!(r["ok"], json!(true), "{r}");
                     r
                 };
+                send(&mut json!({"op": "hello", "token": *token}));
                 let mut sent = 0;
                 let mut round = 0;
                 while sent < PACKETS {

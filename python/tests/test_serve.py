@@ -53,7 +53,8 @@ class Client:
 def test_a_session_over_stdio_checks_against_the_schema(cli, repo, validator):
     c = Client(cli, repo, validator)
     wf, packets = fixture_sequence("normal_progress.json")
-    opened = c.send({"op": "open", "workflow": str(wf), "explain": True})
+    # The server reads contract files inside its project root only.
+    opened = c.send({"op": "open", "workflow": str(wf.relative_to(repo)), "explain": True})
     assert opened["ok"] and opened["port"][0]["call"] == "start"
     rows = [c.send({"op": "decide", "session": opened["session"], "step": s, "packet": p}) for s, p in packets]
     assert rows[-1]["stop"] is True

@@ -254,6 +254,11 @@ codes! {
         Observation => "observation",
         /// More of something than the service allows.
         TooMany => "too-many",
+        /// A file or request the service does not allow a client (a path
+        /// out of its folders, a trace name it will not create).
+        Refused => "refused",
+        /// A service client that has not proven who it is.
+        Unauthenticated => "unauthenticated",
         /// An executor's report that cannot be read.
         Report => "report",
         /// A scene file that cannot be used.

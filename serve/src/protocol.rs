@@ -9,12 +9,13 @@
 //! error reply located at its line (the message's number on the connection)
 //! and column, and the connection goes on.
 
-use super::remote_port::{port_calls, RemotePort};
+use crate::auth::Token;
+use crate::files::{Files, PathRefusal};
+use crate::remote_port::{port_calls, RemotePort};
 use contextflow::diag::{
     did_you_mean, render_all, Code, Diagnostic, EvidenceCode, ReadCode, RunCode, SourceFile,
 };
 use contextflow::instantiate::OfflineInstantiator;
-use contextflow::runtime::trace;
 use contextflow::runtime::MonitorConfig;
 use contextflow::runtime::{Detection, Observation, Packet};
 use contextflow::runtime::{ExecStatus, ExecutorReport};
@@ -48,6 +49,7 @@ struct Request<'a> {
     latency: Option<u32>,
     trace: Option<String>,
     explain: Option<bool>,
+    token: Option<String>,
 }
 
 impl Request<'_> {
@@ -66,6 +68,7 @@ impl Request<'_> {
             ("latency", self.latency.is_some()),
             ("trace", self.trace.is_some()),
             ("explain", self.explain.is_some()),
+            ("token", self.token.is_some()),
         ]
         .into_iter()
         .filter_map(|(n, p)| p.then_some(n))
@@ -117,9 +120,11 @@ enum Op {
     Step,
     Close,
     Status,
+    Hello,
 }
 
-const OPS: [(&str, Op); 5] = [
+const OPS: [(&str, Op); 6] = [
+    ("hello", Op::Hello),
     ("open", Op::Open),
     ("decide", Op::Decide),
     ("step", Op::Step),
@@ -152,6 +157,7 @@ impl Op {
             Op::Step => (&["session", "step", "observation"], &["report"]),
             Op::Close => (&["session"], &[]),
             Op::Status => (&[], &[]),
+            Op::Hello => (&[], &["token"]),
         }
     }
 }
@@ -173,10 +179,13 @@ struct Open {
 }
 
 /// What a connection needs of the server: the engine in force, the
-/// project's root for relative paths, the reloads so far.
+/// reloads so far, the files clients may name and the token TCP clients
+/// must present.
 pub struct Shared {
     pub live: LiveEngine,
     pub reloads: std::sync::Mutex<Vec<Value>>,
+    pub files: Files,
+    pub token: Option<Token>,
 }
 
 /// One client's connection: its sessions and where it is in the stream.
@@ -189,13 +198,19 @@ pub struct Connection<'s> {
     sessions: BTreeMap<String, Open>,
     opened: u64,
     reloads_seen: usize,
+    /// No message but a `hello` with the token is answered yet.
+    awaiting_hello: bool,
+    /// The connection is to be closed once the reply is written.
+    closing: bool,
 }
 
 /// Sessions a connection may hold open at once.
 pub const MAX_SESSIONS: usize = 10_000;
 
 impl<'s> Connection<'s> {
-    pub fn new(shared: &'s Shared, name: String) -> Self {
+    /// A connection named `name` in diagnostics; with `needs_hello`, its
+    /// first message must be a `hello` with the server's token.
+    pub fn new(shared: &'s Shared, name: String, needs_hello: bool) -> Self {
         Connection {
             shared,
             name,
@@ -203,7 +218,19 @@ impl<'s> Connection<'s> {
             sessions: BTreeMap::new(),
             opened: 0,
             reloads_seen: 0,
+            awaiting_hello: needs_hello && shared.token.is_some(),
+            closing: false,
         }
+    }
+
+    /// Whether the connection still has to present the token.
+    pub fn awaiting_hello(&self) -> bool {
+        self.awaiting_hello
+    }
+
+    /// Whether the server closes the connection after the last reply.
+    pub fn closing(&self) -> bool {
+        self.closing
     }
 
     /// Reload events this connection has not been told of yet, one line each.
@@ -231,6 +258,9 @@ impl<'s> Connection<'s> {
     /// Handles one message (a line without its newline): the reply line.
     pub fn handle(&mut self, text: &str) -> String {
         self.line += 1;
+        if self.awaiting_hello {
+            return self.hello_first(text);
+        }
         let req: Request = match serde_json::from_str(text) {
             Ok(r) => r,
             Err(e) => {
@@ -277,6 +307,35 @@ impl<'s> Connection<'s> {
         }
     }
 
+    /// The first message of a connection that must authenticate: only a
+    /// `hello` with the right token opens it; anything else is answered
+    /// with an `unauthenticated` error (which says nothing of the server)
+    /// and the connection is closed.
+    fn hello_first(&mut self, text: &str) -> String {
+        let req = serde_json::from_str::<Request>(text).ok();
+        let id = req.as_ref().and_then(|r| r.id.clone());
+        let token = self
+            .shared
+            .token
+            .as_ref()
+            .expect("awaiting hello means a token");
+        let refusal = match req.as_ref().map(|r| (r.op.as_str(), r.token.as_deref())) {
+            Some(("hello", Some(t))) if token.matches(t) => {
+                self.awaiting_hello = false;
+                return json!({"id": id, "ok": true, "op": "hello", "server": "contextflow", "version": env!("CARGO_PKG_VERSION")}).to_string();
+            }
+            Some(("hello", Some(_))) => "the token is wrong",
+            Some(("hello", None)) => "`hello` needs the server's `token`",
+            _ => "the first message on this connection must be `hello` with the server's token",
+        };
+        self.closing = true;
+        let d = Diagnostic::error(RunCode::Unauthenticated, refusal)
+            .expected("{\"op\":\"hello\",\"token\":\"…\"}, the token in the server's --token-file");
+        let d = self.locate(d, 1);
+        let op = req.as_ref().filter(|r| r.op == "hello").map(|_| "hello");
+        error_reply(id.as_ref(), op, &[d])
+    }
+
     /// A diagnostic at `column` of the current message (whose text is not
     /// at hand: it is not quoted).
     fn locate(&self, d: Diagnostic, column: usize) -> Diagnostic {
@@ -315,7 +374,7 @@ impl<'s> Connection<'s> {
     ) -> Result<String, (Option<&'static str>, Vec<Diagnostic>)> {
         let Some(op) = OPS.iter().find(|(n, _)| *n == req.op).map(|(_, o)| *o) else {
             let d = Diagnostic::error(RunCode::Message, format!("unknown op `{}`", req.op))
-                .expected("open, decide, step, close or status")
+                .expected("hello, open, decide, step, close or status")
                 .maybe_help(did_you_mean(&req.op, OPS.iter().map(|(n, _)| *n)));
             return Err((None, vec![self.locate_text(d, text, "\"op\"")]));
         };
@@ -351,6 +410,7 @@ impl<'s> Connection<'s> {
             Op::Step => self.step(text, req),
             Op::Close => self.close(text, req),
             Op::Status => Ok(self.status()),
+            Op::Hello => Ok(hello_reply()),
         }
         .map_err(|diags| (Some(op.name()), diags))?;
         let mut head = Map::new();
@@ -417,8 +477,24 @@ impl<'s> Connection<'s> {
             .expected("`close` some before opening more");
             return Err(vec![self.locate(d, 1)]);
         }
-        let workflow = if let Some(path) = &req.workflow {
-            Workflow::load(std::path::Path::new(path), &engine.schema, &engine.ontology)?
+        let workflow = if let Some(name) = &req.workflow {
+            let refused = |r: PathRefusal| {
+                let d = Diagnostic::error(RunCode::Refused, format!("`workflow`: {}", r.message))
+                    .expected(r.expected);
+                vec![self.locate_text(d, text, "\"workflow\"")]
+            };
+            let path = self.shared.files.contract(name).map_err(refused)?;
+            // Read from where it was found, named as the client named it:
+            // diagnostics never show the server's own paths.
+            let mut src = SourceFile::read(&path).map_err(|mut d| {
+                if let Some(l) = &mut d.location {
+                    l.file = name.clone();
+                }
+                d.message = d.message.replace(&path.display().to_string(), name);
+                vec![d]
+            })?;
+            src.name = name.clone();
+            Workflow::from_source(&src, &engine.schema, &engine.ontology)?
         } else if let Some(dsl) = &req.contracts {
             let src = SourceFile::new(
                 format!("{} message {} (contracts)", self.name, self.line),
@@ -454,18 +530,22 @@ impl<'s> Connection<'s> {
         session.name_outcomes(req.explain.unwrap_or(false));
         if let Some(path) = &req.trace {
             let meta = json!({"serve": self.name, "session": id});
-            trace::create_file(std::path::Path::new(path))
-                .and_then(|w| session.record_to(w, meta))
-                .map_err(|e| {
-                    vec![self.locate_text(
-                        Diagnostic::error(
-                            ReadCode::Io,
-                            format!("cannot write the trace `{path}`: {e}"),
-                        ),
-                        text,
-                        "\"trace\"",
-                    )]
-                })?;
+            let file = self.shared.files.create_trace(path).map_err(|r| {
+                let d = Diagnostic::error(RunCode::Refused, format!("`trace`: {}", r.message))
+                    .expected(r.expected);
+                vec![self.locate_text(d, text, "\"trace\"")]
+            })?;
+            let out: Box<dyn std::io::Write + Send> = Box::new(std::io::BufWriter::new(file));
+            session.record_to(out, meta).map_err(|e| {
+                vec![self.locate_text(
+                    Diagnostic::error(
+                        ReadCode::Io,
+                        format!("cannot write the trace `{path}`: {e}"),
+                    ),
+                    text,
+                    "\"trace\"",
+                )]
+            })?;
         }
         self.opened += 1;
         let wf = &session.planner.workflow;
@@ -712,6 +792,14 @@ fn trace_error(e: std::io::Error) -> Vec<Diagnostic> {
         ReadCode::Io,
         format!("cannot write the trace: {e}"),
     )]
+}
+
+/// The answer to a `hello` on a connection that is open already.
+fn hello_reply() -> Map<String, Value> {
+    let mut reply = Map::new();
+    reply.insert("server".into(), json!("contextflow"));
+    reply.insert("version".into(), json!(env!("CARGO_PKG_VERSION")));
+    reply
 }
 
 fn fields_text(required: &[&str], optional: &[&str]) -> String {
