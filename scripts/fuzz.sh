@@ -1,8 +1,13 @@
 #!/usr/bin/env bash
-# Runs every cargo-fuzz target for SECONDS each (default 60) and prints a
-# table of executions, corpus sizes and findings.
+# Runs every cargo-fuzz target (or the TARGETs named) for SECONDS each
+# (default 60) and prints a table of executions, corpus sizes and findings.
 #
-#   scripts/fuzz.sh [SECONDS]
+#   scripts/fuzz.sh [SECONDS] [TARGET ...]
+#   RUNS=10000000 scripts/fuzz.sh 0 serve_message   # a number of executions, not a time
+#
+# Environment: RUNS (executions per target instead of SECONDS), MAX_LEN
+# (longest input, default 65536), SANITIZER (cargo fuzz's -s: address by
+# default; `none` for the safe-Rust targets runs several times faster).
 #
 # The corpus is kept in the repository (fuzz/corpus/TARGET/, new inputs are
 # written there: commit what it grows); fuzz/seeds/TARGET/ holds hand-picked
@@ -14,6 +19,9 @@
 # which RUSTC_BOOTSTRAP=1 enables on a stable toolchain.
 set -euo pipefail
 secs=${1:-60}
+shift || true
+max_len=${MAX_LEN:-65536}
+sanitizer=${SANITIZER:-address}
 cd "$(dirname "$0")/../fuzz"
 
 if ! cargo fuzz --version >/dev/null 2>&1; then
@@ -22,9 +30,22 @@ if ! cargo fuzz --version >/dev/null 2>&1; then
 fi
 export RUSTC_BOOTSTRAP=1
 
-targets=$(cargo fuzz list)
-echo "== building ${targets//$'\n'/, }" >&2
-cargo fuzz build >&2
+if [ $# -gt 0 ]; then
+  targets="$*"
+else
+  targets=$(cargo fuzz list)
+fi
+if [ -n "${RUNS:-}" ]; then
+  budget=(-runs="$RUNS")
+  budget_text="$RUNS runs"
+else
+  budget=(-max_total_time="$secs")
+  budget_text="${secs} s"
+fi
+echo "== building ${targets//$'\n'/, } (sanitizer $sanitizer)" >&2
+for t in $targets; do
+  cargo fuzz build -s "$sanitizer" "$t" >&2
+done
 
 found=0
 rows=""
@@ -32,10 +53,12 @@ for t in $targets; do
   mkdir -p "corpus/$t"
   log=$(mktemp)
   rc=0
-  echo "== $t for ${secs}s" >&2
-  cargo fuzz run "$t" "corpus/$t" "seeds/$t" -- \
-    -max_total_time="$secs" -max_len=65536 -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+  echo "== $t for $budget_text" >&2
+  start=$(date +%s)
+  cargo fuzz run -s "$sanitizer" "$t" "corpus/$t" "seeds/$t" -- \
+    "${budget[@]}" -max_len="$max_len" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
     > "$log" 2>&1 || rc=$?
+  took=$(( $(date +%s) - start ))
   runs=$(grep -oE 'Done [0-9]+ runs' "$log" | tail -1 | grep -oE '[0-9]+' || true)
   [ -n "$runs" ] || runs=$(grep -oE 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -oE '[0-9]+$' | tail -1 || echo 0)
   corpus=$(find "corpus/$t" -type f | wc -l)
@@ -46,7 +69,7 @@ for t in $targets; do
     found=1
     grep -E "panicked|ERROR|SUMMARY" "$log" | head -5 >&2 || true
   fi
-  rows+="| $t | $runs | $secs s | $corpus | $verdict |"$'\n'
+  rows+="| $t | $runs | $took s | $corpus | $verdict |"$'\n'
   rm -f "$log"
 done
 

@@ -1,5 +1,6 @@
 //! `cargo bench -p contextflow-cli --bench serve`: `contextflow serve` over
-//! TCP on loopback, as a ROS 2 bridge or a Python loop would use it.
+//! TCP on loopback, as a ROS 2 bridge or a Python loop would use it (each
+//! connection says `hello` with the token first, as the server requires).
 //!
 //! - **Round trip under load**: 100 concurrent connections, one session each
 //!   at a time, 1,000 `decide` messages per connection (the shipped runtime
@@ -7,7 +8,9 @@
 //!   latency of every message is recorded; p50, p99 and the maximum are
 //!   printed, with the throughput.
 //! - **One client alone**: the same messages from one connection, so the
-//!   server's own cost per message shows without the two cores' contention.
+//!   server's own cost per message shows without the two cores' contention;
+//!   then the same again while 1,000 other connections sit open and idle
+//!   (the server's threads for them must not slow it).
 //! - **Reload**: `serve --watch` on a copy of the project, the rule file
 //!   edited 20 times; the watcher's own figure (check, compile, publish) and
 //!   the time from the edit to the first decision taken with the new table
@@ -36,9 +39,26 @@ impl Drop for Server {
     }
 }
 
+/// The token the servers of this run share.
+fn token_file() -> PathBuf {
+    std::env::temp_dir().join(format!(
+        "contextflow-bench-serve-{}.token",
+        std::process::id()
+    ))
+}
+
+fn token() -> String {
+    std::fs::read_to_string(token_file())
+        .expect("the server wrote its token")
+        .trim()
+        .to_string()
+}
+
 fn start(args: &[&str]) -> (Server, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_contextflow"))
-        .args(["serve", "--listen", "127.0.0.1:0"])
+        .args(["serve", "--listen", "127.0.0.1:0", "--token-file"])
+        .arg(token_file())
+        .args(["--hello-timeout-ms", "600000"])
         .args(args)
         .current_dir(root())
         .env_remove("CONTEXTFLOW_ROOT")
@@ -69,7 +89,15 @@ fn fixtures() -> Vec<(String, Vec<(u64, Value)>)> {
         .map(|p| {
             let v: Value =
                 serde_json::from_str(&std::fs::read_to_string(p).expect("fixture")).expect("json");
-            let wf = dir.join(v["workflow"].as_str().expect("workflow"));
+            // Paths relative to the project root: the server reads no other.
+            let wf = dir
+                .join(v["workflow"].as_str().expect("workflow"))
+                .canonicalize()
+                .expect("workflow");
+            let wf = wf
+                .strip_prefix(root().canonicalize().expect("root"))
+                .expect("inside the project")
+                .to_path_buf();
             let packets = v["packets"]
                 .as_array()
                 .expect("packets")
@@ -91,11 +119,14 @@ impl Conn {
     fn new(address: &str) -> Conn {
         let s = TcpStream::connect(address).expect("connect");
         s.set_nodelay(true).expect("nodelay");
-        Conn {
+        let mut c = Conn {
             reader: BufReader::new(s.try_clone().expect("clone")),
             writer: s,
             line: String::new(),
-        }
+        };
+        let hello = c.send(&json!({"op": "hello", "token": token()}).to_string());
+        assert_eq!(hello["ok"], json!(true), "{hello}");
+        c
     }
 
     fn send(&mut self, msg: &str) -> Value {
@@ -184,6 +215,17 @@ fn main() {
     let t = Instant::now();
     let one = client(&address, &fixtures, 0);
     report("1 connection × 1,000 decide", one, t.elapsed());
+    let idle: Vec<TcpStream> = (0..1_000)
+        .map(|_| TcpStream::connect(&address).expect("connect"))
+        .collect();
+    let t = Instant::now();
+    let crowded = client(&address, &fixtures, 0);
+    report(
+        "1 connection × 1,000 decide, 1,000 idle connections open",
+        crowded,
+        t.elapsed(),
+    );
+    drop(idle);
     let t = Instant::now();
     let threads: Vec<_> = (0..CLIENTS)
         .map(|c| {
@@ -275,4 +317,5 @@ fn main() {
     );
     drop(server);
     let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_file(token_file());
 }

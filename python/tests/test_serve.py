@@ -84,3 +84,54 @@ def test_a_reload_event_checks_against_the_schema(cli, repo, validator, project_
     assert c.events and c.events[0]["outcome"] == "swapped"
     assert c.send({"op": "status"})["rules"] == c.events[0]["rules"]
     c.close()
+
+
+def test_tcp_hello_refusals_and_closing_check_against_the_schema(cli, repo, validator, tmp_path):
+    import socket
+
+    token_file = tmp_path / "token"
+    p = subprocess.Popen(
+        [cli, "serve", "--listen", "127.0.0.1:0", "--token-file", str(token_file),
+         "--idle-timeout-ms", "300", "--trace-dir", str(tmp_path / "traces")],
+        cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        listening = json.loads(p.stdout.readline())
+        validator.validate(listening)
+        host, port = listening["address"].rsplit(":", 1)
+        token = token_file.read_text().strip()
+        with socket.create_connection((host, int(port)), timeout=30) as s:
+            f = s.makefile("rw")
+
+            def send(msg):
+                validator.validate(msg)
+                f.write(json.dumps(msg) + "\n")
+                f.flush()
+                reply = json.loads(f.readline())
+                validator.validate(reply)
+                return reply
+
+            assert send({"id": 1, "op": "hello", "token": token})["ok"]
+            refused = send({"id": 2, "op": "open", "workflow": "/etc/passwd"})
+            assert refused["error"]["code"] == "refused"
+            assert "root:" not in json.dumps(refused)
+            opened = send({"id": 3, "op": "open", "workflow": "contracts/examples/sink_trace.cf",
+                           "trace": "run.jsonl"})
+            assert opened["ok"] and (tmp_path / "traces" / "run.jsonl").is_file()
+            again = send({"id": 4, "op": "open", "session": "t2",
+                          "workflow": "contracts/examples/sink_trace.cf", "trace": "run.jsonl"})
+            assert again["error"]["code"] == "refused" and "never overwritten" in again["error"]["message"]
+            closed = json.loads(f.readline())
+            validator.validate(closed)
+            assert closed == {"event": "closed", "reason": "idle", "message": "no message for 300 ms"}
+        with socket.create_connection((host, int(port)), timeout=30) as s:
+            f = s.makefile("rw")
+            f.write(json.dumps({"id": 1, "op": "status"}) + "\n")
+            f.flush()
+            denied = json.loads(f.readline())
+            validator.validate(denied)
+            assert denied["error"]["code"] == "unauthenticated"
+            assert f.readline() == ""
+    finally:
+        p.kill()
+        p.wait()

@@ -25,6 +25,20 @@ impl std::fmt::Debug for Token {
 }
 
 impl Token {
+    /// A token from its secret text: [`MIN_TOKEN_CHARS`] to
+    /// [`MAX_TOKEN_CHARS`] printable ASCII characters without spaces.
+    pub fn new(secret: &str) -> Result<Token, String> {
+        let chars = secret.chars().count();
+        if !(MIN_TOKEN_CHARS..=MAX_TOKEN_CHARS).contains(&chars)
+            || !secret.chars().all(|c| c.is_ascii_graphic())
+        {
+            return Err(format!(
+                "not a usable token: {MIN_TOKEN_CHARS} to {MAX_TOKEN_CHARS} printable ASCII characters without spaces"
+            ));
+        }
+        Ok(Token(secret.to_string()))
+    }
+
     /// Reads the token in `path`, or, when there is no such file, makes a
     /// random one and writes it there with mode 0600. The flag says which.
     /// A file that others may read is refused: its token is no secret.
@@ -47,17 +61,9 @@ impl Token {
                 }
                 let text = std::fs::read_to_string(path)
                     .map_err(|e| format!("cannot read the token file `{}`: {e}", path.display()))?;
-                let token = text.trim();
-                let chars = token.chars().count();
-                if !(MIN_TOKEN_CHARS..=MAX_TOKEN_CHARS).contains(&chars)
-                    || !token.chars().all(|c| c.is_ascii_graphic())
-                {
-                    return Err(format!(
-                        "the token file `{}` holds no usable token: {MIN_TOKEN_CHARS} to {MAX_TOKEN_CHARS} printable ASCII characters without spaces",
-                        path.display()
-                    ));
-                }
-                Ok((Token(token.to_string()), false))
+                let token = Token::new(text.trim())
+                    .map_err(|e| format!("the token file `{}` holds {e}", path.display()))?;
+                Ok((token, false))
             }
             Err(e) if e.kind() == ErrorKind::NotFound => {
                 let token = Token(random_hex()?);
@@ -146,6 +152,6 @@ mod tests {
         std::fs::write(&short, "abc").expect("write");
         std::fs::set_permissions(&short, std::fs::Permissions::from_mode(0o600)).expect("chmod");
         let e = Token::load_or_create(&short).expect_err("short");
-        assert!(e.contains("no usable token"), "{e}");
+        assert!(e.contains("not a usable token"), "{e}");
     }
 }

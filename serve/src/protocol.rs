@@ -250,6 +250,8 @@ impl<'s> Connection<'s> {
     /// error, and skipped.
     pub fn refuse(&mut self, code: impl Into<Code>, message: String, expected: &str) -> String {
         self.line += 1;
+        // Before `hello`, a refusal is the last thing a client is told.
+        self.closing |= self.awaiting_hello;
         let d = Diagnostic::error(code, message).expected(expected.to_string());
         let d = self.locate(d, 1);
         error_reply(None, None, &[d])
