@@ -78,6 +78,9 @@ pub trait Socket: Send + Sized + 'static {
     fn read_within(&self, buf: &mut [u8], limit: Option<Duration>) -> std::io::Result<usize>;
     /// Writes some of `buf`.
     fn write_some(&self, buf: &[u8]) -> std::io::Result<usize>;
+    /// Ends the sending side, so the last line written reaches the client
+    /// before the connection closes.
+    fn end_sending(&self);
 }
 
 macro_rules! socket {
@@ -99,6 +102,9 @@ macro_rules! socket {
             }
             fn write_some(&self, buf: &[u8]) -> std::io::Result<usize> {
                 Write::write(&mut &*self, buf)
+            }
+            fn end_sending(&self) {
+                let _ = self.shutdown(std::net::Shutdown::Write);
             }
         }
     };
@@ -419,7 +425,7 @@ fn serve_socket<S: Socket>(
     gate: Gate,
 ) -> std::io::Result<Ended> {
     stream.prepare(limits.write_timeout)?;
-    serve_stream(
+    let ended = serve_stream(
         shared,
         name,
         Half(&stream),
@@ -427,7 +433,29 @@ fn serve_socket<S: Socket>(
         limits,
         gate,
         true,
-    )
+    )?;
+    if let Ended::ByServer(_) = ended {
+        linger(&stream);
+    }
+    Ok(ended)
+}
+
+/// Closes a connection the server ends so that its last line is read:
+/// closing a socket with unread input makes the kernel send a reset, which
+/// can destroy the reply still in flight. So the server stops sending and
+/// drains what the client still sends, briefly, before it closes.
+fn linger<S: Socket>(stream: &S) {
+    stream.end_sending();
+    let until = Instant::now() + Duration::from_millis(200);
+    let mut sink = [0u8; 4096];
+    while let Some(left) = until.checked_duration_since(Instant::now()) {
+        match stream.read_within(&mut sink, Some(left)) {
+            Ok(0) => return,
+            Ok(_) => {}
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(_) => return,
+        }
+    }
 }
 
 /// Tells a connection over the cap why it is closed, without waiting on it.
