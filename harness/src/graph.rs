@@ -187,7 +187,14 @@ impl ExecutorPort for GraphEmbodied<'_> {
         self.goal = Some(self.sim_goal(goal));
         self.pending = true;
         if let Some(f) = &mut self.faults {
-            f.start(executor, goal, &self.world.building, self.body.at);
+            let convention = self.execs[executor as usize].convention();
+            f.start(
+                executor,
+                convention,
+                goal,
+                &self.world.building,
+                self.body.at,
+            );
         }
     }
 

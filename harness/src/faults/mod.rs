@@ -27,7 +27,9 @@ use contextflow::instantiate::{words, Token};
 use contextflow::runtime::StageGoal;
 use contextflow_sim::executors::Report;
 use contextflow_sim::graph::data::{Building, LandmarkAlignment};
-use contextflow_sim::graph::executors::{Fault, GraphExecutor, GuidedFollower, GuidedRoute};
+use contextflow_sim::graph::executors::{
+    Fault, GraphExecutor, GuidedFollower, GuidedRoute, ReportConvention,
+};
 use contextflow_sim::graph::relative_bearing;
 use contextflow_sim::rng::Rng;
 use std::collections::BTreeMap;
@@ -181,8 +183,16 @@ impl EpisodeFaults {
     }
 
     /// An executor is started on a stage from viewpoint `at`: the follower
-    /// takes it if it is the first executor of the stage's stretch.
-    pub fn start(&mut self, executor: u32, goal: &StageGoal, building: &Building, at: usize) {
+    /// takes it if it is the first executor of the stage's stretch, and
+    /// reports by that executor's `convention`.
+    pub fn start(
+        &mut self,
+        executor: u32,
+        convention: ReportConvention,
+        goal: &StageGoal,
+        building: &Building,
+        at: usize,
+    ) {
         self.running = None;
         let Some(span) = goal.span else { return };
         let stretch = self.stretches.stretch(span);
@@ -201,14 +211,14 @@ impl EpisodeFaults {
         self.running = Some((
             executor,
             goal.clone(),
-            GuidedFollower::new(route, fault, at),
+            GuidedFollower::new(route, fault, at, convention),
         ));
     }
 
     /// The same stage goes on with the same executor: a new run.
     pub fn restart(&mut self, building: &Building, at: usize) {
-        if let Some((executor, goal, _)) = self.running.take() {
-            self.start(executor, &goal, building, at);
+        if let Some((executor, goal, follower)) = self.running.take() {
+            self.start(executor, follower.convention(), &goal, building, at);
         }
     }
 

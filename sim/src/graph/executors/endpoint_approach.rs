@@ -1,6 +1,6 @@
 //! Endpoint approach on the graph: towards a sighted target, until it looks near.
 
-use super::{here, sighted_towards, GraphExecutor, GraphStep, Track};
+use super::{here, sighted_towards, GraphExecutor, GraphStep, ReportConvention, Track};
 use crate::executors::{Goal, Report, Status};
 use crate::graph::GraphObservation;
 
@@ -60,6 +60,13 @@ impl GraphExecutor for GraphEndpointApproach {
     fn report(&self) -> Report {
         self.t.report
     }
+
+    fn convention(&self) -> ReportConvention {
+        ReportConvention {
+            confidence: self.config.start_confidence,
+            moves: self.config.max_moves,
+        }
+    }
 }
 
 impl GraphEndpointApproach {
@@ -100,7 +107,7 @@ impl GraphEndpointApproach {
             return self.t.end(Status::Failed);
         }
         match self.t.best(obs, towards) {
-            Some(v) => self.t.go(obs.viewpoint, v, c.max_moves),
+            Some(v) => self.t.go(obs.viewpoint, v, self.convention()),
             None => self.t.end(Status::Failed),
         }
     }

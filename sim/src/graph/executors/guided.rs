@@ -1,9 +1,16 @@
 //! The fault study's executor: it is handed a stretch of the human-annotated
 //! route (the study's harness cuts it from FGR2R's `chunk_view`) and follows
 //! it, except that at a seeded rate it commits one of the paper's executor
-//! failures. It reports as any executor does — success, failure, blocked, a
-//! self-confidence that is the same whether it faulted or not — so whoever
-//! drives it cannot tell a fault from an honest report.
+//! failures. It reports by the convention of the executor it stands in for
+//! ([`ReportConvention`]): the fields of a report are a function of what it
+//! claims and how many moves it made, never of its fault or of the length
+//! of the stretch it was told, so whoever drives it cannot tell a fault
+//! from an honest report except by what the fault does in the world (a
+//! stall does not move; a wrong branch leaves the route).
+//!
+//! An honest follower fails where it truly cannot go on: off its stretch
+//! (an earlier stage left it elsewhere), it reports failure when no way
+//! out matches the turn it is to replay, and blocked at a dead end.
 //!
 //! On its stretch it walks the annotated viewpoints. Off it (an earlier
 //! stage left the agent elsewhere) it does what a route follower given the
@@ -13,7 +20,7 @@
 //! route costs what it costs a real agent: the next sub-instruction is
 //! carried out from the wrong place.
 
-use super::{angle_diff, GraphExecutor, GraphStep};
+use super::{angle_diff, GraphExecutor, GraphStep, ReportConvention};
 use crate::executors::{Goal, Report, Status};
 use crate::graph::{GraphObservation, Neighbour};
 use crate::rng::Rng;
@@ -24,11 +31,8 @@ use serde::Serialize;
 pub const FAULT_STALL_STEPS: u32 = 6;
 
 /// Off its stretch, a neighbour further than this from the turn to replay
-/// is no way to go: the follower reports itself blocked.
+/// is no way to go: with none nearer, the follower reports failure.
 const REPLAY_TOLERANCE_DEG: f32 = 75.0;
-
-/// How sure the follower says it is (the same with or without a fault).
-const CONFIDENCE: f32 = 0.7;
 
 /// A stretch of the route as the follower is given it.
 #[derive(Debug, Clone, PartialEq)]
@@ -125,14 +129,21 @@ pub struct GuidedFollower {
     past_end: u32,
     stalled: u32,
     previous: Option<usize>,
+    convention: ReportConvention,
     report: Report,
 }
 
 impl GuidedFollower {
-    /// A follower of `route` that will start where the agent stands; the
-    /// fault (if any) is drawn by the caller with [`Fault::draw`] for
+    /// A follower of `route` that will start where the agent stands and
+    /// report by `convention` (the executor's it stands in for); the fault
+    /// (if any) is drawn by the caller with [`Fault::draw`] for
     /// [`GuidedFollower::moves_from`] moves.
-    pub fn new(route: GuidedRoute, fault: Option<Fault>, at: usize) -> GuidedFollower {
+    pub fn new(
+        route: GuidedRoute,
+        fault: Option<Fault>,
+        at: usize,
+        convention: ReportConvention,
+    ) -> GuidedFollower {
         let cursor = Self::on_route(&route, at).unwrap_or(0);
         GuidedFollower {
             planned: (route.last() - cursor) as u32,
@@ -143,7 +154,8 @@ impl GuidedFollower {
             past_end: 0,
             stalled: 0,
             previous: None,
-            report: Report::running(CONFIDENCE),
+            convention,
+            report: Report::running(convention.confidence),
         }
     }
 
@@ -161,18 +173,30 @@ impl GuidedFollower {
     }
 
     fn end(&mut self, status: Status) -> GraphStep {
-        self.report.status = status;
-        if status == Status::Succeeded {
-            self.report.progress = 1.0;
-        }
+        self.report = self.convention.report(status, self.moves);
         GraphStep::Ended
     }
 
     fn go(&mut self, from: usize, to: usize) -> GraphStep {
         self.previous = Some(from);
         self.moves += 1;
-        self.report.progress = (self.moves as f32 / self.planned.max(1) as f32).min(0.9);
+        self.report = self.convention.report(Status::Running, self.moves);
         GraphStep::Move(to)
+    }
+
+    /// Moves made in this run.
+    pub fn moves(&self) -> u32 {
+        self.moves
+    }
+
+    /// Where it stands against its stretch's end: viewpoints still to go
+    /// (positive), at the end (0), or past it (negative: overshooting);
+    /// `None` off the stretch.
+    pub fn to_go(&self, at: usize) -> Option<i64> {
+        if self.past_end > 0 {
+            return Some(-(self.past_end as i64));
+        }
+        Self::on_route(&self.route, at).map(|j| self.route.last() as i64 - j as i64)
     }
 
     /// The neighbour nearest to a bearing (not the one it came from).
@@ -261,10 +285,17 @@ impl GraphExecutor for GuidedFollower {
         // Off the stretch: replay its turn from where it stands.
         let turn = self.route.turns[k];
         let rise = self.route.rises[k];
-        let pick = obs
+        let onward: Vec<&Neighbour> = obs
             .neighbours
             .iter()
             .filter(|n| Some(n.viewpoint) != self.previous)
+            .collect();
+        if onward.is_empty() {
+            // A dead end: there is no way on at all.
+            return self.end(Status::Blocked);
+        }
+        let pick = onward
+            .into_iter()
             .filter(|n| angle_diff(n.bearing, turn) <= REPLAY_TOLERANCE_DEG)
             .min_by(|a, b| {
                 let cost = |n: &Neighbour| {
@@ -278,12 +309,18 @@ impl GraphExecutor for GuidedFollower {
             .map(|n| n.viewpoint);
         match pick {
             Some(v) => self.go(here, v),
-            None => self.end(Status::Blocked),
+            // Ways on, none of them the one it is to take: it cannot carry
+            // out its part of the instruction from here.
+            None => self.end(Status::Failed),
         }
     }
 
     fn report(&self) -> Report {
         self.report
+    }
+
+    fn convention(&self) -> ReportConvention {
+        self.convention
     }
 }
 
@@ -326,10 +363,17 @@ mod tests {
         }
     }
 
+    /// Route navigation's convention, which the follower stands in for.
+    const CONVENTION: ReportConvention = ReportConvention {
+        confidence: 0.6,
+        moves: 4,
+    };
+
     /// Runs the follower from `at` (following its moves on the line and the
-    /// branches) until it ends; the viewpoints visited and the final report.
+    /// branches) until it ends; the viewpoints visited, the final report and
+    /// the steps it stayed.
     fn run(fault: Option<Fault>, at: usize) -> (Vec<usize>, Report, u32) {
-        let mut f = GuidedFollower::new(line(), fault, at);
+        let mut f = GuidedFollower::new(line(), fault, at, CONVENTION);
         let (mut here, mut path, mut stays) = (at, vec![at], 0);
         for _ in 0..30 {
             let obs = if here >= 10 {
@@ -363,7 +407,7 @@ mod tests {
     }
 
     #[test]
-    fn each_fault_does_what_it_says_and_reports_like_an_honest_run() {
+    fn each_fault_does_what_it_says() {
         let (path, report, _) = run(Some(Fault::Short(2)), 0);
         assert_eq!((path, report.status), (vec![0, 1], Status::Succeeded));
         let (path, report, _) = run(Some(Fault::FalseFailure(1)), 0);
@@ -382,7 +426,82 @@ mod tests {
         let (path, report, _) = run(Some(Fault::WrongBranch(0)), 0);
         assert_eq!(path[..2], [0, 10]);
         assert_eq!(report.status, Status::Succeeded);
-        assert_eq!(run(None, 0).1.confidence, report.confidence);
+    }
+
+    /// Ends an honest run off its stretch: from viewpoint 20, whose only
+    /// ways on are `ways` (bearing), the follower is to replay a straight
+    /// move.
+    fn honest_off_stretch(ways: &[f32]) -> Report {
+        let mut f = GuidedFollower::new(line(), None, 20, CONVENTION);
+        let obs = GraphObservation {
+            viewpoint: 20,
+            neighbours: ways
+                .iter()
+                .enumerate()
+                .map(|(i, &b)| neighbour(30 + i, b))
+                .collect(),
+            ..GraphObservation::default()
+        };
+        assert_eq!(f.act(&obs), GraphStep::Ended);
+        f.report()
+    }
+
+    #[test]
+    fn an_honest_follower_fails_where_it_cannot_go_on() {
+        // Ways on, none of them the turn: failure; no way on: blocked.
+        assert_eq!(honest_off_stretch(&[150.0, -120.0]).status, Status::Failed);
+        assert_eq!(honest_off_stretch(&[]).status, Status::Blocked);
+    }
+
+    /// The report at the end of every run, faulty or honest, is the
+    /// convention's report for what it claims after the moves it made: no
+    /// field tells a fault, the stretch's length or the follower apart
+    /// from the executor it stands in for.
+    #[test]
+    fn a_faulty_report_reads_as_an_honest_one() {
+        let cases = [
+            None,
+            Some(Fault::Short(1)),
+            Some(Fault::Short(2)),
+            Some(Fault::Overshoot(1)),
+            Some(Fault::Overshoot(2)),
+            Some(Fault::WrongBranch(0)),
+            Some(Fault::WrongBranch(1)),
+            Some(Fault::Stall(0)),
+            Some(Fault::Stall(2)),
+            Some(Fault::FalseFailure(0)),
+            Some(Fault::FalseFailure(2)),
+        ];
+        for fault in cases {
+            for at in [0, 1] {
+                let (path, report, _) = run(fault, at);
+                let moves = path.len() as u32 - 1;
+                assert_eq!(
+                    report,
+                    CONVENTION.report(report.status, moves),
+                    "{fault:?} from {at}"
+                );
+            }
+        }
+        // Honest failures and blocks read the same way.
+        assert_eq!(
+            honest_off_stretch(&[150.0]),
+            CONVENTION.report(Status::Failed, 0)
+        );
+        assert_eq!(
+            honest_off_stretch(&[]),
+            CONVENTION.report(Status::Blocked, 0)
+        );
+        // A short claim and an honest one after as many moves: the same.
+        let (short, _, _) = run(Some(Fault::Short(1)), 0);
+        let (honest, _, _) = run(None, 1);
+        assert_eq!(short.len(), honest.len());
+        assert_eq!(run(Some(Fault::Short(1)), 0).1, run(None, 1).1);
+        // The follower takes the convention it is given.
+        let mut f = GuidedFollower::new(line(), None, 0, CONVENTION);
+        assert_eq!(f.convention(), CONVENTION);
+        assert!(matches!(f.act(&obs_at(0)), GraphStep::Move(1)));
+        assert_eq!(f.report(), CONVENTION.report(Status::Running, 1));
     }
 
     #[test]

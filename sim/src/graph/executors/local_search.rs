@@ -1,6 +1,8 @@
 //! Local search on the graph: look here, then towards any sighting.
 
-use super::{here, sighted_towards, GraphExecutor, GraphStep, Track, ANNOTATION_RADIUS_M};
+use super::{
+    here, sighted_towards, GraphExecutor, GraphStep, ReportConvention, Track, ANNOTATION_RADIUS_M,
+};
 use crate::executors::{Goal, Report, Status};
 use crate::graph::GraphObservation;
 
@@ -52,6 +54,13 @@ impl GraphExecutor for GraphLocalSearch {
     fn report(&self) -> Report {
         self.t.report
     }
+
+    fn convention(&self) -> ReportConvention {
+        ReportConvention {
+            confidence: self.config.start_confidence,
+            moves: self.config.max_moves,
+        }
+    }
 }
 
 impl GraphLocalSearch {
@@ -85,7 +94,7 @@ impl GraphLocalSearch {
             s
         });
         match pick {
-            Some(v) => self.t.go(obs.viewpoint, v, c.max_moves),
+            Some(v) => self.t.go(obs.viewpoint, v, self.convention()),
             None => self.t.end(Status::Failed),
         }
     }

@@ -76,6 +76,40 @@ pub trait GraphExecutor: Send {
     fn start(&mut self, goal: Goal, obs: &GraphObservation);
     fn act(&mut self, obs: &GraphObservation) -> GraphStep;
     fn report(&self) -> Report;
+    /// How its reports read: a stand-in for it (the fault study's follower)
+    /// reports by the same convention, so the report does not say who made it.
+    fn convention(&self) -> ReportConvention;
+}
+
+/// How a graph executor fills its report: the self-confidence it reports
+/// and the moves its progress counts against. Progress after `m` moves is
+/// `min(m / moves, 0.9)` while it runs and 1 once it claims success, so a
+/// report says how far the executor walked and what it claims, nothing else.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReportConvention {
+    pub confidence: f32,
+    pub moves: u32,
+}
+
+impl ReportConvention {
+    /// Progress after `moves` moves of a run that has not claimed success.
+    pub fn progress(self, moves: u32) -> f32 {
+        (moves as f32 / self.moves.max(1) as f32).min(0.9)
+    }
+
+    /// The report of a run that made `moves` moves and is now `status`.
+    pub fn report(self, status: Status, moves: u32) -> Report {
+        Report {
+            status,
+            progress: if status == Status::Succeeded {
+                1.0
+            } else {
+                self.progress(moves)
+            },
+            confidence: self.confidence,
+            recovering: false,
+        }
+    }
 }
 
 /// Builds the graph world's executor for `role`; route navigation with
@@ -195,11 +229,11 @@ impl Track {
         None
     }
 
-    fn go(&mut self, from: usize, to: usize, limit: u32) -> Option<usize> {
+    fn go(&mut self, from: usize, to: usize, convention: ReportConvention) -> Option<usize> {
         self.previous = Some(from);
         self.visited.insert(to);
         self.moves += 1;
-        self.report.progress = (self.moves as f32 / limit as f32).min(0.9);
+        self.report.progress = convention.progress(self.moves);
         Some(to)
     }
 

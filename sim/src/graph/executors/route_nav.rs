@@ -3,7 +3,7 @@
 use super::ANNOTATION_RADIUS_M;
 use super::{
     angle_diff, direction_of, here, sighted_towards, vertical_of, words_of, GraphExecutor,
-    GraphStep, Track,
+    GraphStep, ReportConvention, Track,
 };
 use crate::executors::{Goal, Report, Status};
 use crate::graph::GraphObservation;
@@ -146,6 +146,13 @@ impl GraphExecutor for GraphRouteNav {
 
     fn report(&self) -> Report {
         self.t.report
+    }
+
+    fn convention(&self) -> ReportConvention {
+        ReportConvention {
+            confidence: self.config.start_confidence,
+            moves: self.config.max_moves,
+        }
     }
 }
 
@@ -293,7 +300,7 @@ impl GraphRouteNav {
             s
         });
         match pick {
-            Some(v) => self.t.go(obs.viewpoint, v, c.max_moves),
+            Some(v) => self.t.go(obs.viewpoint, v, self.convention()),
             None => self.t.end(Status::Blocked),
         }
     }
