@@ -166,9 +166,13 @@ impl<'w> GraphEmbodied<'w> {
         let Some(k) = self.current.map(|k| k as usize) else {
             return GraphStep::Ended;
         };
-        if let Some(f) = self.faults.as_mut().and_then(EpisodeFaults::follower) {
-            self.pending = false;
-            return f.act(&self.obs);
+        if let Some(faults) = self.faults.as_mut() {
+            if let Some(f) = faults.follower() {
+                self.pending = false;
+                let step = f.act(&self.obs);
+                faults.acted();
+                return step;
+            }
         }
         if self.pending {
             self.pending = false;
@@ -198,11 +202,17 @@ impl ExecutorPort for GraphEmbodied<'_> {
         }
     }
 
+    /// Starting replaces whatever ran: no stop in between, so the fault
+    /// study sees one event (a stage handed on), not a stop and a start.
+    fn reassign(&mut self, executor: u32, goal: &StageGoal) {
+        self.start(executor, goal);
+    }
+
     fn stop(&mut self) {
         self.current = None;
         self.goal = None;
         if let Some(f) = &mut self.faults {
-            f.stop();
+            f.stop(self.body.at);
         }
     }
 
@@ -281,6 +291,9 @@ impl Embodied for GraphEmbodied<'_> {
 
 impl Embodiment for GraphEmbodied<'_> {
     fn perceive(&mut self) {
+        if let Some(f) = &mut self.faults {
+            f.tick();
+        }
         self.obs = self
             .world
             .observe(self.body.at, self.body.heading, &self.cfg, &mut self.rng);

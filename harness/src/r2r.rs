@@ -10,6 +10,7 @@ use crate::agents::{Agent, Engines};
 use crate::audit::Support;
 use crate::bench::{run_parallel, write_outputs, Traces};
 use crate::episode::{drive, workflow_for, Recording, WorldProfile};
+use crate::faults::detector::{judge, Detection};
 use crate::faults::{EpisodeFaults, Stretches};
 use crate::graph::{graph_profile, graph_world, GraphEmbodied, GRAPH_BUDGET};
 use crate::repairs::Repairs;
@@ -145,6 +146,9 @@ pub struct GraphOutcome {
     pub support: Support,
     /// The faults the study's followers committed (a run of the study only).
     pub faults: Vec<Fault>,
+    /// The followers' reports and what the agent did with them (a run of
+    /// the study only).
+    pub detection: Option<Detection>,
 }
 
 /// One agent on one episode, with the run's repairs and belief; with
@@ -159,6 +163,7 @@ pub fn run_graph_episode(
 ) -> Result<GraphOutcome, String> {
     let b = &world.building;
     let mut committed = vec![];
+    let mut detection = None;
     let (body, termination, updates, support) = match agent {
         Agent::Random => {
             let mut rng = Rng::fork(e.seed(), "random-walk");
@@ -220,8 +225,17 @@ pub fn run_graph_episode(
                 g = g.with_faults(EpisodeFaults::new(stretches, run.rate, e.seed()));
             }
             let d = drive(engine, &workflow, agent, &mut g, &profile, trace)?;
-            if let Some(f) = &g.faults {
+            let at = g.body.at;
+            if let Some(f) = &mut g.faults {
                 committed = f.committed().to_vec();
+                let log = f.finish(at);
+                detection = Some(judge(
+                    &log,
+                    &d.updates,
+                    agent.aligned(),
+                    d.termination == Termination::Arrived,
+                    f.stages(),
+                ));
             }
             (g.body, d.termination, d.updates, d.support)
         }
@@ -234,6 +248,7 @@ pub fn run_graph_episode(
         updates,
         support,
         faults: committed,
+        detection,
     })
 }
 
@@ -259,6 +274,10 @@ pub struct R2rResult {
     /// the fault study only).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub faults: Vec<String>,
+    /// The followers' reports and the agent's responses (runs of the fault
+    /// study only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detection: Option<Detection>,
 }
 
 pub struct R2rOptions {
@@ -382,6 +401,7 @@ pub fn run_one(
             .collect(),
         trace: trace_path,
         faults: o.faults.iter().map(|f| f.kind().to_string()).collect(),
+        detection: o.detection,
     })
 }
 

@@ -121,3 +121,67 @@ fn every_agent_meets_the_same_first_fault_and_the_study_repeats_exactly() {
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
     assert_eq!(svg.matches("<polyline").count(), 3 * AGENTS.len());
 }
+
+/// The detector tables count every report once, by its truth: at 0% every
+/// report is true; exec-driven takes every claim at its word; at rate 1 the
+/// first run of every stage faults, and the faults a run met are the faulty
+/// reports and cuts it made.
+#[test]
+fn every_report_is_judged_once_against_its_truth() {
+    let (engines, data) = setup();
+    let honest = study(&engines, &data, 0.0);
+    for r in &honest {
+        let d = r.detection.as_ref().expect("a study run is judged");
+        assert!(d.reports.iter().all(|x| x.truth == "true"), "{}", r.episode);
+        assert!(d.stages >= 1, "{}", r.episode);
+    }
+    let s = FaultStudy::new("val_seen", data.episodes.len(), 1, &[(0.0, honest.clone())]);
+    let exec = s
+        .detector
+        .iter()
+        .find(|t| t.agent == Agent::ExecDriven)
+        .expect("exec-driven's table");
+    assert!(exec.true_claims > 0);
+    assert_eq!(
+        exec.true_claims_rejected, 0,
+        "exec-driven takes every claim"
+    );
+    assert_eq!(
+        exec.early_promotions, 0,
+        "a baseline never cuts an executor short"
+    );
+    let layer = s
+        .detector
+        .iter()
+        .find(|t| t.agent == Agent::ContextFlow)
+        .expect("the layer's table");
+    // Every report lands in one cell of the matrix.
+    let cells: usize = layer.reports.values().flat_map(|m| m.values()).sum();
+    let judged: usize = honest
+        .iter()
+        .filter(|r| r.agent == Agent::ContextFlow)
+        .map(|r| r.detection.as_ref().map_or(0, |d| d.reports.len()))
+        .sum();
+    assert_eq!(cells, judged);
+    assert_eq!(layer.true_reports, judged);
+    let md = s.markdown();
+    assert!(
+        md.contains("The agents as detectors") && md.contains("| true succeeded |"),
+        "{md}"
+    );
+
+    let every = study(&engines, &data, 1.0);
+    for r in &every {
+        let d = r.detection.as_ref().expect("judged");
+        let faulty = d.reports.iter().filter(|x| x.truth != "true").count()
+            + d.cuts.iter().filter(|x| x.truth != "true").count();
+        // A fault is committed once per run; its run ends in a report or a cut.
+        assert!(
+            faulty <= r.faults.len(),
+            "{}: {faulty} > {:?}",
+            r.episode,
+            r.faults
+        );
+        assert!(!r.faults.is_empty());
+    }
+}

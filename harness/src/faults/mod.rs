@@ -19,13 +19,14 @@
 //! transferring is the layer's way round an executor that fails, and it
 //! should cost what it costs.
 
+pub mod detector;
 pub mod study;
 
 use crate::align::{gold, lar2r_ties, overlapping_most, word_at, Gold, Ties};
 use crate::r2r::GraphEpisode;
 use contextflow::instantiate::{words, Token};
 use contextflow::runtime::StageGoal;
-use contextflow_sim::executors::Report;
+use contextflow_sim::executors::{Report, Status};
 use contextflow_sim::graph::data::{Building, LandmarkAlignment};
 use contextflow_sim::graph::executors::{
     Fault, GraphExecutor, GuidedFollower, GuidedRoute, ReportConvention,
@@ -155,7 +156,8 @@ impl Stretches {
 
 /// One episode's faults: which executor each stretch started with (the one
 /// the follower stands in for), how often it has been run, the follower
-/// running now, and every fault committed.
+/// running now, every fault committed, and what the agent did with each of
+/// the followers' reports (the detector tables, [`study::Detection`]).
 pub struct EpisodeFaults {
     rate: f64,
     seed: u64,
@@ -163,8 +165,69 @@ pub struct EpisodeFaults {
     first: BTreeMap<Stretch, u32>,
     runs: BTreeMap<Stretch, u32>,
     /// The follower and what it was started on, while it is the executor.
-    running: Option<(u32, StageGoal, GuidedFollower)>,
+    running: Option<(u32, Stretch, StageGoal, GuidedFollower)>,
     committed: Vec<Fault>,
+    /// Perceptions so far: the agent's loop perceives once a lap, so the
+    /// lap of an event is `laps - 1`.
+    laps: u32,
+    /// The running follower's report, once it has ended, until the agent's
+    /// next call on the port answers it.
+    ended: Option<Ended>,
+    log: DetectorLog,
+}
+
+/// A follower's run that ended with a report.
+#[derive(Debug, Clone, Copy)]
+struct Ended {
+    lap: u32,
+    status: Status,
+    fault: Option<Fault>,
+}
+
+/// What the agent did on the port: the event that closes a report or cuts
+/// a running follower short.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PortEvent {
+    /// An executor started on another stage's stretch (or the same
+    /// stretch's words read anew by a repair).
+    StartedElsewhere,
+    /// Another executor started on the same stretch.
+    StartedOther,
+    /// The same executor started on the same stretch again.
+    Restarted,
+    /// The executor stopped (or the episode ended).
+    Stopped,
+}
+
+/// The raw record the detector tables are made from, one episode's: each
+/// report with the lap it ended in and the port event that closed it, and
+/// each follower cut short while it still walked.
+#[derive(Debug, Clone, Default)]
+pub struct DetectorLog {
+    pub reports: Vec<LoggedReport>,
+    pub cuts: Vec<LoggedCut>,
+}
+
+/// A follower's report: the lap its run ended in, what it said, the fault
+/// that made it (if any), and the lap and port event that closed it (none
+/// when the episode ended first).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoggedReport {
+    pub lap: u32,
+    pub status: Status,
+    pub fault: Option<Fault>,
+    pub closed: Option<(u32, PortEvent)>,
+}
+
+/// A follower cut short while it walked: the lap, its fault (if any), the
+/// viewpoints it still had to go (negative past the end, `None` off the
+/// stretch) and the port event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoggedCut {
+    pub lap: u32,
+    pub fault: Option<Fault>,
+    pub to_go: Option<i64>,
+    pub event: PortEvent,
 }
 
 impl EpisodeFaults {
@@ -179,7 +242,69 @@ impl EpisodeFaults {
             runs: BTreeMap::new(),
             running: None,
             committed: vec![],
+            laps: 0,
+            ended: None,
+            log: DetectorLog::default(),
         }
+    }
+
+    /// The agent's loop perceived: a new lap.
+    pub fn tick(&mut self) {
+        self.laps += 1;
+    }
+
+    /// The follower acted: note its report if this act ended its run.
+    pub fn acted(&mut self) {
+        if self.ended.is_some() {
+            return;
+        }
+        if let Some((_, _, _, f)) = &self.running {
+            let r = f.report();
+            if r.status != Status::Running {
+                self.ended = Some(Ended {
+                    lap: self.laps.saturating_sub(1),
+                    status: r.status,
+                    fault: f.fault(),
+                });
+            }
+        }
+    }
+
+    /// The agent called the port (`event`) with the body at `at`: that
+    /// answers an ended report, or cuts a walking follower short.
+    fn port_event(&mut self, event: PortEvent, at: usize) {
+        let lap = self.laps.saturating_sub(1);
+        if let Some(e) = self.ended.take() {
+            self.log.reports.push(LoggedReport {
+                lap: e.lap,
+                status: e.status,
+                fault: e.fault,
+                closed: Some((lap, event)),
+            });
+        } else if let Some((_, _, _, f)) = &self.running {
+            self.log.cuts.push(LoggedCut {
+                lap,
+                fault: f.fault(),
+                to_go: f.to_go(at),
+                event,
+            });
+        }
+    }
+
+    /// The episode ended with the body at `at`: a report still unanswered
+    /// is kept open, a follower still walking was cut short by the stop.
+    pub fn finish(&mut self, at: usize) -> DetectorLog {
+        if let Some(e) = self.ended.take() {
+            self.log.reports.push(LoggedReport {
+                lap: e.lap,
+                status: e.status,
+                fault: e.fault,
+                closed: None,
+            });
+        } else if self.running.is_some() {
+            self.port_event(PortEvent::Stopped, at);
+        }
+        std::mem::take(&mut self.log)
     }
 
     /// An executor is started on a stage from viewpoint `at`: the follower
@@ -193,9 +318,17 @@ impl EpisodeFaults {
         building: &Building,
         at: usize,
     ) {
+        let stretch = goal.span.map(|span| self.stretches.stretch(span));
+        let event = match (&self.running, stretch) {
+            (Some((e, s, _, _)), Some(t)) if *s == t && *e == executor => PortEvent::Restarted,
+            (Some((_, s, _, _)), Some(t)) if *s == t => PortEvent::StartedOther,
+            _ => PortEvent::StartedElsewhere,
+        };
+        if self.running.is_some() {
+            self.port_event(event, at);
+        }
         self.running = None;
-        let Some(span) = goal.span else { return };
-        let stretch = self.stretches.stretch(span);
+        let Some(stretch) = stretch else { return };
         if *self.first.entry(stretch).or_insert(executor) != executor {
             return;
         }
@@ -210,6 +343,7 @@ impl EpisodeFaults {
         self.committed.extend(fault);
         self.running = Some((
             executor,
+            stretch,
             goal.clone(),
             GuidedFollower::new(route, fault, at, convention),
         ));
@@ -217,26 +351,37 @@ impl EpisodeFaults {
 
     /// The same stage goes on with the same executor: a new run.
     pub fn restart(&mut self, building: &Building, at: usize) {
-        if let Some((executor, goal, follower)) = self.running.take() {
-            self.start(executor, follower.convention(), &goal, building, at);
+        if let Some((executor, _, goal, follower)) = &self.running {
+            let (executor, goal, convention) = (*executor, goal.clone(), follower.convention());
+            self.start(executor, convention, &goal, building, at);
         }
     }
 
-    pub fn stop(&mut self) {
+    pub fn stop(&mut self, at: usize) {
+        if self.running.is_some() {
+            self.port_event(PortEvent::Stopped, at);
+        }
         self.running = None;
     }
 
     /// The follower, while it is the current executor.
     pub fn follower(&mut self) -> Option<&mut GuidedFollower> {
-        self.running.as_mut().map(|(_, _, f)| f)
+        self.running.as_mut().map(|(_, _, _, f)| f)
     }
 
     pub fn follower_report(&self) -> Option<Report> {
-        self.running.as_ref().map(|(_, _, f)| f.report())
+        self.running.as_ref().map(|(_, _, _, f)| f.report())
     }
 
     pub fn committed(&self) -> &[Fault] {
         &self.committed
+    }
+}
+
+impl EpisodeFaults {
+    /// Stretches the followers were started on.
+    pub fn stages(&self) -> usize {
+        self.first.len()
     }
 }
 

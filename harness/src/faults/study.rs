@@ -1,6 +1,7 @@
 //! The fault study's report: SR, SPL and nDTW per fault rate and agent, the
 //! layer's paired leads, and the curves as an SVG figure.
 
+use super::detector::{self, DetectorTable};
 use crate::agents::Agent;
 use crate::r2r::R2rResult;
 use contextflow_sim::graph::executors::Fault;
@@ -72,6 +73,8 @@ pub struct FaultStudy {
     pub leads: Vec<StudyLead>,
     /// SR by the faults each run met, at every rate above 0.
     pub by_fault: Vec<FaultGroup>,
+    /// Each agent as a detector of the followers' faults, at every rate.
+    pub detector: Vec<DetectorTable>,
 }
 
 /// Paired SR difference of `a` over `b` on the instructions both ran.
@@ -106,7 +109,7 @@ impl FaultStudy {
             .collect();
         agents.sort();
         agents.dedup();
-        let (mut rows, mut leads, mut by_fault) = (vec![], vec![], vec![]);
+        let (mut rows, mut leads, mut by_fault, mut detector) = (vec![], vec![], vec![], vec![]);
         for (rate, results) in runs {
             let of =
                 |a: Agent| -> Vec<&R2rResult> { results.iter().filter(|r| r.agent == a).collect() };
@@ -114,6 +117,11 @@ impl FaultStudy {
                 let rs = of(agent);
                 let ms: Vec<GraphMetrics> = rs.iter().map(|r| r.metrics).collect();
                 let committed: usize = rs.iter().map(|r| r.faults.len()).sum();
+                detector.push(detector::table(
+                    *rate,
+                    agent,
+                    rs.iter().filter_map(|r| r.detection.as_ref()),
+                ));
                 rows.push(StudyRow {
                     rate: *rate,
                     agent,
@@ -157,6 +165,7 @@ impl FaultStudy {
             rows,
             leads,
             by_fault,
+            detector,
         }
     }
 
@@ -275,7 +284,8 @@ impl FaultStudy {
             );
         }
         s.pop();
-        s.push_str(".\n");
+        s.push_str(".\n\n");
+        s.push_str(&detector::markdown(&self.detector));
         s
     }
 
