@@ -8,12 +8,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("cli/ has a parent")
-        .to_path_buf()
-}
+mod common;
+
+use common::{project_in, root};
 
 macro_rules! snapshot {
     ($name:expr, $value:expr) => {
@@ -307,23 +304,7 @@ fn an_observations_session_runs_the_monitor_and_names_the_port_calls() {
 fn project_copy(tag: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("contextflow-serve-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    for sub in ["grammar", "contracts", "rules"] {
-        copy_dir(&root().join(sub), &dir.join(sub));
-    }
-    dir
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).expect("mkdir");
-    for e in std::fs::read_dir(from).expect("read dir") {
-        let e = e.expect("entry");
-        let p = e.path();
-        if p.is_dir() {
-            copy_dir(&p, &to.join(e.file_name()));
-        } else {
-            std::fs::copy(&p, to.join(e.file_name())).expect("copy");
-        }
-    }
+    project_in(&dir)
 }
 
 /// Asks `status` until the server has seen `n` reload events.

@@ -13,12 +13,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("cli/ has a parent")
-        .to_path_buf()
-}
+mod common;
+
+use common::root;
 
 /// Kills the server when the test ends, however it ends.
 struct Server {
@@ -79,27 +76,47 @@ struct Client<S: Read + Write> {
     writer: S,
 }
 
-impl Client<TcpStream> {
-    fn tcp(address: &str) -> Self {
-        let s = TcpStream::connect(address).expect("connect");
-        s.set_read_timeout(Some(Duration::from_secs(30)))
-            .expect("timeout");
+/// A connected stream a client reads and writes through two handles.
+trait Stream: Read + Write + Sized {
+    fn twin(&self) -> Self;
+    fn patient(&self);
+}
+
+macro_rules! stream {
+    ($t:ty) => {
+        impl Stream for $t {
+            fn twin(&self) -> Self {
+                self.try_clone().expect("clone")
+            }
+            fn patient(&self) {
+                self.set_read_timeout(Some(Duration::from_secs(30)))
+                    .expect("timeout");
+            }
+        }
+    };
+}
+stream!(TcpStream);
+stream!(UnixStream);
+
+impl<S: Stream> Client<S> {
+    fn over(s: S) -> Self {
+        s.patient();
         Client {
-            reader: BufReader::new(s.try_clone().expect("clone")),
+            reader: BufReader::new(s.twin()),
             writer: s,
         }
     }
 }
 
+impl Client<TcpStream> {
+    fn tcp(address: &str) -> Self {
+        Client::over(TcpStream::connect(address).expect("connect"))
+    }
+}
+
 impl Client<UnixStream> {
     fn unix(path: &str) -> Self {
-        let s = UnixStream::connect(path).expect("connect");
-        s.set_read_timeout(Some(Duration::from_secs(30)))
-            .expect("timeout");
-        Client {
-            reader: BufReader::new(s.try_clone().expect("clone")),
-            writer: s,
-        }
+        Client::over(UnixStream::connect(path).expect("connect"))
     }
 }
 
@@ -121,27 +138,9 @@ impl<S: Read + Write> Client<S> {
     }
 }
 
-/// A project of one's own in `dir/project`: the shipped grammar, contracts
-/// and rules.
+/// A project of one's own in `dir/project`.
 fn project_in(dir: &Path) -> PathBuf {
-    let project = dir.join("project");
-    for sub in ["grammar", "contracts", "rules"] {
-        copy_dir(&root().join(sub), &project.join(sub));
-    }
-    project
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).expect("mkdir");
-    for e in std::fs::read_dir(from).expect("read dir") {
-        let e = e.expect("entry");
-        let p = e.path();
-        if p.is_dir() {
-            copy_dir(&p, &to.join(e.file_name()));
-        } else {
-            std::fs::copy(&p, to.join(e.file_name())).expect("copy");
-        }
-    }
+    common::project_in(&dir.join("project"))
 }
 
 /// Every file under `dir`, with its bytes (links read as their target).
@@ -207,7 +206,7 @@ fn path_attacks_are_refused_located_and_leave_every_file_untouched() {
     let long_name = format!("{}.cf", "a".repeat(300));
     let long_path = format!("{}x.cf", "a/".repeat(600));
     let long_trace = format!("{}.jsonl", "t".repeat(300));
-    let attacks: Vec<(&str, Value)> = vec![
+    let mut attacks: Vec<(&str, Value)> = vec![
         ("absolute path", json!({"workflow": "/etc/passwd"})),
         (
             "absolute path into the project",
@@ -234,43 +233,24 @@ fn path_attacks_are_refused_located_and_leave_every_file_untouched() {
             json!({"workflow": "rules/default.yaml"}),
         ),
         ("missing file", json!({"workflow": "contracts/none.cf"})),
-        (
-            "trace: absolute path",
-            json!({"workflow": good, "trace": "/tmp/x.jsonl"}),
-        ),
-        (
-            "trace: climbing out",
-            json!({"workflow": good, "trace": "../x.jsonl"}),
-        ),
-        (
-            "trace: a path",
-            json!({"workflow": good, "trace": "sub/x.jsonl"}),
-        ),
-        (
-            "trace: existing file",
-            json!({"workflow": good, "trace": "existing.jsonl"}),
-        ),
-        (
-            "trace: planted symbolic link",
-            json!({"workflow": good, "trace": "planted.jsonl"}),
-        ),
-        (
-            "trace: over the README",
-            json!({"workflow": good, "trace": "README.md"}),
-        ),
-        (
-            "trace: NUL byte",
-            json!({"workflow": good, "trace": "x\u{0}.jsonl"}),
-        ),
-        (
-            "trace: very long name",
-            json!({"workflow": good, "trace": long_trace}),
-        ),
-        (
-            "trace: hidden name",
-            json!({"workflow": good, "trace": ".x.jsonl"}),
-        ),
     ];
+    // The same attacks on the trace's name, with a contract that opens.
+    let trace_attacks: [(&str, &str); 9] = [
+        ("trace: absolute path", "/tmp/x.jsonl"),
+        ("trace: climbing out", "../x.jsonl"),
+        ("trace: a path", "sub/x.jsonl"),
+        ("trace: existing file", "existing.jsonl"),
+        ("trace: planted symbolic link", "planted.jsonl"),
+        ("trace: over the README", "README.md"),
+        ("trace: NUL byte", "x\u{0}.jsonl"),
+        ("trace: very long name", &long_trace),
+        ("trace: hidden name", ".x.jsonl"),
+    ];
+    attacks.extend(
+        trace_attacks
+            .iter()
+            .map(|(what, name)| (*what, json!({"workflow": good, "trace": name}))),
+    );
     let mut table = String::from("| attack | code | reply |\n|---|---|---|\n");
     for (i, (what, fields)) in attacks.iter().enumerate() {
         let mut msg = json!({"id": i, "op": "open"});
@@ -557,13 +537,7 @@ fn a_thousand_idle_connections_neither_stop_a_client_nor_get_dropped() {
     assert!(alone.iter().any(|r| r == "handoff"), "{alone:?}");
     // The idle ones are still served when they speak.
     for s in idle.iter().step_by(97) {
-        let mut c = Client {
-            reader: BufReader::new(s.try_clone().expect("clone")),
-            writer: s.try_clone().expect("clone"),
-        };
-        c.writer
-            .set_read_timeout(Some(Duration::from_secs(30)))
-            .expect("timeout");
+        let mut c = Client::over(s.twin());
         assert_eq!(
             c.send(&json!({"op": "hello", "token": token}))["ok"],
             json!(true)

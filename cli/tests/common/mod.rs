@@ -1,0 +1,35 @@
+//! What the command's end-to-end tests share: the workspace root and
+//! projects of one's own copied from the shipped files.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+/// The workspace root (the tests run from `cli/`).
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("cli/ has a parent")
+        .to_path_buf()
+}
+
+/// A project of one's own in `dir`: the shipped grammar, contracts and
+/// rules copied there.
+pub fn project_in(dir: &Path) -> PathBuf {
+    for sub in ["grammar", "contracts", "rules"] {
+        copy_dir(&root().join(sub), &dir.join(sub));
+    }
+    dir.to_path_buf()
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("mkdir");
+    for e in std::fs::read_dir(from).expect("read dir") {
+        let e = e.expect("entry");
+        let p = e.path();
+        if p.is_dir() {
+            copy_dir(&p, &to.join(e.file_name()));
+        } else {
+            std::fs::copy(&p, to.join(e.file_name())).expect("copy");
+        }
+    }
+}
