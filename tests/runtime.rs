@@ -451,3 +451,103 @@ fn corrupt_trace_lines_are_reported_with_their_position() {
         "{new}"
     );
 }
+
+/// A session whose supervisor hands the first stage on whenever the
+/// executor claims it, whatever the table says.
+fn supervised(
+    engine: &contextflow::Engine,
+) -> contextflow::Session<'_, contextflow::runtime::LoggingPort> {
+    let cfg = contextflow::SessionConfig {
+        monitor: MonitorConfig {
+            latency: 0,
+            ..MonitorConfig::default()
+        },
+        threaded: false,
+    };
+    let s = contextflow::Session::new(
+        engine,
+        sink_workflow(engine),
+        contextflow::runtime::LoggingPort::default(),
+        cfg,
+    )
+    .expect("session");
+    s.with_supervisor(Box::new(
+        |port: &contextflow::runtime::LoggingPort, wf, _| {
+            (port.report.status == ExecStatus::Succeeded && wf.active() == Some(0))
+                .then_some(Update::Promote { from: 0, to: 1 })
+        },
+    ))
+    .expect("no trace yet")
+}
+
+#[test]
+fn a_supervisor_overrules_the_table_and_the_outcome_names_no_row() {
+    let engine = engine();
+    let mut s = supervised(&engine);
+    // Running, nothing in view: the table continues, the supervisor agrees.
+    let o = s.step(0, Some(obs(&engine, &[], "closet"))).expect("step");
+    assert!(o.decided);
+    assert_eq!(o.update, Update::Continue);
+    assert!(o.fired.is_some(), "the table's own row");
+    // A claim the table would not take (its handoff does not hold): taken.
+    s.port.report.status = ExecStatus::Succeeded;
+    let o = s.step(1, Some(obs(&engine, &[], "closet"))).expect("step");
+    assert_eq!(o.update, Update::Promote { from: 0, to: 1 });
+    assert_eq!(o.fired, None, "no row chose it");
+    assert_eq!(s.planner.workflow.active(), Some(1));
+    assert!(
+        s.port
+            .calls
+            .iter()
+            .any(|c| c.starts_with("reassign stage #1")),
+        "{:?}",
+        s.port.calls
+    );
+    // A supervised session writes no trace, and a traced one takes no supervisor.
+    let refused = s
+        .record_to(Box::new(std::io::sink()), serde_json::Value::Null)
+        .expect_err("no trace");
+    assert!(refused.to_string().contains("supervised"), "{refused}");
+    let mut traced = contextflow::Session::new(
+        &engine,
+        sink_workflow(&engine),
+        contextflow::runtime::LoggingPort::default(),
+        contextflow::SessionConfig::default(),
+    )
+    .expect("session");
+    traced
+        .record_to(Box::new(std::io::sink()), serde_json::Value::Null)
+        .expect("header");
+    assert!(traced.with_supervisor(Box::new(|_, _, _| None)).is_err());
+}
+
+/// An executor that ends at its first act after the stage is handed on is
+/// seen ending (its report decided on) before the session runs it again:
+/// the end of the run it replaced does not count for it.
+#[test]
+fn a_new_executor_that_ends_at_once_is_seen_before_it_runs_again() {
+    let engine = engine();
+    let mut s = supervised(&engine);
+    s.step(0, Some(obs(&engine, &[], "closet"))).expect("step");
+    // The first stage's executor claims and ends.
+    s.port.report.status = ExecStatus::Succeeded;
+    assert!(!s.executor_turn(false), "an end is seen before a rerun");
+    // The claim is taken: the next stage's executor starts...
+    s.step(1, Some(obs(&engine, &[], "closet"))).expect("step");
+    assert_eq!(s.planner.workflow.active(), Some(1));
+    let restarts = |s: &contextflow::Session<'_, contextflow::runtime::LoggingPort>| {
+        s.port.calls.iter().filter(|c| *c == "restart").count()
+    };
+    // ...and ends at its first act: not rerun before a decision sees it.
+    assert!(!s.executor_turn(false));
+    assert_eq!(restarts(&s), 0);
+    let calls = s.port.calls.len();
+    s.step(2, Some(obs(&engine, &[], "closet"))).expect("step");
+    // Once a decision has seen it end, it runs again, unless that decision
+    // handed the stage to a new run itself.
+    let reassigned = s.port.calls[calls..]
+        .iter()
+        .any(|c| c.starts_with("reassign"));
+    assert_eq!(s.executor_turn(false), !reassigned);
+    assert_eq!(restarts(&s), usize::from(!reassigned));
+}

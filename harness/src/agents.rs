@@ -30,6 +30,12 @@ pub enum Agent {
     NoRefine,
     /// The alignment layer repairing globally instead of the suffix only.
     GlobalRepair,
+    /// Reference of the fault study: the alignment layer told the truth of
+    /// every follower's report and of every follower still walking. It takes
+    /// a true claim at its word, never takes a faulty one, and never hands a
+    /// stage on while a follower without a fault still walks; everything else
+    /// is the layer's. What a perfect monitor gains with the layer's updates.
+    OracleMonitor,
     /// Reference on the navigation graph: a random walk of R2R's mean path
     /// length, then STOP (R2R's own lower reference).
     Random,
@@ -58,6 +64,7 @@ impl Agent {
             Agent::NoTransfer => "no-transfer",
             Agent::NoRefine => "no-refine",
             Agent::GlobalRepair => "global-repair",
+            Agent::OracleMonitor => "oracle-monitor",
             Agent::Random => "random",
             Agent::Oracle => "oracle",
         }
@@ -66,16 +73,21 @@ impl Agent {
     /// The two reference agents of the navigation-graph benchmark.
     pub const REFERENCE: [Agent; 2] = [Agent::Random, Agent::Oracle];
 
+    /// The fault study's reference agent (it needs the study's truth).
+    pub const STUDY_REFERENCE: [Agent; 1] = [Agent::OracleMonitor];
+
     pub fn parse(s: &str) -> Result<Agent, String> {
         Agent::ALL
             .iter()
             .chain(&Agent::REFERENCE)
+            .chain(&Agent::STUDY_REFERENCE)
             .copied()
             .find(|a| a.name() == s)
             .ok_or_else(|| {
                 let names: Vec<&str> = Agent::ALL
                     .iter()
                     .chain(&Agent::REFERENCE)
+                    .chain(&Agent::STUDY_REFERENCE)
                     .map(|a| a.name())
                     .collect();
                 format!("unknown agent `{s}`; expected one of {}", names.join(", "))

@@ -14,7 +14,7 @@ use contextflow::runtime::MonitorConfig;
 use contextflow::runtime::Observation as EngineObservation;
 use contextflow::runtime::{Embodied, ExecStatus, ExecutorPort, ExecutorReport, StageGoal};
 use contextflow::runtime::{Lap, RunEnd, Session, SessionConfig};
-use contextflow::{Engine, UpdateKind};
+use contextflow::{Engine, Update, UpdateKind};
 use contextflow::{StageStatus, Workflow};
 use contextflow_sim::agent::{Action, Agent as Body, Pose, DEFAULT_BUDGET};
 use contextflow_sim::episodes::Episode;
@@ -328,7 +328,8 @@ pub fn drive<E: Embodiment>(
         ));
     }
     if agent.aligned() {
-        run_aligned(engine, workflow.clone(), body, profile, trace)
+        let oracle = agent == Agent::OracleMonitor;
+        run_aligned(engine, workflow.clone(), body, profile, trace, oracle)
     } else {
         run_baseline(engine, agent, workflow, body, profile)
     }
@@ -394,6 +395,7 @@ fn run_aligned<E: Embodiment>(
     body: &mut E,
     profile: &WorldProfile,
     trace: Option<Recording>,
+    oracle: bool,
 ) -> Result<Drive, String> {
     let cfg = SessionConfig {
         monitor: profile.monitor,
@@ -403,6 +405,14 @@ fn run_aligned<E: Embodiment>(
         .map_err(|e| e.to_string())?
         .with_repairer(profile.repairs.repairer(profile.reach))
         .with_belief(profile.belief.clone());
+    if oracle {
+        if !s.port.tells_executor_truth() {
+            return Err("`oracle-monitor` is the fault study's reference (bench --env r2r --fault-rate): it is told the truth of the followers' reports, which only the study knows".into());
+        }
+        s = s
+            .with_supervisor(Box::new(told_the_truth))
+            .map_err(|e| e.to_string())?;
+    }
     if let Some(live) = &profile.live {
         s.follow(live.clone());
     }
@@ -462,6 +472,31 @@ fn run_aligned<E: Embodiment>(
         updates,
         support: audit.support,
     })
+}
+
+/// The oracle monitor's supervisor: the layer, told the truth of the
+/// current follower. A true claim is taken at its word (the next stage, or
+/// the stop); a faulty claim is never taken; while a follower without a
+/// fault walks, no stage is handed on. Failures, blocks and every other
+/// decision are the layer's.
+fn told_the_truth<E: Embodiment>(
+    body: &&mut E,
+    wf: &Workflow,
+    proposed: &Update,
+) -> Option<Update> {
+    let truth = body.executor_truth()?;
+    let k = wf.active()?;
+    let hands_on = matches!(proposed, Update::Promote { .. } | Update::Complete { .. });
+    match (truth.status, truth.faulty) {
+        (ExecStatus::Succeeded, false) => Some(if k + 1 < wf.stages.len() {
+            Update::Promote { from: k, to: k + 1 }
+        } else {
+            Update::Complete { stage: k }
+        }),
+        (ExecStatus::Succeeded, true) if hands_on => Some(Update::Continue),
+        (ExecStatus::Running, false) if hands_on => Some(Update::Continue),
+        _ => None,
+    }
 }
 
 fn round3(x: f32) -> f64 {

@@ -2,6 +2,7 @@
 //! executors behind the engine's port, annotations resolved to the ontology.
 
 use crate::audit::Truth;
+use crate::embodiment::ExecutorTruth;
 use crate::episode::{Embodiment, WorldProfile};
 use crate::faults::EpisodeFaults;
 use crate::port::{detections_to_engine, engine_report, sim_roles};
@@ -290,6 +291,19 @@ impl Embodied for GraphEmbodied<'_> {
 }
 
 impl Embodiment for GraphEmbodied<'_> {
+    fn executor_truth(&self) -> Option<ExecutorTruth> {
+        let faults = self.faults.as_ref()?;
+        let (report, faulty) = faults.follower_truth()?;
+        Some(ExecutorTruth {
+            status: engine_report(Some(report), self.pending).status,
+            faulty,
+        })
+    }
+
+    fn tells_executor_truth(&self) -> bool {
+        self.faults.is_some()
+    }
+
     fn perceive(&mut self) {
         if let Some(f) = &mut self.faults {
             f.tick();

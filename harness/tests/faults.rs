@@ -185,3 +185,64 @@ fn every_report_is_judged_once_against_its_truth() {
         assert!(!r.faults.is_empty());
     }
 }
+
+/// The oracle monitor, told the truth of every report, takes every true
+/// claim and no faulty one, and hands no stage on while a follower without
+/// a fault still walks; outside the fault study it is refused.
+#[test]
+fn the_oracle_monitor_takes_every_true_claim_and_no_faulty_one() {
+    let project = Project::locate(Some(&root()));
+    let oracle = [Agent::OracleMonitor];
+    let engines = Engines::load(&project, None, &oracle).expect("engines");
+    let (_, data) = setup();
+    let run_at = |rate: f64| {
+        let opts = R2rOptions {
+            threads: 2,
+            out: None,
+            traces: Traces::Aligned,
+            progress: false,
+            repairs: Default::default(),
+            belief: Default::default(),
+            faults: Some(FaultRun { rate, lar2r: None }),
+            first_move_given: false,
+            claim_unseen_targets: false,
+        };
+        run(&data, &oracle, &engines, &opts).expect("the study runs")
+    };
+    for rate in [0.0, 0.5] {
+        let rs = run_at(rate);
+        let s = FaultStudy::new("val_seen", data.episodes.len(), 1, &[(rate, rs.clone())]);
+        let t = &s.detector[0];
+        assert_eq!(t.true_claims_rejected, 0, "at {rate}: {t:?}");
+        assert_eq!(
+            t.faulty_claims_rejected, t.faulty_claims,
+            "at {rate}: {t:?}"
+        );
+        for r in &rs {
+            let d = r.detection.as_ref().expect("judged");
+            // A cut short while walking is of a follower that faults.
+            assert!(
+                d.cuts
+                    .iter()
+                    .all(|c| c.truth != "true" || c.response != "advance" || c.timing != "early"),
+                "{}: {:?}",
+                r.episode,
+                d.cuts
+            );
+        }
+    }
+    // Only the study knows the truth it is told.
+    let plain = R2rOptions {
+        threads: 1,
+        out: None,
+        traces: Traces::None,
+        progress: false,
+        repairs: Default::default(),
+        belief: Default::default(),
+        faults: None,
+        first_move_given: false,
+        claim_unseen_targets: false,
+    };
+    let err = run(&data, &oracle, &engines, &plain).expect_err("refused");
+    assert!(err.contains("fault study"), "{err}");
+}

@@ -54,7 +54,7 @@ pub use planner::{
     StageChange, StageField, SuffixRepairer,
 };
 pub use port::{Embodied, ExecutorPort, LoggingPort, StageGoal};
-pub use session::{BoxedTrace, Lap, RunEnd, Session, SessionConfig, StepOutcome};
+pub use session::{BoxedTrace, Lap, RunEnd, Session, SessionConfig, StepOutcome, Supervisor};
 pub use trace_writer::{Decided, TraceWriter};
 pub use view::{board, BoardBuilder, BoardView, ContractView, Part, StepView};
 pub use watch::{Reload, ReloadOutcome, RuleWatch, Watching};

@@ -104,7 +104,15 @@ pub struct Session<'e, P: ExecutorPort> {
     ended: bool,
     /// The stage belief, updated once per packet decided on.
     belief: Option<StageBelief>,
+    /// Whoever may overrule the table's update ([`Session::with_supervisor`]).
+    supervisor: Option<Supervisor<'e, P>>,
 }
+
+/// Overrules a decision before it is applied: given the port, the workflow
+/// and the table's update, the update to apply instead (`None`: the
+/// table's stands). A study's reference agent (an oracle told what only
+/// the simulator knows), or a person at a robot's console, sits here.
+pub type Supervisor<'e, P> = Box<dyn FnMut(&P, &Workflow, &Update) -> Option<Update> + 'e>;
 
 /// Where a [`Session::run`] is within a step, for whoever watches it (the
 /// harness judges handoffs against its simulator's truth here; the engine
@@ -182,6 +190,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             naming: (false, false),
             ended: false,
             belief: None,
+            supervisor: None,
         };
         s.belief = Some(StageBelief::new(
             BeliefConfig::default(),
@@ -236,6 +245,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             naming: (false, false),
             ended: false,
             belief: None,
+            supervisor: None,
         };
         s.belief = Some(StageBelief::new(
             BeliefConfig::default(),
@@ -268,11 +278,30 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
     }
 
     /// Writes the trace header to `out` and records every decision there from
-    /// now on.
+    /// now on. A supervised session records none: its decisions are not its
+    /// table's, so a replay could not reproduce them.
     pub fn record_to(&mut self, out: Box<dyn Write + Send>, meta: Value) -> std::io::Result<()> {
+        if self.supervisor.is_some() {
+            return Err(std::io::Error::other(
+                "a supervised session writes no decision trace: its decisions are not its rule table's",
+            ));
+        }
         let header = self.header(meta);
         self.trace = Some(TraceWriter::new(out, &header)?);
         Ok(())
+    }
+
+    /// Lets `supervisor` overrule each update before it is applied
+    /// ([`Supervisor`]). The outcome of an overruled decision names no row.
+    /// Refused once the session records a trace (see [`Session::record_to`]).
+    pub fn with_supervisor(mut self, supervisor: Supervisor<'e, P>) -> std::io::Result<Self> {
+        if self.trace.is_some() {
+            return Err(std::io::Error::other(
+                "a session that records a trace takes no supervisor: its decisions must be its rule table's",
+            ));
+        }
+        self.supervisor = Some(supervisor);
+        Ok(self)
     }
 
     /// After the executor's turn (`acted` false: it has ended). An executor
@@ -381,7 +410,17 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             b.update(&self.planner.workflow, &packet.evidence);
         }
         let view = belief.as_ref().map(|b| b.view());
-        let decision = engine.decide_with(&self.planner.workflow, &packet.evidence, view);
+        let mut decision = engine.decide_with(&self.planner.workflow, &packet.evidence, view);
+        if let Some(overruled) = self
+            .supervisor
+            .as_mut()
+            .and_then(|sup| sup(&self.port, &self.planner.workflow, &decision.update))
+            .filter(|u| *u != decision.update)
+        {
+            // No row chose it: the outcome says so (`fired` is none).
+            decision.update = overruled;
+            decision.row = None;
+        }
         // What the record names from the workflow the decision was taken in.
         let wf = &self.planner.workflow;
         let tracing = self.trace.is_some();
@@ -457,8 +496,14 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             PortAction::Assign { executor, goal } => {
                 self.port.reassign(*executor, goal);
                 self.exec_started = step;
+                // A new run: its end is its own, to be seen before it is
+                // run again (not the end of the run it replaced).
+                self.ended = false;
             }
-            PortAction::Stop => self.port.stop(),
+            PortAction::Stop => {
+                self.port.stop();
+                self.ended = false;
+            }
         }
         if !applied.diff.is_empty() {
             self.plan_changed = true;

@@ -72,7 +72,8 @@ impl Traces {
         match self {
             Traces::None => false,
             Traces::ContextFlow => a == Agent::ContextFlow,
-            Traces::Aligned => a.aligned(),
+            // The oracle monitor's decisions are not its table's: no trace.
+            Traces::Aligned => a.aligned() && a != Agent::OracleMonitor,
         }
     }
 }

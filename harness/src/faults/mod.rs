@@ -369,6 +369,13 @@ impl EpisodeFaults {
         self.running.as_mut().map(|(_, _, _, f)| f)
     }
 
+    /// The running follower's report and whether this run of it faults.
+    pub fn follower_truth(&self) -> Option<(Report, bool)> {
+        self.running
+            .as_ref()
+            .map(|(_, _, _, f)| (f.report(), f.fault().is_some()))
+    }
+
     pub fn follower_report(&self) -> Option<Report> {
         self.running.as_ref().map(|(_, _, _, f)| f.report())
     }
