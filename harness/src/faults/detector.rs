@@ -29,6 +29,10 @@ pub struct JudgedReport {
 pub struct JudgedCut {
     pub truth: String,
     pub timing: String,
+    /// Viewpoints its follower still had to go on its stretch (negative
+    /// past the end; none off the stretch).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to_go: Option<i64>,
     pub response: String,
 }
 
@@ -162,6 +166,7 @@ pub fn judge(
              }| JudgedCut {
                 truth: truth_of(fault),
                 timing: Timing::of(to_go).to_string(),
+                to_go,
                 response: first_update(lap, Some(lap))
                     .unwrap_or(Response::of_event(event, Status::Running, false))
                     .to_string(),
