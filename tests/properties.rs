@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use contextflow::diag::SourceFile;
+use contextflow::diag::{Diagnostic, SourceFile};
 use contextflow::evidence;
 use contextflow::lang::Type;
 use contextflow::lang::{AnchorEntry, CtxVar, Evidence, Val};
@@ -260,22 +260,75 @@ fn mutated(base: String) -> impl Strategy<Value = String> {
     })
 }
 
+/// Every reader on `text`: each accepts it or refuses it at a place in it
+/// ([`refused_located`]); none panics.
 fn run_all_parsers(text: &str) {
     let (schema, onto) = (schema(), ontology());
     let src = SourceFile::new("fuzz", text);
-    let _ = contextflow::lang::parse_expr(&src, text, 0);
-    let _ = contextflow::lang::Schema::from_source(&src);
-    let _ = Workflow::from_source(&src, &schema, &onto);
-    let _ = contextflow::Ontology::from_source(&src);
-    let _ = evidence::from_source(&src, &schema, &onto);
-    if let Ok(rs) = RuleSet::from_sources(vec![src.clone()]) {
-        let _ = contextflow::rules::compile(&rs, &schema, &onto);
+    let one = |r: Result<(), Diagnostic>| r.map_err(|d| vec![d]);
+    let results: Vec<(&str, Result<(), Vec<Diagnostic>>)> = vec![
+        (
+            "expression",
+            one(contextflow::lang::parse_expr(&src, text, 0).map(drop)),
+        ),
+        (
+            "schema",
+            contextflow::lang::Schema::from_source(&src).map(drop),
+        ),
+        (
+            "contracts",
+            Workflow::from_source(&src, &schema, &onto).map(drop),
+        ),
+        (
+            "ontology",
+            contextflow::Ontology::from_source(&src).map(drop),
+        ),
+        (
+            "evidence",
+            evidence::from_source(&src, &schema, &onto).map(drop),
+        ),
+        (
+            "rules",
+            RuleSet::from_sources(vec![src.clone()]).and_then(|rs| {
+                let c = contextflow::rules::compile(&rs, &schema, &onto);
+                match c.table {
+                    Some(_) => Ok(()),
+                    None => Err(c.diagnostics),
+                }
+            }),
+        ),
+    ];
+    for (reader, result) in results {
+        if let Err(diags) = result {
+            refused_located(reader, text, &diags);
+        }
     }
-    for d in contextflow::lang::Schema::from_source(&src)
-        .err()
-        .unwrap_or_default()
-    {
-        let _ = d.to_string();
+}
+
+/// A refusal says why, at a place in the input: every diagnostic has a
+/// message and is located in the input (a line of it, just past its end,
+/// or the file as a whole) or names it, and renders.
+fn refused_located(reader: &str, text: &str, diags: &[Diagnostic]) {
+    assert!(!diags.is_empty(), "{reader}: refused without a word");
+    let lines = text.lines().count().max(1) + 1;
+    for d in diags {
+        assert!(!d.message.is_empty(), "{reader}: an empty message");
+        match &d.location {
+            // Line 0 is the file as a whole (its size, its encoding).
+            Some(l) => assert!(
+                l.file == "fuzz" && l.line <= lines,
+                "{reader}: `{}` located at {}:{} in a {lines}-line input",
+                d.message,
+                l.file,
+                l.line
+            ),
+            None => assert!(
+                d.to_string().contains("fuzz"),
+                "{reader}: `{}` names neither a place nor the input",
+                d.message
+            ),
+        }
+        assert!(!d.to_string().is_empty());
     }
 }
 
@@ -283,27 +336,27 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 300, .. ProptestConfig::default() })]
 
     #[test]
-    fn parsers_never_panic_on_noise(text in "\\PC{0,200}") {
+    fn noise_is_read_or_refused_at_a_place(text in "\\PC{0,200}") {
         run_all_parsers(&text);
     }
 
     #[test]
-    fn parsers_never_panic_on_mutated_contracts(text in mutated(shipped("contracts/examples/sink_trace.cf"))) {
+    fn mutated_contracts_are_read_or_refused_at_a_place(text in mutated(shipped("contracts/examples/sink_trace.cf"))) {
         run_all_parsers(&text);
     }
 
     #[test]
-    fn parsers_never_panic_on_mutated_rules(text in mutated(shipped("rules/default.yaml"))) {
+    fn mutated_rules_are_read_or_refused_at_a_place(text in mutated(shipped("rules/default.yaml"))) {
         run_all_parsers(&text);
     }
 
     #[test]
-    fn parsers_never_panic_on_mutated_schema(text in mutated(shipped("grammar/evidence.cfs"))) {
+    fn a_mutated_schema_is_read_or_refused_at_a_place(text in mutated(shipped("grammar/evidence.cfs"))) {
         run_all_parsers(&text);
     }
 
     #[test]
-    fn parsers_never_panic_on_mutated_evidence(text in mutated(shipped("contracts/examples/evidence/sink_search_in_view.json"))) {
+    fn mutated_evidence_is_read_or_refused_at_a_place(text in mutated(shipped("contracts/examples/evidence/sink_search_in_view.json"))) {
         run_all_parsers(&text);
     }
 
@@ -320,10 +373,58 @@ proptest! {
 
 #[test]
 fn deep_nesting_is_refused_not_overflowed() {
-    let deep = "(".repeat(100_000) + "true" + &")".repeat(100_000);
-    run_all_parsers(&deep);
-    let deep_json = "[".repeat(100_000);
-    run_all_parsers(&deep_json);
+    let (schema, onto) = (schema(), ontology());
+    for deep in [
+        "(".repeat(100_000) + "true" + &")".repeat(100_000),
+        "[".repeat(100_000),
+        "{\"a\":".repeat(100_000),
+    ] {
+        run_all_parsers(&deep);
+        // Every reader refuses it, at a place, rather than overflow its stack.
+        let src = SourceFile::new("fuzz", deep.as_str());
+        let refusals: Vec<(&str, Vec<Diagnostic>)> = vec![
+            (
+                "expression",
+                contextflow::lang::parse_expr(&src, &deep, 0)
+                    .err()
+                    .into_iter()
+                    .collect(),
+            ),
+            (
+                "schema",
+                contextflow::lang::Schema::from_source(&src)
+                    .err()
+                    .unwrap_or_default(),
+            ),
+            (
+                "contracts",
+                Workflow::from_source(&src, &schema, &onto)
+                    .err()
+                    .unwrap_or_default(),
+            ),
+            (
+                "ontology",
+                contextflow::Ontology::from_source(&src)
+                    .err()
+                    .unwrap_or_default(),
+            ),
+            (
+                "evidence",
+                evidence::from_source(&src, &schema, &onto)
+                    .err()
+                    .unwrap_or_default(),
+            ),
+            (
+                "rules",
+                RuleSet::from_sources(vec![src.clone()])
+                    .err()
+                    .unwrap_or_default(),
+            ),
+        ];
+        for (reader, diags) in refusals {
+            refused_located(reader, &deep, &diags);
+        }
+    }
 }
 
 #[test]

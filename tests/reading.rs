@@ -238,13 +238,59 @@ proptest! {
     /// Any text as a reply: errors or clauses, never a panic, and clauses
     /// always build contracts that check.
     #[test]
-    fn any_reply_is_refused_or_builds(text in ".{0,300}") {
+    fn any_text_is_refused_with_a_located_error_or_builds(text in ".{0,300}") {
         let (schema, onto) = (schema(), ontology());
         let instruction = "Walk past the bed and stop at the door.";
         let src = SourceFile::new("<reply>", text);
-        if let Ok(clauses) = parse_reply(&src, instruction, &schema, &onto) {
-            let inst = OfflineInstantiator::new(&schema, &onto);
-            prop_assert!(inst.build(instruction, clauses, &Learned::default()).is_ok());
+        match parse_reply(&src, instruction, &schema, &onto) {
+            Ok(clauses) => {
+                let inst = OfflineInstantiator::new(&schema, &onto);
+                prop_assert!(inst.build(instruction, clauses, &Learned::default()).is_ok());
+            }
+            Err(diags) => {
+                prop_assert!(!diags.is_empty());
+                prop_assert!(
+                    diags.iter().all(|d| d.location.as_ref().is_some_and(|l| l.line >= 1)),
+                    "{}", render(&diags)
+                );
+            }
+        }
+    }
+
+    /// Replies that parse: the offline reading of an instruction with its
+    /// stages' action, target, executor and stop flag redrawn from the
+    /// vocabulary. Each builds, or is refused with located errors; most
+    /// parse (so the first arm is what is tested).
+    #[test]
+    fn a_reply_drawn_from_the_vocabulary_builds_or_is_refused_located(
+        pick in 0usize..3,
+        draws in proptest::collection::vec((0usize..64, 0usize..256, 0usize..8, any::<bool>()), 1..6),
+    ) {
+        let (schema, onto) = (schema(), ontology());
+        let inst = OfflineInstantiator::new(&schema, &onto);
+        let instruction = [
+            "Walk past the bed and stop at the door.",
+            "Exit the bedroom, turn left and enter the bathroom. Wait by the sink.",
+            "Go up the stairs and turn left into the hallway. Stop next to the painting.",
+        ][pick];
+        let vocab = Vocabulary::new(&schema, &onto);
+        let mut stages = inst.reading(instruction);
+        for (st, &(action, label, executor, terminal)) in stages.iter_mut().zip(&draws) {
+            st["action"] = serde_json::json!(vocab.actions[action % vocab.actions.len()]);
+            st["target"] = serde_json::json!(vocab.labels[label % vocab.labels.len()]);
+            st["executor"] = serde_json::json!(vocab.executors[executor % vocab.executors.len()]);
+            st["terminal"] = serde_json::json!(terminal);
+        }
+        let reply = to_reply(&stages);
+        match parse_reply(&SourceFile::new("<reply>", reply.clone()), instruction, &schema, &onto) {
+            Ok(clauses) => {
+                let built = inst.build(instruction, clauses, &Learned::default());
+                prop_assert!(built.is_ok(), "{reply}: {:?}", built.err().map(|d| render(&d)));
+            }
+            Err(diags) => prop_assert!(
+                diags.iter().all(|d| d.location.is_some()),
+                "{reply}: {}", render(&diags)
+            ),
         }
     }
 
@@ -258,8 +304,34 @@ proptest! {
         let k = at % reply.len();
         reply[k] = byte;
         let Ok(text) = String::from_utf8(reply) else { return Ok(()) };
-        if let Ok(clauses) = parse_reply(&SourceFile::new("<reply>", text), instruction, &schema, &onto) {
-            prop_assert!(inst.build(instruction, clauses, &Learned::default()).is_ok());
+        match parse_reply(&SourceFile::new("<reply>", text), instruction, &schema, &onto) {
+            Ok(clauses) => prop_assert!(inst.build(instruction, clauses, &Learned::default()).is_ok()),
+            Err(diags) => prop_assert!(
+                diags.iter().all(|d| d.location.is_some()),
+                "{}", render(&diags)
+            ),
         }
     }
+}
+
+/// Of the replies drawn from the vocabulary, most parse: the property above
+/// tests builds, not only refusals.
+#[test]
+fn most_replies_drawn_from_the_vocabulary_parse() {
+    let (schema, onto) = (schema(), ontology());
+    let inst = OfflineInstantiator::new(&schema, &onto);
+    let vocab = Vocabulary::new(&schema, &onto);
+    let instruction = "Exit the bedroom, turn left and enter the bathroom. Wait by the sink.";
+    let (mut parsed, mut tried) = (0, 0);
+    for action in &vocab.actions {
+        for label in vocab.labels.iter().step_by(7) {
+            let mut stages = inst.reading(instruction);
+            stages[0]["action"] = serde_json::json!(action);
+            stages[0]["target"] = serde_json::json!(label);
+            tried += 1;
+            let src = SourceFile::new("<reply>", to_reply(&stages));
+            parsed += usize::from(parse_reply(&src, instruction, &schema, &onto).is_ok());
+        }
+    }
+    assert!(parsed * 2 > tried, "{parsed} of {tried} parse");
 }

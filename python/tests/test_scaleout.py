@@ -1,7 +1,7 @@
 """Scale-out from Python: `bench --shard I/N` tasks run by Dask, merged into
 the tables the unsharded run prints."""
 
-import pathlib
+import json
 import subprocess
 import sys
 
@@ -20,4 +20,7 @@ def test_dask_shards_merge_into_the_unsharded_tables(cli, tmp_path):
                    cwd=REPO, check=True, capture_output=True)
     for f in ("tables.md", "episodes.jsonl"):
         assert (merged / f).read_text() == (whole / f).read_text(), f
-    assert isinstance(merged, pathlib.Path)
+    # Every run is there once: 4 episodes per split, 2 splits, 3 agents.
+    runs = [json.loads(line) for line in (merged / "episodes.jsonl").read_text().splitlines()]
+    assert len(runs) == 4 * 2 * 3
+    assert len({(r["split"], r["episode"], r["agent"]) for r in runs}) == len(runs)
