@@ -736,3 +736,53 @@ fn through_double_doors_into_another_bedroom_the_exit_hands_on() {
         assert_eq!(handed_on_at, passes.then_some(12), "{xs:?}");
     }
 }
+
+/// Every context variable means what `tests/common/reference.rs` says it
+/// means: for each stage of the sink trace active in turn, on every example
+/// packet, the engine's context equals the direct interpretation. A variable
+/// declared without a stated meaning fails here (not only in `cargo bench`).
+#[test]
+fn every_context_variable_is_what_its_reference_says() {
+    let engine = engine();
+    let project = project();
+    let rules = project.rules(None).expect("rules");
+    let interp = contextflow::rules::Interpreter::new(&rules, &engine.schema, &engine.ontology);
+    // The example packet and every packet of the runtime fixtures.
+    let mut texts = vec![std::fs::read_to_string(
+        root().join("contracts/examples/evidence/sink_search_in_view.json"),
+    )
+    .expect("example packet")];
+    let fixtures = root().join("tests/fixtures/runtime");
+    for e in std::fs::read_dir(&fixtures).expect("fixtures") {
+        let p = e.expect("entry").path();
+        if p.extension().is_some_and(|x| x == "json") {
+            let v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&p).expect("fixture")).expect("json");
+            for packet in v["packets"].as_array().into_iter().flatten() {
+                texts.push(packet["packet"].to_string());
+            }
+        }
+    }
+    assert!(texts.len() >= 20, "{} packets", texts.len());
+    let wf0 = sink_workflow(&engine);
+    let mut checked = 0;
+    for active in 0..wf0.stages.len() {
+        let mut wf = wf0.clone();
+        for (i, s) in wf.stages.iter_mut().enumerate() {
+            s.status = match i.cmp(&active) {
+                std::cmp::Ordering::Less => contextflow::StageStatus::Done,
+                std::cmp::Ordering::Equal => contextflow::StageStatus::Active,
+                std::cmp::Ordering::Greater => contextflow::StageStatus::Pending,
+            };
+        }
+        for text in &texts {
+            let ev =
+                contextflow::evidence::from_str("packet", text, &engine.schema, &engine.ontology)
+                    .expect("a packet of the shipped files");
+            let off = common::reference::disagreements(&engine, &interp, &wf, &ev);
+            assert!(off.is_empty(), "stage {active}, {text}: {}", off.join("; "));
+            checked += 1;
+        }
+    }
+    assert!(checked >= 80);
+}

@@ -69,8 +69,11 @@ impl Evidence {
 
 /// Declares the engine context variables once: each one's enum variant,
 /// rule path, type and doc. The enum, [`CtxVar::ALL`], the slot counts and
-/// [`CtxVar::index`] all derive from this list, so adding a variable is one
-/// line here and its computation in [`crate::decide::Engine::context`].
+/// [`CtxVar::index`] all derive from this list. Adding a variable is one
+/// line here, its computation in [`crate::decide::Engine::context`], and its
+/// meaning stated again in `tests/common/reference.rs` (a test fails until
+/// it is); `contextflow decide` then lists it, which the snapshot
+/// `tests/snapshots/cli__decide_sink_c3.snap` pins (docs/extending.md).
 /// Booleans come first and numbers after: each kind is indexed from 0 into
 /// its own array of [`Context`].
 macro_rules! context_variables {

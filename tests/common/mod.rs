@@ -1,6 +1,7 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
+pub mod reference;
 pub mod runtime;
 
 use contextflow::diag::{Diagnostic, SourceFile};
