@@ -173,30 +173,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
         } else {
             MonitorHandle::Inline(Box::new(DelayedMonitor::new(core)))
         };
-        let mut s = Session {
-            engine,
-            live: None,
-            planner: Planner::new(workflow),
-            port,
-            monitor: Some(monitor),
-            trace: None,
-            pending: vec![],
-            plan_changed: true,
-            exec_started: 0,
-            finished: false,
-            latency: cfg.monitor.latency,
-            changed_at: None,
-            annotation: Annotation::default(),
-            naming: (false, false),
-            ended: false,
-            belief: None,
-            supervisor: None,
-        };
-        s.belief = Some(StageBelief::new(
-            BeliefConfig::default(),
-            &s.engine.schema,
-            &s.planner.workflow,
-        ));
+        let mut s = Session::assemble(engine, workflow, port, Some(monitor), cfg.monitor.latency);
         if let Some(k) = s.planner.workflow.active() {
             s.pending.push(StageEvent::Activated { stage: k });
             if let Some(e) = s.planner.assignment {
@@ -205,6 +182,43 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
             }
         }
         Ok(s)
+    }
+
+    /// A session before its first stage is started: the one place its
+    /// fields are laid out. With a monitor, the plan counts as changed so the
+    /// monitor hears of it with the first step.
+    fn assemble(
+        engine: EngineRef<'e>,
+        workflow: Workflow,
+        port: P,
+        monitor: Option<MonitorHandle>,
+        latency: u32,
+    ) -> Self {
+        let planner = Planner::new(workflow);
+        let belief = Some(StageBelief::new(
+            BeliefConfig::default(),
+            &engine.schema,
+            &planner.workflow,
+        ));
+        Session {
+            engine,
+            live: None,
+            planner,
+            port,
+            plan_changed: monitor.is_some(),
+            monitor,
+            trace: None,
+            pending: vec![],
+            exec_started: 0,
+            finished: false,
+            latency,
+            changed_at: None,
+            annotation: Annotation::default(),
+            naming: (false, false),
+            ended: false,
+            belief,
+            supervisor: None,
+        }
     }
 
     /// The stage belief runs with `cfg` (sources `off`: no belief, the
@@ -228,30 +242,7 @@ impl<'e, P: ExecutorPort> Session<'e, P> {
 
     /// A session fed packets directly (hand-made evidence, replay): no monitor.
     pub fn without_monitor(engine: impl Into<EngineRef<'e>>, workflow: Workflow, port: P) -> Self {
-        let mut s = Session {
-            engine: engine.into(),
-            live: None,
-            planner: Planner::new(workflow),
-            port,
-            monitor: None,
-            trace: None,
-            pending: vec![],
-            plan_changed: false,
-            exec_started: 0,
-            finished: false,
-            latency: 0,
-            changed_at: None,
-            annotation: Annotation::default(),
-            naming: (false, false),
-            ended: false,
-            belief: None,
-            supervisor: None,
-        };
-        s.belief = Some(StageBelief::new(
-            BeliefConfig::default(),
-            &s.engine.schema,
-            &s.planner.workflow,
-        ));
+        let mut s = Session::assemble(engine.into(), workflow, port, None, 0);
         if let (Some(k), Some(e)) = (s.planner.workflow.active(), s.planner.assignment) {
             let goal = s.planner.goal(k);
             s.port.start(e, &goal);
