@@ -483,12 +483,8 @@ fn a_hundred_tcp_sessions_of_a_thousand_packets_lose_and_reorder_nothing() {
         .stderr(Stdio::inherit())
         .spawn()
         .expect("serve starts");
-    let mut first = String::new();
-    BufReader::new(child.stdout.take().expect("stdout"))
-        .read_line(&mut first)
-        .expect("listening line");
+    let listening = common::listening(&mut child);
     let server = Killed(child);
-    let listening: Value = serde_json::from_str(&first).expect("json");
     let address = listening["address"].as_str().expect("address").to_string();
     let token = std::fs::read_to_string(&token_file).expect("token written");
     let token = std::sync::Arc::new(token.trim().to_string());

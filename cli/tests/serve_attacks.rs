@@ -44,12 +44,7 @@ impl Server {
             .stderr(Stdio::piped())
             .spawn()
             .expect("serve starts");
-        let mut first = String::new();
-        BufReader::new(child.stdout.take().expect("stdout"))
-            .read_line(&mut first)
-            .expect("listening line");
-        let v: Value = serde_json::from_str(&first)
-            .unwrap_or_else(|_| panic!("not a listening line: {first:?}"));
+        let v = common::listening(&mut child);
         let at = v["address"]
             .as_str()
             .or(v["socket"].as_str())
@@ -252,18 +247,23 @@ fn path_attacks_are_refused_located_and_leave_every_file_untouched() {
             .map(|(what, name)| (*what, json!({"workflow": good, "trace": name}))),
     );
     let mut table = String::from("| attack | code | reply |\n|---|---|---|\n");
-    for (i, (what, fields)) in attacks.iter().enumerate() {
-        let mut msg = json!({"id": i, "op": "open"});
-        for (k, v) in fields.as_object().expect("object") {
-            msg[k] = v.clone();
-        }
+    // One message out, its reply line in (and as JSON).
+    let mut exchange = |msg: &Value| -> (String, Value) {
         input
             .write_all(format!("{msg}\n").as_bytes())
             .expect("write");
         input.flush().expect("flush");
         let mut line = String::new();
         output.read_line(&mut line).expect("reply");
-        let r: Value = serde_json::from_str(&line).expect("json");
+        let r = serde_json::from_str(&line).expect("json");
+        (line, r)
+    };
+    for (i, (what, fields)) in attacks.iter().enumerate() {
+        let mut msg = json!({"id": i, "op": "open"});
+        for (k, v) in fields.as_object().expect("object") {
+            msg[k] = v.clone();
+        }
+        let (line, r) = exchange(&msg);
         assert_eq!(r["ok"], json!(false), "{what}: {r}");
         assert_eq!(r["error"]["code"], json!("refused"), "{what}: {r}");
         assert_eq!(
@@ -287,13 +287,7 @@ fn path_attacks_are_refused_located_and_leave_every_file_untouched() {
     }
     // What is allowed still works: a contract in the project, a new trace.
     let ok = json!({"id": "ok", "op": "open", "workflow": good, "trace": "new.jsonl"});
-    input
-        .write_all(format!("{ok}\n").as_bytes())
-        .expect("write");
-    input.flush().expect("flush");
-    let mut line = String::new();
-    output.read_line(&mut line).expect("reply");
-    let r: Value = serde_json::from_str(&line).expect("json");
+    let (_, r) = exchange(&ok);
     assert_eq!(r["ok"], json!(true), "{r}");
     drop(input);
     assert!(server.wait().expect("exit").success());

@@ -2,7 +2,9 @@
 //! projects of one's own copied from the shipped files.
 #![allow(dead_code)]
 
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
+use std::process::Child;
 
 /// The workspace root (the tests run from `cli/`).
 pub fn root() -> PathBuf {
@@ -32,4 +34,13 @@ fn copy_dir(from: &Path, to: &Path) {
             std::fs::copy(&p, to.join(e.file_name())).expect("copy");
         }
     }
+}
+
+/// The first line a listening server prints (`{"event":"listening",…}`).
+pub fn listening(child: &mut Child) -> serde_json::Value {
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().expect("the server's stdout is piped"))
+        .read_line(&mut first)
+        .expect("listening line");
+    serde_json::from_str(&first).unwrap_or_else(|_| panic!("not a listening line: {first:?}"))
 }
