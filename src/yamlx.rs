@@ -52,15 +52,66 @@ fn load_error(src: &SourceFile, e: LoadError) -> Diagnostic {
     };
     let d = Diagnostic::error(ReadCode::Yaml, msg).expected(expected);
     match marker {
-        Some(m) => d.at_line_col(src, m.line().max(1), m.column().max(1), 1),
+        Some(m) => at_marker(d, src, m.line(), m.column(), 1),
         None => d.in_file(&src.name),
     }
+}
+
+/// Locates `d` at a YAML marker's 1-based line and column. YAML breaks
+/// lines at `\r\n`, `\r` and `\n`, the source file at `\n` only: the
+/// marker's line is counted YAML's way in the text, and the place found
+/// there is what the file's own numbering then reports, so a lone `\r`
+/// cannot put an error past the file's last line.
+fn at_marker(
+    d: Diagnostic,
+    src: &SourceFile,
+    line: usize,
+    column: usize,
+    len: usize,
+) -> Diagnostic {
+    if !src.text.contains('\r') {
+        return d.at_line_col(src, line.max(1), column.max(1), len);
+    }
+    let text: &str = &src.text;
+    let mut start = 0;
+    let mut at_line = 1;
+    let bytes = text.as_bytes();
+    let mut i = 0;
+    while at_line < line.max(1) && i < bytes.len() {
+        match bytes[i] {
+            b'\n' => {
+                at_line += 1;
+                start = i + 1;
+            }
+            b'\r' => {
+                at_line += 1;
+                if bytes.get(i + 1) == Some(&b'\n') {
+                    i += 1;
+                }
+                start = i + 1;
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    let offset = text[start.min(text.len())..]
+        .char_indices()
+        .take_while(|&(_, c)| c != '\n' && c != '\r')
+        .nth(column.max(1) - 1)
+        .map_or_else(
+            || {
+                let rest = &text[start.min(text.len())..];
+                start + rest.find(['\n', '\r']).unwrap_or(rest.len())
+            },
+            |(k, _)| start + k,
+        );
+    d.at(src, offset.min(text.len()), len)
 }
 
 /// Attach the start of a YAML span to a diagnostic.
 pub fn at(d: Diagnostic, src: &SourceFile, span: &YSpan, len: usize) -> Diagnostic {
     match span.start() {
-        Some(m) => d.at_line_col(src, m.line().max(1), m.column().max(1), len),
+        Some(m) => at_marker(d, src, m.line(), m.column(), len),
         None => d.in_file(&src.name),
     }
 }

@@ -480,3 +480,16 @@ fn evidence_readers_agree_on_corner_cases() {
         assert_eq!(fast, slow, "{text}");
     }
 }
+
+/// YAML breaks lines at a lone `\r`, the source file does not: an error
+/// after one is still located on a line of the file (found by the mutation
+/// properties above, which hold every refusal to a place in its input).
+#[test]
+fn a_yaml_error_after_a_lone_carriage_return_is_located_in_the_file() {
+    let text = "classes:\r  sink: {kind: object\r  bed: {kind: object}\n";
+    let src = SourceFile::new("fuzz", text);
+    let diags = contextflow::Ontology::from_source(&src).expect_err("unclosed mapping");
+    refused_located("ontology", text, &diags);
+    let rules = RuleSet::from_sources(vec![src.clone()]).expect_err("not a rule file");
+    refused_located("rules", text, &rules);
+}
