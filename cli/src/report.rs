@@ -10,7 +10,7 @@ use contextflow::runtime::BoardView;
 use contextflow::UpdateKind;
 use contextflow_harness::bench;
 use contextflow_harness::bench::{Report, SetTable};
-use contextflow_harness::faults::study::FORMAT as FAULT_STUDY_FORMAT;
+use contextflow_harness::fault_study::FORMAT as FAULT_STUDY_FORMAT;
 use contextflow_harness::scenes::{scene_of, Scene};
 use contextflow_harness::trace_meta::{Place, TraceMeta};
 use contextflow_sim::render::{svg, PX};

@@ -15,10 +15,12 @@
 
 pub mod agents;
 pub mod align;
+pub mod annotation;
 pub mod audit;
 pub mod bench;
 pub mod embodiment;
 pub mod episode;
+pub mod fault_study;
 pub mod faults;
 pub mod graph;
 pub mod port;

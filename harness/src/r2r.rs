@@ -7,6 +7,7 @@
 //! (a random walk and the shortest-path oracle) bracket them.
 
 use crate::agents::{Agent, Engines};
+use crate::annotation::GraphEpisode;
 use crate::audit::Support;
 use crate::bench::{run_parallel, write_outputs, Traces};
 use crate::episode::{drive, workflow_for, Recording, WorldProfile};
@@ -18,7 +19,7 @@ use crate::trace_meta::{Place, TraceMeta};
 use contextflow::runtime::BeliefConfig;
 use contextflow::Ontology;
 use contextflow_sim::graph::data::{
-    load_split, Building, CategoryMap, DataDir, LandmarkAlignment, R2rEpisode, Regions,
+    load_split, Building, CategoryMap, DataDir, LandmarkAlignment, Regions,
 };
 use contextflow_sim::graph::executors::{Fault, GraphRouteNavConfig};
 use contextflow_sim::graph::metrics::{evaluate, summarise, GraphMetrics, GraphSummary};
@@ -32,25 +33,6 @@ use std::path::{Path, PathBuf};
 
 /// R2R's paths have 4–6 edges (mean 5); the random walk takes 5, then stops.
 pub const RANDOM_MOVES: u32 = 5;
-
-/// An episode with its reference path as viewpoint indices of its building.
-#[derive(Debug, Clone)]
-pub struct GraphEpisode {
-    pub episode: R2rEpisode,
-    pub reference: Vec<usize>,
-    pub start: usize,
-}
-
-impl GraphEpisode {
-    /// A seed per instruction, so every agent sees the same noise stream.
-    pub fn seed(&self) -> u64 {
-        self.episode.path_id * 8 + self.episode.instruction_index as u64
-    }
-
-    pub fn words(&self) -> usize {
-        self.episode.instruction.split_whitespace().count()
-    }
-}
 
 /// A split of R2R with the buildings it needs.
 pub struct R2rData {

@@ -5,7 +5,7 @@
 use contextflow::project::Project;
 use contextflow_harness::agents::{Agent, Engines};
 use contextflow_harness::bench::Traces;
-use contextflow_harness::faults::study::FaultStudy;
+use contextflow_harness::fault_study::FaultStudy;
 use contextflow_harness::r2r::{aggregate, run, FaultRun, R2rData, R2rOptions, R2rResult};
 use std::path::{Path, PathBuf};
 

@@ -20,10 +20,8 @@
 //! should cost what it costs.
 
 pub mod detector;
-pub mod study;
 
-use crate::align::{gold, lar2r_ties, overlapping_most, word_at, Gold, Ties};
-use crate::r2r::GraphEpisode;
+use crate::annotation::{gold, lar2r_ties, overlapping_most, word_at, Gold, GraphEpisode, Ties};
 use contextflow::instantiate::{words, Token};
 use contextflow::runtime::StageGoal;
 use contextflow_sim::executors::{Report, Status};
@@ -157,7 +155,7 @@ impl Stretches {
 /// One episode's faults: which executor each stretch started with (the one
 /// the follower stands in for), how often it has been run, the follower
 /// running now, every fault committed, and what the agent did with each of
-/// the followers' reports (the detector tables, [`study::Detection`]).
+/// the followers' reports (the detector tables, [`detector::Detection`]).
 pub struct EpisodeFaults {
     rate: f64,
     seed: u64,

@@ -1,8 +1,8 @@
 //! The fault study's report: SR, SPL and nDTW per fault rate and agent, the
 //! layer's paired leads, and the curves as an SVG figure.
 
-use super::detector::{self, DetectorTable};
 use crate::agents::Agent;
+use crate::faults::detector::{self, DetectorTable};
 use crate::r2r::R2rResult;
 use contextflow_sim::graph::executors::Fault;
 use contextflow_sim::graph::metrics::{summarise, GraphMetrics, GraphSummary};
