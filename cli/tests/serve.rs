@@ -121,23 +121,13 @@ type Fixture = (String, Vec<(u64, Value)>, Vec<Decided>);
 
 /// `contextflow follow --json` on a fixture.
 fn follow(name: &str, root_arg: Option<&Path>) -> Vec<Decided> {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_contextflow"));
+    let fixture = root().join("tests/fixtures/runtime").join(name);
+    let mut args: Vec<&std::ffi::OsStr> = vec![];
     if let Some(r) = root_arg {
-        cmd.arg("--root").arg(r);
+        args.extend(["--root".as_ref(), r.as_os_str()]);
     }
-    let out = cmd
-        .args(["follow", "--json"])
-        .arg(root().join("tests/fixtures/runtime").join(name))
-        .current_dir(root())
-        .env_remove("CONTEXTFLOW_ROOT")
-        .output()
-        .expect("follow runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let rows: Value = serde_json::from_slice(&out.stdout).expect("json");
+    args.extend(["follow".as_ref(), "--json".as_ref(), fixture.as_os_str()]);
+    let rows = common::json_of(&args);
     rows.as_array()
         .expect("rows")
         .iter()

@@ -736,17 +736,5 @@ fn kill_9_mid_session_leaves_every_trace_readable_to_its_last_record() {
 }
 
 fn replay(trace: &Path) -> Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_contextflow"))
-        .args(["replay", "--json"])
-        .arg(trace)
-        .current_dir(root())
-        .env_remove("CONTEXTFLOW_ROOT")
-        .output()
-        .expect("replay runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("replay json")
+    common::json_of(&["replay".as_ref(), "--json".as_ref(), trace.as_os_str()])
 }

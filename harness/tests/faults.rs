@@ -33,19 +33,23 @@ fn setup() -> (Engines, R2rData) {
     (engines, data)
 }
 
-fn study(engines: &Engines, data: &R2rData, rate: f64) -> Vec<R2rResult> {
-    let opts = R2rOptions {
+/// A run at `rate` (`None`: the benchmark, not the study), in memory.
+fn options(rate: Option<f64>, traces: Traces) -> R2rOptions {
+    R2rOptions {
         threads: 2,
         out: None,
-        traces: Traces::None,
+        traces,
         progress: false,
         repairs: Default::default(),
         belief: Default::default(),
-        faults: Some(FaultRun { rate, lar2r: None }),
+        faults: rate.map(|rate| FaultRun { rate, lar2r: None }),
         first_move_given: false,
         claim_unseen_targets: false,
-    };
-    run(data, &AGENTS, engines, &opts).expect("the study runs")
+    }
+}
+
+fn study(engines: &Engines, data: &R2rData, rate: f64) -> Vec<R2rResult> {
+    run(data, &AGENTS, engines, &options(Some(rate), Traces::None)).expect("the study runs")
 }
 
 fn sr(results: &[R2rResult], agent: Agent) -> f64 {
@@ -196,18 +200,13 @@ fn the_oracle_monitor_takes_every_true_claim_and_no_faulty_one() {
     let engines = Engines::load(&project, None, &oracle).expect("engines");
     let (_, data) = setup();
     let run_at = |rate: f64| {
-        let opts = R2rOptions {
-            threads: 2,
-            out: None,
-            traces: Traces::Aligned,
-            progress: false,
-            repairs: Default::default(),
-            belief: Default::default(),
-            faults: Some(FaultRun { rate, lar2r: None }),
-            first_move_given: false,
-            claim_unseen_targets: false,
-        };
-        run(&data, &oracle, &engines, &opts).expect("the study runs")
+        run(
+            &data,
+            &oracle,
+            &engines,
+            &options(Some(rate), Traces::Aligned),
+        )
+        .expect("the study runs")
     };
     for rate in [0.0, 0.5] {
         let rs = run_at(rate);
@@ -232,17 +231,6 @@ fn the_oracle_monitor_takes_every_true_claim_and_no_faulty_one() {
         }
     }
     // Only the study knows the truth it is told.
-    let plain = R2rOptions {
-        threads: 1,
-        out: None,
-        traces: Traces::None,
-        progress: false,
-        repairs: Default::default(),
-        belief: Default::default(),
-        faults: None,
-        first_move_given: false,
-        claim_unseen_targets: false,
-    };
-    let err = run(&data, &oracle, &engines, &plain).expect_err("refused");
+    let err = run(&data, &oracle, &engines, &options(None, Traces::None)).expect_err("refused");
     assert!(err.contains("fault study"), "{err}");
 }

@@ -44,3 +44,20 @@ pub fn listening(child: &mut Child) -> serde_json::Value {
         .expect("listening line");
     serde_json::from_str(&first).unwrap_or_else(|_| panic!("not a listening line: {first:?}"))
 }
+
+/// `contextflow ARGS` run from the workspace root: its JSON output (it must
+/// succeed).
+pub fn json_of(args: &[&std::ffi::OsStr]) -> serde_json::Value {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_contextflow"))
+        .args(args)
+        .current_dir(root())
+        .env_remove("CONTEXTFLOW_ROOT")
+        .output()
+        .expect("contextflow runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("json")
+}
