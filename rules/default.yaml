@@ -3,10 +3,22 @@
 # (`active.*`), later stages (`downstream.*`), the evidence packet and the
 # memory cues the monitor attaches (`memory.*`). Rows are tried top to bottom;
 # the first whose conditions all hold fires (`hit_policy: first`). A condition
-# is `true`, `false`, `-` (don't care) or a threshold such as `< 0.35`.
+# is `true`, `false`, `-` (don't care) or a threshold such as `< 0.35`, or
+# one the costs below set (`>= promote`; src/rules/costs.rs, docs/belief.md).
 version: 1
 name: default
 hit_policy: first
+
+# What each mistake costs, relative to each other. A promotion on the layer's
+# own evidence needs the stage belief at `promote` = early / (early + late);
+# a claim is taken at `accept` = missed / (missed + false_rejection); an
+# executor at least `trusted` (= promote) reliable is waited for while it
+# walks. Chosen on the fault study's train split (docs/belief.md, "Trust").
+costs:
+  early_promotion: 3
+  late_promotion: 1
+  false_rejection: 1
+  missed_fault: 1
 
 factors:
   handoff_met:
@@ -69,6 +81,9 @@ factors:
   stage_failures:
     expr: memory.stage_failures
     doc: Failures recorded for the active stage (its carriers ending short).
+  executor_trust:
+    expr: executor.trust
+    doc: The trust in the executor, the posterior probability that its reports are true (its schema prior, or the host's calibration, moved by what later evidence said of its reports).
   belief_done:
     expr: active.done_p
     doc: The stage belief's probability that the active stage is done (a later stage is in progress), from the distance walked for a stage of its kind and the evidence; 1 without a belief.
@@ -83,9 +98,14 @@ rows:
     explain: "endpoint evidence for {active} holds; stop"
 
   - id: handoff
-    when: { terminal: false, handoff_met: true, executor_acted: true }
+    when: { terminal: false, handoff_met: true, executor_acted: true, belief_done: ">= promote" }
     update: { promote: next }
-    explain: "handoff of {active} holds; advance to {target}"
+    explain: "handoff of {active} holds and the stage belief, {executor}'s reports weighed by its trust, makes the stage done (p {belief_done}); advance to {target}"
+
+  - id: handoff_over_untrusted
+    when: { terminal: false, handoff_met: true, executor_acted: true, executor_trust: "< trusted" }
+    update: { promote: next }
+    explain: "handoff of {active} holds, and {executor} is not trusted enough (trust {executor_trust}) for its walking on to outweigh it; advance to {target}"
 
   - id: handoff_before_acting
     when: { terminal: false, handoff_met: true }
@@ -122,8 +142,18 @@ rows:
     update: complete
     explain: "{executor} claims arrival at {active} again after a failure to ground it (the first claim was refined or handed on); a third pass would stop where this one did, so stop on the executor's word (an unsupported stop unless the truth says otherwise)"
 
+  - id: claim_taken_at_endpoint
+    when: { terminal: true, executor_succeeded: true, executor_trust: ">= trusted", belief_done: ">= accept" }
+    update: complete
+    explain: "{executor}, trusted (trust {executor_trust}), claims arrival at {active}, and the stage belief with its claim makes the stage more likely done than the costs of doubting it allow (p {belief_done}); stop"
+
+  - id: claim_taken
+    when: { terminal: false, executor_succeeded: true, executor_trust: ">= trusted", belief_done: ">= accept" }
+    update: { promote: next }
+    explain: "{executor}, trusted (trust {executor_trust}), claims {active} done, and the stage belief with its claim makes it more likely done than the costs of doubting it allow (p {belief_done}); advance to {target}"
+
   - id: stage_lock
-    when: { handoff_met: false, downstream_supported: true, supported_past_exit: false, belief_done: ">= 0.7" }
+    when: { handoff_met: false, downstream_supported: true, supported_past_exit: false, belief_done: ">= promote" }
     update: { promote: supported }
     explain: "evidence for a later stage ({target}) is already grounded while {active} is still active, and the stage belief agrees that {active} is done (p {belief_done}; 1 without a belief); promote the frontier"
 
@@ -163,9 +193,9 @@ rows:
     explain: "{executor} ended but the handoff of {active} is not grounded; keep the stage and do not advance"
 
   - id: vague_contract
-    when: { expected_seen: true, grounding_uncertain: ">= 0.5", can_refine: true }
+    when: { expected_seen: true, grounding_uncertain: ">= 0.5", can_refine: true, executor_trust: "< trusted" }
     update: refine
-    explain: "expected evidence is in view but ambiguous (uncertainty {grounding_uncertain}); sharpen the requirement ({target})"
+    explain: "expected evidence is in view but ambiguous (uncertainty {grounding_uncertain}), and {executor} is not trusted enough (trust {executor_trust}) to carry the stage on its own judgement; sharpen the requirement ({target})"
 
   - id: otherwise_continue
     update: continue

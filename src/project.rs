@@ -24,7 +24,7 @@ pub const ONTOLOGY_PATH: &str = "contracts/ontology.yaml";
 /// The default rule file, relative to a project root.
 pub const RULES_PATH: &str = "rules/default.yaml";
 
-const EMBEDDED_SCHEMA: &str = include_str!("../grammar/evidence.cfs");
+pub(crate) const EMBEDDED_SCHEMA: &str = include_str!("../grammar/evidence.cfs");
 const EMBEDDED_ONTOLOGY: &str = include_str!("../contracts/ontology.yaml");
 const EMBEDDED_RULES: &str = include_str!("../rules/default.yaml");
 

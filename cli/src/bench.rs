@@ -539,7 +539,9 @@ fn cmd_fault_study(project: &Project, a: BenchArgs) -> CmdResult {
         rates.len(),
         threads(a.threads)
     );
-    let belief = belief_config(BeliefConfig::default(), a.belief.as_deref())?;
+    let schema = project.schema()?;
+    let world = contextflow_harness::fault_study::study_belief(BeliefConfig::default(), &schema);
+    let belief = belief_config(world, a.belief.as_deref())?;
     let mut runs = vec![];
     for &rate in &rates {
         let dir = a.out.join(format!("rate-{:02.0}", 100.0 * rate));

@@ -19,7 +19,7 @@
 use contextflow::Workflow;
 use contextflow::{LabelKind, Ontology};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
 /// The true state where the body is, this step.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -33,7 +33,7 @@ pub struct Truth {
 }
 
 /// Counts of an episode's judged handoffs.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Support {
     /// Stages handed on whose goal could be judged.
     pub handoffs: u32,
@@ -45,14 +45,54 @@ pub struct Support {
     /// Of those, the ones made away from the stop stage's target.
     #[serde(default)]
     pub unsupported_stops: u32,
+    /// Per executor, its claims of success whose stage could be judged, and
+    /// how many were true: what a reliability prior is calibrated from
+    /// (counted where executors run undisturbed, by the baselines).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub claims: BTreeMap<String, ClaimTally>,
+}
+
+/// An executor's judged claims.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ClaimTally {
+    /// Claims whose stage names something checkable.
+    pub judged: u32,
+    /// Of those, the ones made where the stage's goal was achieved.
+    pub true_claims: u32,
+    /// Steps it walked on, having acted, in a stage that names something
+    /// checkable.
+    #[serde(default)]
+    pub walks_judged: u32,
+    /// Of those, the ones taken before the stage's goal was achieved (a
+    /// walking report is true while the stage is not done).
+    #[serde(default)]
+    pub true_walks: u32,
+}
+
+impl ClaimTally {
+    /// The share of judged claims that were true (none judged: 0).
+    pub fn precision(&self) -> f64 {
+        if self.judged == 0 {
+            0.0
+        } else {
+            f64::from(self.true_claims) / f64::from(self.judged)
+        }
+    }
 }
 
 impl Support {
-    pub fn add(&mut self, o: Support) {
+    pub fn add(&mut self, o: &Support) {
         self.handoffs += o.handoffs;
         self.unsupported += o.unsupported;
         self.stops += o.stops;
         self.unsupported_stops += o.unsupported_stops;
+        for (e, t) in &o.claims {
+            let mine = self.claims.entry(e.clone()).or_default();
+            mine.judged += t.judged;
+            mine.true_claims += t.true_claims;
+            mine.walks_judged += t.walks_judged;
+            mine.true_walks += t.true_walks;
+        }
     }
 
     /// The unsupported share of judged handoffs (0 with none judged).
@@ -113,22 +153,70 @@ impl StageAudit {
         }
     }
 
+    /// `executor` claims stage `k` of `wf` done with the body where `truth`
+    /// says: the claim is tallied, true if the stage's goal is achieved.
+    pub fn claimed(
+        &mut self,
+        wf: &Workflow,
+        k: usize,
+        executor: &str,
+        ontology: &Ontology,
+        truth: &Truth,
+    ) {
+        let achieved = if wf.stages.get(k).is_some_and(|s| s.terminal) {
+            self.stop_supported(wf, ontology, truth)
+        } else {
+            self.achieved(wf, k, ontology, truth)
+        };
+        if let Some(achieved) = achieved {
+            let t = self.support.claims.entry(executor.to_string()).or_default();
+            t.judged += 1;
+            t.true_claims += u32::from(achieved);
+        }
+    }
+
+    /// `executor` walks on in stage `k` of `wf` with the body where `truth`
+    /// says: the walk is tallied, true if the stage's goal is not achieved.
+    pub fn walked(
+        &mut self,
+        wf: &Workflow,
+        k: usize,
+        executor: &str,
+        ontology: &Ontology,
+        truth: &Truth,
+    ) {
+        let achieved = if wf.stages.get(k).is_some_and(|s| s.terminal) {
+            self.stop_supported(wf, ontology, truth)
+        } else {
+            self.achieved(wf, k, ontology, truth)
+        };
+        if let Some(achieved) = achieved {
+            let t = self.support.claims.entry(executor.to_string()).or_default();
+            t.walks_judged += 1;
+            t.true_walks += u32::from(!achieved);
+        }
+    }
+
     /// The body STOPs where `truth` says: judged by `wf`'s stop stage.
     pub fn stopped(&mut self, wf: &Workflow, ontology: &Ontology, truth: &Truth) {
-        let Some(target) = wf.stages.last().and_then(|s| s.target) else {
+        let Some(supported) = self.stop_supported(wf, ontology, truth) else {
             return;
-        };
-        let Some(name) = ontology.classes.get(target as usize).map(|c| &c.name) else {
-            return;
-        };
-        let supported = match ontology.kind(target) {
-            Some(LabelKind::Room) => truth.room.as_deref() == Some(name.as_str()),
-            _ => truth.reached.contains(name),
         };
         self.support.stops += 1;
         if !supported {
             self.support.unsupported_stops += 1;
         }
+    }
+
+    /// Whether a STOP where `truth` says meets `wf`'s stop stage (none: it
+    /// names no target).
+    fn stop_supported(&self, wf: &Workflow, ontology: &Ontology, truth: &Truth) -> Option<bool> {
+        let target = wf.stages.last().and_then(|s| s.target)?;
+        let name = ontology.classes.get(target as usize).map(|c| &c.name)?;
+        Some(match ontology.kind(target) {
+            Some(LabelKind::Room) => truth.room.as_deref() == Some(name.as_str()),
+            _ => truth.reached.contains(name),
+        })
     }
 
     /// Whether stage `k`'s goal is achieved with the body where `truth`

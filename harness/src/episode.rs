@@ -613,9 +613,15 @@ fn run_baseline<E: Embodiment>(
         let truth = port.truth();
         audit.observe(Some(k), &truth);
         if port.act() {
+            let name = engine.executor_name(carrier);
+            audit.walked(&wf, k, name, &engine.ontology, &truth);
             continue;
         }
         let succeeded = port.report().status == ExecStatus::Succeeded;
+        if succeeded {
+            let name = engine.executor_name(carrier);
+            audit.claimed(&wf, k, name, &engine.ontology, &truth);
+        }
         let last = k + 1 == wf.stages.len();
         // A search pass on the terminal stage ends by its own criterion; the
         // stage still needs its endpoint carrier after it.

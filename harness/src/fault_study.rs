@@ -12,6 +12,30 @@ use std::path::Path;
 
 pub const FORMAT: &str = "contextflow-r2r-faults/1";
 
+/// The reliability of the study's followers, calibrated on the train
+/// split's first 2,000 instructions over the whole sweep (0, 10, 20, 30 and
+/// 50% pooled, so it is no function of the rate a run uses): 85.0% of the
+/// claims exec-driven's followers made were true, and they walked on past a
+/// stretch's end about one step in ten (`scripts/reliability.py`; an
+/// executor is as reliable as its weaker kind of report). The followers
+/// stand in under the names of the executors they replace, so the study's
+/// world declares it for every executor.
+pub const FOLLOWER_RELIABILITY: f64 = 0.85;
+
+/// The study's belief: the R2R world's, with the followers' reliability.
+pub fn study_belief(
+    mut world: contextflow::runtime::BeliefConfig,
+    schema: &contextflow::lang::Schema,
+) -> contextflow::runtime::BeliefConfig {
+    for e in &schema.executors {
+        world
+            .reliability
+            .entry(e.name.clone())
+            .or_insert(FOLLOWER_RELIABILITY);
+    }
+    world
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StudyRow {
     pub rate: f64,

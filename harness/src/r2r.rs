@@ -552,7 +552,7 @@ pub fn aggregate(data: &R2rData, results: Vec<R2rResult>) -> R2rReport {
             let ms: Vec<GraphMetrics> = of.iter().map(|r| r.metrics).collect();
             let mut support = Support::default();
             for r in &of {
-                support.add(r.support);
+                support.add(&r.support);
             }
             R2rRow {
                 agent,

@@ -129,6 +129,15 @@ impl Engine {
         cx.set_num(CtxVar::ActiveDoneP, done);
         cx.set_num(CtxVar::DownstreamP, downstream);
         cx.set_num(CtxVar::BeliefEntropy, entropy);
+        let declared = || {
+            let e = self.current_executor(ev)? as usize;
+            Some(self.schema.executors.get(e)?.reliability)
+        };
+        let trust = match belief {
+            Some(b) => b.trust,
+            None => declared().unwrap_or(crate::lang::DEFAULT_RELIABILITY),
+        };
+        cx.set_num(CtxVar::ExecutorTrust, trust);
         let Some(k) = wf.active() else {
             return cx;
         };

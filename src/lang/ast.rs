@@ -318,13 +318,15 @@ pub struct WorkflowAst {
 }
 
 /// One executor of the `executors { … }` block as written:
-/// `route_nav: route "doc"`.
+/// `route_nav: route reliability 0.7 "doc"`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ExecutorAst {
     /// Its name.
     pub name: Name,
     /// The role after the colon, if one is written.
     pub role: Option<Name>,
+    /// The reliability after `reliability`, as written (checked later).
+    pub reliability: Option<Name>,
     /// Its doc string.
     pub doc: Option<String>,
 }

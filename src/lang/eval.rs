@@ -152,6 +152,7 @@ context_variables! {
         WorkflowRemaining "workflow.remaining" Int "number of stages after the active one",
         ActiveDoneP "active.done_p" Prob "the stage belief's probability that the active stage is done: that a later stage is the one in progress (1 without a belief: nothing is held back)",
         DownstreamP "downstream.p" Prob "the stage belief's probability that a stage past the next one is in progress: the plan lags by more than one stage (1 without a belief)",
+        ExecutorTrust "executor.trust" Prob "the trust in the packet's executor: the posterior probability that its reports are true, from the prior the schema declares (or the host calibrated) and what later evidence said of its reports in this episode (the declared prior without a belief)",
         BeliefEntropy "belief.entropy" Prob "entropy of the stage belief over the workflow's stages, normalised to [0, 1] (0: certain, or no belief)",
     }
 }

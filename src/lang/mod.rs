@@ -18,5 +18,5 @@ pub use eval::{AnchorEntry, Context, CtxVar, Evidence, Val};
 pub use parse::parse_expr;
 pub use schema::{
     EnumDecl, ExecutorDecl, ExecutorRole, FieldDecl, FieldKind, FieldNode, FieldTree, RecordDecl,
-    Schema, Slot, Type, PACKET_TAGS,
+    Schema, Slot, Type, DEFAULT_RELIABILITY, PACKET_TAGS,
 };

@@ -41,6 +41,7 @@ fn rule_name(r: Rule) -> &'static str {
         Rule::section_decl => "`packet` or `memory`",
         Rule::executor => "an executor name",
         Rule::executor_role => "`: ROLE` (route, search or approach)",
+        Rule::executor_reliability => "`reliability P` (a probability in [0.5, 1))",
         Rule::stage => "`stage` or `terminal stage`",
         Rule::kw_terminal => "`terminal`",
         Rule::instruction => "`instruction \"...\"`",
@@ -321,16 +322,26 @@ pub fn parse_schema(src: &SourceFile) -> Result<SchemaAst, Diagnostic> {
                     let mut it = ex.into_inner();
                     let name = name_of(&it.next().expect("executor name"), 0);
                     let mut role = None;
+                    let mut reliability = None;
                     let mut doc = None;
                     for p in it {
                         match p.as_rule() {
                             Rule::executor_role => {
                                 role = Some(name_of(&p.into_inner().next().expect("role"), 0));
                             }
+                            Rule::executor_reliability => {
+                                let n = p.into_inner().next().expect("reliability");
+                                reliability = Some(name_of(&n, 0));
+                            }
                             _ => doc = Some(unquote(p.as_str())),
                         }
                     }
-                    ast.executors.push(ExecutorAst { name, role, doc });
+                    ast.executors.push(ExecutorAst {
+                        name,
+                        role,
+                        reliability,
+                        doc,
+                    });
                 }
             }
             Rule::section_decl => {

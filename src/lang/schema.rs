@@ -117,9 +117,20 @@ pub struct ExecutorDecl {
     /// The part it plays, if declared: what the offline instantiator names
     /// it for and what a world builds for it.
     pub role: Option<ExecutorRole>,
+    /// The prior probability that a report of this executor is true (its
+    /// claims of success and its "still walking"): the stage belief weighs
+    /// its reports by it and the trust model starts from it
+    /// (`docs/belief.md`). [`DEFAULT_RELIABILITY`] when not declared.
+    pub reliability: f64,
     /// What it does.
     pub doc: Option<String>,
 }
+
+/// The reliability of an executor the schema declares none for: a claim of
+/// success doubles the odds that its stage is done, as the stage belief
+/// read every claim before executors had reliabilities (`report_hit` 0.6
+/// against `report_false` 0.3).
+pub const DEFAULT_RELIABILITY: f64 = 2.0 / 3.0;
 
 /// The part an executor plays in a task, as the paper splits them (written
 /// after its name: `route_nav: route "..."`). The instantiator chooses
@@ -391,7 +402,13 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
             fields: vec![],
         });
     }
-    for ExecutorAst { name: n, role, doc } in &ast.executors {
+    for ExecutorAst {
+        name: n,
+        role,
+        reliability,
+        doc,
+    } in &ast.executors
+    {
         if schema.executors.iter().any(|e| e.name == n.text) {
             diags.push(
                 Diagnostic::error(
@@ -420,9 +437,27 @@ fn resolve(src: &SourceFile, ast: &SchemaAst) -> Result<Schema, Vec<Diagnostic>>
             }
             known
         });
+        let reliability = match reliability {
+            None => DEFAULT_RELIABILITY,
+            Some(r) => match r.text.parse::<f64>() {
+                Ok(p) if (0.5..1.0).contains(&p) => p,
+                _ => {
+                    diags.push(
+                        Diagnostic::error(
+                            CheckCode::Range,
+                            format!("reliability {} of executor `{}` is out of range", r.text, n.text),
+                        )
+                        .at(src, r.span.start, r.span.len())
+                        .expected("a probability in [0.5, 1): 0.5 says its reports carry no information, 1 would make one report certain"),
+                    );
+                    DEFAULT_RELIABILITY
+                }
+            },
+        };
         schema.executors.push(ExecutorDecl {
             name: n.text.clone(),
             role,
+            reliability,
             doc: doc.clone(),
         });
     }

@@ -28,6 +28,7 @@ impl RuleSet {
             hit_policy: HitPolicy::First,
             factors: vec![],
             rows: vec![],
+            costs: None,
         };
         let mut policy: Option<(HitPolicy, usize)> = None;
         let mut row_ids = std::collections::HashSet::new();
@@ -126,7 +127,7 @@ fn load_file(
     yamlx::check_keys(
         src,
         map,
-        &["version", "name", "hit_policy", "factors", "rows"],
+        &["version", "name", "hit_policy", "costs", "factors", "rows"],
         "a rule file",
         diags,
     );
@@ -182,6 +183,19 @@ fn load_file(
             _ => *policy = Some((p, fi)),
         }
     }
+    if let Some(cnode) = map.get_node("costs") {
+        let costs = Costs::load(src, cnode, diags)?;
+        match set.costs {
+            Some(first) if first != costs => diags.push(yamlx::at(
+                Diagnostic::error(RulesCode::Duplicate, "rule files disagree on the costs")
+                    .expected("one `costs:` section, or the same costs in every file"),
+                src,
+                cnode.span(),
+                1,
+            )),
+            _ => set.costs = Some(costs),
+        }
+    }
     if let Some(fnode) = map.get_node("factors") {
         let fmap = yamlx::as_map(src, fnode, "`factors`")?;
         for (k, v) in fmap.iter() {
@@ -211,7 +225,7 @@ fn load_file(
     if let Some(rnode) = map.get_node("rows") {
         let rows = yamlx::as_seq(src, rnode, "`rows`")?;
         for (i, r) in rows.iter().enumerate() {
-            match load_row(src, fi, i, r, diags) {
+            match load_row(src, fi, i, r, set.costs.as_ref(), diags) {
                 Ok(row) => {
                     if !row_ids.insert(row.id.clone()) {
                         diags.push(
@@ -306,6 +320,7 @@ fn load_row(
     fi: usize,
     index: usize,
     node: &marked_yaml::Node,
+    costs: Option<&Costs>,
     diags: &mut Vec<Diagnostic>,
 ) -> Result<RowDef, Diagnostic> {
     let m = yamlx::as_map(src, node, &format!("row #{}", index + 1))?;
@@ -321,7 +336,7 @@ fn load_row(
         for (fk, fv) in wm.iter() {
             let s = yamlx::as_scalar(src, fv, &format!("the condition on `{}`", fk.as_str()))?;
             let cpos = pos_of(s.span(), fi);
-            let spec = match parse_cond(s.as_str()) {
+            let spec = match parse_cond_with(s.as_str(), costs) {
                 Ok(Some(spec)) => spec,
                 Ok(None) => continue, // don't care
                 Err(expected) => {
@@ -376,6 +391,12 @@ fn load_row(
 
 /// `true`, `false`, `-`/`any` (don't care), or a threshold such as `< 0.35`, `>= 1.5m`.
 pub fn parse_cond(s: &str) -> Result<Option<CondSpec>, String> {
+    parse_cond_with(s, None)
+}
+
+/// As [`parse_cond`], and a threshold may also be one the costs set
+/// (`>= promote`; [`THRESHOLDS`]).
+pub fn parse_cond_with(s: &str, costs: Option<&Costs>) -> Result<Option<CondSpec>, String> {
     let t = s.trim();
     match t {
         "true" | "yes" => return Ok(Some(CondSpec::Is(true))),
@@ -397,6 +418,10 @@ pub fn parse_cond(s: &str) -> Result<Option<CondSpec>, String> {
         };
     let op = CmpOp::parse(&t[..op_len]).ok_or_else(expected)?;
     let rest = t[op_len..].trim();
+    if rest.starts_with(|c: char| c.is_ascii_alphabetic()) {
+        let v = super::costs::resolve(rest, costs)?;
+        return Ok(Some(CondSpec::Cmp(op, v, None)));
+    }
     let (num, unit) = if let Some(n) = rest.strip_suffix("deg") {
         (n, Some(Unit::Degree))
     } else if let Some(n) = rest.strip_suffix("cm") {

@@ -8,6 +8,7 @@
 
 pub(crate) mod ablation;
 pub(crate) mod compile;
+mod costs;
 mod coverage;
 pub(crate) mod interpret;
 mod load;
@@ -16,7 +17,8 @@ pub(crate) mod table;
 pub use ablation::Ablation;
 pub use compile::{compile, compile_with, Compiled, TEMPLATE_VARS};
 pub use interpret::{IVal, Interpreter};
-pub use load::{parse_cond, rule_files};
+pub use costs::{Costs, THRESHOLDS};
+pub use load::{parse_cond, parse_cond_with, rule_files};
 pub use table::{
     Atom, CompiledFactor, CompiledRow, DecisionTable, FactorKind, FactorValues, DENSE_ATOMS,
 };
@@ -271,6 +273,9 @@ pub struct RuleSet {
     pub factors: Vec<FactorDef>,
     /// Every file's rows, in file order then as written.
     pub rows: Vec<RowDef>,
+    /// What the mistakes cost (the first file that says), which sets the
+    /// thresholds rows name (`">= promote"`).
+    pub costs: Option<Costs>,
 }
 
 /// The six update kinds, as rule files spell them.

@@ -23,6 +23,7 @@
 //! same run gives the same belief, byte for byte, and a replay recomputes it.
 
 use super::events::ExecStatus;
+use super::trust::{claim_odds, Trust, Verdict};
 use crate::contract::{Condition, StageStatus, Workflow};
 use crate::lang::Bindings;
 use crate::lang::Schema;
@@ -125,10 +126,22 @@ pub struct BeliefConfig {
     pub expected_hit: f64,
     /// P(it reads true | another stage is).
     pub expected_false: f64,
-    /// P(the executor claims success | the active stage is done).
-    pub report_hit: f64,
-    /// P(the executor claims success | it is not).
-    pub report_false: f64,
+    /// Calibrated reliabilities by executor name, in place of the schema's
+    /// declared priors (a host that measured its executors; see
+    /// [`Trust`](super::trust::Trust)).
+    pub reliability: BTreeMap<String, f64>,
+    /// How many reports the prior reliability counts for: the weight of one
+    /// corroborated or contradicted report against it.
+    pub trust_strength: f64,
+    /// How much an executor that has acted and still walks says against its
+    /// stage being done, as a power of its claim's odds (0: nothing, the
+    /// layer before executors had reliabilities; 1: as much as a claim says
+    /// for it). Below 1 because one executor's walking reports are not
+    /// independent of each other.
+    pub walking_weight: f64,
+    /// Steps without progress after which an executor that says it walks is
+    /// contradicted (once per stall).
+    pub stall_steps: f64,
     /// Softness of graded comparisons, as a share of the threshold.
     pub softness: f64,
     /// The least weight a packet's evidence gets (a look without moving).
@@ -169,11 +182,13 @@ impl Default for BeliefConfig {
             per_word_m: 0.1,
             memoryless_mean_m: 1.6,
             handoff_hit: 0.8,
-            handoff_false: 0.1,
+            handoff_false: 0.4,
             expected_hit: 0.6,
             expected_false: 0.3,
-            report_hit: 0.6,
-            report_false: 0.3,
+            reliability: BTreeMap::new(),
+            trust_strength: 32.0,
+            walking_weight: 2.0,
+            stall_steps: 3.0,
             softness: 0.25,
             evidence_floor: 0.1,
         }
@@ -250,6 +265,10 @@ pub struct BeliefView {
     pub downstream_p: f64,
     /// Entropy of `p`, normalised to [0, 1].
     pub entropy: f64,
+    /// The trust in the packet's executor after the packet: its posterior
+    /// reliability ([`Trust`]).
+    #[serde(default)]
+    pub trust: f64,
 }
 
 /// The slots that carry the executor's own account of itself: a condition
@@ -316,12 +335,34 @@ pub struct StageBelief {
     /// Per stage, the mass a bin walked ends (kept to save an allocation
     /// per bin).
     ended: Vec<f64>,
+    /// How far each executor's reports are believed.
+    trust: Trust,
+    /// The report of the packet before, so each report is judged once.
+    last_report: Option<Report>,
+    /// The point the last walking packet's move arrived at is not yet ruled
+    /// out by a walking report.
+    arrival_pending: bool,
+}
+
+/// An executor's account of itself in one packet.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Report {
+    executor: Option<usize>,
+    status: ExecStatus,
+    acted: bool,
+    steps: Option<f64>,
+    stalled: f64,
+    contradiction: bool,
 }
 
 impl StageBelief {
     /// A belief over `wf`'s stages: all mass on the active stage, walked 0 m.
     pub fn new(cfg: BeliefConfig, schema: &Schema, wf: &Workflow) -> StageBelief {
+        let trust = Trust::new(schema, &cfg);
         let mut b = StageBelief {
+            trust,
+            last_report: None,
+            arrival_pending: false,
             cfg,
             bindings: schema.bindings,
             width: schema.slots.len(),
@@ -567,13 +608,166 @@ impl StageBelief {
                 }
             }
         }
-        let b = &self.bindings;
-        let claimed = b.executor_status.holds(ev, ExecStatus::Succeeded as usize);
-        if let (true, Some(active)) = (claimed, wf.active()) {
-            let f = boost(1.0, c.report_hit, c.report_false);
-            l.iter_mut().skip(active + 1).for_each(|x| *x *= f);
-        }
         l
+    }
+
+    /// A claim of success multiplies the odds that the active stage is
+    /// done by its executor's `r / (1 - r)`, once per claim and whatever
+    /// the agent moved: it is one report, not a view of a place.
+    fn weigh_claim(&mut self, wf: &Workflow, ev: &Evidence) {
+        let (Some(report), Some(active)) = (self.report(ev), wf.active()) else {
+            return;
+        };
+        let repeated = self.last_report.is_some_and(|l| {
+            l.executor == report.executor && l.status == report.status && l.steps == report.steps
+        });
+        if report.status != ExecStatus::Succeeded || repeated || !self.cfg.sources.evidence() {
+            return;
+        }
+        let odds = claim_odds(self.trust.reliability(report.executor));
+        for (row, &h) in self.alpha.iter_mut().zip(&self.live).skip(active + 1) {
+            row[..h].iter_mut().for_each(|m| *m *= odds);
+        }
+    }
+
+    /// An executor that has acted and still walks says the active stage
+    /// is not done: a reliable one would have claimed it on arriving. It
+    /// looks where it arrived on the step after the move, so a walking
+    /// report rules out the stage ending anywhere on the moves it made but
+    /// at the point this packet's move arrived (that point is ruled out by
+    /// the next walking report, if one comes). Once an executor has walked
+    /// past an end it keeps walking (its walking reports are one mistake,
+    /// not many), so mass is weighed once, when it got past: the mass that
+    /// reached a later stage at those points, by the claim's odds to the
+    /// power `-walking_weight`.
+    fn weigh_walking(&mut self, wf: &Workflow, ev: &Evidence, bins: usize) {
+        let arrival_pending = std::mem::replace(&mut self.arrival_pending, false);
+        let (Some(report), Some(active)) = (self.report(ev), wf.active()) else {
+            return;
+        };
+        let c = &self.cfg;
+        if report.status != ExecStatus::Running || !report.acted {
+            return;
+        }
+        self.arrival_pending = bins > 0;
+        if c.walking_weight <= 0.0 || !c.sources.evidence() {
+            return;
+        }
+        // Mass that entered on this packet's k-th of `bins` bins now sits at
+        // d = bins - k; the previous packet's arrival point at d = bins.
+        let (from, to) = match bins {
+            0 => (0, usize::from(arrival_pending)),
+            b => (1, b + usize::from(arrival_pending)),
+        };
+        if from >= to {
+            return;
+        }
+        let f = claim_odds(self.trust.reliability(report.executor)).powf(-c.walking_weight);
+        for (row, &h) in self.alpha.iter_mut().zip(&self.live).skip(active + 1) {
+            let end = h.min(to);
+            if from < end {
+                row[from..end].iter_mut().for_each(|m| *m *= f);
+            }
+        }
+    }
+
+    /// While an executor walks, the point its last move arrived at is read
+    /// as ruled out too, though the filter keeps that mass until the next
+    /// report: a reliable executor that is there claims it on its next step,
+    /// and the decision of this step should not go ahead of that claim. A
+    /// claim then finds the mass where it was.
+    fn read_walk_ahead(&self, p: &mut [f64], active: usize, ev: &Evidence) {
+        if !self.arrival_pending || self.cfg.walking_weight <= 0.0 {
+            return;
+        }
+        let Some(report) = self.report(ev) else {
+            return;
+        };
+        let f = claim_odds(self.trust.reliability(report.executor)).powf(-self.cfg.walking_weight);
+        for (j, (row, &h)) in self.alpha.iter().zip(&self.live).enumerate().skip(active + 1) {
+            if h > 0 {
+                p[j] -= row[0] * (1.0 - f);
+            }
+        }
+        let total: f64 = p.iter().sum();
+        if total > 0.0 {
+            p.iter_mut().for_each(|x| *x = (*x / total).max(0.0));
+        }
+    }
+
+    /// What the packet's executor says of itself.
+    fn report(&self, ev: &Evidence) -> Option<Report> {
+        let b = &self.bindings;
+        let status = [
+            ExecStatus::Running,
+            ExecStatus::Succeeded,
+            ExecStatus::Failed,
+            ExecStatus::Blocked,
+        ]
+        .into_iter()
+        .find(|s| b.executor_status.holds(ev, *s as usize))?;
+        let num = |slot: usize| match ev.slots.get(slot) {
+            Some(Val::Num(n)) => Some(*n),
+            _ => None,
+        };
+        let executor = match ev.slots.get(b.executor_kind) {
+            Some(Val::Sym(e)) => Some(*e as usize),
+            _ => None,
+        };
+        Some(Report {
+            executor,
+            status,
+            // A host that gives no executor steps is not held back.
+            acted: num(b.executor_steps).is_none_or(|n| n >= 1.0),
+            steps: num(b.executor_steps),
+            stalled: num(b.stalled_steps).unwrap_or(0.0),
+            contradiction: matches!(ev.slots.get(b.contradiction), Some(Val::Bool(true))),
+        })
+    }
+
+    /// Moves the trust in the packet's executor by what the packet says of
+    /// its report: a claim where the stage's own handoff holds (graded) is
+    /// corroborated, one with a live cue against the plan contradicted; a
+    /// walk that makes no progress for `stall_steps`, or meets a fresh
+    /// contradiction, is contradicted. Each report is judged once.
+    fn judge_report(&mut self, wf: &Workflow, ev: &Evidence) {
+        let Some(report) = self.report(ev) else {
+            self.last_report = None;
+            return;
+        };
+        let last = self.last_report.replace(report);
+        let Some(e) = report.executor else {
+            return;
+        };
+        let same_run = last.is_some_and(|l| l.executor == report.executor && l.status == report.status);
+        match report.status {
+            ExecStatus::Succeeded if !(same_run && last.is_some_and(|l| l.steps == report.steps)) => {
+                if report.contradiction {
+                    self.trust.judge(e, Verdict::ClaimContradicted, 1.0);
+                } else if let Some(st) = wf.active().and_then(|k| wf.stages.get(k)) {
+                    let g = st.handoff.ir.eval_grade(ev, &Context::default(), self.cfg.softness);
+                    if g > 0.0 {
+                        self.trust.judge(e, Verdict::ClaimCorroborated, g);
+                    }
+                }
+            }
+            ExecStatus::Running => {
+                let threshold = self.cfg.stall_steps;
+                let was = |f: &dyn Fn(&Report) -> bool| same_run && last.is_some_and(|l| f(&l));
+                if report.stalled >= threshold && !was(&|l| l.stalled >= threshold) {
+                    self.trust.judge(e, Verdict::Stalled, 1.0);
+                }
+                if report.contradiction && !was(&|l| l.contradiction) {
+                    self.trust.judge(e, Verdict::WalkContradicted, 1.0);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// The trust in the executors, as it stands.
+    pub fn trust(&self) -> &Trust {
+        &self.trust
     }
 
     /// Takes one packet: the planner's state, the metres moved, the evidence.
@@ -622,6 +816,11 @@ impl StageBelief {
         for _ in 0..bins as usize {
             self.advance_bin();
         }
+        if clocked {
+            self.weigh_walking(wf, ev, bins as usize);
+            self.weigh_claim(wf, ev);
+            self.judge_report(wf, ev);
+        }
         if clocked && self.cfg.sources.evidence() {
             let weight = (moved / self.cfg.move_m).clamp(self.cfg.evidence_floor, 1.0);
             let l = self.likelihoods(wf, ev);
@@ -635,13 +834,14 @@ impl StageBelief {
             }
         }
         self.normalise();
-        let p: Vec<f64> = self
+        let mut p: Vec<f64> = self
             .alpha
             .iter()
             .zip(&self.live)
             .map(|(r, &h)| r[..h].iter().sum())
             .collect();
         let k = active.unwrap_or(0);
+        self.read_walk_ahead(&mut p, k, ev);
         let entropy = if p.len() > 1 {
             -p.iter()
                 .filter(|&&x| x > 0.0)
@@ -655,7 +855,9 @@ impl StageBelief {
             true => p.iter().skip(from).sum::<f64>().clamp(0.0, 1.0),
             false => 1.0,
         };
+        let executor = self.report(ev).and_then(|r| r.executor);
         self.view = BeliefView {
+            trust: self.trust.reliability(executor),
             done_p: held(k + 1),
             downstream_p: held(k + 2),
             entropy: entropy.clamp(0.0, 1.0),

@@ -14,6 +14,7 @@
 //! * `planner` — holds the workflow and applies scoped updates as plan diffs
 //! * [`trace`] — the versioned, line-by-line decision trace and its reader
 //! * `trace_writer` — writes it from the engine's own values, each field only when it changed
+//! * `trust` — how far each executor's reports are believed: a reliability per executor, moved by later evidence
 //! * `live` — the engine in force, swapped between two decisions on a reload
 //! * `session` — one episode: monitor → decision → planner → port → trace
 //! * [`replay`] — re-decides a recorded trace with edited rules
@@ -31,6 +32,7 @@ pub mod replay;
 pub(crate) mod session;
 pub mod trace;
 pub(crate) mod trace_writer;
+pub(crate) mod trust;
 pub(crate) mod view;
 pub(crate) mod watch;
 
@@ -56,5 +58,6 @@ pub use planner::{
 pub use port::{Embodied, ExecutorPort, LoggingPort, StageGoal};
 pub use session::{BoxedTrace, Lap, RunEnd, Session, SessionConfig, StepOutcome, Supervisor};
 pub use trace_writer::{Decided, TraceWriter};
+pub use trust::{claim_odds, Trust, Verdict};
 pub use view::{board, BoardBuilder, BoardView, ContractView, Part, StepView};
 pub use watch::{Reload, ReloadOutcome, RuleWatch, Watching};

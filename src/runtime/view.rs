@@ -156,6 +156,7 @@ impl<'e> BoardBuilder<'e> {
                 hit_policy: HitPolicy::First,
                 factors: vec![],
                 rows: vec![],
+                costs: None,
             },
         })
     }

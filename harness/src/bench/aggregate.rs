@@ -158,7 +158,7 @@ pub fn aggregate(results: Vec<EpisodeResult>) -> Result<Report, String> {
             }
             let mut support = Support::default();
             for r in &of {
-                support.add(r.support);
+                support.add(&r.support);
             }
             rows.push(AgentRow {
                 agent,
