@@ -107,11 +107,6 @@ rows:
     update: { promote: next }
     explain: "handoff of {active} holds, and {executor} is not trusted enough (trust {executor_trust}) for its walking on to outweigh it; advance to {target}"
 
-  - id: handoff_before_acting
-    when: { terminal: false, handoff_met: true }
-    update: continue
-    explain: "the handoff of {active} already holds where the stage begins, before {executor} has acted on its words; let it act, then judge the handoff"
-
   - id: unobservable_endpoint
     when: { terminal: true, handoff_met: false, executor_stopped: true, target_unseen: true, stage_failures: ">= 2", room_lost: false }
     update: complete
@@ -142,20 +137,15 @@ rows:
     update: complete
     explain: "{executor} claims arrival at {active} again after a failure to ground it (the first claim was refined or handed on); a third pass would stop where this one did, so stop on the executor's word (an unsupported stop unless the truth says otherwise)"
 
-  - id: claim_taken_at_endpoint
-    when: { terminal: true, executor_succeeded: true, executor_trust: ">= trusted", belief_done: ">= accept" }
-    update: complete
-    explain: "{executor}, trusted (trust {executor_trust}), claims arrival at {active}, and the stage belief with its claim makes the stage more likely done than the costs of doubting it allow (p {belief_done}); stop"
-
   - id: claim_taken
     when: { terminal: false, executor_succeeded: true, executor_trust: ">= trusted", belief_done: ">= accept" }
     update: { promote: next }
     explain: "{executor}, trusted (trust {executor_trust}), claims {active} done, and the stage belief with its claim makes it more likely done than the costs of doubting it allow (p {belief_done}); advance to {target}"
 
   - id: stage_lock
-    when: { handoff_met: false, downstream_supported: true, supported_past_exit: false, belief_done: ">= promote" }
+    when: { handoff_met: false, downstream_supported: true, supported_past_exit: false, belief_done: ">= promote", executor_trust: "< trusted" }
     update: { promote: supported }
-    explain: "evidence for a later stage ({target}) is already grounded while {active} is still active, and the stage belief agrees that {active} is done (p {belief_done}; 1 without a belief); promote the frontier"
+    explain: "evidence for a later stage ({target}) is already grounded while {active} is still active, the stage belief agrees that {active} is done (p {belief_done}; 1 without a belief), and {executor} is not trusted enough (trust {executor_trust}) to be the one that knows; promote the frontier"
 
   - id: wrong_carrier
     when: { carrier_compatible: false, alternative_carrier: true }
@@ -166,11 +156,6 @@ rows:
     when: { executor_fitness: "< 0.35", alternative_carrier: true, executor_settled: true, already_transferred: false }
     update: transfer
     explain: "{executor} fits {active} poorly (fitness {executor_fitness}); keep the goal, transfer to {target}"
-
-  - id: unobservable_handoff
-    when: { terminal: false, handoff_met: false, executor_succeeded: true, target_unseen: true }
-    update: { promote: next }
-    explain: "{executor} claims {active} done and perception has nothing on its target to check the claim against, for or against; advance rather than wait for evidence that cannot come"
 
   - id: unobservable_failure_late
     when: { terminal: false, handoff_met: false, executor_finished: true, target_unseen: true, belief_done: ">= 0.5" }

@@ -48,6 +48,73 @@ fn the_belief_walks_stages_on_with_distance_and_sums_to_one() {
     );
 }
 
+/// A walk that lasts `moves` moves of 2 m, then `last`, by an executor of
+/// reliability `r` (the R2R world's belief otherwise); `done_p` after each.
+fn walk_then(engine: &contextflow::Engine, r: f64, moves: usize, last: &str) -> Vec<f64> {
+    let wf = sink_workflow(engine);
+    let mut cfg = BeliefConfig::default();
+    cfg.reliability.insert("route_nav".into(), r);
+    let mut b = StageBelief::new(cfg, &engine.schema, &wf);
+    let report = |status: &str, steps: usize| {
+        format!(r#", "executor": {{"kind": "route_nav", "status": "{status}", "steps": {steps}}}"#)
+    };
+    let mut seen = vec![];
+    for step in 1..=moves {
+        let p = moved_packet(engine, 2.0, &report("running", step));
+        seen.push(b.update(&wf, &p).done_p);
+    }
+    let p = moved_packet(engine, 0.0, &report(last, moves + 1));
+    seen.push(b.update(&wf, &p).done_p);
+    seen
+}
+
+#[test]
+fn a_reliable_executor_walking_on_holds_the_belief_back_and_its_claim_moves_it() {
+    let engine = engine();
+    let reliable = walk_then(&engine, 0.9, 3, "succeeded");
+    let chance = walk_then(&engine, 0.5, 3, "succeeded");
+    // While it walks, a reliable executor says the stage is not done yet;
+    // one whose reports carry nothing says nothing.
+    for (r, c) in reliable.iter().zip(&chance).take(3) {
+        assert!(r + 0.1 < *c, "walking: reliable {reliable:?} chance {chance:?}");
+    }
+    // Its claim then outweighs the walk before it.
+    let claimed = *reliable.last().expect("claim");
+    assert!(claimed > 0.75, "claim after a reliable walk: {reliable:?}");
+    assert!(claimed > reliable[2] + 0.25, "{reliable:?}");
+    // A failure is no claim: the walk's doubt stands.
+    let failed = walk_then(&engine, 0.9, 3, "failed");
+    assert!(*failed.last().expect("failure") < 0.5, "{failed:?}");
+}
+
+#[test]
+fn a_stalled_walk_lowers_the_trust_in_its_executor() {
+    let engine = engine();
+    let wf = sink_workflow(&engine);
+    let mut cfg = BeliefConfig::default();
+    cfg.reliability.insert("route_nav".into(), 0.9);
+    let mut b = StageBelief::new(cfg.clone(), &engine.schema, &wf);
+    let stalled = |n: u32| {
+        moved_packet(
+            &engine,
+            0.0,
+            &format!(
+                r#", "stalled_steps": {n}, "executor": {{"kind": "route_nav", "status": "running", "steps": {}}}"#,
+                n + 1
+            ),
+        )
+    };
+    let before = b.update(&wf, &stalled(0)).trust;
+    assert!((before - 0.9).abs() < 1e-9, "{before}");
+    let mut after = before;
+    for n in 1..=5 {
+        after = b.update(&wf, &stalled(n)).trust;
+    }
+    // One stall, judged once however long it lasts.
+    let once = (0.9 * cfg.trust_strength) / (cfg.trust_strength + 1.0);
+    assert!((after - once).abs() < 1e-9, "{before} -> {after}, expected {once}");
+}
+
 #[test]
 fn a_stage_completed_by_the_planner_carries_no_mass() {
     let engine = engine();
@@ -76,9 +143,12 @@ fn evidence_for_the_active_handoff_adds_to_the_prior() {
         wf.stages[0].handoff.ir.eval_bool(&met, &cx),
         "the packet meets `{handoff}`"
     );
+    // The first stage's expected evidence (`... or region != closet`) holds
+    // there too; a handoff read as more telling than it tips the belief.
     let done = |sources| {
         let cfg = BeliefConfig {
             sources,
+            handoff_false: 0.1,
             ..BeliefConfig::default()
         };
         let mut b = StageBelief::new(cfg, &engine.schema, &wf);
@@ -147,3 +217,4 @@ fn without_a_belief_the_session_decides_as_the_engine_alone_does() {
         }
     }
 }
+

@@ -485,10 +485,23 @@ fn walk_to_then_stop(target: &str) -> String {
     )
 }
 
+/// A belief that holds `done_p` on the active stage being done, with
+/// `trust` in the packet's executor.
+fn believing(done_p: f64, trust: f64) -> contextflow::runtime::BeliefView {
+    contextflow::runtime::BeliefView {
+        p: vec![1.0 - done_p, done_p],
+        done_p,
+        downstream_p: 0.0,
+        entropy: 0.5,
+        trust,
+    }
+}
+
 /// An executor that gives a stage up where perception has nothing on the
 /// stage's target advances the plan only once the stage belief makes the
-/// stage more likely done than not; a claim advances it at once, and a
-/// blocked executor, which did not carry the stage out, never does.
+/// stage more likely done than not; a blocked executor, which did not carry
+/// the stage out, never does. A claim there is taken on the posterior when
+/// its executor is trusted, and doubted when it is not.
 #[test]
 fn a_stage_given_up_unseen_advances_only_when_the_belief_says_done() {
     let dsl = &walk_to_then_stop("stairs");
@@ -498,26 +511,24 @@ fn a_stage_given_up_unseen_advances_only_when_the_belief_says_done() {
             "memory": {{"prefix_valid": true}}}}"#
         )
     };
-    let believing = |done_p: f64| contextflow::runtime::BeliefView {
-        p: vec![1.0 - done_p, done_p],
-        done_p,
-        downstream_p: 0.0,
-        entropy: 0.5,
-    };
     let promoted = Update::Promote { from: 0, to: 1 };
-    let decide = |status: &str, done_p: f64| {
-        decide_believing(&engine(), dsl, &packet(status), Some(&believing(done_p)))
+    let decide = |status: &str, done_p: f64, trust: f64| {
+        decide_believing(&engine(), dsl, &packet(status), Some(&believing(done_p, trust)))
     };
     assert_eq!(
-        decide("succeeded", 0.1),
-        ("unobservable_handoff".to_string(), promoted.clone())
+        decide("succeeded", 0.6, 0.85),
+        ("claim_taken".to_string(), promoted.clone())
     );
+    for (done_p, trust) in [(0.3, 0.85), (0.6, 0.5)] {
+        let (row, update) = decide("succeeded", done_p, trust);
+        assert_ne!(update, promoted, "claim at {done_p}, trust {trust}: {row}");
+    }
     assert_eq!(
-        decide("failed", 0.8),
+        decide("failed", 0.8, 0.5),
         ("unobservable_failure_late".to_string(), promoted.clone())
     );
     for (status, done_p) in [("failed", 0.2), ("blocked", 0.8), ("blocked", 0.2)] {
-        let (row, update) = decide(status, done_p);
+        let (row, update) = decide(status, done_p, 0.5);
         assert_ne!(update, promoted, "{status} at {done_p}: {row}");
     }
     // Without a belief `done_p` reads 1: a failure advances as it did before.
@@ -527,10 +538,12 @@ fn a_stage_given_up_unseen_advances_only_when_the_belief_says_done() {
     );
 }
 
-/// A handoff that already holds where a stage begins waits for the stage's
-/// executor to act; once it has, or where the packet does not say, it fires.
+/// A handoff on the layer's own evidence waits for the stage's executor to
+/// act. Once it has, it fires when the belief (the executor's walking
+/// weighed by its trust) makes the stage done, or when the executor is not
+/// trusted enough to wait for; a trusted executor still walking holds it.
 #[test]
-fn a_handoff_met_before_the_executor_acts_waits_for_it() {
+fn a_handoff_waits_for_a_trusted_executor_and_overrules_an_untrusted_one() {
     let dsl = &walk_to_then_stop("table");
     let packet = |executor: &str| {
         format!(
@@ -544,12 +557,20 @@ fn a_handoff_met_before_the_executor_acts_waits_for_it() {
             r#""executor": {{"kind": "route_nav", "status": "running", "steps": {steps}}},"#
         ))
     };
-    let (row, update) = decide_on(&engine(), dsl, &at(0));
-    assert_eq!(
-        (row.as_str(), update),
-        ("handoff_before_acting", Update::Continue)
-    );
     let promoted = Update::Promote { from: 0, to: 1 };
+    let (row, update) = decide_on(&engine(), dsl, &at(0));
+    assert_eq!(update, Update::Continue, "before acting: {row}");
+    let decide = |done_p: f64, trust: f64| {
+        decide_believing(&engine(), dsl, &at(3), Some(&believing(done_p, trust)))
+    };
+    assert_eq!(decide(0.9, 0.85), ("handoff".to_string(), promoted.clone()));
+    assert_eq!(
+        decide(0.3, 0.5),
+        ("handoff_over_untrusted".to_string(), promoted.clone())
+    );
+    let (row, update) = decide(0.3, 0.85);
+    assert_eq!(update, Update::Continue, "a trusted executor walks on: {row}");
+    // Without a belief nothing is held back.
     assert_eq!(
         decide_on(&engine(), dsl, &at(1)),
         ("handoff".to_string(), promoted.clone())

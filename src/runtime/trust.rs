@@ -131,7 +131,7 @@ mod tests {
 
     fn schema() -> Schema {
         let text = crate::project::EMBEDDED_SCHEMA.replacen(
-            "route_nav: route",
+            "route_nav: route reliability 0.5",
             "route_nav: route reliability 0.9",
             1,
         );
@@ -144,7 +144,8 @@ mod tests {
         let s = schema();
         let t = Trust::new(&s, &BeliefConfig::default());
         assert!((t.reliability(Some(0)) - 0.9).abs() < 1e-12);
-        assert!((t.reliability(Some(1)) - crate::lang::DEFAULT_RELIABILITY).abs() < 1e-12);
+        assert!((t.reliability(Some(1)) - 0.5).abs() < 1e-12);
+        assert!((t.reliability(None) - crate::lang::DEFAULT_RELIABILITY).abs() < 1e-12);
         let mut cfg = BeliefConfig::default();
         cfg.reliability.insert("local_search".into(), 0.8);
         let t = Trust::new(&s, &cfg);

@@ -115,6 +115,14 @@ pub fn interpreted_context(
     ] {
         m.insert(v.to_string(), IVal::Num(x));
     }
+    // Without a belief the trust in the executor is its declared prior.
+    let declared = engine
+        .schema
+        .executors
+        .iter()
+        .find(|e| e.name == exec)
+        .map_or(contextflow::lang::DEFAULT_RELIABILITY, |e| e.reliability);
+    m.insert("executor.trust".to_string(), IVal::Num(declared));
     m
 }
 
