@@ -82,9 +82,10 @@ fn a_reliable_executor_walking_on_holds_the_belief_back_and_its_claim_moves_it()
     let claimed = *reliable.last().expect("claim");
     assert!(claimed > 0.75, "claim after a reliable walk: {reliable:?}");
     assert!(claimed > reliable[2] + 0.25, "{reliable:?}");
-    // A failure is no claim: the walk's doubt stands.
+    // A failure is no claim: the walk's doubt stands, where a claim at the
+    // same point would have lifted it.
     let failed = walk_then(&engine, 0.9, 3, "failed");
-    assert!(*failed.last().expect("failure") < 0.5, "{failed:?}");
+    assert!(*failed.last().expect("failure") <= failed[2] + 1e-9, "{failed:?}");
 }
 
 #[test]

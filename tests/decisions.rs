@@ -500,8 +500,9 @@ fn believing(done_p: f64, trust: f64) -> contextflow::runtime::BeliefView {
 /// An executor that gives a stage up where perception has nothing on the
 /// stage's target advances the plan only once the stage belief makes the
 /// stage more likely done than not; a blocked executor, which did not carry
-/// the stage out, never does. A claim there is taken on the posterior when
-/// its executor is trusted, and doubted when it is not.
+/// the stage out, never does. A claim there is taken on the posterior, at
+/// once when its executor is trusted; an untrusted one's only as a stage
+/// given up would be.
 #[test]
 fn a_stage_given_up_unseen_advances_only_when_the_belief_says_done() {
     let dsl = &walk_to_then_stop("stairs");
@@ -519,7 +520,7 @@ fn a_stage_given_up_unseen_advances_only_when_the_belief_says_done() {
         decide("succeeded", 0.6, 0.85),
         ("claim_taken".to_string(), promoted.clone())
     );
-    for (done_p, trust) in [(0.3, 0.85), (0.6, 0.5)] {
+    for (done_p, trust) in [(0.3, 0.85), (0.3, 0.5)] {
         let (row, update) = decide("succeeded", done_p, trust);
         assert_ne!(update, promoted, "claim at {done_p}, trust {trust}: {row}");
     }

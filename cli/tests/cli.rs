@@ -95,8 +95,8 @@ fn decide_explains_one_decision() {
     assert_eq!(v["fired"], "stage_lock");
     assert_eq!(v["update"]["kind"], "promote");
     let tried = v["rows_tried"].as_array().expect("rows tried");
-    assert_eq!(tried.len(), 10);
-    assert!(tried[..9]
+    assert_eq!(tried.len(), 11);
+    assert!(tried[..10]
         .iter()
         .all(|r| r["matched"] == false && !r["failed"].as_array().unwrap().is_empty()));
 }

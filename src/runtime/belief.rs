@@ -630,8 +630,9 @@ impl StageBelief {
         }
     }
 
-    /// An executor that has acted and still walks says the active stage
-    /// is not done: a reliable one would have claimed it on arriving. It
+    /// An executor that has acted and still walks (or gives up) says the
+    /// active stage is not done: a reliable one would have claimed it on
+    /// arriving. It
     /// looks where it arrived on the step after the move, so a walking
     /// report rules out the stage ending anywhere on the moves it made but
     /// at the point this packet's move arrived (that point is ruled out by
@@ -646,10 +647,16 @@ impl StageBelief {
             return;
         };
         let c = &self.cfg;
-        if report.status != ExecStatus::Running || !report.acted {
+        // Giving up is no claim either: a reliable executor that had arrived
+        // would have said so.
+        let unclaimed = matches!(
+            report.status,
+            ExecStatus::Running | ExecStatus::Failed | ExecStatus::Blocked
+        );
+        if !unclaimed || !report.acted {
             return;
         }
-        self.arrival_pending = bins > 0;
+        self.arrival_pending = bins > 0 && report.status == ExecStatus::Running;
         if c.walking_weight <= 0.0 || !c.sources.evidence() {
             return;
         }
