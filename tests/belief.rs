@@ -76,7 +76,10 @@ fn a_reliable_executor_walking_on_holds_the_belief_back_and_its_claim_moves_it()
     // While it walks, a reliable executor says the stage is not done yet;
     // one whose reports carry nothing says nothing.
     for (r, c) in reliable.iter().zip(&chance).take(3) {
-        assert!(r + 0.1 < *c, "walking: reliable {reliable:?} chance {chance:?}");
+        assert!(
+            r + 0.1 < *c,
+            "walking: reliable {reliable:?} chance {chance:?}"
+        );
     }
     // Its claim then outweighs the walk before it.
     let claimed = *reliable.last().expect("claim");
@@ -85,7 +88,10 @@ fn a_reliable_executor_walking_on_holds_the_belief_back_and_its_claim_moves_it()
     // A failure is no claim: the walk's doubt stands, where a claim at the
     // same point would have lifted it.
     let failed = walk_then(&engine, 0.9, 3, "failed");
-    assert!(*failed.last().expect("failure") <= failed[2] + 1e-9, "{failed:?}");
+    assert!(
+        *failed.last().expect("failure") <= failed[2] + 1e-9,
+        "{failed:?}"
+    );
 }
 
 #[test]
@@ -113,7 +119,10 @@ fn a_stalled_walk_lowers_the_trust_in_its_executor() {
     }
     // One stall, judged once however long it lasts.
     let once = (0.9 * cfg.trust_strength) / (cfg.trust_strength + 1.0);
-    assert!((after - once).abs() < 1e-9, "{before} -> {after}, expected {once}");
+    assert!(
+        (after - once).abs() < 1e-9,
+        "{before} -> {after}, expected {once}"
+    );
 }
 
 #[test]
@@ -218,4 +227,3 @@ fn without_a_belief_the_session_decides_as_the_engine_alone_does() {
         }
     }
 }
-

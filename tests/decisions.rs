@@ -514,7 +514,12 @@ fn a_stage_given_up_unseen_advances_only_when_the_belief_says_done() {
     };
     let promoted = Update::Promote { from: 0, to: 1 };
     let decide = |status: &str, done_p: f64, trust: f64| {
-        decide_believing(&engine(), dsl, &packet(status), Some(&believing(done_p, trust)))
+        decide_believing(
+            &engine(),
+            dsl,
+            &packet(status),
+            Some(&believing(done_p, trust)),
+        )
     };
     assert_eq!(
         decide("succeeded", 0.6, 0.85),
@@ -570,7 +575,11 @@ fn a_handoff_waits_for_a_trusted_executor_and_overrules_an_untrusted_one() {
         ("handoff_over_untrusted".to_string(), promoted.clone())
     );
     let (row, update) = decide(0.3, 0.85);
-    assert_eq!(update, Update::Continue, "a trusted executor walks on: {row}");
+    assert_eq!(
+        update,
+        Update::Continue,
+        "a trusted executor walks on: {row}"
+    );
     // Without a belief nothing is held back.
     assert_eq!(
         decide_on(&engine(), dsl, &at(1)),

@@ -86,7 +86,9 @@ impl Costs {
                             RulesCode::Range,
                             format!("cost `{key}` is `{}`", s.as_str()),
                         )
-                        .expected("a positive number (costs are compared with each other, in any unit)"),
+                        .expected(
+                            "a positive number (costs are compared with each other, in any unit)",
+                        ),
                         src,
                         s.span(),
                         s.as_str().len(),

@@ -16,8 +16,8 @@ pub(crate) mod table;
 
 pub use ablation::Ablation;
 pub use compile::{compile, compile_with, Compiled, TEMPLATE_VARS};
-pub use interpret::{IVal, Interpreter};
 pub use costs::{Costs, THRESHOLDS};
+pub use interpret::{IVal, Interpreter};
 pub use load::{parse_cond, parse_cond_with, rule_files};
 pub use table::{
     Atom, CompiledFactor, CompiledRow, DecisionTable, FactorKind, FactorValues, DENSE_ATOMS,

@@ -339,9 +339,9 @@ pub struct StageBelief {
     trust: Trust,
     /// The report of the packet before, so each report is judged once.
     last_report: Option<Report>,
-    /// The point the last walking packet's move arrived at is not yet ruled
-    /// out by a walking report.
-    arrival_pending: bool,
+    /// Bins of the last walking packet's move, not yet ruled out by a
+    /// report after it.
+    pending_bins: usize,
 }
 
 /// An executor's account of itself in one packet.
@@ -362,7 +362,7 @@ impl StageBelief {
         let mut b = StageBelief {
             trust,
             last_report: None,
-            arrival_pending: false,
+            pending_bins: 0,
             cfg,
             bindings: schema.bindings,
             width: schema.slots.len(),
@@ -632,39 +632,34 @@ impl StageBelief {
 
     /// An executor that has acted and still walks (or gives up) says the
     /// active stage is not done: a reliable one would have claimed it on
-    /// arriving. It
-    /// looks where it arrived on the step after the move, so a walking
-    /// report rules out the stage ending anywhere on the moves it made but
-    /// at the point this packet's move arrived (that point is ruled out by
-    /// the next walking report, if one comes). Once an executor has walked
-    /// past an end it keeps walking (its walking reports are one mistake,
-    /// not many), so mass is weighed once, when it got past: the mass that
-    /// reached a later stage at those points, by the claim's odds to the
-    /// power `-walking_weight`.
+    /// arriving. A stage ends where a move arrives, and an executor looks
+    /// where it arrived on the step after the move: so a walking report rules
+    /// out the stage having ended on the moves before this packet's (whose
+    /// mass now sits `bins` further on), and a report of giving up this
+    /// packet's move as well. Once an executor has walked past an end it keeps
+    /// walking (its walking reports are one mistake, not many), so mass is
+    /// weighed once, when it is ruled out: the mass that reached a later
+    /// stage there, by the claim's odds to the power `-walking_weight`.
     fn weigh_walking(&mut self, wf: &Workflow, ev: &Evidence, bins: usize) {
-        let arrival_pending = std::mem::replace(&mut self.arrival_pending, false);
+        let pending = std::mem::take(&mut self.pending_bins);
         let (Some(report), Some(active)) = (self.report(ev), wf.active()) else {
             return;
         };
         let c = &self.cfg;
-        // Giving up is no claim either: a reliable executor that had arrived
-        // would have said so.
-        let unclaimed = matches!(
-            report.status,
-            ExecStatus::Running | ExecStatus::Failed | ExecStatus::Blocked
-        );
-        if !unclaimed || !report.acted {
+        let walking = report.status == ExecStatus::Running;
+        let gave_up = matches!(report.status, ExecStatus::Failed | ExecStatus::Blocked);
+        if !(walking || gave_up) || !report.acted {
             return;
         }
-        self.arrival_pending = bins > 0 && report.status == ExecStatus::Running;
+        if walking {
+            self.pending_bins = bins;
+        }
         if c.walking_weight <= 0.0 || !c.sources.evidence() {
             return;
         }
-        // Mass that entered on this packet's k-th of `bins` bins now sits at
-        // d = bins - k; the previous packet's arrival point at d = bins.
-        let (from, to) = match bins {
-            0 => (0, usize::from(arrival_pending)),
-            b => (1, b + usize::from(arrival_pending)),
+        let (from, to) = match gave_up {
+            true => (0, bins + pending),
+            false => (bins, bins + pending),
         };
         if from >= to {
             return;
@@ -678,23 +673,28 @@ impl StageBelief {
         }
     }
 
-    /// While an executor walks, the point its last move arrived at is read
-    /// as ruled out too, though the filter keeps that mass until the next
-    /// report: a reliable executor that is there claims it on its next step,
-    /// and the decision of this step should not go ahead of that claim. A
-    /// claim then finds the mass where it was.
+    /// While an executor walks, the move it has just made is read as ruled
+    /// out too, though the filter keeps that mass until its next report: a
+    /// reliable executor that has arrived claims it on its next step, and the
+    /// decision of this step should not go ahead of that claim. A claim then
+    /// finds the mass where it was.
     fn read_walk_ahead(&self, p: &mut [f64], active: usize, ev: &Evidence) {
-        if !self.arrival_pending || self.cfg.walking_weight <= 0.0 {
+        if self.pending_bins == 0 || self.cfg.walking_weight <= 0.0 {
             return;
         }
         let Some(report) = self.report(ev) else {
             return;
         };
         let f = claim_odds(self.trust.reliability(report.executor)).powf(-self.cfg.walking_weight);
-        for (j, (row, &h)) in self.alpha.iter().zip(&self.live).enumerate().skip(active + 1) {
-            if h > 0 {
-                p[j] -= row[0] * (1.0 - f);
-            }
+        for (j, (row, &h)) in self
+            .alpha
+            .iter()
+            .zip(&self.live)
+            .enumerate()
+            .skip(active + 1)
+        {
+            let hidden: f64 = row[..h.min(self.pending_bins)].iter().sum();
+            p[j] -= hidden * (1.0 - f);
         }
         let total: f64 = p.iter().sum();
         if total > 0.0 {
@@ -746,13 +746,19 @@ impl StageBelief {
         let Some(e) = report.executor else {
             return;
         };
-        let same_run = last.is_some_and(|l| l.executor == report.executor && l.status == report.status);
+        let same_run =
+            last.is_some_and(|l| l.executor == report.executor && l.status == report.status);
         match report.status {
-            ExecStatus::Succeeded if !(same_run && last.is_some_and(|l| l.steps == report.steps)) => {
+            ExecStatus::Succeeded
+                if !(same_run && last.is_some_and(|l| l.steps == report.steps)) =>
+            {
                 if report.contradiction {
                     self.trust.judge(e, Verdict::ClaimContradicted, 1.0);
                 } else if let Some(st) = wf.active().and_then(|k| wf.stages.get(k)) {
-                    let g = st.handoff.ir.eval_grade(ev, &Context::default(), self.cfg.softness);
+                    let g = st
+                        .handoff
+                        .ir
+                        .eval_grade(ev, &Context::default(), self.cfg.softness);
                     if g > 0.0 {
                         self.trust.judge(e, Verdict::ClaimCorroborated, g);
                     }
