@@ -52,6 +52,15 @@ pub struct Support {
     pub claims: BTreeMap<String, ClaimTally>,
 }
 
+/// A report [`StageAudit::reported`] tallies, by the executor that made it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reported<'a> {
+    /// It claimed the stage done.
+    Claim(&'a str),
+    /// It walked on, having acted.
+    Walk(&'a str),
+}
+
 /// An executor's judged claims.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ClaimTally {
@@ -153,13 +162,15 @@ impl StageAudit {
         }
     }
 
-    /// `executor` claims stage `k` of `wf` done with the body where `truth`
-    /// says: the claim is tallied, true if the stage's goal is achieved.
-    pub fn claimed(
+    /// What `executor` reported of stage `k` of `wf` with the body where
+    /// `truth` says, tallied against the stage's goal: a claim is true where
+    /// the goal is achieved, a walk on where it is not yet (the stop stage
+    /// judged as a STOP there would be).
+    pub fn reported(
         &mut self,
         wf: &Workflow,
         k: usize,
-        executor: &str,
+        report: Reported<'_>,
         ontology: &Ontology,
         truth: &Truth,
     ) {
@@ -168,30 +179,18 @@ impl StageAudit {
         } else {
             self.achieved(wf, k, ontology, truth)
         };
-        if let Some(achieved) = achieved {
-            let t = self.support.claims.entry(executor.to_string()).or_default();
+        let Some(achieved) = achieved else {
+            return;
+        };
+        let (executor, claim) = match report {
+            Reported::Claim(e) => (e, true),
+            Reported::Walk(e) => (e, false),
+        };
+        let t = self.support.claims.entry(executor.to_string()).or_default();
+        if claim {
             t.judged += 1;
             t.true_claims += u32::from(achieved);
-        }
-    }
-
-    /// `executor` walks on in stage `k` of `wf` with the body where `truth`
-    /// says: the walk is tallied, true if the stage's goal is not achieved.
-    pub fn walked(
-        &mut self,
-        wf: &Workflow,
-        k: usize,
-        executor: &str,
-        ontology: &Ontology,
-        truth: &Truth,
-    ) {
-        let achieved = if wf.stages.get(k).is_some_and(|s| s.terminal) {
-            self.stop_supported(wf, ontology, truth)
         } else {
-            self.achieved(wf, k, ontology, truth)
-        };
-        if let Some(achieved) = achieved {
-            let t = self.support.claims.entry(executor.to_string()).or_default();
             t.walks_judged += 1;
             t.true_walks += u32::from(!achieved);
         }

@@ -2,7 +2,7 @@
 //! R2R-CE metrics at the end, an optional decision trace on the way.
 
 use crate::agents::Agent;
-use crate::audit::{StageAudit, Support, Truth};
+use crate::audit::{Reported, StageAudit, Support, Truth};
 pub use crate::embodiment::Embodiment;
 use crate::port::{to_engine, SimPort};
 use crate::repairs::Repairs;
@@ -613,14 +613,14 @@ fn run_baseline<E: Embodiment>(
         let truth = port.truth();
         audit.observe(Some(k), &truth);
         if port.act() {
-            let name = engine.executor_name(carrier);
-            audit.walked(&wf, k, name, &engine.ontology, &truth);
+            let walk = Reported::Walk(engine.executor_name(carrier));
+            audit.reported(&wf, k, walk, &engine.ontology, &truth);
             continue;
         }
         let succeeded = port.report().status == ExecStatus::Succeeded;
         if succeeded {
-            let name = engine.executor_name(carrier);
-            audit.claimed(&wf, k, name, &engine.ontology, &truth);
+            let claim = Reported::Claim(engine.executor_name(carrier));
+            audit.reported(&wf, k, claim, &engine.ontology, &truth);
         }
         let last = k + 1 == wf.stages.len();
         // A search pass on the terminal stage ends by its own criterion; the

@@ -5,7 +5,7 @@
 
 use contextflow::instantiate::OfflineInstantiator;
 use contextflow::project::Project;
-use contextflow_harness::audit::{StageAudit, Truth};
+use contextflow_harness::audit::{ClaimTally, Reported, StageAudit, Truth};
 use contextflow_harness::{run_episode, Agent, EpisodeSpec};
 use contextflow_sim::agent::{Pose, DEFAULT_BUDGET};
 use contextflow_sim::scene::ClassTable;
@@ -22,6 +22,52 @@ fn truth(place: &str, room: &str, reached: &[&str]) -> Truth {
         room: Some(room.into()),
         reached: reached.iter().map(|s| s.to_string()).collect(),
     }
+}
+
+/// An executor's reports are tallied against the stage's goal, for the
+/// calibration of its reliability: a claim is true where the goal is met,
+/// a walk on where it is not yet; a stage that names nothing is not judged.
+#[test]
+fn claims_and_walks_are_tallied_against_the_goal() {
+    let engine = Project::locate(Some(&root())).engine(None).expect("engine");
+    let wf = OfflineInstantiator::new(&engine.schema, &engine.ontology)
+        .instantiate("Walk out of the bedroom and stop at the sink.")
+        .expect("instantiates")
+        .workflow;
+    let on = &engine.ontology;
+    let mut a = StageAudit::default();
+    let (bedroom, hall) = (truth("bed1", "bedroom", &[]), truth("hall", "hallway", &[]));
+    a.observe(Some(0), &bedroom);
+    a.reported(&wf, 0, Reported::Walk("route_nav"), on, &bedroom);
+    a.reported(&wf, 0, Reported::Claim("route_nav"), on, &bedroom);
+    a.reported(&wf, 0, Reported::Walk("route_nav"), on, &hall);
+    a.reported(&wf, 0, Reported::Claim("route_nav"), on, &hall);
+    let last = wf.stages.len() - 1;
+    let at_sink = truth("bath", "bathroom", &["sink"]);
+    a.reported(
+        &wf,
+        last,
+        Reported::Claim("endpoint_approach"),
+        on,
+        &at_sink,
+    );
+    let tally = |e: &str| a.support.claims.get(e).copied().unwrap_or_default();
+    assert_eq!(
+        tally("route_nav"),
+        ClaimTally {
+            judged: 2,
+            true_claims: 1,
+            walks_judged: 2,
+            true_walks: 1
+        }
+    );
+    assert_eq!(tally("endpoint_approach").true_claims, 1);
+    assert!((tally("route_nav").precision() - 0.5).abs() < 1e-9);
+    // Summed over episodes as the benchmark sums them.
+    let mut total = contextflow_harness::audit::Support::default();
+    total.add(&a.support);
+    total.add(&a.support);
+    assert_eq!(total.claims["route_nav"].judged, 4);
 }
 
 #[test]
