@@ -136,8 +136,9 @@ pub struct BeliefConfig {
     /// How much an executor that has acted and still walks says against its
     /// stage being done, as a power of its claim's odds (0: nothing, the
     /// layer before executors had reliabilities; 1: as much as a claim says
-    /// for it). Below 1 because one executor's walking reports are not
-    /// independent of each other.
+    /// for it). Each stretch of mass is weighed once, when the walk rules it
+    /// out, since one executor's walking reports are not independent; 2 was
+    /// chosen on the fault study's train split (`docs/belief.md`, "Trust").
     pub walking_weight: f64,
     /// Steps without progress after which an executor that says it walks is
     /// contradicted (once per stall).
