@@ -356,6 +356,16 @@ struct Report {
     contradiction: bool,
 }
 
+impl Report {
+    /// The same report as `last` again (one report seen on two packets):
+    /// the same executor, status and steps.
+    fn repeats(&self, last: Option<Report>) -> bool {
+        last.is_some_and(|l| {
+            l.executor == self.executor && l.status == self.status && l.steps == self.steps
+        })
+    }
+}
+
 impl StageBelief {
     /// A belief over `wf`'s stages: all mass on the active stage, walked 0 m.
     pub fn new(cfg: BeliefConfig, schema: &Schema, wf: &Workflow) -> StageBelief {
@@ -615,13 +625,11 @@ impl StageBelief {
     /// A claim of success multiplies the odds that the active stage is
     /// done by its executor's `r / (1 - r)`, once per claim and whatever
     /// the agent moved: it is one report, not a view of a place.
-    fn weigh_claim(&mut self, wf: &Workflow, ev: &Evidence) {
-        let (Some(report), Some(active)) = (self.report(ev), wf.active()) else {
+    fn weigh_claim(&mut self, wf: &Workflow, report: Option<Report>) {
+        let (Some(report), Some(active)) = (report, wf.active()) else {
             return;
         };
-        let repeated = self.last_report.is_some_and(|l| {
-            l.executor == report.executor && l.status == report.status && l.steps == report.steps
-        });
+        let repeated = report.repeats(self.last_report);
         if report.status != ExecStatus::Succeeded || repeated || !self.cfg.sources.evidence() {
             return;
         }
@@ -641,9 +649,9 @@ impl StageBelief {
     /// walking (its walking reports are one mistake, not many), so mass is
     /// weighed once, when it is ruled out: the mass that reached a later
     /// stage there, by the claim's odds to the power `-walking_weight`.
-    fn weigh_walking(&mut self, wf: &Workflow, ev: &Evidence, bins: usize) {
+    fn weigh_walking(&mut self, wf: &Workflow, report: Option<Report>, bins: usize) {
         let pending = std::mem::take(&mut self.pending_bins);
-        let (Some(report), Some(active)) = (self.report(ev), wf.active()) else {
+        let (Some(report), Some(active)) = (report, wf.active()) else {
             return;
         };
         let c = &self.cfg;
@@ -665,7 +673,7 @@ impl StageBelief {
         if from >= to {
             return;
         }
-        let f = claim_odds(self.trust.reliability(report.executor)).powf(-c.walking_weight);
+        let f = self.walking_factor(report.executor);
         for (row, &h) in self.alpha.iter_mut().zip(&self.live).skip(active + 1) {
             let end = h.min(to);
             if from < end {
@@ -679,14 +687,14 @@ impl StageBelief {
     /// reliable executor that has arrived claims it on its next step, and the
     /// decision of this step should not go ahead of that claim. A claim then
     /// finds the mass where it was.
-    fn read_walk_ahead(&self, p: &mut [f64], active: usize, ev: &Evidence) {
+    fn read_walk_ahead(&self, p: &mut [f64], active: usize, report: Option<Report>) {
         if self.pending_bins == 0 || self.cfg.walking_weight <= 0.0 {
             return;
         }
-        let Some(report) = self.report(ev) else {
+        let Some(report) = report else {
             return;
         };
-        let f = claim_odds(self.trust.reliability(report.executor)).powf(-self.cfg.walking_weight);
+        let f = self.walking_factor(report.executor);
         for (j, (row, &h)) in self
             .alpha
             .iter()
@@ -701,6 +709,12 @@ impl StageBelief {
         if total > 0.0 {
             p.iter_mut().for_each(|x| *x = (*x / total).max(0.0));
         }
+    }
+
+    /// The factor a walking report of `executor` puts on the mass it rules
+    /// out: its claim's odds to the power `-walking_weight`.
+    fn walking_factor(&self, executor: Option<usize>) -> f64 {
+        claim_odds(self.trust.reliability(executor)).powf(-self.cfg.walking_weight)
     }
 
     /// What the packet's executor says of itself.
@@ -738,8 +752,8 @@ impl StageBelief {
     /// corroborated, one with a live cue against the plan contradicted; a
     /// walk that makes no progress for `stall_steps`, or meets a fresh
     /// contradiction, is contradicted. Each report is judged once.
-    fn judge_report(&mut self, wf: &Workflow, ev: &Evidence) {
-        let Some(report) = self.report(ev) else {
+    fn judge_report(&mut self, wf: &Workflow, ev: &Evidence, report: Option<Report>) {
+        let Some(report) = report else {
             self.last_report = None;
             return;
         };
@@ -750,9 +764,7 @@ impl StageBelief {
         let same_run =
             last.is_some_and(|l| l.executor == report.executor && l.status == report.status);
         match report.status {
-            ExecStatus::Succeeded
-                if !(same_run && last.is_some_and(|l| l.steps == report.steps)) =>
-            {
+            ExecStatus::Succeeded if !report.repeats(last) => {
                 if report.contradiction {
                     self.trust.judge(e, Verdict::ClaimContradicted, 1.0);
                 } else if let Some(st) = wf.active().and_then(|k| wf.stages.get(k)) {
@@ -777,11 +789,6 @@ impl StageBelief {
             }
             _ => {}
         }
-    }
-
-    /// The trust in the executors, as it stands.
-    pub fn trust(&self) -> &Trust {
-        &self.trust
     }
 
     /// Takes one packet: the planner's state, the metres moved, the evidence.
@@ -830,10 +837,12 @@ impl StageBelief {
         for _ in 0..bins as usize {
             self.advance_bin();
         }
+        // Read once: every use below is of this packet's report.
+        let report = self.report(ev);
         if clocked {
-            self.weigh_walking(wf, ev, bins as usize);
-            self.weigh_claim(wf, ev);
-            self.judge_report(wf, ev);
+            self.weigh_walking(wf, report, bins as usize);
+            self.weigh_claim(wf, report);
+            self.judge_report(wf, ev, report);
         }
         if clocked && self.cfg.sources.evidence() {
             let weight = (moved / self.cfg.move_m).clamp(self.cfg.evidence_floor, 1.0);
@@ -855,7 +864,7 @@ impl StageBelief {
             .map(|(r, &h)| r[..h].iter().sum())
             .collect();
         let k = active.unwrap_or(0);
-        self.read_walk_ahead(&mut p, k, ev);
+        self.read_walk_ahead(&mut p, k, report);
         let entropy = if p.len() > 1 {
             -p.iter()
                 .filter(|&&x| x > 0.0)
@@ -869,9 +878,8 @@ impl StageBelief {
             true => p.iter().skip(from).sum::<f64>().clamp(0.0, 1.0),
             false => 1.0,
         };
-        let executor = self.report(ev).and_then(|r| r.executor);
         self.view = BeliefView {
-            trust: self.trust.reliability(executor),
+            trust: self.trust.reliability(report.and_then(|r| r.executor)),
             done_p: held(k + 1),
             downstream_p: held(k + 2),
             entropy: entropy.clamp(0.0, 1.0),

@@ -87,11 +87,6 @@ impl Trust {
             .map_or(crate::lang::DEFAULT_RELIABILITY, |p| p.mean())
     }
 
-    /// The prior of executor `e`.
-    pub fn prior(&self, e: usize) -> Option<f64> {
-        self.prior.get(e).copied()
-    }
-
     /// Counts `weight` reports of executor `e` as true (`verdict` says why).
     pub fn judge(&mut self, e: usize, verdict: Verdict, weight: f64) {
         let Some(p) = self.posterior.get_mut(e) else {
